@@ -1,0 +1,59 @@
+"""ldvkit: laser Doppler vibrometer experiments on granular crystals.
+
+Read shots (native CSV and instrument exports), find each impact, align and stitch
+particle-by-time surface maps, analyse spectra, pulse energy and speed, and compare with
+the bundled Hertzian chain simulator :mod:`sim`.
+
+Heavy sub-modules are imported on first use, so ``import ldvkit`` and the CLI start fast.
+"""
+from __future__ import annotations
+
+import importlib
+
+try:
+    from importlib.metadata import PackageNotFoundError, version as _version
+    __version__ = _version("ldvkit")
+except PackageNotFoundError:       # running from a source tree that is not installed
+    __version__ = "0.0.0+unknown"
+
+from .experiment import Experiment, read_experiment
+from .shot import Shot, ShotMeta, ShotSet
+from .surface import SurfaceMap
+
+# name -> (module, attribute or None for the module itself)
+_LAZY = {
+    "read_shot": ("ldvkit.io", "read_shot"),
+    "read_folder": ("ldvkit.io", "read_folder"),
+    "write_shot": ("ldvkit.io", "write_shot"),
+    "io": ("ldvkit.io", None),
+    "synth": ("ldvkit.synth", None),
+    "align": ("ldvkit.align", None),
+    "stitch": ("ldvkit.stitch", None),
+    "analysis": ("ldvkit.analysis", None),
+    "plot": ("ldvkit.plot", None),
+}
+
+__all__ = ["__version__", "Experiment", "read_experiment", "Shot", "ShotMeta", "ShotSet", "SurfaceMap",
+           "report", *_LAZY]
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        mod_name, attr = _LAZY[name]
+        mod = importlib.import_module(mod_name)
+        value = mod if attr is None else getattr(mod, attr)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'ldvkit' has no attribute {name!r}")
+
+
+def report(folder, out, **options) -> dict:
+    """Build the report of a shot folder (see :func:`ldvkit.report.build.build_report`).
+
+    Returns
+    -------
+    dict
+        The summary (as written to ``OUT/summary.json``).
+    """
+    from .report.build import build_report
+    return build_report(folder, out, **options)

@@ -1,0 +1,320 @@
+"""Shot and ShotSet: one LDV acquisition and the shots of one experiment.
+
+The design follows ObsPy's Trace/Stats: samples live in arrays, metadata in
+:class:`ShotMeta`; derived quantities (number of samples, sample interval,
+duration) are computed from the data and never stored twice.  Processing
+methods work in place, return ``self`` so calls chain, and append one line to
+``shot.meta.processing`` only after they succeeded.
+"""
+from __future__ import annotations
+
+import copy as _copy
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Iterator, Mapping
+
+import numpy as np
+
+__all__ = ["Shot", "ShotMeta", "ShotSet"]
+
+
+@dataclass
+class ShotMeta:
+    """Metadata of one shot.
+
+    Attributes
+    ----------
+    particle : int or None
+        Measured particle, 1-based (particle 1 is the sensor bead the striker hits).
+    repetition : int or None
+        Repetition number, 1-based.
+    angle_deg : float or None
+        LDV beam angle to the chain axis, degrees (velocity = measured / cos(angle)).
+    scale_m_s_per_V : float or None
+        Decoder sensitivity, (m/s)/V, for an LDV channel recorded in volts.
+    striker_velocity_m_s : float or None
+        Striker impact velocity of this shot, m/s; None when unknown.
+    ldv_channel, trigger_channel : str or None
+        Names of the LDV and trigger (sensor bead) channels in ``Shot.channels``.
+    source : str or None
+        File (or ``file1+file2`` / ``file#k``) the shot was read from.
+    format : str or None
+        Reader format name (``native``, ``keysight``, ...).
+    record : int or None
+        Record number (1-based) within a multi-record file.
+    case : str or None
+        Paper case name (AR1, R1, AR2, R2) when known.
+    header : dict
+        Raw header key/values as read from the file (strings, never evaluated).
+    processing : list of str
+        Operations applied, in order; appended only after success.
+    """
+
+    particle: int | None = None
+    repetition: int | None = None
+    angle_deg: float | None = None
+    scale_m_s_per_V: float | None = None
+    striker_velocity_m_s: float | None = None
+    ldv_channel: str | None = None
+    trigger_channel: str | None = None
+    source: str | None = None
+    format: str | None = None
+    record: int | None = None
+    case: str | None = None
+    header: dict = field(default_factory=dict)
+    processing: list = field(default_factory=list)
+
+
+class Shot:
+    """One acquisition: a time axis, named channels with units, and metadata.
+
+    Parameters
+    ----------
+    time : array_like, shape (n_t,), s
+        Sample times on the recorder's own axis (strictly increasing).
+    channels : mapping of str to array_like, each shape (n_t,)
+        Channel samples (volts for raw LDV/trigger channels; m/s after conversion).
+    units : mapping of str to str, optional
+        Unit of each channel (default ``"V"``).
+    meta : ShotMeta or dict, optional
+        Metadata; a dict is passed to :class:`ShotMeta`.
+
+    Raises
+    ------
+    ValueError
+        If the time axis is not 1-D, not strictly increasing, or a channel's
+        length differs from it.
+    """
+
+    def __init__(self, time, channels: Mapping[str, np.ndarray], units: Mapping[str, str] | None = None,
+                 meta: ShotMeta | dict | None = None):
+        t = np.asarray(time)
+        if t.dtype.kind != "f":
+            t = t.astype(np.float64)
+        if t.ndim != 1:
+            raise ValueError(f"time must be 1-D, got shape {t.shape}")
+        if t.size >= 2 and not np.all(np.diff(t) > 0):
+            i = int(np.argmax(~(np.diff(t) > 0)))
+            raise ValueError(f"time must be strictly increasing; sample {i + 1} ({t[i + 1]!r} s) "
+                             f"does not follow sample {i} ({t[i]!r} s)")
+        chans = {}
+        for name, data in channels.items():
+            a = np.asarray(data)
+            if a.dtype.kind != "f":
+                a = a.astype(np.float64)
+            if a.shape != t.shape:
+                raise ValueError(f"channel {name!r} has shape {a.shape}, expected {t.shape} like the time axis")
+            chans[str(name)] = a
+        self.time = t
+        self.channels = chans
+        self.units = {name: "V" for name in chans}
+        if units:
+            unknown = set(units) - set(chans)
+            if unknown:
+                raise ValueError(f"units given for unknown channels {sorted(unknown)}; channels are {sorted(chans)}")
+            self.units.update({str(k): str(v) for k, v in units.items()})
+        if meta is None:
+            meta = ShotMeta()
+        elif isinstance(meta, dict):
+            meta = ShotMeta(**meta)
+        self.meta = meta
+
+    # ---- derived quantities (never stored) ---------------------------------------------------
+    @property
+    def n_samples(self) -> int:
+        """Number of samples."""
+        return int(self.time.size)
+
+    @property
+    def sample_interval(self) -> float:
+        """Mean sample interval, s (from the time axis)."""
+        if self.time.size < 2:
+            return float("nan")
+        return float((self.time[-1] - self.time[0]) / (self.time.size - 1))
+
+    @property
+    def sample_rate(self) -> float:
+        """Sample rate, Hz (1 / sample_interval)."""
+        return 1.0 / self.sample_interval
+
+    @property
+    def t0(self) -> float:
+        """Time of the first sample, s."""
+        return float(self.time[0])
+
+    @property
+    def duration(self) -> float:
+        """Time spanned by the record, s (last minus first sample time)."""
+        return float(self.time[-1] - self.time[0]) if self.time.size else 0.0
+
+    @property
+    def saturated(self) -> bool:
+        """True when any sample of any channel is +-inf (instrument over-range)."""
+        return any(bool(np.isinf(a).any()) for a in self.channels.values())
+
+    def saturated_channels(self) -> list[str]:
+        """Names of channels holding over-range (+-inf) samples."""
+        return [n for n, a in self.channels.items() if np.isinf(a).any()]
+
+    @property
+    def ldv(self) -> np.ndarray:
+        """Samples of the LDV channel (``meta.ldv_channel``)."""
+        return self.channel(self.meta.ldv_channel, "LDV")
+
+    @property
+    def trigger(self) -> np.ndarray:
+        """Samples of the trigger channel (``meta.trigger_channel``)."""
+        return self.channel(self.meta.trigger_channel, "trigger")
+
+    def channel(self, name: str | None, role: str = "requested") -> np.ndarray:
+        """Samples of channel `name`; KeyError naming the available channels otherwise."""
+        if name is None:
+            raise KeyError(f"no {role} channel set for shot {self.label}; channels are {list(self.channels)}")
+        if name not in self.channels:
+            raise KeyError(f"{role} channel {name!r} not in shot {self.label}; channels are {list(self.channels)}")
+        return self.channels[name]
+
+    @property
+    def label(self) -> str:
+        """Short human label: source file and particle/repetition."""
+        parts = []
+        if self.meta.source:
+            parts.append(str(self.meta.source))
+        if self.meta.particle is not None:
+            parts.append(f"particle {self.meta.particle}")
+        if self.meta.repetition is not None:
+            parts.append(f"repetition {self.meta.repetition}")
+        return ", ".join(parts) if parts else "<unnamed shot>"
+
+    # ---- bookkeeping -------------------------------------------------------------------------
+    def log(self, message: str) -> "Shot":
+        """Append `message` to the processing log (call only after the operation succeeded).
+
+        Returns
+        -------
+        Shot
+            ``self`` (modified in place).
+        """
+        self.meta.processing.append(str(message))
+        return self
+
+    def copy(self) -> "Shot":
+        """Deep copy (arrays and metadata)."""
+        return Shot(self.time.copy(), {k: v.copy() for k, v in self.channels.items()}, dict(self.units),
+                    _copy.deepcopy(self.meta))
+
+    def replace_data(self, time, channels: Mapping[str, np.ndarray] | None = None,
+                     units: Mapping[str, str] | None = None) -> "Shot":
+        """Replace the time axis and (optionally) channels in place, re-validating shapes.
+
+        Returns
+        -------
+        Shot
+            ``self`` (modified in place). The processing log is not touched: the caller logs.
+        """
+        new = Shot(time, self.channels if channels is None else channels,
+                   {**self.units, **(units or {})} if channels is None else units, self.meta)
+        self.time, self.channels, self.units = new.time, new.channels, new.units
+        return self
+
+    def __repr__(self) -> str:
+        return (f"Shot({self.label}: {self.n_samples} samples, dt={self.sample_interval:.4g} s, "
+                f"t0={self.t0 if self.n_samples else float('nan'):.4g} s, channels={list(self.channels)})")
+
+
+class ShotSet:
+    """The shots of one experiment, with its description.
+
+    Parameters
+    ----------
+    shots : sequence of Shot
+    experiment : ldvkit.experiment.Experiment, optional
+        Chain, striker, LDV and trigger setup (from ``experiment.toml``).
+    folder : str, optional
+        Folder the shots were read from.
+    ignored_files : list of str, optional
+        Files in the folder that were not read (relative paths).
+    errors : list of (str, str), optional
+        ``(file, reason)`` for listed files that could not be read at all.
+    """
+
+    def __init__(self, shots=(), experiment=None, folder=None, ignored_files=None, errors=None):
+        self.shots = list(shots)
+        self.experiment = experiment
+        self.folder = folder
+        self.ignored_files = list(ignored_files or [])
+        self.errors = list(errors or [])
+
+    def __iter__(self) -> Iterator[Shot]:
+        return iter(self.shots)
+
+    def __len__(self) -> int:
+        return len(self.shots)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return self._with(self.shots[i])
+        return self.shots[i]
+
+    def _with(self, shots) -> "ShotSet":
+        return ShotSet(shots, self.experiment, self.folder, self.ignored_files, self.errors)
+
+    def select(self, particle=None, repetition=None) -> "ShotSet":
+        """Shots of the given particle(s) and/or repetition(s) (an int or a collection)."""
+        def ok(value, want):
+            if want is None:
+                return True
+            if np.isscalar(want):
+                return value == want
+            return value in set(want)
+        return self._with([s for s in self.shots if ok(s.meta.particle, particle) and ok(s.meta.repetition, repetition)])
+
+    @property
+    def particles(self) -> list[int]:
+        """Sorted particle numbers present."""
+        return sorted({s.meta.particle for s in self.shots if s.meta.particle is not None})
+
+    @property
+    def repetitions(self) -> list[int]:
+        """Sorted repetition numbers present."""
+        return sorted({s.meta.repetition for s in self.shots if s.meta.repetition is not None})
+
+    def missing(self) -> dict[int, list[int]]:
+        """Repetitions missing per particle, relative to the union of repetitions.
+
+        Also lists particles absent between the first and last measured particle
+        (with every repetition missing).
+
+        Returns
+        -------
+        dict of int to list of int
+            ``{particle: [missing repetitions]}``, only for particles with gaps.
+        """
+        reps = self.repetitions
+        parts = self.particles
+        have: dict[int, set] = {}
+        for s in self.shots:
+            have.setdefault(s.meta.particle, set()).add(s.meta.repetition)
+        out = {}
+        if parts:
+            for p in range(parts[0], parts[-1] + 1):
+                gap = [r for r in reps if r not in have.get(p, set())]
+                if gap:
+                    out[p] = gap
+        return out
+
+    def duplicates(self) -> dict[tuple[int, int], list[str]]:
+        """(particle, repetition) pairs given by more than one shot, with their sources."""
+        seen: dict[tuple, list] = {}
+        for s in self.shots:
+            seen.setdefault((s.meta.particle, s.meta.repetition), []).append(s.meta.source)
+        return {k: v for k, v in seen.items() if len(v) > 1}
+
+    def copy(self) -> "ShotSet":
+        """Deep copy of every shot (experiment shared, it is not modified by processing)."""
+        return ShotSet([s.copy() for s in self.shots], self.experiment, self.folder,
+                       list(self.ignored_files), list(self.errors))
+
+    def __repr__(self) -> str:
+        return (f"ShotSet({len(self.shots)} shots, particles {self.particles[:1]}..{self.particles[-1:]}, "
+                f"repetitions {self.repetitions}, folder={self.folder!r})")

@@ -1,0 +1,209 @@
+"""SurfaceMap: a particle-by-time velocity field, stitched from shots or taken from a simulation.
+
+Arrays follow DESIGN.md: time is the last axis; ``v`` is (n_rep, n_p, n_t) in m/s with t = 0
+at the impact, NaN where no good shot contributed.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["SurfaceMap"]
+
+
+@dataclass
+class SurfaceMap:
+    """Velocity field over repetitions, particles and time.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n_t,), s
+        Common time grid, t = 0 at the impact (uniform).
+    particles : ndarray of int, shape (n_p,)
+        Particle numbers, 1-based.
+    v : ndarray, shape (n_rep, n_p, n_t), m/s
+        Particle velocity (after decoder scale and cosine correction); NaN where missing.
+    positions_m : ndarray, shape (n_p,), m
+        Equilibrium centre of each particle from the left surface of bead 1.
+    masses_kg : ndarray, shape (n_p,), kg
+    heavy : ndarray of bool, shape (n_p,)
+    striker_velocity_m_s : ndarray, shape (n_rep, n_p), m/s
+        Impact velocity of the shot behind each trace (NaN where missing or unknown).
+    v0_nominal : float, m/s
+        Nominal striker velocity (the one maps are rescaled to).
+    striker_mass_kg : float or None, kg
+        Striker mass M0 (for E0 = 1/2 M0 v0^2).
+    bead_beta : ndarray, shape (n_p - 1,) or None, N/m^1.5
+        Hertz coefficient between each listed particle and the next (only meaningful where
+        particles are consecutive; NaN otherwise).
+    stitching : str
+        ``"rescaled"``, ``"raw"`` or ``"simulation"``.
+    repetitions : ndarray of int, shape (n_rep,)
+    chain : sim.Chain or None
+        The full chain when known (walls, all beads).
+    provenance : dict
+        Free-form provenance (source folder, versions, options); stored as HDF5 attributes.
+    """
+
+    t: np.ndarray
+    particles: np.ndarray
+    v: np.ndarray
+    positions_m: np.ndarray
+    masses_kg: np.ndarray
+    heavy: np.ndarray
+    striker_velocity_m_s: np.ndarray
+    v0_nominal: float
+    striker_mass_kg: float | None = None
+    bead_beta: np.ndarray | None = None
+    stitching: str = "rescaled"
+    repetitions: np.ndarray | None = None
+    chain: object = None
+    provenance: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.t = np.asarray(self.t, dtype=float)
+        self.particles = np.asarray(self.particles, dtype=int)
+        self.v = np.asarray(self.v)
+        if self.v.ndim == 2:
+            self.v = self.v[None]
+        n_rep, n_p, n_t = self.v.shape
+        if self.t.shape != (n_t,):
+            raise ValueError(f"t has shape {self.t.shape}, expected ({n_t},) to match v {self.v.shape}")
+        if self.particles.shape != (n_p,):
+            raise ValueError(f"particles has shape {self.particles.shape}, expected ({n_p},)")
+        self.positions_m = np.asarray(self.positions_m, dtype=float)
+        self.masses_kg = np.asarray(self.masses_kg, dtype=float)
+        self.heavy = np.asarray(self.heavy, dtype=bool)
+        for name in ("positions_m", "masses_kg", "heavy"):
+            if getattr(self, name).shape != (n_p,):
+                raise ValueError(f"{name} has shape {getattr(self, name).shape}, expected ({n_p},)")
+        self.striker_velocity_m_s = np.asarray(self.striker_velocity_m_s, dtype=float)
+        if self.striker_velocity_m_s.ndim == 0:
+            self.striker_velocity_m_s = np.full((n_rep, n_p), float(self.striker_velocity_m_s))
+        if self.striker_velocity_m_s.shape != (n_rep, n_p):
+            raise ValueError(f"striker_velocity_m_s has shape {self.striker_velocity_m_s.shape}, "
+                             f"expected ({n_rep}, {n_p})")
+        if self.repetitions is None:
+            self.repetitions = np.arange(1, n_rep + 1)
+        self.repetitions = np.asarray(self.repetitions, dtype=int)
+        if self.bead_beta is not None:
+            self.bead_beta = np.asarray(self.bead_beta, dtype=float)
+
+    # ---- shape --------------------------------------------------------------------------------
+    @property
+    def n_rep(self) -> int:
+        return self.v.shape[0]
+
+    @property
+    def n_p(self) -> int:
+        return self.v.shape[1]
+
+    @property
+    def n_t(self) -> int:
+        return self.v.shape[2]
+
+    @property
+    def dt(self) -> float:
+        """Time step of the grid, s."""
+        return float((self.t[-1] - self.t[0]) / (self.t.size - 1)) if self.t.size > 1 else float("nan")
+
+    @property
+    def fs(self) -> float:
+        """Sample rate of the grid, Hz."""
+        return 1.0 / self.dt
+
+    @property
+    def missing(self) -> np.ndarray:
+        """(n_rep, n_p) bool: True where no good shot contributed a trace."""
+        return np.all(np.isnan(self.v), axis=-1)
+
+    @property
+    def E0_J(self) -> float:
+        """Nominal impact energy 1/2 M0 v0^2, J (NaN when the striker mass is unknown)."""
+        if self.striker_mass_kg is None:
+            return float("nan")
+        return 0.5 * self.striker_mass_kg * self.v0_nominal ** 2
+
+    # ---- statistics over repetitions ------------------------------------------------------------
+    def mean(self) -> np.ndarray:
+        """(n_p, n_t) mean over repetitions, ignoring missing traces (NaN where none)."""
+        with np.errstate(invalid="ignore"):
+            n = np.sum(~np.isnan(self.v), axis=0)
+            s = np.nansum(self.v, axis=0)
+            return np.where(n > 0, s / np.maximum(n, 1), np.nan)
+
+    def std(self, ddof: int = 1) -> np.ndarray:
+        """(n_p, n_t) standard deviation over repetitions (ddof=1), NaN where fewer than ddof+1 traces."""
+        n = np.sum(~np.isnan(self.v), axis=0)
+        m = self.mean()
+        with np.errstate(invalid="ignore"):
+            ss = np.nansum((self.v - m) ** 2, axis=0)
+            return np.where(n > ddof, np.sqrt(ss / np.maximum(n - ddof, 1)), np.nan)
+
+    def count(self) -> np.ndarray:
+        """(n_p,) number of repetitions with a trace, per particle."""
+        return np.sum(~self.missing, axis=0)
+
+    # ---- slicing ---------------------------------------------------------------------------------
+    def select(self, particles=None, t_window=None, repetitions=None) -> "SurfaceMap":
+        """A new map restricted to particle numbers in ``particles`` ((first, last) inclusive range or a
+        list), times in ``t_window`` = (t_min, t_max) s inclusive, and/or the given repetitions."""
+        pi = np.arange(self.n_p)
+        if particles is not None:
+            if isinstance(particles, tuple) and len(particles) == 2:
+                pi = pi[(self.particles >= particles[0]) & (self.particles <= particles[1])]
+            else:
+                want = set(int(p) for p in particles)
+                pi = pi[np.isin(self.particles, list(want))]
+        ti = np.arange(self.n_t)
+        if t_window is not None:
+            ti = ti[(self.t >= t_window[0]) & (self.t <= t_window[1])]
+        ri = np.arange(self.n_rep)
+        if repetitions is not None:
+            ri = ri[np.isin(self.repetitions, list(repetitions))]
+        if pi.size == 0 or ti.size == 0 or ri.size == 0:
+            raise ValueError(f"selection is empty (particles={particles}, t_window={t_window}, "
+                             f"repetitions={repetitions}); map has particles {self.particles[0]}..{self.particles[-1]}, "
+                             f"t {self.t[0]:.3g}..{self.t[-1]:.3g} s")
+        bb = None
+        if self.bead_beta is not None and self.bead_beta.size == self.n_p - 1:
+            full = np.append(self.bead_beta, np.nan)
+            sel = full[pi]
+            # the contact after the last selected particle is not in the map
+            bb = sel[:-1].copy()
+            consecutive = np.diff(self.particles[pi]) == 1
+            bb[~consecutive] = np.nan
+        return SurfaceMap(self.t[ti], self.particles[pi], self.v[np.ix_(ri, pi, ti)], self.positions_m[pi],
+                          self.masses_kg[pi], self.heavy[pi], self.striker_velocity_m_s[np.ix_(ri, pi)],
+                          self.v0_nominal, self.striker_mass_kg, bb, self.stitching, self.repetitions[ri],
+                          self.chain, dict(self.provenance))
+
+    # ---- from a simulation -------------------------------------------------------------------------
+    @classmethod
+    def from_result(cls, result, particles=None, t_window=None) -> "SurfaceMap":
+        """Convert a :class:`sim.Result` to a one-repetition map (t = 0 at the impact).
+
+        Parameters
+        ----------
+        result : sim.Result
+        particles : sequence of int, optional
+            1-based particle numbers to keep (default: all beads).
+        t_window : (float, float), optional, s
+        """
+        chain = result.chain
+        idx = np.arange(chain.n_beads) if particles is None else np.asarray(particles, dtype=int) - 1
+        if idx.size == 0 or idx.min() < 0 or idx.max() >= chain.n_beads:
+            raise ValueError(f"particles must lie in 1..{chain.n_beads}, got {particles}")
+        bb = np.asarray(chain.bead_beta, dtype=float)
+        full = np.append(bb, np.nan)
+        sel_bb = full[idx][:-1].copy()
+        sel_bb[np.diff(idx) != 1] = np.nan
+        v0 = result.v0 if result.v0 is not None else float("nan")
+        striker = result.striker
+        m = cls(result.t, idx + 1, result.v[idx][None], chain.positions[idx], chain.masses[idx], chain.heavy[idx],
+                np.full((1, idx.size), v0), v0, None if striker is None else striker.mass, sel_bb, "simulation",
+                np.array([1]), chain, {"source": "sim", "method": getattr(result, "method", None)})
+        if t_window is not None:
+            m = m.select(t_window=t_window)
+        return m
