@@ -1,0 +1,351 @@
+"""Numba kernels of the Hertzian chain simulator (private; raw float64 arrays, SI units).
+
+Boundary
+--------
+Everything here is ``@njit(cache=True)``, takes and returns plain float64 / int64 arrays and
+scalars in SI units, allocates only scratch arrays outside the time loop, does no I/O and keeps no
+state between calls.  The public layer (:mod:`sim.simulate`, :mod:`sim.result`) validates every
+input; these functions trust their arguments.
+
+Padded layout
+-------------
+A chain of ``K`` moving bodies (the striker, if any, is body 1, then the beads) is stored in
+arrays of length ``K + 2``: index 0 and ``K + 1`` are ghost bodies fixed at zero displacement and
+velocity (the walls), indices ``1..K`` are the bodies.  Contact ``j`` (``0..K``) joins body ``j``
+and body ``j + 1``; its compression is ``d_j = p[j] - p[j + 1] + off[j]`` and its force is
+``beta[j] * d_j**1.5`` for ``d_j > 0``, else 0.  A missing wall has ``beta = 0`` (its force is
+then zero whatever ``d``).  ``off`` holds a static overlap (precompression, > 0) or minus an
+initial gap (< 0).  ``fext`` is a constant external force per body (precompression without a
+wall), ``invm`` the inverse masses (0 for ghosts).  Body ``i`` feels
+``(F_{i-1} - F_i + fext[i]) * invm[i]``.
+
+Each force evaluation is two tight loops over the contacts and the bodies: the contact forces
+(branch-free ``d = max(d, 0)``, one square root each, ``beta * d * sqrt(d)``, so the loop
+vectorises to packed square roots) into one scratch array, then the accelerations and the stage
+update of every body, written in place.  Scratch arrays are allocated once per call, never in the
+time loop.  fastmath is off.  With no offsets and no external forces the integrators skip the
+bodies still at rest ahead of the wave (``track``), which changes no bit of the result.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, inline="always")
+def _hertz(d, beta):
+    """Hertz force ``beta * d**1.5`` for compression ``d > 0``, else 0 (N)."""
+    if d > 0.0:
+        return beta * d * math.sqrt(d)
+    return 0.0
+
+
+@njit(cache=True)
+def accelerations(p, beta, off, fext, invm, out):
+    """Accelerations (m/s^2) of the padded bodies at padded positions ``p`` into ``out``."""
+    k = p.shape[0] - 2
+    fl = _hertz(p[0] - p[1] + off[0], beta[0])
+    out[0] = 0.0
+    for i in range(1, k + 1):
+        fr = _hertz(p[i] - p[i + 1] + off[i], beta[i])
+        out[i] = (fl - fr + fext[i]) * invm[i]
+        fl = fr
+    out[k + 1] = 0.0
+
+
+_BLOCK = 512  # samples buffered per block before the transposed write into (K, n_t) outputs
+
+
+@njit(cache=True)
+def _store(u, v, buf_u, buf_v, out_u, out_v, col0, s, n_samples):
+    """Buffer sample ``s`` (state u, v) and flush full blocks into columns of ``out_u``, ``out_v``.
+
+    Outputs are (K, n_t) with time last: writing one column per sample is strided, so samples are
+    gathered in (BLOCK, K) buffers and written row-wise, one block at a time.
+    """
+    k = u.shape[0] - 2
+    b = s % _BLOCK
+    for i in range(k):
+        buf_u[b, i] = u[i + 1]
+        buf_v[b, i] = v[i + 1]
+    if b == _BLOCK - 1 or s == n_samples - 1:
+        start = s - b
+        for i in range(k):
+            for r in range(b + 1):
+                out_u[i, col0 + start + r] = buf_u[r, i]
+                out_v[i, col0 + start + r] = buf_v[r, i]
+
+
+@njit(cache=True, inline="always")
+def _contact_forces(p, beta, off, f, hi):
+    """Contact forces ``f[0..hi]`` (N) at padded positions ``p``; branch-free, so it vectorises."""
+    for j in range(hi + 1):
+        d = max(p[j] - p[j + 1] + off[j], 0.0)
+        f[j] = beta[j] * d * math.sqrt(d)
+
+
+@njit(cache=True)
+def _front(u, v, lo, hi):
+    """Last body index in ``lo..hi`` with nonzero u or v (``lo - 1`` if none)."""
+    for i in range(hi, lo - 1, -1):
+        if u[i] != 0.0 or v[i] != 0.0:
+            return i
+    return lo - 1
+
+
+@njit(cache=True)
+def _start_front(u, v, off, fext, track):
+    """Initial motion front: with ``track`` the last moving body, else the last body."""
+    k = u.shape[0] - 2
+    if not track:
+        return k
+    return _front(u, v, 1, k)
+
+
+# Static-front tracking: ahead of the wave, bodies sit exactly at u = v = 0 and feel exactly zero
+# force (when no offsets or external forces exist). A disturbance travels at most one body per
+# force evaluation, so processing bodies 1..front+5 each step gives bit-identical results.
+_AHEAD = 5
+
+
+@njit(cache=True)
+def run_rk4(u, v, beta, off, fext, invm, h, n_sub, n_samples, out_u, out_v, col0, track):
+    """Classical RK4 on u'' = a(u), ``n_samples`` samples of ``n_sub`` steps of ``h`` (s).
+
+    For a position-only force the four stages need only positions::
+
+        p1 = u,  p2 = u + h/2 v,  p3 = p2 + h^2/4 a1,  p4 = u + h v + h^2/2 a2
+        u += h v + h^2/6 (a1 + a2 + a3);  v += h/6 (a1 + 2 a2 + 2 a3 + a4)
+
+    which is exactly the classical RK4 applied to (u, v).  ``u``, ``v`` (padded) are advanced
+    in place; the state after sample ``s`` goes to column ``col0 + s`` of ``out_u``, ``out_v``.
+    ``track`` enables static-front tracking (only valid without offsets and external forces).
+    """
+    k = u.shape[0] - 2
+    buf_u = np.empty((_BLOCK, k))
+    buf_v = np.empty((_BLOCK, k))
+    p = u.copy()
+    q = np.zeros_like(u)
+    au = np.zeros_like(u)
+    av = np.zeros_like(u)
+    f = np.zeros(k + 1)
+    hh = 0.5 * h
+    h2_4 = 0.25 * h * h
+    h2_2 = 0.5 * h * h
+    h2_6 = h * h / 6.0
+    h_6 = h / 6.0
+    front = _start_front(u, v, off, fext, track)
+    for s in range(n_samples):
+        for _ in range(n_sub):
+            hi = min(k, front + _AHEAD)
+            _contact_forces(p, beta, off, f, hi)
+            for i in range(1, hi + 1):
+                a = (f[i - 1] - f[i] + fext[i]) * invm[i]
+                au[i] = a
+                av[i] = a
+                p[i] = u[i] + hh * v[i]
+            _contact_forces(p, beta, off, f, hi)
+            for i in range(1, hi + 1):
+                a = (f[i - 1] - f[i] + fext[i]) * invm[i]
+                p[i] = p[i] + h2_4 * au[i]
+                q[i] = u[i] + h * v[i] + h2_2 * a
+                au[i] += a
+                av[i] += 2.0 * a
+            _contact_forces(p, beta, off, f, hi)
+            for i in range(1, hi + 1):
+                a = (f[i - 1] - f[i] + fext[i]) * invm[i]
+                p[i] = q[i]
+                au[i] += a
+                av[i] += 2.0 * a
+            _contact_forces(p, beta, off, f, hi)
+            for i in range(1, hi + 1):
+                a = (f[i - 1] - f[i] + fext[i]) * invm[i]
+                un = u[i] + h * v[i] + h2_6 * au[i]
+                v[i] = v[i] + h_6 * (av[i] + a)
+                u[i] = un
+                p[i] = un
+            if front < k:
+                front = max(front, _front(u, v, front + 1, hi))
+        _store(u, v, buf_u, buf_v, out_u, out_v, col0, s, n_samples)
+
+
+# Dormand, El-Mikkawy & Prince (1987) RKN4(3)4FM, first same as last: 3 force evaluations a step.
+_C2 = 0.25
+_C3 = 0.7
+_A21 = 1.0 / 32.0
+_A31 = 7.0 / 1000.0
+_A32 = 119.0 / 500.0
+_BB1 = 1.0 / 14.0
+_BB2 = 8.0 / 27.0
+_BB3 = 25.0 / 189.0
+_B1 = 1.0 / 14.0
+_B2 = 32.0 / 81.0
+_B3 = 250.0 / 567.0
+_B4 = 5.0 / 54.0
+
+
+@njit(cache=True)
+def run_rkn4(u, v, beta, off, fext, invm, h, n_sub, n_samples, out_u, out_v, col0, track):
+    """Runge-Kutta-Nystrom RKN4(3)4FM (Dormand, El-Mikkawy, Prince 1987), FSAL, 3 evaluations/step.
+
+    Stages (c = 0, 1/4, 7/10, 1)::
+
+        p_i = u + c_i h v + h^2 sum_j abar_ij k_j,  k_i = a(p_i)
+        u_new = p_4,  v_new = v + h sum_i b_i k_i,  k_1(next) = k_4
+
+    Same in/out convention as :func:`run_rk4`.
+    """
+    k = u.shape[0] - 2
+    buf_u = np.empty((_BLOCK, k))
+    buf_v = np.empty((_BLOCK, k))
+    p = u.copy()
+    k1 = np.zeros_like(u)
+    k2 = np.zeros_like(u)
+    w = np.zeros_like(u)
+    f = np.zeros(k + 1)
+    hsq = h * h
+    accelerations(u, beta, off, fext, invm, k1)
+    for i in range(1, k + 1):
+        p[i] = u[i] + _C2 * h * v[i] + hsq * _A21 * k1[i]
+    front = _start_front(u, v, off, fext, track)
+    for s in range(n_samples):
+        for _ in range(n_sub):
+            hi = min(k, front + _AHEAD)
+            _contact_forces(p, beta, off, f, hi)
+            for i in range(1, hi + 1):
+                a = (f[i - 1] - f[i] + fext[i]) * invm[i]
+                k2[i] = a
+                p[i] = u[i] + _C3 * h * v[i] + hsq * (_A31 * k1[i] + _A32 * a)
+            _contact_forces(p, beta, off, f, hi)
+            for i in range(1, hi + 1):
+                a = (f[i - 1] - f[i] + fext[i]) * invm[i]
+                w[i] = _B1 * k1[i] + _B2 * k2[i] + _B3 * a
+                un = u[i] + h * v[i] + hsq * (_BB1 * k1[i] + _BB2 * k2[i] + _BB3 * a)
+                p[i] = un
+                u[i] = un
+            _contact_forces(p, beta, off, f, hi)
+            for i in range(1, hi + 1):
+                a = (f[i - 1] - f[i] + fext[i]) * invm[i]
+                v[i] = v[i] + h * (w[i] + _B4 * a)
+                k1[i] = a
+                p[i] = u[i] + _C2 * h * v[i] + hsq * _A21 * a
+            if front < k:
+                front = max(front, _front(u, v, front + 1, hi))
+        _store(u, v, buf_u, buf_v, out_u, out_v, col0, s, n_samples)
+
+
+@njit(cache=True)
+def run_verlet(u, v, beta, off, fext, invm, h, n_sub, n_samples, out_u, out_v, col0, track):
+    """Velocity Verlet (kick-drift-kick), 1 force evaluation a step; same convention as run_rk4."""
+    k = u.shape[0] - 2
+    buf_u = np.empty((_BLOCK, k))
+    buf_v = np.empty((_BLOCK, k))
+    a = np.zeros_like(u)
+    f = np.zeros(k + 1)
+    accelerations(u, beta, off, fext, invm, a)
+    hh = 0.5 * h
+    front = _start_front(u, v, off, fext, track)
+    for s in range(n_samples):
+        for _ in range(n_sub):
+            hi = min(k, front + _AHEAD)
+            for i in range(1, hi + 1):
+                v[i] += hh * a[i]
+                u[i] += h * v[i]
+            _contact_forces(u, beta, off, f, hi)
+            for i in range(1, hi + 1):
+                ai = (f[i - 1] - f[i] + fext[i]) * invm[i]
+                a[i] = ai
+                v[i] += hh * ai
+            if front < k:
+                front = max(front, _front(u, v, front + 1, hi))
+        _store(u, v, buf_u, buf_v, out_u, out_v, col0, s, n_samples)
+
+
+@njit(cache=True)
+def _damped_rates(p, w, beta, off, c, fext, invm, out):
+    """Accelerations with a dashpot ``c[j] * (w[j] - w[j+1])`` on closed contacts, clipped at 0."""
+    k = p.shape[0] - 2
+    d = p[0] - p[1] + off[0]
+    fl = 0.0
+    if d > 0.0:
+        fl = beta[0] * d * math.sqrt(d) + c[0] * (w[0] - w[1])
+        if fl < 0.0:
+            fl = 0.0
+    for i in range(1, k + 1):
+        d = p[i] - p[i + 1] + off[i]
+        fr = 0.0
+        if d > 0.0:
+            fr = beta[i] * d * math.sqrt(d) + c[i] * (w[i] - w[i + 1])
+            if fr < 0.0:
+                fr = 0.0
+        out[i] = (fl - fr + fext[i]) * invm[i]
+        fl = fr
+
+
+@njit(cache=True)
+def run_rk4_damped(u, v, beta, off, c, fext, invm, h, n_sub, n_samples, out_u, out_v, col0):
+    """Classical RK4 on (u, v) with velocity-dependent contact damping (coefficients ``c``, N s/m)."""
+    k = u.shape[0] - 2
+    buf_u = np.empty((_BLOCK, k))
+    buf_v = np.empty((_BLOCK, k))
+    p = np.zeros_like(u)
+    w = np.zeros_like(u)
+    a1 = np.zeros_like(u)
+    a2 = np.zeros_like(u)
+    a3 = np.zeros_like(u)
+    a4 = np.zeros_like(u)
+    hh = 0.5 * h
+    for s in range(n_samples):
+        for _ in range(n_sub):
+            _damped_rates(u, v, beta, off, c, fext, invm, a1)
+            for i in range(1, k + 1):
+                p[i] = u[i] + hh * v[i]
+                w[i] = v[i] + hh * a1[i]
+            _damped_rates(p, w, beta, off, c, fext, invm, a2)
+            for i in range(1, k + 1):
+                p[i] = u[i] + hh * w[i]
+                w[i] = v[i] + hh * a2[i]
+            _damped_rates(p, w, beta, off, c, fext, invm, a3)
+            for i in range(1, k + 1):
+                p[i] = u[i] + h * w[i]
+                w[i] = v[i] + h * a3[i]
+            _damped_rates(p, w, beta, off, c, fext, invm, a4)
+            for i in range(1, k + 1):
+                # k_u stages are v, v + h/2 a1, v + h/2 a2, v + h a3
+                u[i] = u[i] + h * v[i] + h * h / 6.0 * (a1[i] + a2[i] + a3[i])
+                v[i] = v[i] + h / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i])
+        _store(u, v, buf_u, buf_v, out_u, out_v, col0, s, n_samples)
+
+
+@njit(cache=True)
+def total_energy(su, sv, m, beta, off, fext, e_static, out):
+    """Total mechanical energy (J) of stored samples, Neumaier-compensated sums.
+
+    ``su``, ``sv`` are (K, n_t) samples of the K bodies (unpadded), ``m`` (K,) masses,
+    ``beta``, ``off`` (K+1,) padded contacts, ``fext`` (K,) external forces.  Each contact
+    counts its full potential ``2/5 beta d**2.5``; ``-fext . u`` is the external-force
+    potential; ``e_static`` (the potential at u = 0) is subtracted.
+    """
+    k = su.shape[0]
+    nt = su.shape[1]
+    for t in range(nt):
+        tot = -e_static
+        comp = 0.0
+        for j in range(k + 1):
+            left = su[j - 1, t] if j > 0 else 0.0
+            right = su[j, t] if j < k else 0.0
+            d = left - right + off[j]
+            if d > 0.0:
+                x = 0.4 * beta[j] * d * d * math.sqrt(d)
+            else:
+                x = 0.0
+            if j < k:
+                x += 0.5 * m[j] * sv[j, t] * sv[j, t] - fext[j] * su[j, t]
+            y = tot + x
+            if abs(tot) >= abs(x):
+                comp += (tot - y) + x
+            else:
+                comp += (x - y) + tot
+            tot = y
+        out[t] = tot + comp

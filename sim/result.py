@@ -1,0 +1,434 @@
+"""Simulation result: sampled motion, contact forces, energies, Hertz rescaling and HDF5 I/O."""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from . import _kernels
+from .chain import Chain, Material
+
+__all__ = ["Striker", "Result", "load_result", "FORMAT_VERSION"]
+
+#: Version of the HDF5 layout written by :meth:`Result.save`.
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Striker:
+    """The impacting sphere. It is not a particle: it has its own fields in a Result.
+
+    Parameters
+    ----------
+    velocity : float, m/s
+        Impact velocity v0 (> 0), toward the chain.
+    radius : float, m, optional
+        None: the same as bead 1 (resolved by :func:`sim.simulate`).
+    mass : float, kg, optional
+        None: the sphere mass from ``radius`` and ``material``.
+    material : Material, optional
+        None: the chain's material (resolved by :func:`sim.simulate`); CHROME_STEEL for ``mass``
+        before that.
+
+    Attributes
+    ----------
+    mass : float or None, kg
+        Resolved from radius and material when a radius is known.
+    """
+
+    velocity: float = 0.94
+    radius: float | None = None
+    mass: float | None = None
+    material: Material | None = None
+
+    def __post_init__(self):
+        v = _finite(self.velocity, "striker velocity", "m/s")
+        if v <= 0:
+            raise ValueError(f"striker velocity={self.velocity!r} m/s; need > 0")
+        object.__setattr__(self, "velocity", v)
+        if self.radius is not None:
+            r = _finite(self.radius, "striker radius", "m")
+            if r <= 0:
+                raise ValueError(f"striker radius={self.radius!r} m; need > 0")
+            object.__setattr__(self, "radius", r)
+        if self.mass is not None:
+            m = _finite(self.mass, "striker mass", "kg")
+            if m <= 0:
+                raise ValueError(f"striker mass={self.mass!r} kg; need > 0")
+            object.__setattr__(self, "mass", m)
+        elif self.radius is not None:
+            from .chain import CHROME_STEEL
+
+            mat = self.material if self.material is not None else CHROME_STEEL
+            object.__setattr__(self, "mass", float(mat.sphere_mass(self.radius)))
+
+    def resolved(self, chain):
+        """A copy with radius (bead 1's), material (the chain's) and mass filled in."""
+        radius = self.radius if self.radius is not None else float(chain.radii[0])
+        material = self.material if self.material is not None else chain.material
+        mass = self.mass if self.mass is not None else float(material.sphere_mass(radius))
+        return Striker(velocity=self.velocity, radius=radius, mass=mass, material=material)
+
+
+def _finite(x, name, unit):
+    try:
+        val = float(x)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{name}={x!r} is not a number ({unit})") from e
+    if not math.isfinite(val):
+        raise ValueError(f"{name}={x!r} {unit}; need a finite value")
+    return val
+
+
+def _contact_mask(chain, has_striker):
+    """Which of the K+1 padded contacts exist (left wall, internal..., right wall)."""
+    k = chain.n_beads + int(has_striker)
+    mask = np.ones(k + 1, dtype=bool)
+    mask[0] = chain.wall_left
+    mask[k] = chain.wall_right
+    return mask
+
+
+def _system(chain, striker, initial_gap, precompression, damping):
+    """Padded arrays for the kernels.
+
+    Returns ``m`` (K,), ``beta`` (K+1,), ``off`` (K+1,), ``fext`` (K,), ``c`` (K+1,) and the
+    contact mask (K+1,), bodies ordered striker (if any) then beads.
+    """
+    has = striker is not None
+    k = chain.n_beads + int(has)
+    m = np.empty(k)
+    if has:
+        m[0] = striker.mass
+    m[int(has):] = chain.masses
+    mask = _contact_mask(chain, has)
+    beta = np.zeros(k + 1)
+    beta[mask] = chain.contact_beta(striker)
+    off = np.zeros(k + 1)
+    if initial_gap is not None:
+        off[mask] = -np.asarray(initial_gap, dtype=float)
+    fext = np.zeros(k)
+    if precompression:
+        f0 = float(precompression)
+        pre = mask.copy()
+        if has:
+            pre[1] = False  # the striker contact starts just touching
+        off[pre] += (f0 / beta[pre]) ** (2.0 / 3.0)
+        if not chain.wall_left:
+            fext[int(has)] += f0
+        if not chain.wall_right:
+            fext[k - 1] -= f0
+    c = np.zeros(k + 1)
+    if damping is not None:
+        c[mask] = damping
+    return m, beta, off, fext, c, mask
+
+
+def _ldvkit_version():
+    try:
+        from importlib.metadata import PackageNotFoundError, version
+    except ImportError:  # pragma: no cover
+        return "unknown"
+    try:
+        return version("ldvkit")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+class Result:
+    """Sampled motion of a simulated chain (SI units, time on the last axis).
+
+    Attributes
+    ----------
+    t : ndarray, shape (n_t,), s
+        Sample times; t = 0 is the impact (striker touching bead 1 with velocity v0).
+    u, v : ndarray, shape (n_beads, n_t), m and m/s
+        Bead displacements and velocities, positive toward the far end; bead 1 is row 0.
+    striker_u, striker_v : ndarray, shape (n_t,), or None
+        Striker displacement and velocity (None for ``striker=None`` runs).
+    chain : Chain
+    striker : Striker or None
+        The resolved striker (radius, mass, material filled in).
+    v0 : float or None, m/s
+        Striker velocity.
+    damping : None, float or ndarray, N s/m
+        Dashpot coefficient per contact (DESIGN order) or one for all; None when off.
+    dt : float, s
+        Integration step actually used (it divides ``1 / sample_rate``).
+    method : str
+    sample_rate : float, Hz
+    initial_gap : ndarray, shape (n_contacts,), m, or None
+    precompression : float or None, N
+    """
+
+    def __init__(self, t, u, v, striker_u, striker_v, chain, striker, *, dt, method, sample_rate,
+                 damping=None, initial_gap=None, precompression=None):
+        self.t = t
+        self.u = u
+        self.v = v
+        self.striker_u = striker_u
+        self.striker_v = striker_v
+        self.chain = chain
+        self.striker = striker
+        self.dt = float(dt)
+        self.method = str(method)
+        self.sample_rate = float(sample_rate)
+        self.damping = damping
+        self.initial_gap = None if initial_gap is None else np.asarray(initial_gap, dtype=float)
+        self.precompression = None if not precompression else float(precompression)
+        self._energy_error = None
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def v0(self):
+        """Striker impact velocity (m/s), or None without a striker."""
+        return None if self.striker is None else self.striker.velocity
+
+    @property
+    def n_t(self):
+        return self.t.size
+
+    def _system(self):
+        return _system(self.chain, self.striker, self.initial_gap, self.precompression, self.damping)
+
+    def _bodies(self):
+        """(K, n_t) displacement and velocity of every body, striker first."""
+        if self.striker is None:
+            return self.u, self.v
+        return np.vstack([self.striker_u[None, :], self.u]), np.vstack([self.striker_v[None, :], self.v])
+
+    def _compressions(self):
+        """Padded contact compressions d (K+1, n_t), m, and the system arrays."""
+        su, sv = self._bodies()
+        m, beta, off, fext, c, mask = self._system()
+        k = su.shape[0]
+        pad = np.zeros((k + 2, su.shape[1]))
+        pad[1:-1] = su
+        d = pad[:-1] - pad[1:] + off[:, None]
+        return d, su, sv, m, beta, off, fext, c, mask
+
+    def forces(self):
+        """Contact forces, N, compressive positive.
+
+        Returns
+        -------
+        F : ndarray, shape (n_contacts, n_t), N
+            Rows in DESIGN order: left wall (if any), striker-bead 1 (if a striker), bead 1-2, ...,
+            bead N-right wall (if any). ``beta * [d]_+**1.5`` plus, with damping, the dashpot
+            ``c * (relative velocity)`` on closed contacts, the total clipped at zero.
+        """
+        d, su, sv, m, beta, off, fext, c, mask = self._compressions()
+        dp = np.maximum(d, 0.0)
+        f = beta[:, None] * dp * np.sqrt(dp)
+        if self.damping is not None:
+            padv = np.zeros((su.shape[0] + 2, su.shape[1]))
+            padv[1:-1] = sv
+            fd = c[:, None] * (padv[:-1] - padv[1:])
+            f = np.where(d > 0, np.maximum(f + fd, 0.0), 0.0)
+        return f[mask]
+
+    def particle_energy(self):
+        """Energy of each bead, J (paper supplement eq. S4).
+
+        ``E_n = 1/2 M_n v_n^2 + 1/5 beta [u_{n-1}-u_n]_+^{5/2} + 1/5 beta [u_n-u_{n+1}]_+^{5/2}``:
+        each bead gets half of each of its contacts (the striker and wall contacts included), so
+        the sum over beads misses half of the striker and wall contact energy.
+
+        Returns
+        -------
+        E : ndarray, shape (n_beads, n_t), J
+        """
+        d, su, sv, m, beta, off, fext, c, mask = self._compressions()
+        dp = np.maximum(d, 0.0)
+        half = 0.2 * beta[:, None] * dp * dp * np.sqrt(dp)  # (K+1, n_t)
+        e = 0.5 * m[:, None] * sv**2 + half[:-1] + half[1:]
+        return e[int(self.striker is not None):]
+
+    def total_energy(self):
+        """Total mechanical energy, J: kinetic (beads and striker) + full potential of every contact.
+
+        With precompression the static potential at u = 0 is subtracted (and the work of the
+        static end loads included), so E(0) is the injected kinetic energy. Sums are
+        compensated (Neumaier).
+
+        Returns
+        -------
+        E : ndarray, shape (n_t,), J
+        """
+        su, sv = self._bodies()
+        m, beta, off, fext, c, mask = self._system()
+        dp0 = np.maximum(off, 0.0)
+        e_static = float(np.sum(0.4 * beta * dp0 * dp0 * np.sqrt(dp0)))
+        out = np.empty(su.shape[1])
+        _kernels.total_energy(np.ascontiguousarray(su, dtype=np.float64),
+                              np.ascontiguousarray(sv, dtype=np.float64), m, beta, off, fext, e_static, out)
+        return out
+
+    def energy_error(self):
+        """max |E(t) - E(0)| / E(0) over the samples (dimensionless; nan when E(0) = 0)."""
+        if self._energy_error is None:
+            e = self.total_energy()
+            e0 = e[0]
+            self._energy_error = float(np.max(np.abs(e - e0)) / e0) if e0 > 0 else float("nan")
+        return self._energy_error
+
+    # ------------------------------------------------------------------ rescaling
+    def rescale(self, v0):
+        """The exact Hertz-rescaled result for another impact velocity (no damping).
+
+        Hertz chains are self-similar: with ``s = v0_new / v0``,
+        ``t -> t s^(-1/5)``, ``u -> u s^(4/5)``, ``v -> v s`` (so ``F -> F s^(6/5)``).
+
+        Parameters
+        ----------
+        v0 : float, m/s
+            New striker velocity (> 0).
+
+        Returns
+        -------
+        Result
+            A new result; its ``dt`` and ``sample_rate`` are rescaled too.
+
+        Raises
+        ------
+        ValueError
+            If the result is damped, has no striker, or has initial gaps or precompression (which
+            set a length scale and break the self-similarity), or ``v0`` is not > 0.
+        """
+        if self.damping is not None:
+            raise ValueError("rescale refuses a damped result: a dashpot scales like v0, not v0^(6/5); "
+                             "simulate each impact velocity instead")
+        if self.striker is None:
+            raise ValueError("rescale needs a striker result (striker=None has no impact velocity)")
+        if self.precompression or (self.initial_gap is not None and np.any(self.initial_gap != 0)):
+            raise ValueError("rescale refuses results with initial_gap or precompression (not self-similar)")
+        v1 = _finite(v0, "v0", "m/s")
+        if v1 <= 0:
+            raise ValueError(f"v0={v0!r} m/s; need > 0")
+        s = v1 / self.striker.velocity
+        ts = s ** -0.2
+        us = s ** 0.8
+        out = Result(self.t * ts, self.u * us, self.v * s, self.striker_u * us, self.striker_v * s,
+                     self.chain, replace(self.striker, velocity=v1), dt=self.dt * ts, method=self.method,
+                     sample_rate=self.sample_rate / ts, damping=None, initial_gap=self.initial_gap,
+                     precompression=None)
+        out._energy_error = self._energy_error
+        return out
+
+    # ------------------------------------------------------------------ I/O
+    def save(self, path):
+        """Write the HDF5 layout of DESIGN.md atomically (temp file in the same folder, then replace).
+
+        Layout: ``/t``; ``/u``, ``/v`` (n_beads, n_t); ``/chain/radii``, ``/chain/masses``,
+        ``/chain/beta`` (contact order); ``/striker/u``, ``/striker/v`` with attributes ``mass``,
+        ``radius``, ``beta``, ``velocity``; root attributes ``dt``, ``method``, ``sample_rate``,
+        ``material`` (E, nu, rho), ``wall_left``, ``wall_right``, ``damping`` (0.0 when off; a
+        scalar or one value per contact, N s/m), ``energy_error``, ``format_version``,
+        ``ldvkit_version``. Extras: root ``has_striker``, ``precompression`` (N, 0 when none),
+        ``chain_name``; ``/chain/initial_gap`` (contact order, m) when gaps were given.
+        Without a striker there is no ``/striker`` group and ``has_striker`` is False.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+        """
+        import h5py
+
+        path = os.fspath(path)
+        folder = os.path.dirname(os.path.abspath(path))
+        fd, tmp = tempfile.mkstemp(suffix=".h5.tmp", dir=folder)
+        os.close(fd)
+        try:
+            with h5py.File(tmp, "w") as f:
+                f.create_dataset("t", data=self.t)
+                f.create_dataset("u", data=self.u)
+                f.create_dataset("v", data=self.v)
+                g = f.create_group("chain")
+                g.create_dataset("radii", data=self.chain.radii)
+                g.create_dataset("masses", data=self.chain.masses)
+                g.create_dataset("beta", data=self.chain.contact_beta(self.striker))
+                if self.initial_gap is not None:
+                    g.create_dataset("initial_gap", data=self.initial_gap)
+                if self.striker is not None:
+                    s = f.create_group("striker")
+                    s.create_dataset("u", data=self.striker_u)
+                    s.create_dataset("v", data=self.striker_v)
+                    s.attrs["mass"] = self.striker.mass
+                    s.attrs["radius"] = self.striker.radius
+                    s.attrs["beta"] = self.chain.contact_beta(self.striker)[int(self.chain.wall_left)]
+                    s.attrs["velocity"] = self.striker.velocity
+                a = f.attrs
+                a["dt"] = self.dt
+                a["method"] = self.method
+                a["sample_rate"] = self.sample_rate
+                mat = self.chain.material
+                a["material"] = np.array([mat.E, mat.nu, mat.rho])
+                a["wall_left"] = self.chain.wall_left
+                a["wall_right"] = self.chain.wall_right
+                a["damping"] = 0.0 if self.damping is None else np.asarray(self.damping, dtype=float)
+                a["energy_error"] = self.energy_error()
+                a["format_version"] = FORMAT_VERSION
+                a["ldvkit_version"] = _ldvkit_version()
+                a["has_striker"] = self.striker is not None
+                a["precompression"] = 0.0 if not self.precompression else self.precompression
+                a["chain_name"] = "" if self.chain.name is None else str(self.chain.name)
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.remove(tmp)
+            raise
+
+    def __repr__(self):
+        return (f"Result({self.chain!r}, v0={self.v0}, method={self.method!r}, dt={self.dt:g} s, "
+                f"n_t={self.n_t}, sample_rate={self.sample_rate:g} Hz)")
+
+
+def load_result(path):
+    """Read a :meth:`Result.save` file back into a :class:`Result`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+
+    Returns
+    -------
+    Result
+        On which ``total_energy()``, ``forces()`` and ``rescale()`` work.
+
+    Raises
+    ------
+    ValueError
+        If the file's ``format_version`` is newer than this reader's.
+    """
+    import h5py
+
+    with h5py.File(os.fspath(path), "r") as f:
+        a = f.attrs
+        ver = int(a.get("format_version", 1))
+        if ver > FORMAT_VERSION:
+            raise ValueError(f"{path}: format_version {ver} is newer than supported ({FORMAT_VERSION})")
+        E, nu, rho = (float(x) for x in a["material"])
+        name = str(a.get("chain_name", "")) or None
+        chain = Chain(f["chain/radii"][()], Material(E, nu, rho), wall_left=bool(a["wall_left"]),
+                      wall_right=bool(a["wall_right"]), masses=f["chain/masses"][()], name=name)
+        has = bool(a.get("has_striker", "striker" in f))
+        striker = su = sv = None
+        if has:
+            s = f["striker"]
+            striker = Striker(velocity=float(s.attrs["velocity"]), radius=float(s.attrs["radius"]),
+                              mass=float(s.attrs["mass"]), material=chain.material)
+            su = s["u"][()]
+            sv = s["v"][()]
+        damp = np.asarray(a["damping"], dtype=float)
+        damping = None if not np.any(damp) else (float(damp) if damp.ndim == 0 else damp)
+        gap = f["chain/initial_gap"][()] if "initial_gap" in f["chain"] else None
+        pre = float(a.get("precompression", 0.0)) or None
+        res = Result(f["t"][()], f["u"][()], f["v"][()], su, sv, chain, striker, dt=float(a["dt"]),
+                     method=str(a["method"]), sample_rate=float(a["sample_rate"]), damping=damping,
+                     initial_gap=gap, precompression=pre)
+        res._energy_error = float(a["energy_error"])
+    return res
