@@ -127,7 +127,7 @@ class Chain:
         bad = ~np.isfinite(r) | (r <= 0)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
-            raise ValueError(f"radius of bead {i + 1} is {r[i]!r} m; radii must be finite and > 0")
+            raise ValueError(f"radius of bead {i + 1} is {float(r[i])!r} m; radii must be finite and > 0")
         if not isinstance(material, Material):
             raise ValueError(f"material must be a sim.Material, got {material!r}")
         self._radii = r
@@ -145,7 +145,7 @@ class Chain:
             bad = ~np.isfinite(m) | (m <= 0)
             if bad.any():
                 i = int(np.flatnonzero(bad)[0])
-                raise ValueError(f"mass of bead {i + 1} is {m[i]!r} kg; masses must be finite and > 0")
+                raise ValueError(f"mass of bead {i + 1} is {float(m[i])!r} kg; masses must be finite and > 0")
         self._masses = m
         self._masses.setflags(write=False)
 

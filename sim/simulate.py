@@ -170,7 +170,7 @@ def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, in
     if initial_gap is not None:
         gap = _per_contact(initial_gap, n_contacts, "initial_gap", "m")
         if np.any(gap < 0):
-            raise ValueError(f"initial_gap has a negative value {gap.min()!r} m; gaps must be >= 0 "
+            raise ValueError(f"initial_gap has a negative value {float(gap.min())!r} m; gaps must be >= 0 "
                              "(use precompression for overlap)")
     if precompression is not None:
         precompression = _finite(precompression, "precompression", "N")
@@ -184,7 +184,7 @@ def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, in
     if damping is not None:
         damp_arr = _per_contact(damping, n_contacts, "damping", "N s/m")
         if np.any(damp_arr < 0):
-            raise ValueError(f"damping has a negative value {damp_arr.min()!r} N s/m; need >= 0")
+            raise ValueError(f"damping has a negative value {float(damp_arr.min())!r} N s/m; need >= 0")
         if method != "rk4":
             raise ValueError(f"damping is only implemented for method='rk4', not {method!r}")
         damp = float(damping) if np.ndim(damping) == 0 else damp_arr
