@@ -1,0 +1,22 @@
+"""Shot file input/output: native ldvkit CSV, instrument exports, LabVIEW LVM, TDMS, shot folders.
+
+Public API
+----------
+detect_format(path) -> str
+read_records(path_or_paths, *, format=None, columns=None, **options) -> list[Shot]
+read_shot(path_or_paths, *, format=None, record=None, columns=None, **options) -> Shot
+write_shot(shot, path, *, format="native") -> list[Path]
+read_folder(folder, *, progress=False, **options) -> ShotSet
+ShotReadError(ValueError) with .path, .line, .column
+
+See :mod:`ldvkit.io.native` (native layout), :mod:`ldvkit.io.formats` (instrument readers and
+channel names), :mod:`ldvkit.io._writers` (instrument writers) and :mod:`ldvkit.io.folder`
+(folder and manifest rules).
+"""
+from ._common import OVER_RANGE, ShotReadError
+from .api import FORMATS, WRITE_FORMATS, detect_format, read_records, read_shot, write_shot
+from .folder import read_folder, read_manifest
+from ._writers import CHANNEL_NAMES
+
+__all__ = ["ShotReadError", "OVER_RANGE", "FORMATS", "WRITE_FORMATS", "CHANNEL_NAMES", "detect_format",
+           "read_records", "read_shot", "write_shot", "read_folder", "read_manifest"]

@@ -1,0 +1,256 @@
+"""Reading and writing one shot file: format detection, :func:`read_records`, :func:`read_shot`, :func:`write_shot`."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..shot import Shot
+from ._common import ShotReadError, load_text, open_bytes
+from . import formats as _f
+from .native import read_native, format_native
+from ._writers import format_keysight, format_picoscope, format_tektronix, write_text
+
+__all__ = ["FORMATS", "WRITE_FORMATS", "detect_format", "read_records", "read_shot", "write_shot"]
+
+#: Reader formats, by name.
+FORMATS = ("native", "tektronix-tds", "tektronix-mso", "keysight", "rigol", "picoscope", "lecroy",
+           "generic-csv", "labview-lvm", "tdms")
+#: Writer formats, by name.
+WRITE_FORMATS = ("native", "keysight", "tektronix", "picoscope")
+
+_READERS = {"tektronix-tds": _f.read_tektronix_tds, "tektronix-mso": _f.read_tektronix_mso,
+            "keysight": _f.read_keysight, "rigol": _f.read_rigol, "picoscope": _f.read_picoscope,
+            "lecroy": _f.read_lecroy, "generic-csv": _f.read_generic, "labview-lvm": _f.read_lvm}
+
+
+def _detect_text(path, text: str) -> str:
+    head = text[:4000].lstrip("\ufeff")
+    lines = [ln for ln in head.splitlines()[:40]]
+    first = lines[0].strip() if lines else ""
+    low = first.lower()
+    if first.startswith("#"):
+        for ln in lines:
+            s = ln.strip()
+            if not s.startswith("#"):
+                break
+            if s[1:].strip().startswith("ldvkit_shot"):
+                return "native"
+    if first.startswith("LabVIEW Measurement"):
+        return "labview-lvm"
+    if first.upper().startswith("LECROY"):
+        return "lecroy"
+    if low.startswith("record length,") and first.count(",") >= 4:
+        return "tektronix-tds"
+    if low.startswith("x-axis,"):
+        return "keysight"
+    fields = [x.strip() for x in first.split(",")]
+    if fields and fields[0] == "X" and "Start" in fields and "Increment" in fields:
+        return "rigol"
+    if len(lines) > 1 and low.startswith("time") and lines[1].strip().startswith("("):
+        return "picoscope"
+    if any(ln.split(",")[0].strip().upper() == "TIME" for ln in lines) and \
+            any(ln.split(",")[0].strip() in ("Record Length", "Sample Interval", "Model", "Zero Index")
+                for ln in lines):
+        return "tektronix-mso"
+    if len(lines) > 1 and not first.startswith("#"):
+        return "generic-csv"
+    raise ShotReadError(path, "format not recognized (expected a native ldvkit shot, an instrument CSV export, "
+                              "a LabVIEW .lvm or a TDMS file)", line=1)
+
+
+def detect_format(path) -> str:
+    """Name of the format of `path`, by content (``.gz`` transparent).
+
+    Returns
+    -------
+    str
+        One of :data:`FORMATS`.
+
+    Raises
+    ------
+    ShotReadError
+        Empty, binary (other than TDMS) or unrecognized content.
+    """
+    raw = open_bytes(path)
+    if raw[:4] == b"TDSm":
+        return "tdms"
+    return _detect_text(path, load_text(path, raw))
+
+
+def _apply_columns(shots, columns, path):
+    out = []
+    for s in shots:
+        missing = [v for k, v in columns.items() if v not in s.channels]
+        if missing:
+            raise ShotReadError(path, f"columns= names channels {missing} not in the file; channels are "
+                                      f"{list(s.channels)}")
+        s.channels = {k: s.channels[v] for k, v in columns.items()}
+        s.units = {k: s.units[v] for k, v in columns.items()}
+        out.append(s)
+    return out
+
+
+def _read_one(path, fmt=None, columns=None, **options) -> list[Shot]:
+    path_s = str(path)
+    if not Path(path).exists():
+        raise FileNotFoundError(f"{path_s}: no such file")
+    raw = open_bytes(path)
+    if fmt is None:
+        fmt = "tdms" if raw[:4] == b"TDSm" else None
+    if fmt == "tdms":
+        return _f.read_tdms(path_s, raw, **options)
+    text = load_text(path_s, raw)
+    if fmt is None:
+        fmt = _detect_text(path_s, text)
+    if fmt not in FORMATS:
+        raise ValueError(f"Unknown format: {fmt!r}; use one of {', '.join(FORMATS)}")
+    if fmt == "native":
+        shots = read_native(path_s, text)
+    elif fmt == "generic-csv":
+        return _READERS[fmt](path_s, text, columns=columns, **options)
+    else:
+        shots = _READERS[fmt](path_s, text, **options)
+    if columns:
+        cols = {k: v for k, v in columns.items() if k != "time"}
+        shots = _apply_columns(shots, cols, path_s)
+    return shots
+
+
+def _merge(paths, shots_per_file) -> Shot:
+    base = shots_per_file[0]
+    t = base.time
+    channels, units = {}, {}
+    for k, (p, s) in enumerate(zip(paths, shots_per_file), start=1):
+        if s.n_samples != base.n_samples or not np.allclose(s.time, t, rtol=0,
+                                                             atol=1e-6 * abs(base.sample_interval or 0.0)):
+            raise ShotReadError(p, f"time axis ({s.n_samples} samples from {s.t0!r} s, interval "
+                                   f"{s.sample_interval!r} s) differs from that of {paths[0]} ({base.n_samples} "
+                                   f"samples from {base.t0!r} s, interval {base.sample_interval!r} s); "
+                                   "per-channel files of one shot must share the time axis")
+        for name, a in s.channels.items():
+            new = name if name not in channels else f"{name}_{k}"
+            channels[new] = a
+            units[new] = s.units[name]
+    meta = base.meta
+    meta.source = "+".join(str(p) for p in paths)
+    meta.header = {str(p): s.meta.header for p, s in zip(paths, shots_per_file)}
+    return Shot(t, channels, units, meta)
+
+
+def read_records(path_or_paths, *, format=None, columns=None, **options) -> list[Shot]:  # noqa: A002
+    """Every record of a shot file (or of per-channel files of one acquisition).
+
+    Parameters
+    ----------
+    path_or_paths : str, Path, or list/tuple of them
+        One file, or the per-channel files of one acquisition (e.g. Tektronix TDS
+        ``F0000CH1.CSV``, ``F0000CH2.CSV``): their channels are merged into one shot.  A channel
+        name that repeats in a later file gets the suffix ``_k`` (k = 1-based file position).
+    format : str, optional
+        One of :data:`FORMATS`; detected from the content when None.
+    columns : dict of str to str, optional
+        ``{name in the Shot: name in the file}``: selects and renames channels; for generic CSV the
+        key ``"time"`` names the time column (see :func:`ldvkit.io.formats.read_generic`).
+    **options
+        Passed to the format's reader.
+
+    Returns
+    -------
+    list of Shot
+        One per record (segments, LVM segments, TDMS groups); ``meta.record`` = k (1-based) and
+        ``meta.source`` = ``file#k`` when the file holds several, else ``meta.record`` None and
+        ``meta.source`` = the file.
+
+    Raises
+    ------
+    ShotReadError
+        A file that cannot be read (names the file, line and column); per-channel files whose
+        time axes differ (names both).
+    FileNotFoundError
+        A missing file.
+    """
+    if isinstance(path_or_paths, (list, tuple)):
+        paths = list(path_or_paths)
+        if not paths:
+            raise ValueError("no files given")
+        if len(paths) == 1:
+            return read_records(paths[0], format=format, columns=columns, **options)
+        per = [_read_one(p, format, None, **options) for p in paths]
+        counts = [len(r) for r in per]
+        if len(set(counts)) != 1:
+            raise ShotReadError(paths[0], f"per-channel files hold different numbers of records "
+                                          f"({dict(zip(map(str, paths), counts))})")
+        out = []
+        for k in range(counts[0]):
+            s = _merge(paths, [r[k] for r in per])
+            if counts[0] > 1:
+                s.meta.record = k + 1
+                s.meta.source = "+".join(f"{p}#{k + 1}" for p in paths)
+            out.append(s)
+        if columns:
+            out = _apply_columns(out, {k: v for k, v in columns.items() if k != "time"}, "+".join(map(str, paths)))
+        return out
+    return _read_one(path_or_paths, format, columns, **options)
+
+
+def read_shot(path_or_paths, *, format=None, record=None, columns=None, **options) -> Shot:  # noqa: A002
+    """Exactly one record of a shot file (see :func:`read_records` for the parameters).
+
+    Parameters
+    ----------
+    record : int, optional
+        1-based record number; required when the file holds several.
+
+    Raises
+    ------
+    ShotReadError
+        The file holds several records and `record` is None (the message gives the count), or the
+        record number is out of range.
+    """
+    shots = read_records(path_or_paths, format=format, columns=columns, **options)
+    where = "+".join(map(str, path_or_paths)) if isinstance(path_or_paths, (list, tuple)) else str(path_or_paths)
+    if record is None:
+        if len(shots) != 1:
+            raise ShotReadError(where, f"file holds {len(shots)} records; choose one with record=1..{len(shots)} "
+                                       "(or use read_records)")
+        return shots[0]
+    if not 1 <= int(record) <= len(shots):
+        raise ShotReadError(where, f"record {record} requested, file holds {len(shots)} (1..{len(shots)})")
+    return shots[int(record) - 1]
+
+
+def write_shot(shot: Shot, path, *, format="native", digits=None) -> list[Path]:  # noqa: A002
+    """Write `shot` to `path` in one of :data:`WRITE_FORMATS` (atomic; gzip when the name ends in ``.gz``).
+
+    Parameters
+    ----------
+    shot : Shot
+    path : str or Path
+    format : {"native", "keysight", "tektronix", "picoscope"}
+        ``tektronix`` writes the 4/5/6-series (MSO) CSV: one file per shot with every channel.
+        Instrument formats put the LDV channel first and the trigger second and name them the
+        instrument's way (see :mod:`ldvkit.io._writers`).
+    digits : int, optional
+        Native format only: significant digits of every value (default: shortest exact round trip).
+
+    Returns
+    -------
+    list of Path
+        The written files (one for every format here).
+
+    Raises
+    ------
+    ValueError
+        Unknown format; NaN samples; native: LDV/trigger channel not set or not in volts.
+    """
+    if format not in WRITE_FORMATS:
+        raise ValueError(f"Unknown format: {format!r}; use one of {', '.join(WRITE_FORMATS)}")
+    if format == "native":
+        text = format_native(shot, digits=digits)
+    else:
+        if digits is not None:
+            raise ValueError("digits= applies to the native format only")
+        text = {"keysight": format_keysight, "tektronix": format_tektronix,
+                "picoscope": format_picoscope}[format](shot)
+    return [write_text(path, text)]

@@ -1,0 +1,581 @@
+"""Readers of instrument exports: Tektronix, Keysight, Rigol, PicoScope, LeCroy, generic CSV, LabVIEW LVM, TDMS.
+
+Each ``read_<format>(path, text, **options)`` returns a list of :class:`~ldvkit.shot.Shot` (one per
+record) with time in seconds, channels named as the instrument names them and the raw header
+key/values in ``meta.header``.  Units stated in the header are converted: time to s; PicoScope's
+``mV``/``uV`` channels to V.  A sample interval stated in the header is checked against the time
+column (relative tolerance 1e-3); a stated record length against the number of rows.
+
+Channel names (those ``experiment.toml``'s ``[ldv] channel`` / ``[trigger] channel`` refer to):
+
+=================  ==========================================================================
+format             channel names
+=================  ==========================================================================
+tektronix-tds      the ``Source`` line (``CH1``); one file per channel
+tektronix-mso      the column header (``CH1``, ``REF7``, ...)
+keysight           the first-row labels (``1``, ``2``)
+rigol              ``CH1``.. (column header)
+picoscope          ``Channel A``.. (column header, surrounding spaces removed)
+lecroy             ``Ampl`` (the column header; LeCroy CSV states no unit: V is assumed)
+generic-csv        the column header (see :func:`read_generic`)
+labview-lvm        the column names of the segment (unit from ``Y_Unit_Label``)
+tdms               the TDMS channel names (one record per group)
+=================  ==========================================================================
+"""
+from __future__ import annotations
+
+import io
+import math
+import re
+
+import numpy as np
+
+from ..shot import Shot, ShotMeta
+from ._common import (ShotReadError, check_interval, check_time, parse_block, parse_number, split_lines,
+                      OVER_RANGE)
+
+__all__ = ["read_tektronix_tds", "read_tektronix_mso", "read_keysight", "read_rigol", "read_picoscope",
+           "read_lecroy", "read_generic", "read_lvm", "read_tdms", "time_factor"]
+
+_TIME_UNITS = {"s": 1.0, "sec": 1.0, "second": 1.0, "seconds": 1.0, "ms": 1e-3, "us": 1e-6, "\u00b5s": 1e-6,
+               "\u03bcs": 1e-6, "ns": 1e-9, "ps": 1e-12, "ks": 1e3, "min": 60.0}
+_VOLT_UNITS = {"v": ("V", 1.0), "volt": ("V", 1.0), "volts": ("V", 1.0), "mv": ("V", 1e-3), "uv": ("V", 1e-6),
+               "\u00b5v": ("V", 1e-6), "\u03bcv": ("V", 1e-6), "kv": ("V", 1e3)}
+
+
+def time_factor(unit: str, path=None, line=None) -> float:
+    """Seconds per `unit` (``s``, ``ms``, ``us``/``µs``, ``ns``, ``ps``); ShotReadError otherwise."""
+    u = unit.strip()
+    if u in _TIME_UNITS:
+        return _TIME_UNITS[u]
+    if u.lower() in _TIME_UNITS:
+        return _TIME_UNITS[u.lower()]
+    raise ShotReadError(path, f"time unit {unit!r} not understood, expected one of s, ms, us, ns, ps", line=line)
+
+
+def _volts(unit: str) -> tuple[str, float]:
+    u = unit.strip()
+    return _VOLT_UNITS.get(u.lower(), (u, 1.0))
+
+
+def _meta(path, fmt, header, record=None, n_records=1):
+    src = str(path) if n_records == 1 else f"{path}#{record}"
+    return ShotMeta(source=src, format=fmt, record=record if n_records > 1 else None, header=header)
+
+
+def _num(path, key, value, line, decimal="."):
+    try:
+        return parse_number(value, decimal)
+    except ValueError:
+        raise ShotReadError(path, f"header {key} = {value!r}, expected a number", line=line) from None
+
+
+# ---------------------------------------------------------------------------------------- Tektronix TDS
+def read_tektronix_tds(path, text, **options) -> list[Shot]:
+    """Tektronix TDS/TBS one-channel CSV: metadata in columns 1-2, time and value in columns 4-5.
+
+    Checks ``Record Length`` against the rows and ``Sample Interval`` against the time column;
+    the channel is named by the ``Source`` line (``CH1``) with the ``Vertical Units`` unit.
+    """
+    lines = split_lines(text)
+    n_fields = lines[0].count(",") + 1
+    if n_fields < 5:
+        raise ShotReadError(path, f"{n_fields} fields, expected at least 5 (Tektronix TDS layout)", line=1)
+    header, where = {}, {}
+    for i, ln in enumerate(lines):
+        f = ln.split(",", 2)
+        if len(f) >= 2 and f[0].strip():
+            k = f[0].strip()
+            header[k] = f[1].strip()
+            where[k] = i + 1
+    data = parse_block(path, lines, 1, n_fields, (3, 4), names=("time", "value"))
+    t = data[:, 0] * time_factor(header.get("Horizontal Units", "s"), path, where.get("Horizontal Units"))
+    check_time(path, t, 1, column=4)
+    if "Record Length" in header:
+        n = _num(path, "Record Length", header["Record Length"], where["Record Length"])
+        if n != len(t):
+            raise ShotReadError(path, f"Record Length {header['Record Length']} but {len(t)} data rows "
+                                      "(truncated file?)", line=where["Record Length"])
+    if "Sample Interval" in header:
+        check_interval(path, t, _num(path, "Sample Interval", header["Sample Interval"], where["Sample Interval"]),
+                       line=where["Sample Interval"])
+    name = header.get("Source")
+    if not name:
+        raise ShotReadError(path, "no Source line naming the channel (expected e.g. 'Source,CH1')")
+    unit, k = _volts(header.get("Vertical Units", "V"))
+    return [Shot(t, {name: data[:, 1] * k}, {name: unit}, _meta(path, "tektronix-tds", header))]
+
+
+# ---------------------------------------------------------------------------------------- Tektronix MSO
+def read_tektronix_mso(path, text, **options) -> list[Shot]:
+    """Tektronix 4/5/6-series CSV: ``key,value`` header, then ``TIME,CH1,...`` and data.
+
+    ``Record Length`` and ``Sample Interval`` are checked; ``Zero Index`` (fractional) is kept in
+    ``meta.header`` (t0 = -Zero Index * Sample Interval for a record that starts before the trigger).
+    """
+    lines = split_lines(text)
+    header, where = {}, {}
+    hdr = None
+    for i, ln in enumerate(lines):
+        f = [x.strip() for x in ln.split(",")]
+        if f[0].upper() == "TIME":
+            hdr = i
+            break
+        if f[0]:
+            header[f[0]] = ",".join(x for x in f[1:] if x) if len(f) > 1 else ""
+            where[f[0]] = i + 1
+    if hdr is None:
+        raise ShotReadError(path, "no 'TIME,CH1,...' column header line found (Tektronix 4/5/6 CSV)")
+    names = [x.strip() for x in lines[hdr].split(",")]
+    while names and not names[-1]:
+        names.pop()
+    chans = names[1:]
+    if not chans or any(not c for c in chans):
+        raise ShotReadError(path, f"column header {lines[hdr]!r}, expected TIME and channel names", line=hdr + 1)
+    data = parse_block(path, lines[hdr + 1:], hdr + 2, len(names), range(len(names)), names=names)
+    t = data[:, 0] * time_factor(header.get("Horizontal Units", "s"), path, where.get("Horizontal Units"))
+    check_time(path, t, hdr + 2)
+    if "Record Length" in header:
+        n = _num(path, "Record Length", header["Record Length"], where["Record Length"])
+        if n != len(t):
+            raise ShotReadError(path, f"Record Length {header['Record Length']} but {len(t)} data rows "
+                                      "(truncated file?)", line=where["Record Length"])
+    if "Sample Interval" in header:
+        check_interval(path, t, _num(path, "Sample Interval", header["Sample Interval"], where["Sample Interval"]),
+                       line=where["Sample Interval"])
+    vu = [u for u in header.get("Vertical Units", "V").split(",")] or ["V"]
+    if len(vu) == 1:
+        vu = vu * len(chans)
+    if len(vu) != len(chans):
+        raise ShotReadError(path, f"Vertical Units lists {len(vu)} units for {len(chans)} channels",
+                            line=where.get("Vertical Units"))
+    channels, units = {}, {}
+    for j, c in enumerate(chans):
+        u, k = _volts(vu[j])
+        channels[c] = data[:, j + 1] * k
+        units[c] = u
+    return [Shot(t, channels, units, _meta(path, "tektronix-mso", header))]
+
+
+# ---------------------------------------------------------------------------------------- Keysight
+def read_keysight(path, text, **options) -> list[Shot]:
+    """Keysight/Agilent InfiniiVision CSV: ``x-axis,1,2`` / ``second,Volt,Volt`` then data rows."""
+    lines = split_lines(text)
+    if len(lines) < 3:
+        raise ShotReadError(path, "expected the 'x-axis,...' line, a units line and data", line=len(lines))
+    names = [x.strip() for x in lines[0].split(",")]
+    while names and not names[-1]:
+        names.pop()
+    units = [x.strip() for x in lines[1].split(",")][:len(names)]
+    if len(units) != len(names):
+        raise ShotReadError(path, f"units line has {len(units)} fields, expected {len(names)}", line=2)
+    n_fields = lines[2].count(",") + 1
+    if n_fields < len(names):
+        n_fields = len(names)
+    data = parse_block(path, lines[2:], 3, n_fields, range(len(names)), names=names)
+    t = data[:, 0] * time_factor(units[0], path, 2)
+    check_time(path, t, 3)
+    ch, un = {}, {}
+    for j, c in enumerate(names[1:], start=1):
+        u, k = _volts(units[j])
+        ch[c] = data[:, j] * k
+        un[c] = u
+    return [Shot(t, ch, un, _meta(path, "keysight", {"x-axis": ",".join(names[1:]), "units": ",".join(units)}))]
+
+
+# ---------------------------------------------------------------------------------------- Rigol
+def read_rigol(path, text, **options) -> list[Shot]:
+    """Rigol DS1000Z/MSO CSV: ``X,CH1,..,Start,Increment`` with sequence numbers; t = Start + X * Increment."""
+    lines = split_lines(text)
+    names = [x.strip() for x in lines[0].split(",")]
+    if "Start" not in names or "Increment" not in names:
+        raise ShotReadError(path, "header lacks Start and Increment columns (Rigol CSV)", line=1)
+    i_start, i_inc = names.index("Start"), names.index("Increment")
+    chans = names[1:i_start]
+    second = [x.strip() for x in lines[1].split(",")]
+    if len(second) <= i_inc:
+        raise ShotReadError(path, f"second line has {len(second)} fields, expected Start and Increment values "
+                                  f"in fields {i_start + 1} and {i_inc + 1}", line=2)
+    start = _num(path, "Start", second[i_start], 2)
+    inc = _num(path, "Increment", second[i_inc], 2)
+    if not inc > 0:
+        raise ShotReadError(path, f"Increment {inc!r}, expected a positive sample interval", line=2)
+    if len(lines) < 3:
+        raise ShotReadError(path, "no data lines", line=3)
+    n_fields = lines[2].count(",") + 1
+    n_fields = max(n_fields, len(chans) + 1)
+    data = parse_block(path, lines[2:], 3, n_fields, range(len(chans) + 1), names=["X"] + chans)
+    xunit = second[0].lower()
+    if xunit == "sequence":
+        t = start + data[:, 0] * inc
+    else:
+        t = data[:, 0] * time_factor(second[0], path, 2)
+        check_interval(path, t, inc, what="Increment", line=2)
+    check_time(path, t, 3)
+    ch, un = {}, {}
+    for j, c in enumerate(chans, start=1):
+        u, k = _volts(second[j])
+        ch[c] = data[:, j] * k
+        un[c] = u
+    header = {"Start": second[i_start], "Increment": second[i_inc], "X": second[0]}
+    return [Shot(t, ch, un, _meta(path, "rigol", header))]
+
+
+# ---------------------------------------------------------------------------------------- PicoScope
+def _sniff_sep(line: str) -> str:
+    for s in ("\t", ";"):
+        if s in line:
+            return s
+    return ","
+
+
+def read_picoscope(path, text, **options) -> list[Shot]:
+    """PicoScope 6/7 CSV: ``Time,Channel A,...`` / ``(ms),(V),...``, optional blank line, data.
+
+    Localized exports with ``;`` separators and decimal commas are read; the time unit is converted
+    to s and mV/uV channels to V.  Over-range samples (``∞``, ``-∞``, ``Infinity``) load as +-inf.
+    """
+    lines = text.splitlines()
+    while lines and not lines[-1].strip():
+        lines.pop()
+    sep = _sniff_sep(lines[0])
+    names = [x.strip() for x in lines[0].split(sep)]
+    while names and not names[-1]:
+        names.pop()
+    if len(lines) < 2:
+        raise ShotReadError(path, "expected a units line such as (ms),(V) after the column names", line=2)
+    units = [x.strip() for x in lines[1].split(sep)][:len(names)]
+    if len(units) != len(names) or not all(u.startswith("(") and u.endswith(")") for u in units):
+        raise ShotReadError(path, f"units line {lines[1][:80]!r}, expected one '(unit)' per column "
+                                  f"({len(names)} columns)", line=2)
+    units = [u[1:-1] for u in units]
+    first = 2
+    while first < len(lines) and not lines[first].strip():
+        first += 1
+    if first >= len(lines):
+        raise ShotReadError(path, "no data lines after the units line", line=first + 1)
+    decimal = "," if sep != "," and "," in lines[first] else "."
+    n_fields = max(lines[first].count(sep) + 1, len(names))
+    data = parse_block(path, lines[first:], first + 1, n_fields, range(len(names)), sep=sep, decimal=decimal,
+                       names=names)
+    t = data[:, 0] * time_factor(units[0], path, 2)
+    check_time(path, t, first + 1)
+    ch, un = {}, {}
+    for j, c in enumerate(names[1:], start=1):
+        u, k = _volts(units[j])
+        ch[c] = data[:, j] * k
+        un[c] = u
+    header = {"units": ",".join(units), "separator": sep, "decimal": decimal}
+    return [Shot(t, ch, un, _meta(path, "picoscope", header))]
+
+
+# ---------------------------------------------------------------------------------------- LeCroy
+def read_lecroy(path, text, **options) -> list[Shot]:
+    """LeCroy CSV waveform: instrument line, ``Segments,N,SegmentSize,M``, segment table, ``Time,Ampl``, data.
+
+    A sequence (segmented) acquisition gives one record per segment; each segment's time column is
+    read as written (time relative to its own trigger).  The amplitude unit is not stated by the
+    format; V is assumed.
+    """
+    lines = split_lines(text)
+    header = {"instrument": lines[0].strip()}
+    f = [x.strip() for x in lines[1].split(",")] if len(lines) > 1 else []
+    if len(f) < 4 or f[0] != "Segments" or f[2] != "SegmentSize":
+        raise ShotReadError(path, f"line {lines[1][:60]!r}, expected 'Segments,N,SegmentSize,M'" if len(lines) > 1
+                            else "expected a 'Segments,N,SegmentSize,M' line", line=2)
+    n_seg = _num(path, "Segments", f[1], 2)
+    size = _num(path, "SegmentSize", f[3], 2)
+    if n_seg != int(n_seg) or n_seg < 1 or size != int(size) or size < 1:
+        raise ShotReadError(path, f"Segments {f[1]!r}, SegmentSize {f[3]!r}: expected positive integers", line=2)
+    n_seg, size = int(n_seg), int(size)
+    hdr = None
+    trig = []
+    for i in range(2, len(lines)):
+        c = [x.strip() for x in lines[i].split(",")]
+        if c[0] == "Time":
+            hdr = i
+            break
+        if c[0].startswith("#"):
+            trig.append(lines[i].strip())
+    if hdr is None:
+        raise ShotReadError(path, "no 'Time,Ampl' column header line")
+    names = [x.strip() for x in lines[hdr].split(",") if x.strip()]
+    if len(names) < 2:
+        raise ShotReadError(path, f"column header {lines[hdr]!r}, expected Time,Ampl", line=hdr + 1)
+    n_fields = max(lines[hdr + 1].count(",") + 1 if hdr + 1 < len(lines) else 2, len(names))
+    data = parse_block(path, lines[hdr + 1:], hdr + 2, n_fields, range(len(names)), names=names)
+    if data.shape[0] != n_seg * size:
+        raise ShotReadError(path, f"{data.shape[0]} data rows, expected Segments x SegmentSize = {n_seg} x {size} "
+                                  f"= {n_seg * size} (truncated file?)", line=2)
+    if len(trig) != n_seg:
+        raise ShotReadError(path, f"{len(trig)} segment lines (#k,...), expected {n_seg}", line=4)
+    shots = []
+    for k in range(n_seg):
+        seg = data[k * size:(k + 1) * size]
+        t = seg[:, 0].copy()
+        check_time(path, t, hdr + 2 + k * size)
+        h = dict(header, segment=trig[k])
+        chans = {c: seg[:, j].copy() for j, c in enumerate(names[1:], start=1)}
+        shots.append(Shot(t, chans, {c: "V" for c in chans}, _meta(path, "lecroy", h, k + 1, n_seg)))
+    return shots
+
+
+# ---------------------------------------------------------------------------------------- generic CSV
+_TIME_NAMES = ("time", "t", "time_s", "x-axis", "x")
+_UNIT_RE = re.compile(r"^(.*?)\s*(?:\((?P<p>[^)]*)\)|\[(?P<b>[^\]]*)\])\s*$")
+
+
+def _split_unit(name: str):
+    m = _UNIT_RE.match(name)
+    if m:
+        return m.group(1).strip(), (m.group("p") if m.group("p") is not None else m.group("b")).strip()
+    for suf in ("_s", "_ms", "_us", "_ns"):
+        if name.lower().endswith(suf) and name.lower().startswith(("time", "t_")):
+            return name, suf[1:]
+    if name.endswith("_V"):
+        return name, "V"
+    if name.endswith("_mV"):
+        return name, "mV"
+    return name, None
+
+
+def read_generic(path, text, *, columns=None, **options) -> list[Shot]:
+    """Generic delimited text: one header row of names, then numbers (``,``, ``;`` or tab separated).
+
+    Parameters
+    ----------
+    columns : dict of str to str, optional
+        ``{name in the Shot: column header in the file}``; the key ``"time"`` picks the time column,
+        e.g. ``{"time": "t", "CH1": "ldv"}`` reads file column ``t`` as the time and file column
+        ``ldv`` as channel ``CH1``.  When given, only the mapped channels are read.  Without it the
+        time column is the one named ``time``/``t``/``time_s`` (any case, optional unit suffix) and
+        every other column is a channel named by its header.
+
+    Notes
+    -----
+    Units come from a ``(unit)`` / ``[unit]`` suffix or a ``_s``/``_ms``/``_V``/``_mV`` suffix of the
+    header; time without a stated unit is in seconds, channels without one in volts.
+    """
+    lines = split_lines(text)
+    sep = _sniff_sep(lines[0])
+    names = [x.strip().strip('"') for x in lines[0].split(sep)]
+    while names and not names[-1]:
+        names.pop()
+    if len(lines) < 2:
+        raise ShotReadError(path, "no data lines after the header row", line=2)
+    decimal = "," if sep != "," and "," in lines[1] else "."
+    if columns:
+        missing = [v for v in columns.values() if v not in names]
+        if missing:
+            raise ShotReadError(path, f"columns {missing} not in the header row; columns are {names}", line=1)
+        if "time" not in columns:
+            raise ShotReadError(path, f"columns= must map 'time' to the time column; columns are {names}", line=1)
+        i_time = names.index(columns["time"])
+        picks = [(k, names.index(v)) for k, v in columns.items() if k != "time"]
+    else:
+        i_time = None
+        for j, n in enumerate(names):
+            if _split_unit(n)[0].lower() in _TIME_NAMES or n.lower() in _TIME_NAMES:
+                i_time = j
+                break
+        if i_time is None:
+            raise ShotReadError(path, f"no time column (named time, t or time_s) among {names}; "
+                                      "give columns={'time': ...}", line=1)
+        picks = [(n, j) for j, n in enumerate(names) if j != i_time]
+    if not picks:
+        raise ShotReadError(path, f"no channel columns besides the time column; columns are {names}", line=1)
+    n_fields = max(lines[1].count(sep) + 1, len(names))
+    use = [i_time] + [j for _, j in picks]
+    data = parse_block(path, lines[1:], 2, n_fields, sorted(set(use)), sep=sep, decimal=decimal)
+    col = {j: data[:, i] for i, j in enumerate(sorted(set(use)))}
+    tunit = _split_unit(names[i_time])[1] or "s"
+    t = col[i_time] * time_factor(tunit, path, 1)
+    check_time(path, t, 2, column=i_time + 1)
+    ch, un = {}, {}
+    for name, j in picks:
+        u, k = _volts(_split_unit(names[j])[1] or "V")
+        ch[name] = col[j] * k
+        un[name] = u
+    return [Shot(t, ch, un, _meta(path, "generic-csv", {"columns": sep.join(names)}))]
+
+
+# ---------------------------------------------------------------------------------------- LabVIEW LVM
+_EOH = "***End_of_Header***"
+
+
+def read_lvm(path, text, **options) -> list[Shot]:
+    """NI LabVIEW measurement file (.lvm): file header, then one or more segments (one record each).
+
+    ``X_Columns No``: there is no time column and t = X0 + n * Delta_X.  ``X_Columns One``: the
+    first column is the time (checked against Delta_X only when a write held more than one sample,
+    ``Samples`` > 1; LabVIEW writes ``Delta_X 1`` for one-sample writes).  The trailing ``Comment``
+    column is kept per row in ``meta.header["comments"]``.  ``Decimal_Separator`` and ``Separator``
+    are honoured.
+    """
+    lines = text.splitlines()
+    if not lines or not lines[0].startswith("LabVIEW Measurement"):
+        raise ShotReadError(path, "first line is not 'LabVIEW Measurement'", line=1)
+    sep = "\t"
+    fh = {}
+    i = 1
+    while i < len(lines) and not lines[i].startswith(_EOH):
+        f = lines[i].split("\t")
+        if f[0].strip():
+            fh[f[0].strip()] = f[1].strip() if len(f) > 1 else ""
+        i += 1
+    if i >= len(lines):
+        raise ShotReadError(path, f"no {_EOH} line closing the file header", line=len(lines))
+    if fh.get("Separator", "Tab") == "Comma":
+        sep = ","
+    decimal = fh.get("Decimal_Separator", ".") or "."
+    xcols = fh.get("X_Columns", "One")
+    if xcols not in ("No", "One"):
+        raise ShotReadError(path, f"X_Columns {xcols!r} not supported, expected 'No' or 'One'")
+    i += 1
+    shots_raw = []
+    while i < len(lines):
+        if not lines[i].strip(sep + " "):
+            i += 1
+            continue
+        seg_start = i
+        sh = {}
+        where = {}
+        while i < len(lines) and not lines[i].startswith(_EOH):
+            f = lines[i].split(sep)
+            if f[0].strip():
+                sh[f[0].strip()] = [x.strip() for x in f[1:]]
+                where[f[0].strip()] = i + 1
+            i += 1
+        if i >= len(lines):
+            raise ShotReadError(path, f"segment header from line {seg_start + 1} has no {_EOH} line", line=len(lines))
+        i += 1
+        if i >= len(lines):
+            raise ShotReadError(path, "segment has no column-name line", line=i + 1)
+        names = [x.strip() for x in lines[i].split(sep)]
+        names_line = i + 1
+        try:
+            nch = int(sh["Channels"][0])
+        except (KeyError, IndexError, ValueError):
+            raise ShotReadError(path, "segment header lacks a valid 'Channels' count", line=seg_start + 1) from None
+        chans = names[1:1 + nch]
+        if len(chans) != nch or any(not c for c in chans):
+            raise ShotReadError(path, f"column names {names}, expected X_Value and {nch} channel names",
+                                line=names_line)
+        i += 1
+        first = i
+        while i < len(lines) and lines[i].strip(sep + " ") and not lines[i].startswith("Channels"):
+            i += 1
+        body = lines[first:i]
+        core = []
+        comments = []
+        for ln in body:
+            f = ln.split(sep)
+            core.append(sep.join(f[:1 + nch]))
+            comments.append(sep.join(f[1 + nch:]).strip())
+        shots_raw.append((sh, where, chans, first, core, comments, seg_start))
+    if not shots_raw:
+        raise ShotReadError(path, "no data segment after the file header", line=len(lines))
+    if lines and lines[-1].strip() and not text.endswith(("\n", "\r")):
+        raise ShotReadError(path, "last line has no line end: the file looks truncated", line=len(lines))
+    shots = []
+    n = len(shots_raw)
+    for k, (sh, where, chans, first, core, comments, seg_start) in enumerate(shots_raw, start=1):
+        nch = len(chans)
+        use = range(0 if xcols == "One" else 1, 1 + nch)
+        data = parse_block(path, core, first + 1, 1 + nch, use, sep=sep, decimal=decimal,
+                           names=(["X_Value"] if xcols == "One" else []) + chans)
+
+        def per_channel(key, conv):
+            vals = sh.get(key)
+            if vals is None:
+                raise ShotReadError(path, f"segment header lacks {key}", line=seg_start + 1)
+            vals = [v for v in vals if v != ""][:nch]
+            if len(vals) not in (1, nch):
+                raise ShotReadError(path, f"{key} has {len(vals)} values, expected {nch}", line=where[key])
+            return [conv(key, v) for v in vals]
+
+        def num(key, v):
+            return _num(path, key, v, where.get(key), decimal)
+
+        dx = per_channel("Delta_X", num)
+        x0 = per_channel("X0", num)
+        if len(set(dx)) > 1 or len(set(x0)) > 1:
+            raise ShotReadError(path, f"channels have different X0 {x0} or Delta_X {dx}; expected one time axis",
+                                line=where["Delta_X"])
+        if xcols == "One":
+            t = data[:, 0].copy()
+            samples = sh.get("Samples", ["0"])
+            try:
+                ns = int(samples[0])
+            except ValueError:
+                ns = 0
+            if ns > 1:
+                check_interval(path, t, dx[0], what="Delta_X", line=where["Delta_X"])
+            vals = data[:, 1:]
+        else:
+            if not dx[0] > 0:
+                raise ShotReadError(path, f"Delta_X {dx[0]!r}, expected a positive interval", line=where["Delta_X"])
+            t = x0[0] + np.arange(data.shape[0]) * dx[0]
+            vals = data
+        check_time(path, t, first + 1)
+        units = sh.get("Y_Unit_Label", [])
+        un = {c: (units[j] if j < len(units) and units[j] else "") for j, c in enumerate(chans)}
+        header = dict(fh)
+        header.update({key: sep.join(v) for key, v in sh.items()})
+        if any(comments):
+            header["comments"] = comments
+        shots.append(Shot(t, {c: vals[:, j].copy() for j, c in enumerate(chans)}, un,
+                          _meta(path, "labview-lvm", header, k, n)))
+    return shots
+
+
+# ---------------------------------------------------------------------------------------- TDMS
+def read_tdms(path, raw: bytes, **options) -> list[Shot]:
+    """NI TDMS file (needs the optional ``npTDMS`` package): one record per group with channels.
+
+    Every channel of a group must share length, ``wf_increment`` and ``wf_start_offset``;
+    t = wf_start_offset + n * wf_increment.  Units from ``unit_string`` (V when absent).
+    """
+    try:
+        from nptdms import TdmsFile
+    except ImportError as e:
+        raise ShotReadError(path, "reading TDMS needs the optional npTDMS package "
+                                  "(pip install 'ldvkit[tdms]')") from e
+    try:
+        f = TdmsFile.read(io.BytesIO(raw))
+    except Exception as e:      # npTDMS raises assorted errors on damaged files
+        raise ShotReadError(path, f"not a readable TDMS file ({type(e).__name__}: {e})") from e
+    groups = [g for g in f.groups() if len(g.channels())]
+    if not groups:
+        raise ShotReadError(path, "TDMS file holds no group with channels")
+    shots = []
+    for k, g in enumerate(groups, start=1):
+        chans, units = {}, {}
+        n = dt = t0 = None
+        for c in g.channels():
+            p = c.properties
+            if "wf_increment" not in p:
+                raise ShotReadError(path, f"group {g.name!r} channel {c.name!r} has no wf_increment property "
+                                          "(expected waveform timing)")
+            a = np.asarray(c[:], dtype=np.float64)
+            c_dt, c_t0 = float(p["wf_increment"]), float(p.get("wf_start_offset", 0.0))
+            if n is None:
+                n, dt, t0 = a.size, c_dt, c_t0
+            elif (a.size, c_dt, c_t0) != (n, dt, t0):
+                raise ShotReadError(path, f"group {g.name!r} channel {c.name!r} has {a.size} samples, "
+                                          f"wf_increment {c_dt!r}, wf_start_offset {c_t0!r}; expected {n}, {dt!r}, "
+                                          f"{t0!r} like the first channel")
+            if np.isnan(a).any():
+                raise ShotReadError(path, f"group {g.name!r} channel {c.name!r} has NaN at sample "
+                                          f"{int(np.argmax(np.isnan(a)))}, expected numbers")
+            big = np.abs(a) >= OVER_RANGE
+            a[big] = np.copysign(np.inf, a[big])
+            chans[c.name] = a
+            units[c.name] = str(p.get("unit_string", "V")) or "V"
+        if not dt > 0:
+            raise ShotReadError(path, f"group {g.name!r}: wf_increment {dt!r}, expected a positive interval")
+        t = t0 + np.arange(n) * dt
+        header = {"group": g.name, **{f"{g.name}/{key}": str(v) for key, v in g.properties.items()}}
+        meta = _meta(path, "tdms", header, k, len(groups))
+        shots.append(Shot(t, chans, units, meta))
+    return shots
