@@ -188,7 +188,7 @@ def _reference_rhs(radii, m_striker, r_striker):
     return rhs, n
 
 
-@pytest.mark.parametrize("method, tol", [("rk4", 2e-7), ("rkn4", 2e-7), ("verlet", 2e-3)])
+@pytest.mark.parametrize("method, tol", [("rk4", 2e-7), ("rkn4", 1e-7), ("verlet", 2e-4)])
 def test_against_dop853(method, tol):
     chain = sim.paper_chain("R2", 5)
     res = sim.simulate(chain, 4e-4, method=method, dt=1e-7, sample_rate=1e6)
