@@ -1,0 +1,462 @@
+"""Paper-style matplotlib figures: surface maps, spectra maps, pulse energy, traces, inventory.
+
+Every function draws on a given :class:`matplotlib.axes.Axes` (or makes a figure when
+``ax`` is None) and returns the Axes, so figures compose into multi-panel layouts.  Figures
+are built with :class:`matplotlib.figure.Figure` directly (no pyplot state, Agg canvas), so
+they are safe in worker processes and never open windows.  Axes carry units; colour maps
+carry colour bars; time is shown in ms.
+
+Use :func:`paper_style` around figure construction for print-size fonts, and
+:func:`figure_png` to render a figure to PNG bytes.
+"""
+from __future__ import annotations
+
+import contextlib
+import io
+
+import numpy as np
+
+__all__ = ["PAPER_STYLE", "paper_style", "new_figure", "figure_png", "surface_map", "spectrum_map",
+           "energy", "traces", "repetition_overlay", "impact_offsets", "striker_velocities", "inventory",
+           "pulse_speed_profile", "heavy_light_triplet", "STATUS_CODES"]
+
+#: rcParams for print-size figures (a journal column is ~3.4 in, a page ~7 in wide).
+PAPER_STYLE = {
+    "font.size": 9,
+    "axes.labelsize": 9,
+    "axes.titlesize": 9,
+    "legend.fontsize": 8,
+    "xtick.labelsize": 8,
+    "ytick.labelsize": 8,
+    "xtick.direction": "in",
+    "ytick.direction": "in",
+    "xtick.top": True,
+    "ytick.right": True,
+    "axes.linewidth": 0.8,
+    "lines.linewidth": 1.2,
+    "legend.frameon": False,
+    "mathtext.fontset": "dejavuserif",
+    "font.family": "serif",
+    "savefig.bbox": "tight",
+    "savefig.pad_inches": 0.05,
+    "image.interpolation": "nearest",
+}
+
+#: Colours used consistently: measurement red (dashed), simulation blue (heavy) / green (light).
+MEASURED = "#c0392b"
+SIM_HEAVY = "#1f4e9e"
+SIM_LIGHT = "#2a9d3f"
+
+#: Codes of :func:`inventory`'s status grid.
+STATUS_CODES = {"missing": 0, "ok": 1, "rejected": 2}
+
+
+@contextlib.contextmanager
+def paper_style(**overrides):
+    """Context in which new figures use :data:`PAPER_STYLE` (plus ``overrides``)."""
+    import matplotlib as mpl
+    with mpl.rc_context({**PAPER_STYLE, **overrides}):
+        yield
+
+
+def new_figure(width_in: float = 6.8, height_in: float = 3.0, dpi: float = 130, **gridspec):
+    """A :class:`matplotlib.figure.Figure` on the Agg canvas (no pyplot), constrained layout.
+
+    Parameters
+    ----------
+    width_in, height_in : float, inches
+    dpi : float, dots per inch of the PNG
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(width_in, height_in), dpi=dpi, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def figure_png(fig, dpi: float | None = None) -> bytes:
+    """Render ``fig`` to PNG bytes (Agg)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi if dpi is not None else fig.dpi,
+                metadata={"Software": "ldvkit"})
+    return buf.getvalue()
+
+
+def _ax(ax, width_in=4.5, height_in=3.0):
+    if ax is None:
+        ax = new_figure(width_in, height_in).add_subplot()
+    return ax
+
+
+def _ms(t):
+    return np.asarray(t, dtype=float) * 1e3
+
+
+def _edges(c):
+    """Cell edges (n+1) around centres ``c`` (n), for pcolormesh on uneven grids."""
+    c = np.asarray(c, dtype=float)
+    if c.size == 1:
+        return np.array([c[0] - 0.5, c[0] + 0.5])
+    mid = 0.5 * (c[1:] + c[:-1])
+    return np.concatenate([[c[0] - (mid[0] - c[0])], mid, [c[-1] + (c[-1] - mid[-1])]])
+
+
+def _cmap(name):
+    """The named colour map with missing data (NaN) drawn light grey."""
+    import matplotlib as mpl
+    base = mpl.colormaps[name] if isinstance(name, str) else name
+    return base.with_extremes(bad="0.85")
+
+
+def _finite_range(z, lo_pct=0.5, hi_pct=99.5):
+    z = np.asarray(z, dtype=float)
+    z = z[np.isfinite(z)]
+    if z.size == 0:
+        return 0.0, 1.0
+    lo, hi = np.percentile(z, [lo_pct, hi_pct])
+    if not hi > lo:
+        hi = lo + (abs(lo) if lo else 1.0)
+    return float(lo), float(hi)
+
+
+def surface_map(smap, ax=None, *, statistic="mean", cmap="viridis", vmin=None, vmax=None,
+                colorbar=True, title=None, t_max=None):
+    """Particle-versus-time map of particle velocity (the paper's Fig. 2).
+
+    Parameters
+    ----------
+    smap : SurfaceMap
+    ax : matplotlib Axes, optional
+    statistic : {"mean", "std"} or int
+        Mean or standard deviation (ddof=1) over repetitions, or one repetition's index.
+    cmap : str
+    vmin, vmax : float, m/s, optional
+        Colour range (default: 0 to the 99.9th percentile of the finite values).
+    colorbar : bool
+    title : str, optional
+    t_max : float, s, optional
+        Last time shown.
+
+    Returns
+    -------
+    Axes
+    """
+    ax = _ax(ax)
+    if statistic == "mean":
+        z = smap.mean()
+    elif statistic == "std":
+        z = smap.std(ddof=1)
+    elif isinstance(statistic, (int, np.integer)):
+        z = smap.v[int(statistic)]
+    else:
+        raise ValueError(f"Unknown statistic: {statistic!r}; use 'mean', 'std' or a repetition index")
+    t = np.asarray(smap.t, dtype=float)
+    if t_max is not None:
+        keep = t <= t_max
+        t, z = t[keep], z[:, keep]
+    if vmax is None:
+        finite = z[np.isfinite(z)]
+        vmax = float(np.percentile(finite, 99.9)) if finite.size else 1.0
+        if not vmax > 0:
+            vmax = 1.0
+    if vmin is None:
+        vmin = 0.0 if statistic != "std" else 0.0
+    mesh = ax.pcolormesh(_edges(_ms(t)), _edges(smap.particles), np.ma.masked_invalid(z), cmap=_cmap(cmap),
+                         vmin=vmin, vmax=vmax, shading="flat", rasterized=True)
+    ax.set_xlabel("time (ms)")
+    ax.set_ylabel("particle number")
+    if smap.particles.size > 1:
+        ax.set_ylim(smap.particles[0] - 0.5, smap.particles[-1] + 0.5)
+    if title:
+        ax.set_title(title)
+    if colorbar:
+        label = "velocity s.d. (m/s)" if statistic == "std" else "velocity (m/s)"
+        ax.figure.colorbar(mesh, ax=ax, label=label, extend="both" if statistic != "std" else "max",
+                           pad=0.02)
+    return ax
+
+
+def spectrum_map(x, y, z, ax=None, *, xlabel, ylabel, clabel="amplitude (dB re max)", log=True,
+                 dynamic_range_db=60.0, cmap="magma", colorbar=True, title=None, ylim=None, yticks_pi=False):
+    """A spectrum as a colour map: ``z[i, j]`` at ``x[j]`` (columns) and ``y[i]`` (rows).
+
+    Parameters
+    ----------
+    x : ndarray, shape (n_x,)
+        Centres along the horizontal axis (e.g. particle number or time in ms).
+    y : ndarray, shape (n_y,)
+        Centres along the vertical axis (e.g. frequency in kHz or wavenumber in rad/particle).
+    z : ndarray, shape (n_y, n_x)
+        Non-negative spectral amplitude or power.
+    log : bool
+        Show ``10 log10(z / max)`` (dB), clipped at ``-dynamic_range_db``.
+    yticks_pi : bool
+        Label the vertical axis in multiples of pi/4 (wavenumbers).
+
+    Returns
+    -------
+    Axes
+    """
+    ax = _ax(ax)
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    z = np.asarray(z, dtype=float)
+    if z.shape != (y.size, x.size):
+        raise ValueError(f"z has shape {z.shape}, expected ({y.size}, {x.size}) = (len(y), len(x))")
+    if log:
+        zmax = np.nanmax(z) if np.any(np.isfinite(z)) else 1.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            zz = 10.0 * np.log10(np.maximum(z, 0) / (zmax if zmax > 0 else 1.0))
+        vmin, vmax = -float(dynamic_range_db), 0.0
+        zz = np.where(np.isneginf(zz), vmin, zz)
+    else:
+        zz = z
+        vmin, vmax = _finite_range(z, 0.0, 99.8)
+    mesh = ax.pcolormesh(_edges(x), _edges(y), np.ma.masked_invalid(zz), cmap=_cmap(cmap), vmin=vmin, vmax=vmax,
+                         shading="flat", rasterized=True)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if ylim is not None:
+        ax.set_ylim(*ylim)
+    if yticks_pi:
+        top = ax.get_ylim()[1]
+        ticks = np.arange(0, top + 1e-9, np.pi / 4)
+        names = {0: "0", 1: r"$\pi/4$", 2: r"$\pi/2$", 3: r"$3\pi/4$", 4: r"$\pi$", 5: r"$5\pi/4$",
+                 6: r"$3\pi/2$", 7: r"$7\pi/4$", 8: r"$2\pi$"}
+        ax.set_yticks(ticks, [names.get(int(round(v / (np.pi / 4))), f"{v:.2f}") for v in ticks])
+    if title:
+        ax.set_title(title)
+    if colorbar:
+        ax.figure.colorbar(mesh, ax=ax, label=clabel if log else clabel.replace(" (dB re max)", ""), pad=0.02)
+    return ax
+
+
+def energy(t, mean, std=None, n=None, ax=None, *, sim_t=None, sim_energy=None, n_bars=30,
+           label="measured", sim_label="simulation"):
+    """Leading-pulse energy over time, normalized by E0, with error bars over repetitions.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n_t,), s
+    mean, std : ndarray, shape (n_t,), 1 (E / E0); NaN where undefined
+    n : ndarray of int, shape (n_t,), optional
+        Contributing repetitions per time (shown in the legend as its range).
+    sim_t, sim_energy : ndarray, optional
+        The simulated curve (s, E / E0), drawn as a solid line.
+    n_bars : int
+        Number of error bars drawn, evenly spread over the defined times (a bar on every sample
+        would hide the curve).
+
+    Returns
+    -------
+    Axes
+    """
+    ax = _ax(ax)
+    t = _ms(t)
+    mean = np.asarray(mean, dtype=float)
+    ok = np.isfinite(mean)
+    lab = label
+    if n is not None:
+        nn = np.asarray(n)[ok]
+        if nn.size:
+            lab += f" (n = {int(nn.min())})" if nn.min() == nn.max() else f" (n = {int(nn.min())}-{int(nn.max())})"
+    ax.plot(t, mean, color=MEASURED, ls="--", label=lab)
+    if std is not None and ok.any():
+        std = np.asarray(std, dtype=float)
+        idx = np.flatnonzero(ok & np.isfinite(std))
+        if idx.size:
+            pick = idx[np.unique(np.linspace(0, idx.size - 1, min(n_bars, idx.size)).round().astype(int))]
+            ax.errorbar(t[pick], mean[pick], yerr=std[pick], fmt="o", ms=2.5, color=MEASURED, capsize=2,
+                        elinewidth=0.8, label="± 1 s.d. over repetitions")
+    if sim_t is not None and sim_energy is not None:
+        ax.plot(_ms(sim_t), sim_energy, color=SIM_HEAVY, label=sim_label)
+    ax.set_xlabel("time (ms)")
+    ax.set_ylabel(r"leading-pulse energy $E/E_0$")
+    vals = mean[ok]
+    top = max(1.1, float(np.nanmax(vals)) * 1.1) if vals.size else 1.1
+    ax.set_ylim(0, top)
+    ax.axhline(1.0, color="0.6", lw=0.6, ls=":")
+    ax.legend(loc="best")
+    return ax
+
+
+def traces(t, curves, ax=None, *, ylabel="velocity (m/s)", t_window=None):
+    """Overlay velocity traces; ``curves`` is a list of dicts ``{v, label, color, ls, band}``.
+
+    ``band`` (optional, same shape as ``v``) is drawn as a shaded +-band (e.g. one s.d.).
+    Returns the Axes.
+    """
+    ax = _ax(ax)
+    tm = _ms(t)
+    for c in curves:
+        v = np.asarray(c["v"], dtype=float)
+        tt = _ms(c["t"]) if "t" in c else tm
+        ax.plot(tt, v, color=c.get("color"), ls=c.get("ls", "-"), lw=c.get("lw", 1.2), label=c.get("label"))
+        if c.get("band") is not None:
+            b = np.asarray(c["band"], dtype=float)
+            ax.fill_between(tt, v - b, v + b, color=c.get("color"), alpha=0.2, lw=0)
+    ax.set_xlabel("time (ms)")
+    ax.set_ylabel(ylabel)
+    if t_window is not None:
+        _window_limits(ax, t_window, [(_ms(c["t"]) if "t" in c else tm, c["v"], c.get("band")) for c in curves])
+    return ax
+
+
+def _window_limits(ax, t_window, series):
+    """x limits to ``t_window`` (s) and y limits to the data inside it (plus 8 %)."""
+    lo, hi = _ms(t_window)
+    ax.set_xlim(lo, hi)
+    ymin, ymax = np.inf, -np.inf
+    for tt, v, band in series:
+        tt = np.asarray(tt, dtype=float)
+        v = np.asarray(v, dtype=float)
+        sel = (tt >= lo) & (tt <= hi) & np.isfinite(v)
+        if not sel.any():
+            continue
+        b = np.zeros_like(v) if band is None else np.nan_to_num(np.asarray(band, dtype=float))
+        ymin = min(ymin, float(np.min(v[sel] - b[sel])))
+        ymax = max(ymax, float(np.max(v[sel] + b[sel])))
+    if np.isfinite(ymin) and ymax > ymin:
+        pad = 0.08 * (ymax - ymin)
+        ax.set_ylim(ymin - pad, ymax + pad)
+
+
+def repetition_overlay(smap, particle, ax=None, *, t_window=None):
+    """All repetitions of one particle's aligned trace overlaid, with their mean (alignment check)."""
+    ax = _ax(ax)
+    i = int(np.flatnonzero(smap.particles == particle)[0])
+    tm = _ms(smap.t)
+    n = 0
+    for r in range(smap.n_rep):
+        v = smap.v[r, i]
+        if np.all(np.isnan(v)):
+            continue
+        ax.plot(tm, v, lw=0.8, alpha=0.8, label=f"rep. {int(smap.repetitions[r])}")
+        n += 1
+    if n > 1:
+        ax.plot(tm, smap.mean()[i], color="k", lw=1.0, ls="--", label="mean")
+    kind = "heavy" if smap.heavy[i] else "light"
+    ax.set_title(f"particle {int(particle)} ({kind}), {n} repetition{'s' if n != 1 else ''}")
+    ax.set_xlabel("time after impact (ms)")
+    ax.set_ylabel("velocity (m/s)")
+    if t_window is not None:
+        _window_limits(ax, t_window, [(tm, smap.v[r, i], None) for r in range(smap.n_rep)])
+    return ax
+
+
+def impact_offsets(particle, impact_time_s, ok, ax=None, *, repetition=None):
+    """Impact moment of each shot on its file's own time axis (us) versus particle.
+
+    Parameters
+    ----------
+    particle : ndarray of int, shape (n_shots,)
+    impact_time_s : ndarray, shape (n_shots,), s; NaN where not found
+    ok : ndarray of bool, shape (n_shots,)
+    repetition : ndarray of int, optional (colours)
+    """
+    ax = _ax(ax)
+    p = np.asarray(particle, dtype=float)
+    ti = np.asarray(impact_time_s, dtype=float) * 1e6
+    ok = np.asarray(ok, dtype=bool)
+    c = None if repetition is None else np.asarray(repetition, dtype=float)
+    sc = ax.scatter(p[ok], ti[ok], c=None if c is None else c[ok], cmap="tab10", s=14, vmin=0.5,
+                    vmax=10.5, label="ok", zorder=3)
+    bad = ~ok & np.isfinite(ti)
+    if bad.any():
+        ax.scatter(p[bad], ti[bad], marker="x", color="k", s=20, label="rejected", zorder=4)
+    ax.set_xlabel("particle number")
+    ax.set_ylabel(r"impact moment on file axis ($\mu$s)")
+    if c is not None and ok.any():
+        ax.figure.colorbar(sc, ax=ax, label="repetition", pad=0.02)
+    if bad.any():
+        ax.legend(loc="best")
+    return ax
+
+
+def striker_velocities(particle, velocity_m_s, ok, ax=None, *, nominal=None):
+    """Striker velocity of each shot versus particle, with the nominal value as a line."""
+    ax = _ax(ax)
+    p = np.asarray(particle, dtype=float)
+    v = np.asarray(velocity_m_s, dtype=float)
+    ok = np.asarray(ok, dtype=bool)
+    ax.plot(p[ok], v[ok], "o", ms=3.5, color=SIM_HEAVY, label="ok shots")
+    bad = ~ok & np.isfinite(v)
+    if bad.any():
+        ax.plot(p[bad], v[bad], "x", color="k", label="rejected")
+    if nominal is not None:
+        ax.axhline(nominal, color="0.4", ls=":", lw=0.8, label=f"nominal {nominal:.3g} m/s")
+    ax.set_xlabel("particle number")
+    ax.set_ylabel("striker velocity (m/s)")
+    ax.legend(loc="best")
+    return ax
+
+
+def inventory(particles, repetitions, status, ax=None):
+    """Grid of shots: particle (x) by repetition (y), coloured ok / rejected / missing.
+
+    ``status`` is an int array (n_rep, n_p) of :data:`STATUS_CODES`.
+    """
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+    ax = _ax(ax)
+    status = np.asarray(status, dtype=int)
+    cmap = ListedColormap(["#e6e6e6", "#3c8d4f", "#c0392b"])
+    ax.pcolormesh(_edges(particles), _edges(repetitions), status, cmap=cmap, vmin=-0.5, vmax=2.5,
+                  edgecolors="white", linewidth=0.5)
+    ax.set_xlabel("particle number")
+    ax.set_ylabel("repetition")
+    ax.set_yticks(np.asarray(repetitions))
+    ax.legend(handles=[Patch(color="#3c8d4f", label="ok"), Patch(color="#c0392b", label="rejected"),
+                       Patch(color="#e6e6e6", label="missing")], loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    return ax
+
+
+def pulse_speed_profile(particle, speed_m_s, ax=None, *, fitted=None, sim_particle=None, sim_speed_m_s=None,
+                        sim_fitted=None):
+    """Leading-pulse speed versus particle (measured markers, simulation line, fitted speeds)."""
+    ax = _ax(ax)
+    p = np.asarray(particle, dtype=float)
+    s = np.asarray(speed_m_s, dtype=float)
+    ax.plot(p, s, "o", ms=3.5, color=MEASURED, label="measured")
+    if fitted is not None and np.isfinite(fitted):
+        ax.axhline(fitted, color=MEASURED, ls="--", lw=0.9, label=f"measured fit {fitted:.0f} m/s")
+    if sim_particle is not None and sim_speed_m_s is not None:
+        ax.plot(sim_particle, sim_speed_m_s, "-", color=SIM_HEAVY, label="simulation")
+    if sim_fitted is not None and np.isfinite(sim_fitted):
+        ax.axhline(sim_fitted, color=SIM_HEAVY, ls=":", lw=0.9, label=f"simulation fit {sim_fitted:.0f} m/s")
+    ax.set_xlabel("particle number")
+    ax.set_ylabel("leading-pulse speed (m/s)")
+    finite = s[np.isfinite(s)]
+    if finite.size:
+        lo, hi = np.percentile(finite, [2, 98])
+        pad = 0.3 * (hi - lo) + 0.05 * abs(hi)
+        ax.set_ylim(max(0.0, lo - pad), hi + pad)
+    ax.legend(loc="best")
+    return ax
+
+
+def heavy_light_triplet(smap, first, axes, *, sim_map=None, t_window=None):
+    """Measured vs numerical velocity of particles ``first, first+1, first+2`` (the paper's insets).
+
+    Measured: mean over repetitions, dashed red with a +-1 s.d. band; numerical: solid blue for
+    heavy and green for light particles.  ``axes`` is a sequence of three Axes.
+    """
+    for k, ax in enumerate(axes):
+        p = first + k
+        i = int(np.flatnonzero(smap.particles == p)[0])
+        heavy = bool(smap.heavy[i])
+        curves = []
+        if sim_map is not None and p in set(int(x) for x in sim_map.particles):
+            j = int(np.flatnonzero(sim_map.particles == p)[0])
+            curves.append({"t": sim_map.t, "v": sim_map.mean()[j], "color": SIM_HEAVY if heavy else SIM_LIGHT,
+                           "label": "numerical"})
+        sd = smap.std(ddof=1)[i] if smap.n_rep > 1 else None
+        curves.append({"t": smap.t, "v": smap.mean()[i], "color": MEASURED, "ls": "--", "band": sd,
+                       "label": "measured" + (" (mean ± s.d.)" if sd is not None else "")})
+        traces(smap.t, curves, ax=ax, t_window=t_window)
+        ax.set_title(f"particle {p} ({'heavy' if heavy else 'light'})", loc="left", fontsize=8, pad=2)
+        if k < len(axes) - 1:
+            ax.set_xlabel("")
+        if k == 0:
+            ax.legend(loc="upper right")
+    return axes

@@ -1,0 +1,182 @@
+"""The report's figures: one top-level function per PNG, rendered serially or in a process pool.
+
+Each ``fig_*`` function takes plain data (arrays, dicts, :class:`~ldvkit.surface.SurfaceMap`;
+all picklable) and returns a :class:`matplotlib.figure.Figure` built with :mod:`ldvkit.plot`.
+:func:`render_all` turns a list of :class:`FigureTask` into PNG bytes, in worker processes
+when ``jobs > 1``.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import plot
+
+__all__ = ["FigureTask", "render_all", "render_one", "FIGURE_FUNCTIONS"]
+
+#: Default resolution of the report's PNGs, dots per inch (7 in wide -> ~900 px).
+DPI = 130
+
+
+@dataclass
+class FigureTask:
+    """One figure to render: ``name`` (file stem), ``kind`` (a key of :data:`FIGURE_FUNCTIONS`),
+    keyword arguments, and the caption shown under it in the page."""
+
+    name: str
+    kind: str
+    kwargs: dict = field(default_factory=dict)
+    caption: str = ""
+    section: str = ""
+
+
+def fig_inventory(particles, repetitions, status):
+    fig = plot.new_figure(6.8, 0.9 + 0.28 * len(repetitions))
+    plot.inventory(particles, repetitions, status, ax=fig.add_subplot())
+    return fig
+
+
+def fig_alignment(particle, repetition, impact_time_s, striker_velocity_m_s, ok, nominal):
+    fig = plot.new_figure(6.8, 2.6)
+    a, b = fig.subplots(1, 2)
+    plot.impact_offsets(particle, impact_time_s, ok, ax=a, repetition=repetition)
+    plot.striker_velocities(particle, striker_velocity_m_s, ok, ax=b, nominal=nominal)
+    a.set_title("impact moment found on each file's time axis")
+    b.set_title("striker velocity of each shot")
+    return fig
+
+
+def fig_overlay(smap, particles, t_windows):
+    n = len(particles)
+    fig = plot.new_figure(6.8, 2.3)
+    axes = np.atleast_1d(fig.subplots(1, n))
+    for ax, p, tw in zip(axes, particles, t_windows):
+        plot.repetition_overlay(smap, p, ax=ax, t_window=tw)
+    axes[0].legend(loc="upper right", fontsize=6)
+    return fig
+
+
+def fig_surface(smap, sim_map=None, t_max=None):
+    panels = [(smap, "measured (mean over repetitions)")]
+    if sim_map is not None:
+        panels.append((sim_map, "simulation (same chain, nominal impact)"))
+    fig = plot.new_figure(6.8 if len(panels) > 1 else 4.8, 3.0)
+    axes = np.atleast_1d(fig.subplots(1, len(panels)))
+    vmax = None
+    finite = smap.mean()
+    finite = finite[np.isfinite(finite)]
+    if finite.size:
+        vmax = float(np.percentile(finite, 99.9))
+    for ax, (m, title) in zip(axes, panels):
+        plot.surface_map(m, ax=ax, title=title, vmax=vmax if vmax and vmax > 0 else None, t_max=t_max)
+    return fig
+
+
+def fig_spectra(panels, ncols=None):
+    """``panels``: list of dicts with plot.spectrum_map arguments (x, y, z, xlabel, ylabel, title, ...)."""
+    n = len(panels)
+    ncols = ncols or min(n, 3)
+    nrows = int(np.ceil(n / ncols))
+    fig = plot.new_figure(6.8 if ncols > 1 else 4.5, 2.5 * nrows)
+    axes = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False)).ravel()
+    for ax, kw in zip(axes, panels):
+        plot.spectrum_map(ax=ax, **kw)
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    return fig
+
+
+def fig_energy(t, mean, std, n, sim_t=None, sim_energy=None):
+    fig = plot.new_figure(4.8, 3.0)
+    plot.energy(t, mean, std, n, ax=fig.add_subplot(), sim_t=sim_t, sim_energy=sim_energy)
+    return fig
+
+
+def fig_speed(particle, speed_m_s, fitted, sim_particle=None, sim_speed_m_s=None, sim_fitted=None):
+    fig = plot.new_figure(4.8, 3.0)
+    plot.pulse_speed_profile(particle, speed_m_s, ax=fig.add_subplot(), fitted=fitted, sim_particle=sim_particle,
+                             sim_speed_m_s=sim_speed_m_s, sim_fitted=sim_fitted)
+    return fig
+
+
+def fig_triplet(smap, first, sim_map=None, t_window=None):
+    fig = plot.new_figure(4.8, 4.6)
+    axes = fig.subplots(3, 1, sharex=True)
+    plot.heavy_light_triplet(smap, first, axes, sim_map=sim_map, t_window=t_window)
+    return fig
+
+
+FIGURE_FUNCTIONS = {
+    "inventory": fig_inventory,
+    "alignment": fig_alignment,
+    "overlay": fig_overlay,
+    "surface": fig_surface,
+    "spectra": fig_spectra,
+    "energy": fig_energy,
+    "speed": fig_speed,
+    "triplet": fig_triplet,
+}
+
+
+def render_one(task: FigureTask, dpi: float = DPI) -> bytes:
+    """Build ``task``'s figure in the paper style and return its PNG bytes."""
+    try:
+        func = FIGURE_FUNCTIONS[task.kind]
+    except KeyError:
+        raise ValueError(f"Unknown figure kind: {task.kind!r}; use one of {sorted(FIGURE_FUNCTIONS)}") from None
+    with plot.paper_style():
+        fig = func(**task.kwargs)
+        return plot.figure_png(fig, dpi=dpi)
+
+
+def _render_worker(args):
+    task, dpi = args
+    return task.name, render_one(task, dpi)
+
+
+def _pool_context():
+    import multiprocessing as mp
+    # fork shares the already-imported matplotlib/numpy (workers start in ms); elsewhere the default
+    return mp.get_context("fork") if "fork" in mp.get_all_start_methods() and os.name == "posix" else None
+
+
+def render_all(tasks, *, jobs: int = 1, dpi: float = DPI, progress: bool = False, executor=None) -> dict:
+    """Render every task; returns ``{name: png_bytes}`` in task order.
+
+    Parameters
+    ----------
+    tasks : list of FigureTask
+    jobs : int
+        Worker processes (1: render here, serially).
+    dpi : float
+    progress : bool
+        Show a tqdm bar.
+    executor : concurrent.futures.Executor, optional
+        An existing pool to use instead of starting one.
+    """
+    from tqdm.auto import tqdm
+    out = {}
+    bar = tqdm(total=len(tasks), desc="figures", unit="fig", disable=not progress, leave=False)
+    try:
+        if executor is None and jobs <= 1:
+            for task in tasks:
+                out[task.name] = render_one(task, dpi)
+                bar.update()
+        else:
+            from concurrent.futures import ProcessPoolExecutor, as_completed
+            own = executor is None
+            ex = executor or ProcessPoolExecutor(max_workers=jobs, mp_context=_pool_context())
+            try:
+                futs = [ex.submit(_render_worker, (task, dpi)) for task in tasks]
+                for f in as_completed(futs):
+                    name, png = f.result()
+                    out[name] = png
+                    bar.update()
+            finally:
+                if own:
+                    ex.shutdown()
+    finally:
+        bar.close()
+    return {t.name: out[t.name] for t in tasks}

@@ -1,0 +1,122 @@
+"""Tests for ldvkit.plot and the report's figure rendering: the drawn data are the data given."""
+import numpy as np
+import pytest
+
+from ldvkit import plot
+from ldvkit.report import figures as F
+from ldvkit.surface import SurfaceMap
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _map(n_rep=3, n_p=6, n_t=200, seed=0):
+    rng = np.random.default_rng(seed)
+    t = np.arange(n_t) * 1e-6
+    p = np.arange(1, n_p + 1)
+    # a pulse travelling at one particle per 20 us
+    v = np.exp(-(((t[None, :] - 20e-6 * p[:, None] - 30e-6) / 8e-6) ** 2))[None] * np.ones((n_rep, 1, 1))
+    v = v + 0.01 * rng.standard_normal(v.shape)
+    heavy = p % 2 == 1
+    return SurfaceMap(t, p, v, 0.019 * p, np.where(heavy, 0.028, 0.017), heavy, np.full((n_rep, n_p), 0.94), 0.94,
+                      0.028, np.full(n_p - 1, 1e9), "rescaled", np.arange(1, n_rep + 1))
+
+
+def test_edges_known_answer():
+    np.testing.assert_allclose(plot._edges([1, 2, 3]), [0.5, 1.5, 2.5, 3.5])
+    np.testing.assert_allclose(plot._edges([0.0, 1.0, 3.0]), [-0.5, 0.5, 2.0, 4.0])
+    np.testing.assert_allclose(plot._edges([5.0]), [4.5, 5.5])
+
+
+def test_surface_map_draws_the_mean_with_units_and_colorbar():
+    m = _map()
+    m.v[1, 2] = np.nan                      # a missing trace: mean of the other repetitions
+    ax = plot.surface_map(m)
+    mesh = ax.collections[0]
+    drawn = np.asarray(mesh.get_array()).reshape(m.n_p, m.n_t)
+    np.testing.assert_allclose(drawn, m.mean())
+    assert ax.get_xlabel() == "time (ms)"
+    assert ax.get_ylabel() == "particle number"
+    cbar_axes = [a for a in ax.figure.axes if a is not ax]
+    assert len(cbar_axes) == 1 and "m/s" in cbar_axes[0].get_ylabel()
+    # x edges are in ms: the last edge is half a step past the last sample
+    assert ax.get_xlim()[1] == pytest.approx((m.t[-1] + 0.5e-6) * 1e3)
+
+
+def test_surface_map_rejects_unknown_statistic():
+    with pytest.raises(ValueError, match="Unknown statistic"):
+        plot.surface_map(_map(), statistic="median")
+
+
+def test_spectrum_map_db_known_answer():
+    x = np.arange(1, 5)
+    y = np.array([0.0, 1.0, 2.0])
+    z = np.ones((3, 4))
+    z[1, 2] = 100.0
+    z[0, 0] = 0.0                           # -inf dB is clipped to the bottom of the range
+    ax = plot.spectrum_map(x, y, z, xlabel="particle number", ylabel="frequency (kHz)", dynamic_range_db=50)
+    drawn = np.asarray(ax.collections[0].get_array()).reshape(3, 4)
+    assert drawn[1, 2] == pytest.approx(0.0)
+    assert drawn[0, 1] == pytest.approx(-20.0)
+    assert drawn[0, 0] == pytest.approx(-50.0)
+    assert ax.collections[0].get_clim() == (-50.0, 0.0)
+
+
+def test_spectrum_map_shape_mismatch_names_shapes():
+    with pytest.raises(ValueError, match=r"expected \(3, 4\)"):
+        plot.spectrum_map(np.arange(4), np.arange(3), np.ones((4, 3)), xlabel="x", ylabel="y")
+
+
+def test_spectrum_map_pi_ticks():
+    ax = plot.spectrum_map(np.arange(3), np.linspace(0, np.pi, 5), np.ones((5, 3)), xlabel="t", ylabel="k",
+                           yticks_pi=True, ylim=(0, np.pi))
+    labels = [t.get_text() for t in ax.get_yticklabels()]
+    assert labels == ["0", r"$\pi/4$", r"$\pi/2$", r"$3\pi/4$", r"$\pi$"]
+
+
+def test_energy_error_bars_sit_on_the_mean():
+    t = np.linspace(0, 1e-3, 500)
+    mean = 1.0 - 0.3 * t / 1e-3
+    mean[:50] = np.nan                      # undefined before the pulse is formed
+    std = np.full_like(t, 0.05)
+    ax = plot.energy(t, mean, std, np.full(t.size, 5), n_bars=20, sim_t=t, sim_energy=mean + 0.1)
+    container = ax.containers[0]
+    xs, ys = container.lines[0].get_data()
+    assert len(xs) == 20
+    np.testing.assert_allclose(ys, np.interp(xs, t * 1e3, np.nan_to_num(mean)))
+    assert xs.min() >= t[50] * 1e3 - 1e-12      # no bar where the energy is undefined
+    segs = container.lines[2][0].get_segments()
+    np.testing.assert_allclose([s[1, 1] - s[0, 1] for s in segs], 0.1)   # +- 1 s.d.
+    assert "n = 5" in [t.get_text() for t in ax.get_legend().get_texts()][0]
+
+
+def test_inventory_colours_follow_status():
+    status = np.array([[1, 2, 0], [1, 1, 1]])
+    ax = plot.inventory([1, 2, 3], [1, 2], status)
+    np.testing.assert_array_equal(np.asarray(ax.collections[0].get_array()).reshape(2, 3), status)
+
+
+def test_figure_png_size_follows_dpi():
+    fig = plot.new_figure(4.0, 2.0, dpi=100)
+    fig.add_subplot().plot([0, 1], [0, 1])
+    png = plot.figure_png(fig)
+    assert png.startswith(PNG_MAGIC)
+    w, h = int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")
+    assert 300 < w <= 400 and 150 < h <= 200      # bbox "tight" trims the margins only
+
+
+def test_render_all_pool_equals_serial():
+    m = _map()
+    tasks = [F.FigureTask("surface", "surface", {"smap": m}),
+             F.FigureTask("overlay", "overlay", {"smap": m, "particles": [1, 6], "t_windows": [None, (0, 1e-4)]}),
+             F.FigureTask("triplet", "triplet", {"smap": m, "first": 1, "sim_map": m.select(repetitions=[1])})]
+    serial = F.render_all(tasks, jobs=1, dpi=60)
+    pooled = F.render_all(tasks, jobs=2, dpi=60)
+    assert list(serial) == ["surface", "overlay", "triplet"] == list(pooled)
+    for name in serial:
+        assert serial[name].startswith(PNG_MAGIC)
+        assert serial[name] == pooled[name]
+
+
+def test_render_unknown_kind():
+    with pytest.raises(ValueError, match="Unknown figure kind"):
+        F.render_one(F.FigureTask("x", "nope"))
