@@ -9,6 +9,9 @@ format         channel names            layout
 keysight       ``1``, ``2``, ...        ``x-axis,1,2`` / ``second,Volt,Volt`` then data
 tektronix      ``CH1``, ``CH2``, ...    4/5/6-series MSO CSV (key,value header, ``TIME,CH1,CH2``),
                                         one file per shot
+tektronix-tds  ``CH1``, ``CH2``, ...    TDS/TBS one file per channel: ``F0000.CSV`` is written as
+                                        ``F0000CH1.CSV``, ``F0000CH2.CSV`` (LDV first); metadata in
+                                        columns 1-2, time and value in columns 4-5
 picoscope      ``Channel A``, ...       ``Time,Channel A,Channel B`` / ``(ms),(V),(V)``, blank line
 =============  =======================  ===========================================================
 
@@ -27,7 +30,7 @@ from ..shot import Shot
 from ._common import atomic_write
 
 __all__ = ["write_text", "ordered_channels", "CHANNEL_NAMES", "format_keysight", "format_tektronix",
-           "format_picoscope"]
+           "format_picoscope", "format_tektronix_tds", "tds_paths"]
 
 
 def _letter(i):
@@ -35,7 +38,8 @@ def _letter(i):
 
 
 #: Channel naming of each instrument writer: i (0-based, LDV first) -> name.
-CHANNEL_NAMES = {"keysight": lambda i: str(i + 1), "tektronix": lambda i: f"CH{i + 1}", "picoscope": _letter}
+CHANNEL_NAMES = {"keysight": lambda i: str(i + 1), "tektronix": lambda i: f"CH{i + 1}",
+                 "tektronix-tds": lambda i: f"CH{i + 1}", "picoscope": _letter}
 
 
 def write_text(path, text: str) -> Path:
@@ -106,3 +110,36 @@ def format_picoscope(shot: Shot) -> str:
     out += "(ms)," + ",".join(f"({shot.units[c]})" for c in names) + "\n\n"
     cols = [_values(shot.time * 1e3, "\u221e")] + [_values(shot.channels[c], "\u221e") for c in names]
     return out + _rows(cols)
+
+
+def tds_paths(path, n: int) -> list[Path]:
+    """Per-channel file names of a TDS export: ``F0000.CSV`` -> ``F0000CH1.CSV``, ... (``.gz`` kept)."""
+    path = Path(path)
+    name = path.name
+    gz = name.lower().endswith(".gz")
+    base = name[:-3] if gz else name
+    stem, dot, ext = base.rpartition(".")
+    if not dot:
+        stem, ext = base, "CSV"
+    return [path.with_name(f"{stem}CH{i + 1}.{ext}" + (name[-3:] if gz else "")) for i in range(n)]
+
+
+def format_tektronix_tds(shot: Shot) -> list[str]:
+    """Tektronix TDS one-channel CSV texts of `shot`, one per channel (LDV first)."""
+    names = ordered_channels(shot)
+    n = shot.n_samples
+    dt = shot.sample_interval if n >= 2 else 0.0
+    trig = int(round(-shot.t0 / dt)) if dt else 0
+    times = _values(shot.time, "9.9E37")
+    out = []
+    for i, c in enumerate(names):
+        head = [("Record Length", f"{n:.6e}"), ("Sample Interval", repr(dt)), ("Trigger Point", str(trig)),
+                ("", ""), ("", ""), ("", ""), ("Source", f"CH{i + 1}"), ("Vertical Units", shot.units[c]),
+                ("Horizontal Units", "s"), ("Model Number", "ldvkit")]
+        if n < len(head):
+            raise ValueError(f"{shot.label}: a TDS file needs at least {len(head)} samples for its metadata rows")
+        vals = _values(shot.channels[c], "9.9E37")
+        rows = [f"{head[j][0]},{head[j][1]},,{times[j]},{vals[j]}," if j < len(head) else f",,,{times[j]},{vals[j]},"
+                for j in range(n)]
+        out.append("\n".join(rows) + "\n")
+    return out

@@ -9,7 +9,8 @@ from ..shot import Shot
 from ._common import ShotReadError, load_text, open_bytes
 from . import formats as _f
 from .native import read_native, format_native
-from ._writers import format_keysight, format_picoscope, format_tektronix, write_text
+from ._writers import (format_keysight, format_picoscope, format_tektronix, format_tektronix_tds, tds_paths,
+                       write_text)
 
 __all__ = ["FORMATS", "WRITE_FORMATS", "detect_format", "read_records", "read_shot", "write_shot"]
 
@@ -17,7 +18,7 @@ __all__ = ["FORMATS", "WRITE_FORMATS", "detect_format", "read_records", "read_sh
 FORMATS = ("native", "tektronix-tds", "tektronix-mso", "keysight", "rigol", "picoscope", "lecroy",
            "generic-csv", "labview-lvm", "tdms")
 #: Writer formats, by name.
-WRITE_FORMATS = ("native", "keysight", "tektronix", "picoscope")
+WRITE_FORMATS = ("native", "keysight", "tektronix", "tektronix-tds", "picoscope")
 
 _READERS = {"tektronix-tds": _f.read_tektronix_tds, "tektronix-mso": _f.read_tektronix_mso,
             "keysight": _f.read_keysight, "rigol": _f.read_rigol, "picoscope": _f.read_picoscope,
@@ -227,8 +228,11 @@ def write_shot(shot: Shot, path, *, format="native", digits=None) -> list[Path]:
     ----------
     shot : Shot
     path : str or Path
-    format : {"native", "keysight", "tektronix", "picoscope"}
+    format : {"native", "keysight", "tektronix", "tektronix-tds", "picoscope"}
         ``tektronix`` writes the 4/5/6-series (MSO) CSV: one file per shot with every channel.
+        ``tektronix-tds`` writes one TDS file per channel: `path` ``F0000.CSV`` becomes
+        ``F0000CH1.CSV`` (LDV), ``F0000CH2.CSV`` (trigger), ...; all paths are returned, LDV first
+        (join them with ``+`` in a manifest ``file`` cell).
         Instrument formats put the LDV channel first and the trigger second and name them the
         instrument's way (see :mod:`ldvkit.io._writers`).
     digits : int, optional
@@ -237,7 +241,7 @@ def write_shot(shot: Shot, path, *, format="native", digits=None) -> list[Path]:
     Returns
     -------
     list of Path
-        The written files (one for every format here).
+        The written files (one, or one per channel for ``tektronix-tds``).
 
     Raises
     ------
@@ -251,6 +255,9 @@ def write_shot(shot: Shot, path, *, format="native", digits=None) -> list[Path]:
     else:
         if digits is not None:
             raise ValueError("digits= applies to the native format only")
+        if format == "tektronix-tds":
+            texts = format_tektronix_tds(shot)
+            return [write_text(p, x) for p, x in zip(tds_paths(path, len(texts)), texts)]
         text = {"keysight": format_keysight, "tektronix": format_tektronix,
                 "picoscope": format_picoscope}[format](shot)
     return [write_text(path, text)]
