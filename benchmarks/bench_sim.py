@@ -1,0 +1,209 @@
+"""Benchmark and accuracy table of the sim integrators (prints what benchmarks/README.md records).
+
+Run:  python benchmarks/bench_sim.py [--repeat 3] [--quick]
+
+1. The paper's setup (R1, 300 beads, 20 ms, dt = 1e-7 s, v0 = 0.94 m/s): ``sim.simulate`` with each
+   method (best of ``--repeat``, JIT cache warm), side by side with a plain vectorised numpy RK4 and
+   ``scipy.integrate.solve_ivp`` (DOP853) on the same chain; those two run a shorter t_end and are
+   scaled linearly to 20 ms (stated in the output).
+2. Total-energy error of the four paper chains at dt = 1e-7 s, and the largest tried dt (dividing
+   1 us) that brings each below 1e-8.
+"""
+
+import argparse
+import os
+import platform
+import subprocess
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+import sim
+from sim import _kernels
+from sim.result import _system
+
+T_END = 20e-3
+DT = 1e-7
+V0 = 0.94
+
+
+def machine():
+    try:
+        model = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
+        model = next(line.split(":", 1)[1].strip() for line in model.splitlines() if "Model name" in line)
+    except Exception:  # noqa: BLE001 - informational only
+        model = platform.processor()
+    return f"{model}, {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}"
+
+
+def best(fn, repeat):
+    times, out = [], None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t)
+    return min(times), out
+
+
+def numpy_system(chain, striker):
+    m, beta, off, fext, c, mask = _system(chain, striker, None, None, None)
+    return m, beta
+
+
+def numpy_rk4(chain, striker, t_end, dt, y0):
+    """Plain vectorised numpy RK4 on the same equations (striker + beads + walls), from state y0."""
+    m, beta = numpy_system(chain, striker)
+    k = m.size
+    invm = 1.0 / m
+
+    def acc(u):
+        p = np.concatenate([[0.0], u, [0.0]])
+        d = np.maximum(p[:-1] - p[1:], 0.0)
+        f = beta * d * np.sqrt(d)
+        return (f[:-1] - f[1:]) * invm
+
+    u = y0[:k].copy()
+    v = y0[k:].copy()
+    for _ in range(int(round(t_end / dt))):
+        a1 = acc(u)
+        a2 = acc(u + 0.5 * dt * v)
+        a3 = acc(u + 0.5 * dt * v + 0.25 * dt * dt * a1)
+        a4 = acc(u + dt * v + 0.5 * dt * dt * a2)
+        u = u + dt * v + dt * dt / 6.0 * (a1 + a2 + a3)
+        v = v + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+    return u, v
+
+
+def energy(chain, striker, u, v):
+    m, beta = numpy_system(chain, striker)
+    p = np.concatenate([[0.0], u, [0.0]])
+    d = np.maximum(p[:-1] - p[1:], 0.0)
+    return 0.5 * np.sum(m * v * v) + 0.4 * np.sum(beta * d * d * np.sqrt(d))
+
+
+def scipy_dop853(chain, striker, t_end, rtol, y0):
+    m, beta = numpy_system(chain, striker)
+    k = m.size
+    invm = 1.0 / m
+
+    def rhs(t, y):
+        p = np.concatenate([[0.0], y[:k], [0.0]])
+        d = np.maximum(p[:-1] - p[1:], 0.0)
+        f = beta * d * np.sqrt(d)
+        return np.concatenate([y[k:], (f[:-1] - f[1:]) * invm])
+
+    sol = solve_ivp(rhs, (0.0, t_end), y0, method="DOP853", rtol=rtol, atol=1e-14)
+    return sol
+
+
+def kernel_time(chain, method, track, repeat):
+    """The bare kernel (no Python layer), with and without static-front tracking."""
+    striker = sim.Striker(V0).resolved(chain)
+    m, beta, off, fext, c, mask = _system(chain, striker, None, None, None)
+    k = m.size
+    invm = np.zeros(k + 2)
+    invm[1:-1] = 1.0 / m
+    fe = np.zeros(k + 2)
+    n_t = int(round(T_END * 1e6)) + 1
+    ou = np.empty((k, n_t))
+    ov = np.empty((k, n_t))
+    kern = {"rk4": _kernels.run_rk4, "rkn4": _kernels.run_rkn4, "verlet": _kernels.run_verlet}[method]
+    h = 1e-6 / {"rk4": 10, "rkn4": 8, "verlet": 10}[method]
+    n_sub = int(round(1e-6 / h))
+
+    def go():
+        u = np.zeros(k + 2)
+        v = np.zeros(k + 2)
+        v[1] = V0
+        kern(u, v, beta, off, fe, invm, h, n_sub, n_t - 1, ou, ov, 1, track)
+
+    return best(go, repeat)[0]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--quick", action="store_true", help="skip the dt search")
+    args = ap.parse_args()
+    print(f"machine: {machine()}")
+    print(f"numba {__import__('numba').__version__}, numpy {np.__version__}")
+    t = time.perf_counter()
+    sim.warmup()
+    print(f"sim.warmup() (JIT compile or cache load): {time.perf_counter() - t:.2f} s")
+
+    chain = sim.paper_chain("R1", 300)
+    striker = sim.Striker(V0).resolved(chain)
+    n_steps = int(round(T_END / DT))
+    print(f"\n== R1, 300 beads, {T_END * 1e3:g} ms, v0 = {V0} m/s, samples at 1 MHz; best of {args.repeat} ==")
+    print(f"{'method':<34}{'dt [s]':>10}{'time [s]':>11}{'vs rk4':>9}{'energy error':>15}")
+    rows = {}
+    for method, dt in (("rk4", DT), ("rkn4", DT), ("rkn4", 1.25e-7), ("verlet", DT)):
+        tt, res = best(lambda: sim.simulate(chain, T_END, sim.Striker(V0), dt=dt, method=method), args.repeat)
+        rows[(method, dt)] = tt
+        print(f"{'sim.simulate ' + method:<34}{dt:>10.3g}{tt:>11.3f}{tt / rows[('rk4', DT)]:>9.2f}"
+              f"{res.energy_error():>15.2e}")
+    for method in ("rk4", "rkn4"):
+        for track in (True, False):
+            kt = kernel_time(chain, method, track, args.repeat)
+            label = f"kernel {method} ({'front tracking' if track else 'all beads every step'})"
+            dt = DT if method == "rk4" else 1.25e-7
+            print(f"{label:<34}{dt:>10.3g}{kt:>11.3f}{kt / rows[('rk4', DT)]:>9.2f}{'':>15}")
+
+    # numpy and scipy run a 0.5 ms window from the sim state at 10 ms (the whole chain in motion,
+    # so step sizes are representative), scaled linearly to 20 ms
+    t0, window = 10e-3, 0.5e-3
+    ref = sim.simulate(chain, t0, sim.Striker(V0), dt=DT)
+    y0 = np.concatenate([[ref.striker_u[-1]], ref.u[:, -1], [ref.striker_v[-1]], ref.v[:, -1]])
+    k = chain.n_beads + 1
+    e0 = 0.5 * striker.mass * V0**2
+    e_start = energy(chain, striker, y0[:k], y0[k:])
+    print(f"(numpy and solve_ivp: a {window * 1e3:g} ms window from the sim state at {t0 * 1e3:g} ms, "
+          f"time scaled x{T_END / window:g}; error = |E(end) - E(start)| / E0 over the window)")
+    tt, (u, v) = best(lambda: numpy_rk4(chain, striker, window, DT, y0), 1)
+    err_np = abs(energy(chain, striker, u, v) - e_start) / e0
+    scaled = tt * T_END / window
+    print(f"{'numpy RK4 (vectorised)':<34}{DT:>10.3g}{scaled:>11.2f}{scaled / rows[('rk4', DT)]:>9.1f}"
+          f"{err_np:>15.2e}   (window took {tt:.2f} s)")
+    for rtol in (1e-8, 1e-11):
+        tt, sol = best(lambda: scipy_dop853(chain, striker, window, rtol, y0), 1)
+        err_sp = abs(energy(chain, striker, sol.y[:k, -1], sol.y[k:, -1]) - e_start) / e0
+        scaled = tt * T_END / window
+        print(f"{'solve_ivp DOP853 rtol=%g' % rtol:<34}{'adapt.':>10}{scaled:>11.1f}"
+              f"{scaled / rows[('rk4', DT)]:>9.0f}{err_sp:>15.2e}   (window took {tt:.2f} s, "
+              f"{sol.t.size - 1} steps, {sol.nfev} f-evals)")
+    print(f"contacts x stages per rk4 run: {n_steps * 4 * chain.n_contacts(striker) / 1e9:.3f} G "
+          f"-> {rows[('rk4', DT)] / (n_steps * 4 * chain.n_contacts(striker)) * 1e9:.2f} ns per contact evaluation")
+
+    print("\n== Total-energy error max|E - E0|/E0 over 20 ms, 300 beads, v0 = 0.94 m/s ==")
+    print(f"{'case':<6}{'rk4 @1e-7':>12}{'rkn4 @1e-7':>12}{'rkn4 @1.25e-7':>15}"
+          f"{'rk4 dt<1e-8':>14}{'(error)':>10}{'rkn4 dt<1e-8':>14}{'(error)':>10}")
+    candidates = [1.25e-7, 1e-7, 1e-6 / 12, 1e-6 / 16, 1e-6 / 20, 1e-6 / 25, 1e-6 / 32, 1e-6 / 40, 1e-6 / 50]
+    for case in ("AR1", "R1", "AR2", "R2"):
+        ch = sim.paper_chain(case, 300)
+        errs = {}
+        for method, dt in (("rk4", 1e-7), ("rkn4", 1e-7), ("rkn4", 1.25e-7)):
+            errs[(method, dt)] = sim.simulate(ch, T_END, sim.Striker(V0), dt=dt, method=method).energy_error()
+        found = {}
+        if not args.quick:
+            for method in ("rk4", "rkn4"):
+                found[method] = ("none", float("nan"))
+                for dt in candidates:
+                    e = errs.get((method, dt))
+                    if e is None:
+                        e = sim.simulate(ch, T_END, sim.Striker(V0), dt=dt, method=method).energy_error()
+                    if e < 1e-8:
+                        found[method] = (f"{dt:.3g}", e)
+                        break
+        line = (f"{case:<6}{errs[('rk4', 1e-7)]:>12.2e}{errs[('rkn4', 1e-7)]:>12.2e}"
+                f"{errs[('rkn4', 1.25e-7)]:>15.2e}")
+        for method in ("rk4", "rkn4"):
+            if method in found:
+                line += f"{found[method][0]:>14}{found[method][1]:>10.1e}"
+        print(line, flush=True)
+    n, nt = 1000, 50001
+    print(f"\nmemory: a {n}-bead, 50 ms run at 1 MHz stores 2 x {n} x {nt} x 8 B = {2 * n * nt * 8 / 1e9:.2f} GB")
+
+
+if __name__ == "__main__":
+    main()
