@@ -271,7 +271,7 @@ def paper_chain(case, n_beads=None):
     --------
     >>> import sim
     >>> c = sim.paper_chain("R1", n_beads=300)
-    >>> round(c.masses[1] / c.masses[0], 2)
+    >>> round(float(c.masses[1] / c.masses[0]), 2)
     0.59
     """
     key = str(case).upper()
