@@ -19,6 +19,7 @@ except PackageNotFoundError:       # running from a source tree that is not inst
 from .experiment import Experiment, read_experiment
 from .shot import Shot, ShotMeta, ShotSet
 from .surface import SurfaceMap
+from . import report as _report_pkg  # noqa: F401  (bind the sub-package first: the function below wins)
 
 # name -> (module, attribute or None for the module itself)
 _LAZY = {
