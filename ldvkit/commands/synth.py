@@ -1,0 +1,94 @@
+"""``ldvkit synth``: write a synthetic LDV shot folder (with truth.json) for a paper chain."""
+from __future__ import annotations
+
+import sys
+
+
+def _particles(text):
+    """``"1-5,8,10-12"`` -> [1, 2, 3, 4, 5, 8, 10, 11, 12]."""
+    import argparse
+    out = []
+    for part in str(text).split(","):
+        part = part.strip()
+        if not part:
+            continue
+        try:
+            if "-" in part:
+                a, b = part.split("-", 1)
+                a, b = int(a), int(b)
+                if b < a:
+                    raise ValueError
+                out.extend(range(a, b + 1))
+            else:
+                out.append(int(part))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r}: expected particle numbers like '1-5,8,10-12'") from None
+    if not out:
+        raise argparse.ArgumentTypeError(f"{text!r}: no particle numbers")
+    return out
+
+
+def add_parser(subparsers):
+    """Register ``synth`` and its options (imports nothing heavy)."""
+    p = subparsers.add_parser(
+        "synth",
+        help="generate a synthetic shot folder (LDV at 45 deg, piezo trigger, noise, ADC) with truth.json",
+        description="Simulate a paper chain and write the shots an LDV run would record: one per measured "
+                    "particle and repetition, striker velocity drawn around the nominal, decoder low-pass, "
+                    "noise, 12-bit ADC, trigger on the sensor bead, random clock phase. truth.json beside the "
+                    "shots says what an analysis should recover. Defaults as in DESIGN.md.")
+    p.add_argument("--case", default="R1", help="paper chain: AR1, R1, AR2 or R2 (default R1)")
+    p.add_argument("--beads", type=int, default=None,
+                   help="number of beads (default: the paper's experimental chain, 32/34/38/39)")
+    p.add_argument("--particles", type=_particles, default=None,
+                   help="measured particles, e.g. '1-10,15' (default: every bead)")
+    p.add_argument("--repetitions", type=int, default=5, help="shots per particle (default 5)")
+    p.add_argument("-o", "--out", required=True, help="output folder (must not exist or be empty)")
+    p.add_argument("--format", default="native", choices=("native", "keysight", "tektronix", "picoscope"),
+                   help="shot file format (default native)")
+    p.add_argument("--gzip", action="store_true", help="gzip the shot files (.csv.gz, deterministic)")
+    p.add_argument("--seed", type=int, default=None, help="random seed (same seed -> identical files)")
+    p.add_argument("--v0", type=float, default=0.94, help="nominal striker velocity, m/s (default 0.94)")
+    p.add_argument("--v0-std", type=float, default=0.017, help="striker velocity scatter, m/s (default 0.017)")
+    p.add_argument("--noise", type=float, default=0.003,
+                   help="LDV noise std as a fraction of the particle's peak velocity (default 0.003)")
+    p.add_argument("--trigger-noise", type=float, default=5e-3, help="trigger noise std, V (default 0.005)")
+    p.add_argument("--trigger-level", type=float, default=0.5, help="trigger level, V (default 0.5)")
+    p.add_argument("--angle", type=float, default=45.0, help="LDV angle to the chain axis, deg (default 45)")
+    p.add_argument("--scale", type=float, default=0.125, help="decoder scale, (m/s)/V (default 0.125)")
+    p.add_argument("--lowpass", type=float, default=200e3,
+                   help="decoder low-pass cut-off, Hz; 0 for none (default 2e5)")
+    p.add_argument("--sample-rate", type=float, default=1e6, help="recorder sample rate, Hz (default 1e6)")
+    p.add_argument("--pre-trigger", type=float, default=0.2e-3, help="pre-trigger record, s (default 2e-4)")
+    p.add_argument("--post-trigger", type=float, default=1.8e-3, help="post-trigger record, s (default 1.8e-3)")
+    p.add_argument("--damping", type=float, default=None,
+                   help="dashpot on every contact, N s/m (default off; one simulation per shot)")
+    p.add_argument("--digits", type=int, default=None,
+                   help="native: significant digits (default: fewest keeping time exact and ADC codes)")
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing folder written by ldvkit synth (never anything else)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")
+    return p
+
+
+def run(args) -> int:
+    """Generate and write the folder described by ``args``; returns the exit code."""
+    from ..synth import SynthConfig, make_folder
+
+    quiet = bool(getattr(args, "quiet", False))
+    cfg = SynthConfig(v0_m_s=args.v0, v0_std_m_s=args.v0_std, ldv_noise=args.noise,
+                      trigger_noise_V=args.trigger_noise, trigger_level_V=args.trigger_level,
+                      angle_deg=args.angle, scale_m_s_per_V=args.scale,
+                      lowpass_hz=args.lowpass if args.lowpass else None, sample_rate_hz=args.sample_rate,
+                      pre_trigger_s=args.pre_trigger, post_trigger_s=args.post_trigger, damping=args.damping)
+    folder = make_folder(args.case, args.out, repetitions=args.repetitions, particles=args.particles, config=cfg,
+                         seed=args.seed, n_beads=args.beads, format=args.format, gzip=args.gzip,
+                         digits="auto" if args.digits is None else args.digits, force=args.force,
+                         progress=(not quiet) and sys.stderr.isatty())
+    if not quiet:
+        import json
+        truth = json.loads((folder / "truth.json").read_text(encoding="utf-8"))
+        print(f"{args.case}: {len(truth['shots'])} shots ({len(truth['config']['particles'])} particles x "
+              f"{args.repetitions} repetitions), {args.format}{' gzip' if args.gzip else ''}, "
+              f"seed {truth['seed']} -> {folder}")
+    return 0
