@@ -329,23 +329,23 @@ def total_energy(su, sv, m, beta, off, fext, e_static, out):
     """
     k = su.shape[0]
     nt = su.shape[1]
+    comp = np.zeros(nt)
     for t in range(nt):
-        tot = -e_static
-        comp = 0.0
-        for j in range(k + 1):
+        out[t] = -e_static
+    for j in range(k + 1):  # contact j and then body j: rows are read contiguously
+        for t in range(nt):
             left = su[j - 1, t] if j > 0 else 0.0
             right = su[j, t] if j < k else 0.0
-            d = left - right + off[j]
-            if d > 0.0:
-                x = 0.4 * beta[j] * d * d * math.sqrt(d)
-            else:
-                x = 0.0
+            d = max(left - right + off[j], 0.0)
+            x = 0.4 * beta[j] * d * d * math.sqrt(d)
             if j < k:
                 x += 0.5 * m[j] * sv[j, t] * sv[j, t] - fext[j] * su[j, t]
+            tot = out[t]
             y = tot + x
             if abs(tot) >= abs(x):
-                comp += (tot - y) + x
+                comp[t] += (tot - y) + x
             else:
-                comp += (x - y) + tot
-            tot = y
-        out[t] = tot + comp
+                comp[t] += (x - y) + tot
+            out[t] = y
+    for t in range(nt):
+        out[t] += comp[t]
