@@ -1,0 +1,88 @@
+"""``ldvkit inspect``: what a shot file holds (format, samples, interval, start time, channels, units).
+
+Text output is one line per file (per record for multi-record files).  ``--json`` prints JSON
+Lines: one object per file, or per record for files holding several records (segments, LVM
+segments, TDMS groups; those objects add ``record``, 1-based, and ``file`` is ``FILE#k``), with
+keys ``file``, ``format``, ``n_samples``, ``sample_interval_s``, ``t0_s``, ``channels`` (names),
+``units`` (one per channel) and ``saturated``; an unreadable file gives ``{"file", "error"}``.
+Per-channel files of one acquisition may be given joined with ``+`` (``F0000CH1.CSV+F0000CH2.CSV``).
+Exit status 0 when every file was read, 1 otherwise.
+"""
+from __future__ import annotations
+
+import math
+import sys
+
+__all__ = ["add_parser", "run", "inspect_file"]
+
+
+def add_parser(subparsers):
+    """Register ``inspect`` and its options (imports nothing heavy)."""
+    p = subparsers.add_parser(
+        "inspect", help="show the format, samples, sample interval, start time and channels of shot files",
+        description="Read each FILE with ldvkit's readers and describe it. Exit status 1 if any file "
+                    "could not be read.")
+    p.add_argument("files", nargs="+", metavar="FILE",
+                   help="shot file(s); join per-channel files of one acquisition with '+'")
+    p.add_argument("--json", action="store_true", help="JSON Lines: one object per file (per record)")
+    p.add_argument("--format", default=None, help="force a reader format instead of detecting it")
+    p.add_argument("-o", "--out", default=None, help="write the output to this file instead of stdout")
+    p.add_argument("-q", "--quiet", action="store_true", help="(no progress output to silence; accepted)")
+    return p
+
+
+def _float(x):
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def inspect_file(spec: str, fmt: str | None = None) -> list[dict]:
+    """Describe one file (or ``a+b`` per-channel files): a list of dicts, one per record."""
+    from pathlib import Path
+
+    from ..io import read_records
+
+    paths = [spec] if Path(spec).exists() or "+" not in spec else spec.split("+")
+    try:
+        shots = read_records(paths if len(paths) > 1 else paths[0], format=fmt)
+    except (ValueError, OSError) as e:
+        return [{"file": spec, "error": str(e)}]
+    out = []
+    for s in shots:
+        d = {"file": spec if len(shots) == 1 else f"{spec}#{s.meta.record}", "format": s.meta.format,
+             "n_samples": s.n_samples, "sample_interval_s": _float(s.sample_interval),
+             "t0_s": _float(s.t0) if s.n_samples else None, "channels": list(s.channels),
+             "units": [s.units[c] for c in s.channels], "saturated": s.saturated}
+        if len(shots) > 1:
+            d["record"] = s.meta.record
+        out.append(d)
+    return out
+
+
+def _text(d: dict) -> str:
+    if "error" in d:
+        return f"{d['file']}: ERROR {d['error']}"
+    chans = ", ".join(f"{c} [{u}]" for c, u in zip(d["channels"], d["units"]))
+    dt = d["sample_interval_s"]
+    sat = "; saturated (over-range samples)" if d["saturated"] else ""
+    return (f"{d['file']}: {d['format']}, {d['n_samples']} samples, interval "
+            f"{'n/a' if dt is None else f'{dt:.6g} s'}, t0 {d['t0_s']:.6g} s, channels {chans}{sat}")
+
+
+def run(args) -> int:
+    """Inspect every file of ``args.files``; exit code 0 when all were read, else 1."""
+    import json
+
+    rows = []
+    for spec in args.files:
+        rows.extend(inspect_file(spec, args.format))
+    if args.json:
+        text = "".join(json.dumps(r, ensure_ascii=False) + "\n" for r in rows)
+    else:
+        text = "".join(_text(r) + "\n" for r in rows)
+    if args.out:
+        from ..io._writers import write_text
+        write_text(args.out, text)
+    else:
+        sys.stdout.write(text)
+    return 1 if any("error" in r for r in rows) else 0
