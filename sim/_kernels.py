@@ -143,15 +143,14 @@ def run_rk4(u, v, beta, off, fext, invm, h, n_sub, n_samples, out_u, out_v, col0
             for i in range(1, hi + 1):
                 a = (f[i - 1] - f[i] + fext[i]) * invm[i]
                 au[i] = a
-                av[i] = a
                 p[i] = u[i] + hh * v[i]
             _contact_forces(p, beta, off, f, hi)
             for i in range(1, hi + 1):
                 a = (f[i - 1] - f[i] + fext[i]) * invm[i]
                 p[i] = p[i] + h2_4 * au[i]
                 q[i] = u[i] + h * v[i] + h2_2 * a
+                av[i] = au[i] + 2.0 * a  # a1 + 2 a2
                 au[i] += a
-                av[i] += 2.0 * a
             _contact_forces(p, beta, off, f, hi)
             for i in range(1, hi + 1):
                 a = (f[i - 1] - f[i] + fext[i]) * invm[i]
