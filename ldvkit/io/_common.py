@@ -31,6 +31,8 @@ _INF_TOKENS = {"inf": math.inf, "+inf": math.inf, "-inf": -math.inf, "infinity":
                "-\u221e": -math.inf, "overrange": math.inf, "+overrange": math.inf,
                "-overrange": -math.inf}
 
+_TEXT_BYTES = bytes(range(32, 256)) + b"\t\n\r"
+
 NUMERIC_RE = re.compile(r"^\s*[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?\s*$")
 
 
@@ -93,8 +95,7 @@ def load_text(path, raw: bytes | None = None) -> str:
     if not raw.strip():
         raise ShotReadError(path, "file is empty, expected a header and data lines")
     head = raw[:4096]
-    bad = sum(1 for b in head if b < 32 and b not in (9, 10, 13))
-    if b"\x00" in head or bad > 0:
+    if head.translate(None, _TEXT_BYTES):       # any control byte other than tab, LF, CR
         raise ShotReadError(path, "looks like a binary file (control bytes in the first 4 kB), "
                                   "expected a text export (CSV/LVM) or a TDMS file")
     try:
@@ -130,7 +131,7 @@ def _describe(cell: str) -> str:
     return f"{c[:40]!r}"
 
 
-def parse_block(path, lines: list[str], first_line: int, n_fields: int, usecols, *, sep: str = ",",
+def parse_block(path, lines, first_line: int, n_fields: int, usecols, *, sep: str = ",",
                 decimal: str = ".", allow_extra_empty: bool = True, names=None) -> np.ndarray:
     """Parse data lines into a float64 array of shape (n_rows, len(usecols)).
 
@@ -138,10 +139,11 @@ def parse_block(path, lines: list[str], first_line: int, n_fields: int, usecols,
     ----------
     path : str or Path
         The file (for error messages).
-    lines : list of str
-        Data lines without line ends (no trailing blank lines).
+    lines : list of str, or str
+        Data lines without line ends (no trailing blank lines), or the data block as one string
+        (lines ending in newlines; trailing blank lines are ignored).
     first_line : int
-        1-based file line number of ``lines[0]``.
+        1-based file line number of the first data line.
     n_fields : int
         Number of fields every row must have.
     usecols : sequence of int
@@ -164,11 +166,21 @@ def parse_block(path, lines: list[str], first_line: int, n_fields: int, usecols,
         At the first bad line: wrong field count, empty or non-numeric cell, NaN.
     """
     usecols = list(usecols)
-    if not lines:
+    if isinstance(lines, str):
+        block = lines
+        if "\r" in block:
+            block = block.replace("\r\n", "\n").replace("\r", "\n")
+        block = block.rstrip(" \t\n" if sep != "\t" else " \n")
+        n_rows = block.count("\n") + 1 if block else 0
+        lines_list = None
+    else:
+        lines_list = lines
+        block = "\n".join(lines)
+        n_rows = len(lines)
+    if n_rows == 0:
         raise ShotReadError(path, "no data lines after the header", line=first_line)
     arr = None
-    block = "\n".join(lines)
-    if block.count(sep) == len(lines) * (n_fields - 1):      # every row has exactly n_fields fields
+    if block.count(sep) == n_rows * (n_fields - 1):      # every row has exactly n_fields fields
         try:
             import pandas as pd
             arr = pd.read_csv(io.StringIO(block), sep=sep, header=None, names=list(range(n_fields)),
@@ -176,12 +188,15 @@ def parse_block(path, lines: list[str], first_line: int, n_fields: int, usecols,
                               engine="c", index_col=False).to_numpy(dtype=np.float64)
         except Exception:       # any parse problem: located line by line below
             arr = None
-        if arr is not None and (arr.shape[0] != len(lines) or np.isnan(arr).any()):
+        if arr is not None and (arr.shape[0] != n_rows or np.isnan(arr).any()):
             arr = None
         if arr is not None and decimal != "." and "." in block:
             arr = None          # a stray '.' in a decimal-comma file: let the careful parser name it
     if arr is None:
-        arr = _parse_careful(path, lines, first_line, n_fields, usecols, sep, decimal, allow_extra_empty, names)
+        if lines_list is None:
+            lines_list = block.split("\n")
+        arr = _parse_careful(path, lines_list, first_line, n_fields, usecols, sep, decimal, allow_extra_empty,
+                             names)
     big = np.abs(arr) >= OVER_RANGE
     if big.any():
         arr[big] = np.copysign(np.inf, arr[big])

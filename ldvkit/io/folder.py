@@ -274,6 +274,10 @@ def read_folder(folder, *, progress: bool = False, **options) -> ShotSet:
     except ImportError:     # pragma: no cover - tqdm is a dependency
         it = jobs
     cache: dict = {}
+    uses: dict = {}
+    for job in jobs:
+        for p in job[1]:
+            uses[p] = uses.get(p, 0) + 1
     manifest = man_path.is_file()
     for label, parts, record, particle, rep, v0 in it:
         used.update(parts)
@@ -295,7 +299,7 @@ def read_folder(folder, *, progress: bool = False, **options) -> ShotSet:
                     if record > len(recs):
                         raise ShotReadError(folder / p, f"record #{record} listed, the file holds {len(recs)}")
                     s = recs[record - 1]
-                per.append(s.copy())
+                per.append(s.copy() if uses[p] > 1 else s)   # a record read for several rows: own copy each
             if not manifest and per[0].meta.format != "native":
                 raise ValueError(f"{label}: not a native ldvkit shot (detected {per[0].meta.format}); list instrument "
                                  f"files in {MANIFEST} with their particle and repetition")

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from ..shot import Shot, ShotMeta
-from ._common import ShotReadError, check_interval, check_time, load_text, parse_block, split_lines
+from ._common import ShotReadError, check_interval, check_time, load_text, parse_block
 
 __all__ = ["read_native", "write_native", "format_native", "NATIVE_COLUMNS", "NATIVE_VERSION"]
 
@@ -85,7 +85,21 @@ def read_native(path, text: str | None = None) -> list[Shot]:
     """
     if text is None:
         text = load_text(path)
-    lines = split_lines(text)
+    # header: the '#' lines and the column header, found without splitting the whole file
+    head_lines = []
+    pos = 0
+    while True:
+        nl = text.find("\n", pos)
+        if nl < 0:
+            head_lines.append(text[pos:].rstrip("\r"))
+            pos = len(text)
+            break
+        ln = text[pos:nl].rstrip("\r")
+        head_lines.append(ln)
+        pos = nl + 1
+        if not ln.lstrip().startswith("#"):
+            break
+    lines = head_lines
     header, i = parse_native_header(path, lines)
     if "ldvkit_shot" not in header:
         raise ShotReadError(path, "no '# ldvkit_shot: 1' header line; not a native ldvkit shot file", line=1)
@@ -117,14 +131,14 @@ def read_native(path, text: str | None = None) -> list[Shot]:
             if not math.isfinite(v):
                 raise ShotReadError(path, f"{k} = {header[k]!r}, expected a finite number", line=line_of(k))
             values[k] = v
-    if i >= len(lines):
+    if i >= len(lines) or not lines[i].strip():
         raise ShotReadError(path, f"no column header after the '#' lines, expected {','.join(NATIVE_COLUMNS)}",
                             line=i + 1)
     cols = [c.strip() for c in lines[i].split(",")]
     if tuple(cols) != NATIVE_COLUMNS:
         raise ShotReadError(path, f"column header {lines[i].strip()[:80]!r}, expected {','.join(NATIVE_COLUMNS)}",
                             line=i + 1)
-    data = parse_block(path, lines[i + 1:], i + 2, 3, (0, 1, 2), names=NATIVE_COLUMNS)
+    data = parse_block(path, text[pos:], i + 2, 3, (0, 1, 2), names=NATIVE_COLUMNS)
     t = data[:, 0].copy()
     check_time(path, t, i + 2)
     if "sample_rate_hz" in values:

@@ -1,0 +1,83 @@
+"""Benchmark: ldvkit.read_folder vs bare pandas.read_csv on the same 200 native shot files.
+
+Writes 200 native shots (2,000 samples, 3 columns, 12-bit-quantized voltages like ``ldvkit synth``
+writes) to a temporary folder, then times, side by side and best of several runs:
+
+* ``read_folder`` (detection, header parsing, validation, metadata, Shot objects), and
+* ``pandas.read_csv(path, comment="#")`` on each file (the bare numeric parse).
+
+Prints both times and their ratio (target: read_folder <= 2x bare pandas).
+
+Usage: ``python benchmarks/bench_io.py [--shots 200] [--samples 2000] [--repeat 5] [--gz]``
+"""
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+import ldvkit
+from ldvkit import Shot
+
+EXPERIMENT = """[chain]
+material = "chrome_steel"
+heavy_diameter_mm = 19.05
+light_diameter_mm = 15.978
+n_beads = 34
+[striker]
+diameter_mm = 19.05
+"""
+
+
+def write_folder(folder: Path, n_shots: int, n: int, gz: bool) -> list[Path]:
+    rng = np.random.default_rng(0)
+    q = 20.0 / 4096
+    (folder / "experiment.toml").write_text(EXPERIMENT)
+    paths = []
+    for k in range(n_shots):
+        t = -2e-4 + rng.uniform(0, 1e-6) + np.arange(n) * 1e-6
+        ldv = np.round((0.5 * np.sin(2e4 * t) + rng.normal(0, 0.003, n)) / q) * q
+        trig = np.round((4 * np.exp(-((t - 1e-5) / 2e-5) ** 2) + rng.normal(0, 0.005, n)) / q) * q
+        s = Shot(t, {"ldv": ldv, "trigger": trig}, meta=dict(
+            particle=k // 5 + 1, repetition=k % 5 + 1, angle_deg=45.0, scale_m_s_per_V=0.125,
+            striker_velocity_m_s=0.94 + rng.normal(0, 0.017), ldv_channel="ldv", trigger_channel="trigger"))
+        paths += ldvkit.write_shot(s, folder / f"p{k // 5 + 1:02d}" / f"r{k % 5 + 1}.csv{'.gz' if gz else ''}")
+    return paths
+
+
+def best(f, repeat):
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        f()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--shots", type=int, default=200)
+    ap.add_argument("--samples", type=int, default=2000)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--gz", action="store_true", help="gzip the files (.csv.gz)")
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        paths = write_folder(folder, args.shots, args.samples, args.gz)
+        ss = ldvkit.read_folder(folder)
+        assert len(ss) == args.shots and not ss.errors, ss.errors
+        t_pd = best(lambda: [pd.read_csv(p, comment="#").to_numpy() for p in paths], args.repeat)
+        t_rf = best(lambda: ldvkit.read_folder(folder), args.repeat)
+    kind = "gzipped " if args.gz else ""
+    print(f"{args.shots} {kind}native shots x {args.samples} samples x 3 columns, best of {args.repeat}")
+    print(f"pandas.read_csv (bare) : {t_pd * 1e3:8.1f} ms  ({t_pd / args.shots * 1e3:.2f} ms/shot)")
+    print(f"ldvkit.read_folder     : {t_rf * 1e3:8.1f} ms  ({t_rf / args.shots * 1e3:.2f} ms/shot)")
+    print(f"ratio read_folder / pandas: {t_rf / t_pd:.2f}x (target <= 2x)")
+
+
+if __name__ == "__main__":
+    main()
