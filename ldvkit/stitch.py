@@ -1,0 +1,237 @@
+"""Stitching: aligned shots -> a SurfaceMap (repetition x particle x time).
+
+Each shot of an LDV experiment measures one particle; once every shot has t = 0 at its impact
+(:func:`ldvkit.align.process`), stacking them rebuilds the wave field.  Shots of different impact
+velocity are Hertz-rescaled to the nominal by default (DESIGN.md, "Stitching shots of different
+impact velocity"): each ok shot's velocity ``v * v_nom / v0`` is placed at ``t * (v0 / v_nom)^(1/5)``,
+so the map is one consistent field.  ``rescale=False`` stitches the raw shots.  Shots of unknown v0
+are never rescaled and are flagged in the map's provenance.
+
+Simulations convert to the same :class:`SurfaceMap` (:meth:`SurfaceMap.from_result`), so experiment
+and simulation are compared with one set of tools.
+"""
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+
+from .align import Processed, resample
+from .surface import SurfaceMap
+
+__all__ = ["SurfaceMap", "stitch", "chain_arrays"]
+
+
+def chain_arrays(experiment, particles):
+    """Positions, masses, heavy flags and neighbour Hertz coefficients of some particles of a chain.
+
+    Parameters
+    ----------
+    experiment : Experiment
+        Its ``chain`` (:class:`ldvkit.experiment.ChainSpec`) is used.
+    particles : array_like of int
+        1-based particle numbers, increasing.
+
+    Returns
+    -------
+    positions_m : ndarray, m
+        Equilibrium centres from the left surface of bead 1 (touching beads).
+    masses_kg : ndarray, kg
+    heavy : ndarray of bool
+        ``mass >= (min + max) / 2`` over the whole chain (the rule of :class:`sim.Chain`).
+    bead_beta : ndarray, shape (n_p - 1,), N/m^1.5
+        Between each listed particle and the next; NaN where they are not neighbours.
+
+    Raises
+    ------
+    ValueError
+        When a particle lies outside the chain.
+    """
+    c = experiment.chain
+    p = np.asarray(particles, dtype=int)
+    if p.size and (p.min() < 1 or p.max() > c.n_beads):
+        bad = p[(p < 1) | (p > c.n_beads)]
+        raise ValueError(f"particle {int(bad[0])} is not in the chain of {c.n_beads} beads "
+                         f"({experiment.source or 'experiment.toml'})")
+    r = np.asarray(c.diameters_mm, dtype=float) * 0.5e-3
+    pos = np.cumsum(2.0 * r) - r
+    m = np.asarray(c.masses_kg(), dtype=float)
+    heavy = m >= 0.5 * (m.min() + m.max())
+    stiff = 2.0 * c.E_Pa / (3.0 * (1.0 - c.nu ** 2))
+    beta_all = stiff * np.sqrt(r[:-1] * r[1:] / (r[:-1] + r[1:])) if r.size > 1 else np.zeros(0)
+    idx = p - 1
+    bb = np.full(max(p.size - 1, 0), np.nan)
+    for j in range(p.size - 1):
+        if idx[j + 1] == idx[j] + 1:
+            bb[j] = beta_all[idx[j]]
+    return pos[idx], m[idx], heavy[idx], bb
+
+
+def _sim_chain(experiment):
+    try:
+        return experiment.chain.to_sim()
+    except ImportError:
+        return None
+
+
+def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nominal: float | None = None,
+           provenance: dict | None = None) -> SurfaceMap:
+    """Stack aligned shots into a particle-by-time map.
+
+    Parameters
+    ----------
+    processed_or_shots : Processed or sequence of Shot
+        The output of :func:`ldvkit.align.process` (preferred: each trace is then interpolated once
+        from its own samples, Hertz rescaling included), or aligned shots (t = 0 at the impact,
+        LDV in m/s) on one common grid (rescaled traces then get NaN where they need times beyond it).
+    experiment : Experiment, optional
+        Chain (positions, masses, heavy/light, Hertz coefficients), striker mass and nominal v0.
+        Default: ``processed.experiment``.  Without one, positions and masses are NaN.
+    rescale : bool
+        Hertz-rescale every shot of known v0 to `v0_nominal` (``stitching = "rescaled"``); False:
+        raw shots (``stitching = "raw"``).
+    v0_nominal : float, optional, m/s
+        Nominal striker velocity (default ``experiment.striker.velocity_m_s``; without an experiment,
+        the mean of the shots' v0).
+    provenance : dict, optional
+        Extra provenance entries for the map.
+
+    Returns
+    -------
+    SurfaceMap
+        Particles from the first to the last one listed (gaps included, NaN), repetitions the union
+        of those listed; ``v`` NaN where no ok shot; ``striker_velocity_m_s`` each trace's own v0
+        (NaN where missing or unknown).
+
+    Raises
+    ------
+    ValueError
+        For an empty input, shots on different grids, a duplicate (particle, repetition), an unknown
+        nominal v0 when rescaling, or a particle outside the chain.
+
+    Warns
+    -----
+    UserWarning
+        When shots of unknown v0 are stitched unrescaled in a rescaled map.
+
+    Examples
+    --------
+    A simulated field rescaled to another v0 and stitched back recovers the original:
+
+    >>> import numpy as np
+    >>> from ldvkit.shot import Shot
+    >>> t = np.arange(-20, 200) * 1e-6
+    >>> pulse = lambda t, v0: v0 * np.exp(-0.5 * ((t * (v0 / 0.94) ** 0.2 - 60e-6) / 8e-6) ** 2)
+    >>> shots = [Shot(t, {"ldv": pulse(t, v0)}, {"ldv": "m/s"}, {"particle": 1, "repetition": r,
+    ...          "striker_velocity_m_s": v0, "ldv_channel": "ldv"}) for r, v0 in ((1, 0.92), (2, 0.96))]
+    >>> m = stitch(shots, v0_nominal=0.94)
+    >>> bool(np.nanmax(np.abs(m.v[:, 0] - pulse(t, 0.94))) < 1e-3)
+    True
+    """
+    if isinstance(processed_or_shots, Processed):
+        proc = processed_or_shots
+        exp = experiment if experiment is not None else proc.experiment
+        t = np.asarray(proc.t, dtype=float)
+        sources = list(proc.sources)
+        impacts = list(proc.impact_times_s)
+        delay = float(proc.delay_s)
+        records = proc.records
+        shots_meta = [s.meta for s in proc.shots]
+        all_p = [r["particle"] for r in records if r["particle"] is not None]
+        all_r = [r["repetition"] for r in records if r["repetition"] is not None]
+        base_prov = {"folder": proc.folder, "method": proc.options.get("method"),
+                     "interpolation": proc.options.get("interpolation"), "n_records": len(records),
+                     "n_ok": len(proc.shots), "t_window": list(proc.options.get("t_window", ()))}
+    else:
+        shots = list(getattr(processed_or_shots, "shots", processed_or_shots))
+        exp = experiment if experiment is not None else getattr(processed_or_shots, "experiment", None)
+        if not shots:
+            raise ValueError("stitch needs at least one aligned shot; got none")
+        t = np.asarray(shots[0].time, dtype=float)
+        for s in shots[1:]:
+            if s.time.shape != t.shape or not np.allclose(s.time, t, rtol=0, atol=1e-6 * _dt(t)):
+                raise ValueError(f"{s.label}: its time grid ({s.n_samples} samples from {s.t0:.6g} s) differs from "
+                                 f"the first shot's ({t.size} from {t[0]:.6g} s); align the shots onto one grid "
+                                 f"(ldvkit.align.process)")
+        sources, impacts, delay = shots, [0.0] * len(shots), 0.0
+        shots_meta = [s.meta for s in shots]
+        all_p = [m.particle for m in shots_meta]
+        all_r = [m.repetition for m in shots_meta]
+        base_prov = {"n_ok": len(shots)}
+        for s in shots:
+            u = s.units.get(s.meta.ldv_channel)
+            if u != "m/s":
+                raise ValueError(f"{s.label}: LDV channel {s.meta.ldv_channel!r} is in {u!r}; stitch needs aligned "
+                                 f"shots in m/s (ldvkit.align.process)")
+    if not shots_meta:
+        raise ValueError("stitch: no ok shot to stitch (every shot was rejected)")
+    for m in shots_meta:
+        if m.particle is None or m.repetition is None:
+            raise ValueError(f"{m.source}: shot has no particle/repetition number")
+    v0s = [m.striker_velocity_m_s for m in shots_meta]
+    if v0_nominal is None:
+        if exp is not None:
+            v0_nominal = float(exp.striker.velocity_m_s)
+        else:
+            known = [v for v in v0s if v is not None and math.isfinite(v) and v > 0]
+            if rescale and not known:
+                raise ValueError("stitch: the nominal v0 is unknown (no experiment, no shot v0); pass v0_nominal= "
+                                 "or rescale=False")
+            v0_nominal = float(np.mean(known)) if known else float("nan")
+    v0_nominal = float(v0_nominal)
+    if rescale and not (math.isfinite(v0_nominal) and v0_nominal > 0):
+        raise ValueError(f"v0_nominal = {v0_nominal!r} m/s: expected a positive velocity")
+
+    particles = np.arange(min(all_p), max(all_p) + 1)
+    reps = np.array(sorted(set(all_r)), dtype=int)
+    p_index = {int(p): i for i, p in enumerate(particles)}
+    r_index = {int(r): i for i, r in enumerate(reps)}
+    n_t = t.size
+    V = np.full((reps.size, particles.size, n_t), np.nan)
+    V0 = np.full((reps.size, particles.size), np.nan)
+    filled = np.zeros((reps.size, particles.size), dtype=object)
+    unrescaled = []
+    for src, t_imp, m in zip(sources, impacts, shots_meta):
+        ri, pi = r_index[int(m.repetition)], p_index[int(m.particle)]
+        if filled[ri, pi]:
+            raise ValueError(f"{m.source}: particle {m.particle} repetition {m.repetition} is also given by "
+                             f"{filled[ri, pi]}")
+        filled[ri, pi] = m.source or "<shot>"
+        v0 = m.striker_velocity_m_s
+        known = v0 is not None and math.isfinite(v0) and v0 > 0
+        s_t, s_v = 1.0, 1.0
+        if known:
+            V0[ri, pi] = v0
+        if rescale:
+            if known:
+                s_t, s_v = (v0_nominal / v0) ** 0.2, v0_nominal / v0
+            else:
+                unrescaled.append(m.source)
+        ldv = src.channels[m.ldv_channel]
+        V[ri, pi] = s_v * resample(ldv, src.t0, src.sample_interval, t_imp + delay + t * s_t)
+    if unrescaled:
+        warnings.warn(f"stitch: {len(unrescaled)} shot(s) of unknown striker velocity stitched without Hertz "
+                      f"rescaling (first: {unrescaled[0]})", UserWarning, stacklevel=2)
+    if exp is not None:
+        pos, mass, heavy, bb = chain_arrays(exp, particles)
+        m0 = float(exp.striker_mass_kg)
+        chain = _sim_chain(exp)
+    else:
+        pos = np.full(particles.size, np.nan)
+        mass = np.full(particles.size, np.nan)
+        heavy = np.zeros(particles.size, bool)
+        bb, m0, chain = None, None, None
+    from . import __version__
+    prov = {"ldvkit_version": __version__, "stitching": "rescaled" if rescale else "raw",
+            "v0_nominal_m_s": v0_nominal, "unrescaled_shots": unrescaled, **base_prov}
+    if exp is not None and exp.source:
+        prov["experiment"] = str(exp.source)
+    if provenance:
+        prov.update(provenance)
+    return SurfaceMap(t, particles, V, pos, mass, heavy, V0, v0_nominal, m0, bb,
+                      "rescaled" if rescale else "raw", reps, chain, prov)
+
+
+def _dt(t):
+    return float((t[-1] - t[0]) / (t.size - 1)) if t.size > 1 else 1.0
