@@ -49,13 +49,15 @@ def write_folder(folder: Path, n_shots: int, n: int, gz: bool) -> list[Path]:
     return paths
 
 
-def best(f, repeat):
-    times = []
+def best_interleaved(fs, repeat):
+    """Best time of each function, running them alternately so machine load affects both alike."""
+    times = [[] for _ in fs]
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        f()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        for k, f in enumerate(fs):
+            t0 = time.perf_counter()
+            f()
+            times[k].append(time.perf_counter() - t0)
+    return [min(t) for t in times]
 
 
 def main(argv=None):
@@ -70,10 +72,10 @@ def main(argv=None):
         paths = write_folder(folder, args.shots, args.samples, args.gz)
         ss = ldvkit.read_folder(folder)
         assert len(ss) == args.shots and not ss.errors, ss.errors
-        t_pd = best(lambda: [pd.read_csv(p, comment="#").to_numpy() for p in paths], args.repeat)
-        t_rf = best(lambda: ldvkit.read_folder(folder), args.repeat)
+        t_pd, t_rf = best_interleaved([lambda: [pd.read_csv(p, comment="#").to_numpy() for p in paths],
+                                       lambda: ldvkit.read_folder(folder)], args.repeat)
     kind = "gzipped " if args.gz else ""
-    print(f"{args.shots} {kind}native shots x {args.samples} samples x 3 columns, best of {args.repeat}")
+    print(f"{args.shots} {kind}native shots x {args.samples} samples x 3 columns, best of {args.repeat} (interleaved)")
     print(f"pandas.read_csv (bare) : {t_pd * 1e3:8.1f} ms  ({t_pd / args.shots * 1e3:.2f} ms/shot)")
     print(f"ldvkit.read_folder     : {t_rf * 1e3:8.1f} ms  ({t_rf / args.shots * 1e3:.2f} ms/shot)")
     print(f"ratio read_folder / pandas: {t_rf / t_pd:.2f}x (target <= 2x)")
