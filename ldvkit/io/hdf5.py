@@ -1,0 +1,422 @@
+"""HDF5 storage of SurfaceMaps (``stitched.h5``) and ShotSets, versioned, written atomically.
+
+Layout (``format_version`` 1; every array SI, time the last axis)::
+
+    /                 attrs: format_version, ldvkit_version, kind ("surface_map" | "shotset"), created_utc
+    /map              attrs: format_version, ldvkit_version, v0_nominal, striker_mass_kg (absent if unknown),
+                             stitching, provenance (JSON text)
+        t                    (n_t,) s, t = 0 at the impact
+        particles            (n_p,) 1-based
+        v                    (n_rep, n_p, n_t) m/s, NaN where no ok shot
+        positions_m, masses_kg, heavy (bool)      (n_p,)
+        striker_velocity_m_s (n_rep, n_p) m/s, NaN where missing or unknown
+        repetitions          (n_rep,)
+        bead_beta            (n_p - 1,) N/m^1.5 (absent if unknown)
+        chain/               (optional: the full sim.Chain) radii, masses; attrs E, nu, rho, wall_left,
+                             wall_right, name
+    /shotset          attrs: format_version, ldvkit_version, folder, experiment_toml, experiment_source,
+                             ignored_files (JSON), errors (JSON), provenance (JSON)
+        shots/000000 ...     one group per shot: dataset time (s); channels/<name> (attr unit);
+                             attrs: the ShotMeta fields (absent when None), header (JSON),
+                             processing (the processing log, one string per step), channel_order (JSON)
+
+Writes go to a temporary file in the target's folder, then ``os.replace``: a crash never leaves a
+half-written file in place of a good one.  A write onto a file the object was read from (its shot
+files, ``experiment.toml``, the HDF5 file :func:`load_map` / :func:`load_shotset` read it from, recorded
+as ``provenance["loaded_from"]`` / ``ShotSet.loaded_from``) is refused, compared by resolved path
+(and ``os.path.samefile``); so is replacing an existing file that is not HDF5.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..shot import Shot, ShotMeta, ShotSet
+from ..surface import SurfaceMap
+
+__all__ = ["FORMAT_VERSION", "save_map", "load_map", "save_shotset", "load_shotset"]
+
+#: Version of the layout written here; readers refuse files of a newer version.
+FORMAT_VERSION = 1
+
+_META_SCALARS = ("particle", "repetition", "angle_deg", "scale_m_s_per_V", "striker_velocity_m_s", "ldv_channel",
+                 "trigger_channel", "source", "format", "record", "case")
+
+
+def _version() -> str:
+    from .. import __version__
+    return __version__
+
+
+def _json(obj) -> str:
+    def default(o):
+        if isinstance(o, np.generic):
+            return o.item()
+        if isinstance(o, np.ndarray):
+            return o.tolist()
+        if isinstance(o, Path):
+            return str(o)
+        if isinstance(o, (set, frozenset)):
+            return sorted(o)
+        return repr(o)
+    return json.dumps(obj, default=default, allow_nan=True)
+
+
+def _resolve(p) -> Path:
+    return Path(os.path.abspath(os.path.expanduser(str(p)))).resolve()
+
+
+def _input_paths(obj) -> set:
+    """Resolved paths that `obj` (ShotSet, Processed, SurfaceMap, shots) was read from."""
+    out = set()
+    folder = getattr(obj, "folder", None)
+    exp = getattr(obj, "experiment", None)
+    if exp is not None and getattr(exp, "source", None):
+        out.add(_resolve(exp.source))
+    if getattr(obj, "loaded_from", None):
+        out.add(_resolve(obj.loaded_from))
+    shots = getattr(obj, "shots", None)
+    if shots is None and isinstance(obj, (list, tuple)):
+        shots = obj
+    for s in shots or []:
+        src = getattr(getattr(s, "meta", None), "source", None)
+        if not src:
+            continue
+        for part in str(src).split("+"):
+            part = part.split("#")[0]
+            out.add(_resolve(Path(folder) / part if folder and not os.path.isabs(part) else part))
+    out |= _provenance_paths(getattr(obj, "provenance", None) or {})
+    return out
+
+
+def _provenance_paths(prov: dict) -> set:
+    """Existing files named by a provenance's ``source``/``experiment``/``input(s)`` entries."""
+    out = set()
+    for key in ("source", "experiment", "input", "inputs", "loaded_from"):
+        val = prov.get(key)
+        vals = val if isinstance(val, (list, tuple)) else [val]
+        for v in vals:
+            if isinstance(v, (str, Path)) and v and os.path.exists(str(v)) and os.path.isfile(str(v)):
+                out.add(_resolve(v))
+    return out
+
+
+def _check_target(path, inputs) -> Path:
+    target = _resolve(path)
+    protected = set(inputs)
+    if target in protected:
+        raise ValueError(f"refusing to write {path}: it was read as input ({target}); choose another output path")
+    if target.exists():
+        for p in protected:
+            try:
+                if p.exists() and os.path.samefile(p, target):
+                    raise ValueError(f"refusing to write {path}: it is the input file {p}")
+            except OSError:
+                continue
+        if target.is_dir():
+            raise ValueError(f"refusing to write {path}: it is a folder")
+        import h5py
+        if not h5py.is_hdf5(str(target)):
+            raise ValueError(f"refusing to overwrite {path}: it exists and is not an HDF5 file")
+    return target
+
+
+def _atomic_h5(target: Path, write):
+    import h5py
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix="." + target.name + ".", suffix=".tmp", dir=target.parent)
+    os.close(fd)
+    try:
+        with h5py.File(tmp, "w") as f:
+            write(f)
+        os.replace(tmp, target)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    return target
+
+
+def _root_attrs(f, kind):
+    f.attrs["format_version"] = FORMAT_VERSION
+    f.attrs["ldvkit_version"] = _version()
+    f.attrs["kind"] = kind
+    f.attrs["created_utc"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+
+
+def _check_version(f, path, group):
+    ver = f.attrs.get("format_version", None)
+    if group in f:
+        ver = f[group].attrs.get("format_version", ver)
+    if ver is None:
+        raise ValueError(f"{path}: no format_version attribute; not an ldvkit HDF5 file")
+    if int(ver) > FORMAT_VERSION:
+        raise ValueError(f"{path}: format_version {int(ver)} is newer than this ldvkit reads ({FORMAT_VERSION}); "
+                         f"upgrade ldvkit")
+
+
+# ---------------------------------------------------------------------------------------------------
+# SurfaceMap
+# ---------------------------------------------------------------------------------------------------
+def save_map(surface_map: SurfaceMap, path, *, provenance: dict | None = None) -> Path:
+    """Write a SurfaceMap to ``path`` (group ``/map``), atomically.
+
+    Parameters
+    ----------
+    surface_map : SurfaceMap
+    path : str or Path
+        Output file (``stitched.h5``); an existing HDF5 file is replaced, anything else refused.
+    provenance : dict, optional
+        Entries added to the map's provenance in the file (the map itself is not modified).
+
+    Returns
+    -------
+    Path
+        The resolved path written.
+
+    Raises
+    ------
+    ValueError
+        When `path` was read as input, is a folder or an existing non-HDF5 file.
+    """
+    m = surface_map
+    prov = dict(m.provenance or {})
+    if provenance:
+        prov.update(provenance)
+    target = _check_target(path, _input_paths(m) | _provenance_paths(prov))
+
+    def write(f):
+        _root_attrs(f, "surface_map")
+        g = f.create_group("map")
+        g.attrs["format_version"] = FORMAT_VERSION
+        g.attrs["ldvkit_version"] = _version()
+        g.attrs["v0_nominal"] = float(m.v0_nominal)
+        if m.striker_mass_kg is not None:
+            g.attrs["striker_mass_kg"] = float(m.striker_mass_kg)
+        g.attrs["stitching"] = str(m.stitching)
+        g.attrs["provenance"] = _json(prov)
+        for key, val in prov.items():       # readable copies of simple entries
+            if isinstance(val, (str, int, float, bool, np.generic)) and not isinstance(val, np.ndarray):
+                g.attrs[f"provenance.{key}"] = val
+        for name, data, unit in (("t", m.t, "s"), ("particles", m.particles, ""), ("v", m.v, "m/s"),
+                                 ("positions_m", m.positions_m, "m"), ("masses_kg", m.masses_kg, "kg"),
+                                 ("heavy", np.asarray(m.heavy, dtype=bool), ""),
+                                 ("striker_velocity_m_s", m.striker_velocity_m_s, "m/s"),
+                                 ("repetitions", m.repetitions, "")):
+            ds = g.create_dataset(name, data=np.asarray(data),
+                                  compression="gzip" if np.asarray(data).size > 4096 else None)
+            if unit:
+                ds.attrs["units"] = unit
+        if m.bead_beta is not None:
+            g.create_dataset("bead_beta", data=np.asarray(m.bead_beta, dtype=float)).attrs["units"] = "N/m^1.5"
+        ch = m.chain
+        if ch is not None and hasattr(ch, "radii"):
+            c = g.create_group("chain")
+            c.create_dataset("radii", data=np.asarray(ch.radii, dtype=float)).attrs["units"] = "m"
+            c.create_dataset("masses", data=np.asarray(ch.masses, dtype=float)).attrs["units"] = "kg"
+            mat = ch.material
+            c.attrs["E"], c.attrs["nu"], c.attrs["rho"] = float(mat.E), float(mat.nu), float(mat.rho)
+            c.attrs["wall_left"], c.attrs["wall_right"] = bool(ch.wall_left), bool(ch.wall_right)
+            if getattr(ch, "name", None):
+                c.attrs["name"] = str(ch.name)
+
+    return _atomic_h5(target, write)
+
+
+def _req(g, name, path):
+    if name not in g:
+        raise KeyError(f"{path}: dataset {g.name.rstrip('/')}/{name} is missing")
+    return g[name][()]
+
+
+def load_map(path) -> SurfaceMap:
+    """Read a SurfaceMap written by :func:`save_map` (or the ``/map`` group of ``stitched.h5``).
+
+    Returns
+    -------
+    SurfaceMap
+        With ``chain`` rebuilt as a :class:`sim.Chain` when the file holds one.
+
+    Raises
+    ------
+    ValueError
+        For a file without ``/map``, without a format version, or of a newer format.
+    KeyError
+        Naming a missing dataset.
+    """
+    import h5py
+    path = Path(path)
+    with h5py.File(path, "r") as f:
+        if "map" not in f:
+            raise ValueError(f"{path}: no /map group (groups: {sorted(f.keys())}); not a stitched map file")
+        _check_version(f, path, "map")
+        g = f["map"]
+        a = g.attrs
+        prov = json.loads(a["provenance"]) if "provenance" in a else {}
+        prov["loaded_from"] = str(_resolve(path))
+        bb = g["bead_beta"][()] if "bead_beta" in g else None
+        chain = None
+        if "chain" in g:
+            try:
+                import sim
+                c = g["chain"]
+                chain = sim.Chain(c["radii"][()], material=sim.Material(float(c.attrs["E"]), float(c.attrs["nu"]),
+                                                                        float(c.attrs["rho"])),
+                                  wall_left=bool(c.attrs["wall_left"]), wall_right=bool(c.attrs["wall_right"]),
+                                  masses=c["masses"][()], name=c.attrs.get("name", None))
+            except ImportError:
+                chain = None
+        m = SurfaceMap(_req(g, "t", path), _req(g, "particles", path), _req(g, "v", path),
+                       _req(g, "positions_m", path), _req(g, "masses_kg", path), _req(g, "heavy", path),
+                       _req(g, "striker_velocity_m_s", path), float(a["v0_nominal"]),
+                       float(a["striker_mass_kg"]) if "striker_mass_kg" in a else None, bb,
+                       str(a.get("stitching", "rescaled")),
+                       g["repetitions"][()] if "repetitions" in g else None, chain, prov)
+    return m
+
+
+# ---------------------------------------------------------------------------------------------------
+# ShotSet
+# ---------------------------------------------------------------------------------------------------
+def save_shotset(shotset_or_shots, path, *, provenance: dict | None = None) -> Path:
+    """Write shots with their metadata and processing logs to ``path`` (group ``/shotset``), atomically.
+
+    Parameters
+    ----------
+    shotset_or_shots : ShotSet, ldvkit.align.Processed or sequence of Shot
+        A Processed writes its aligned ok shots (with the experiment and folder).
+    path : str or Path
+    provenance : dict, optional
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ValueError
+        When `path` is one of the input files, a folder or an existing non-HDF5 file.
+    """
+    obj = shotset_or_shots
+    if isinstance(obj, ShotSet):
+        shots, exp, folder = obj.shots, obj.experiment, obj.folder
+        ignored, errors = obj.ignored_files, obj.errors
+    elif hasattr(obj, "records") and hasattr(obj, "shots"):       # ldvkit.align.Processed
+        shots, exp, folder = obj.shots, obj.experiment, obj.folder
+        ignored = getattr(obj, "ignored_files", [])
+        errors = [(r["file"], r["reason"]) for r in obj.records if r["status"] != "ok"]
+    else:
+        shots, exp, folder, ignored, errors = list(obj), None, None, [], []
+    target = _check_target(path, _input_paths(obj if isinstance(obj, ShotSet) or hasattr(obj, "records")
+                                              else list(shots)))
+
+    import h5py
+
+    def write(f):
+        _root_attrs(f, "shotset")
+        g = f.create_group("shotset")
+        g.attrs["format_version"] = FORMAT_VERSION
+        g.attrs["ldvkit_version"] = _version()
+        if folder is not None:
+            g.attrs["folder"] = str(folder)
+        if exp is not None:
+            g.attrs["experiment_toml"] = exp.to_toml()
+            if exp.source:
+                g.attrs["experiment_source"] = str(exp.source)
+        g.attrs["ignored_files"] = _json(list(ignored))
+        g.attrs["errors"] = _json([list(e) for e in errors])
+        g.attrs["provenance"] = _json(provenance or {})
+        sg = g.create_group("shots")
+        width = max(6, len(str(len(shots))))
+        for i, s in enumerate(shots):
+            h = sg.create_group(f"{i:0{width}d}")
+            h.create_dataset("time", data=s.time).attrs["units"] = "s"
+            cg = h.create_group("channels")
+            for name, data in s.channels.items():
+                ds = cg.create_dataset(name, data=data)
+                ds.attrs["unit"] = s.units.get(name, "")
+            h.attrs["channel_order"] = _json(list(s.channels))
+            for key in _META_SCALARS:
+                val = getattr(s.meta, key)
+                if val is not None:
+                    h.attrs[key] = val
+            h.attrs["header"] = _json(s.meta.header)
+            h.attrs.create("processing", data=[str(x) for x in s.meta.processing], dtype=h5py.string_dtype(),
+                           shape=(len(s.meta.processing),))
+
+    return _atomic_h5(target, write)
+
+
+def _experiment_from_toml(text: str, source):
+    from ..experiment import read_experiment
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / "experiment.toml"
+        p.write_text(text, encoding="utf-8")
+        exp = read_experiment(p)
+    exp.source = source
+    return exp
+
+
+def load_shotset(path) -> ShotSet:
+    """Read shots written by :func:`save_shotset`.
+
+    Returns
+    -------
+    ShotSet
+        Shots in the order written, with metadata, units and processing logs; the experiment
+        rebuilt from its stored ``experiment.toml`` text.
+
+    Raises
+    ------
+    ValueError
+        For a file without ``/shotset``, without a format version, or of a newer format.
+    """
+    import h5py
+    path = Path(path)
+    with h5py.File(path, "r") as f:
+        if "shotset" not in f:
+            raise ValueError(f"{path}: no /shotset group (groups: {sorted(f.keys())}); not a saved ShotSet")
+        _check_version(f, path, "shotset")
+        g = f["shotset"]
+        exp = None
+        if "experiment_toml" in g.attrs:
+            exp = _experiment_from_toml(_str(g.attrs["experiment_toml"]),
+                                        _str(g.attrs["experiment_source"]) if "experiment_source" in g.attrs else None)
+        shots = []
+        sg = g["shots"] if "shots" in g else {}
+        for key in sorted(sg.keys()):
+            h = sg[key]
+            order = json.loads(_str(h.attrs["channel_order"])) if "channel_order" in h.attrs else list(h["channels"])
+            chans = {name: h["channels"][name][()] for name in order}
+            units = {name: _str(h["channels"][name].attrs.get("unit", "V")) for name in order}
+            kw = {}
+            for k in _META_SCALARS:
+                if k in h.attrs:
+                    v = h.attrs[k]
+                    if isinstance(v, (bytes, str)):
+                        v = _str(v)
+                    elif isinstance(v, np.integer):
+                        v = int(v)
+                    elif isinstance(v, np.floating):
+                        v = float(v)
+                    kw[k] = v
+            meta = ShotMeta(**kw, header=json.loads(_str(h.attrs.get("header", "{}"))),
+                            processing=[_str(x) for x in h.attrs.get("processing", [])])
+            shots.append(Shot(h["time"][()], chans, units, meta))
+        out = ShotSet(shots, exp, _str(g.attrs["folder"]) if "folder" in g.attrs else None,
+                      json.loads(_str(g.attrs.get("ignored_files", "[]"))),
+                      [tuple(e) for e in json.loads(_str(g.attrs.get("errors", "[]")))])
+    out.loaded_from = str(_resolve(path))     # save_shotset refuses to write back onto it
+    return out
+
+
+def _str(v) -> str:
+    return v.decode("utf-8") if isinstance(v, bytes) else str(v)

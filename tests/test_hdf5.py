@@ -1,0 +1,153 @@
+"""ldvkit.io.hdf5: SurfaceMap and ShotSet round trips, layout, atomic writes, input protection."""
+import os
+
+import h5py
+import numpy as np
+import pytest
+
+import sim
+from ldvkit import align, stitch, synth
+from ldvkit.io import hdf5
+from ldvkit.shot import Shot, ShotSet
+from ldvkit.surface import SurfaceMap
+
+
+@pytest.fixture(scope="module")
+def processed():
+    run = synth.generate("R1", repetitions=3, particles=[1, 2, 3, 5], seed=41)
+    return run, align.process(run.shots)
+
+
+@pytest.fixture
+def surface(processed):
+    return stitch.stitch(processed[1])
+
+
+def _same_map(a: SurfaceMap, b: SurfaceMap):
+    for name in ("t", "particles", "v", "positions_m", "masses_kg", "heavy", "striker_velocity_m_s", "repetitions",
+                 "bead_beta"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.dtype.kind == y.dtype.kind, name
+        assert np.array_equal(x, y, equal_nan=True), name
+    assert a.v0_nominal == b.v0_nominal and a.striker_mass_kg == b.striker_mass_kg
+    assert a.stitching == b.stitching
+    assert a.chain == b.chain
+
+
+def test_map_round_trip_and_layout(surface, tmp_path):
+    assert surface.missing[:, 3].all()             # particle 4 was not measured: NaN
+    path = hdf5.save_map(surface, tmp_path / "stitched.h5", provenance={"run": "test"})
+    back = hdf5.load_map(path)
+    _same_map(surface, back)
+    assert back.provenance["run"] == "test" and back.provenance["stitching"] == "rescaled"
+    with h5py.File(path, "r") as f:
+        g = f["map"]
+        assert g["v"].shape == surface.v.shape and g["t"].attrs["units"] == "s"
+        assert g["heavy"].dtype == bool and list(g["particles"][()]) == [1, 2, 3, 4, 5]
+        assert g["striker_velocity_m_s"].shape == (3, 5)
+        assert g.attrs["format_version"] == hdf5.FORMAT_VERSION and "ldvkit_version" in g.attrs
+        assert "provenance" in g.attrs and f.attrs["kind"] == "surface_map"
+    assert os.listdir(tmp_path) == ["stitched.h5"]        # no temporary file left behind
+
+
+def test_simulation_map_round_trip(tmp_path):
+    res = sim.simulate(sim.paper_chain("AR1", n_beads=5), 0.1e-3, striker=sim.Striker(0.9))
+    m = SurfaceMap.from_result(res)
+    _same_map(m, hdf5.load_map(hdf5.save_map(m, tmp_path / "sim_map.h5")))
+
+
+def test_shotset_round_trip(processed, tmp_path):
+    run, P = processed
+    raw = run.shots.copy()
+    raw.errors = [("x.csv", "line 2: bad")]
+    raw.ignored_files = ["notes.txt"]
+    back = hdf5.load_shotset(hdf5.save_shotset(raw, tmp_path / "raw.h5"))
+    assert len(back) == len(raw) and back.errors == [("x.csv", "line 2: bad")] and back.ignored_files == ["notes.txt"]
+    for a, b in zip(raw, back):
+        assert np.array_equal(a.time, b.time)
+        assert a.channels.keys() == b.channels.keys()
+        assert all(np.array_equal(a.channels[k], b.channels[k]) for k in a.channels)
+        assert a.units == b.units and a.meta == b.meta
+    assert back.experiment.to_toml() == raw.experiment.to_toml()
+    # aligned shots of a Processed keep their processing logs
+    back2 = hdf5.load_shotset(hdf5.save_shotset(P, tmp_path / "aligned.h5"))
+    assert back2[0].meta.processing == P.shots[0].meta.processing and len(back2[0].meta.processing) >= 5
+    assert back2[0].units["ldv"] == "m/s"
+    with h5py.File(tmp_path / "aligned.h5", "r") as f:
+        procs = f["shotset/shots/000000"].attrs["processing"]
+        assert any("cosine correction" in (p.decode() if isinstance(p, bytes) else p) for p in procs)
+    # a plain list of shots
+    shots = [Shot(np.arange(4.0), {"a": np.ones(4)}, meta={"particle": 2, "header": {"k": "v"}})]
+    b3 = hdf5.load_shotset(hdf5.save_shotset(shots, tmp_path / "list.h5"))
+    assert b3[0].meta.particle == 2 and b3[0].meta.header == {"k": "v"} and b3.experiment is None
+
+
+def test_crash_leaves_the_old_file(surface, tmp_path, monkeypatch):
+    path = tmp_path / "stitched.h5"
+    hdf5.save_map(surface, path)
+    before = path.read_bytes()
+    original = h5py.Group.create_dataset
+    calls = {"n": 0}
+
+    def failing(self, name, *a, **k):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise OSError("disk full (simulated)")
+        return original(self, name, *a, **k)
+    monkeypatch.setattr(h5py.Group, "create_dataset", failing)
+    with pytest.raises(OSError, match="disk full"):
+        hdf5.save_map(surface, path)
+    monkeypatch.undo()
+    assert path.read_bytes() == before
+    assert os.listdir(tmp_path) == ["stitched.h5"]
+
+
+def test_refuses_to_overwrite_inputs(tmp_path, processed, surface):
+    folder = tmp_path / "shots"
+    run = synth.generate("AR1", repetitions=1, particles=[1, 2], seed=3)
+    synth.write_folder(run, folder)
+    from ldvkit.io import read_folder
+    ss = read_folder(folder)
+    first = folder / ss.shots[0].meta.source
+    for target in (first, folder / "experiment.toml"):
+        before = target.read_bytes()
+        with pytest.raises(ValueError, match="input"):
+            hdf5.save_shotset(ss, target)
+        with pytest.raises(ValueError, match="input"):
+            hdf5.save_shotset(align.process(ss, xcorr_check=False), target)
+        assert target.read_bytes() == before
+    # a map loaded from a file is not written back onto it (also through another spelling of the path)
+    p = hdf5.save_map(surface, tmp_path / "m.h5")
+    m = hdf5.load_map(p)
+    with pytest.raises(ValueError, match="input"):
+        hdf5.save_map(m, tmp_path / "." / "m.h5")
+    ssb = hdf5.load_shotset(hdf5.save_shotset(ss, tmp_path / "s.h5"))
+    with pytest.raises(ValueError, match="input"):
+        hdf5.save_shotset(ssb, tmp_path / "s.h5")
+    hdf5.save_map(m, tmp_path / "m2.h5")            # elsewhere is fine
+    # an existing file that is not HDF5 is never replaced
+    notes = tmp_path / "notes.txt"
+    notes.write_text("keep me")
+    with pytest.raises(ValueError, match="not an HDF5"):
+        hdf5.save_map(surface, notes)
+    assert notes.read_text() == "keep me"
+
+
+def test_bad_files(tmp_path, surface):
+    p = hdf5.save_map(surface, tmp_path / "m.h5")
+    with h5py.File(p, "a") as f:
+        f["map"].attrs["format_version"] = hdf5.FORMAT_VERSION + 1
+    with pytest.raises(ValueError, match="newer"):
+        hdf5.load_map(p)
+    q = tmp_path / "other.h5"
+    with h5py.File(q, "w") as f:
+        f.create_group("stuff")
+    with pytest.raises(ValueError, match="no /map"):
+        hdf5.load_map(q)
+    with pytest.raises(ValueError, match="no /shotset"):
+        hdf5.load_shotset(q)
+    r = hdf5.save_map(surface, tmp_path / "r.h5")
+    with h5py.File(r, "a") as f:
+        del f["map/v"]
+    with pytest.raises(KeyError, match="map/v"):
+        hdf5.load_map(r)
