@@ -179,6 +179,18 @@ class SurfaceMap:
                           self.v0_nominal, self.striker_mass_kg, bb, self.stitching, self.repetitions[ri],
                           self.chain, dict(self.provenance))
 
+    # ---- storage (ldvkit.io.hdf5) -------------------------------------------------------------------
+    def save(self, path, *, provenance: dict | None = None):
+        """Write the map to HDF5 (``/map``; :func:`ldvkit.io.hdf5.save_map`, atomic). Returns the path."""
+        from .io.hdf5 import save_map
+        return save_map(self, path, provenance=provenance)
+
+    @classmethod
+    def load(cls, path) -> "SurfaceMap":
+        """Read a map written by :meth:`save` (:func:`ldvkit.io.hdf5.load_map`)."""
+        from .io.hdf5 import load_map
+        return load_map(path)
+
     # ---- from a simulation -------------------------------------------------------------------------
     @classmethod
     def from_result(cls, result, particles=None, t_window=None) -> "SurfaceMap":

@@ -151,3 +151,8 @@ def test_bad_files(tmp_path, surface):
         del f["map/v"]
     with pytest.raises(KeyError, match="map/v"):
         hdf5.load_map(r)
+
+
+def test_surfacemap_save_load_methods(surface, tmp_path):
+    p = surface.save(tmp_path / "x.h5")
+    _same_map(surface, SurfaceMap.load(p))
