@@ -1,0 +1,401 @@
+"""Per-particle energy from measured velocities, and the energy carried by the leading pulse.
+
+Displacements come from integrating the velocity from rest at the impact (cumulative
+trapezoid); contact potentials from the chain's Hertz coefficients. See :func:`particle_energy`
+(paper supplement I, DESIGN.md) and :func:`leading_pulse_energy` (paper Fig. 4).
+"""
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.integrate
+
+from ._tracking import leading_peak, noise_sigma
+
+__all__ = ["displacement", "contact_forces", "particle_energy", "leading_pulse_energy", "EnergyCurve"]
+
+
+def displacement(surface_map):
+    """Displacement of every particle, integrated from rest at the impact.
+
+    Parameters
+    ----------
+    surface_map : ldvkit.SurfaceMap
+
+    Returns
+    -------
+    u : ndarray, shape (n_rep, n_p, n_t), m
+        ``u = 0`` up to the last grid time ``t <= 0`` (the chain is at rest before the impact;
+        pre-impact noise is not integrated), then the cumulative trapezoid of ``v``.
+        A map starting after t = 0 is taken at rest at its first sample.
+
+    Notes
+    -----
+    The trapezoid rule's error is ``-dt^2/12 * (v'(t) - v'(0))`` per particle (second order);
+    at the simulator's 1 MHz sampling it stays below ~1e-4 of the peak compression of a
+    paper chain (``tests/test_analysis_energy.py`` prints the measured value).
+    """
+    t = surface_map.t
+    i0 = int(np.searchsorted(t, 0.0, side="right")) - 1 if t[0] <= 0 else 0
+    i0 = max(i0, 0)
+    v = np.asarray(surface_map.v, dtype=float)
+    u = np.zeros(v.shape)
+    if t.size - i0 >= 2:
+        u[..., i0:] = scipy.integrate.cumulative_trapezoid(v[..., i0:], t[i0:], axis=-1, initial=0.0)
+    return u
+
+
+def _striker_beta(surface_map):
+    """Hertz coefficient of the striker-bead 1 contact (same material as the chain), or None."""
+    ch = surface_map.chain
+    if ch is None or surface_map.striker_mass_kg is None or not hasattr(ch, "material"):
+        return None
+    mat = ch.material
+    r_s = (3.0 * surface_map.striker_mass_kg / (4.0 * math.pi * mat.rho)) ** (1.0 / 3.0)
+    r1 = float(ch.radii[0])
+    return mat.stiffness * math.sqrt(r_s * r1 / (r_s + r1))
+
+
+def _edge_betas(surface_map):
+    """beta of the contact on the left and on the right of every map particle (NaN where unknown)."""
+    p = surface_map.particles
+    n_p = p.size
+    left = np.full(n_p, np.nan)
+    right = np.full(n_p, np.nan)
+    ch = surface_map.chain
+    if ch is not None and hasattr(ch, "bead_beta"):
+        bb = np.asarray(ch.bead_beta, dtype=float)
+        for j, n in enumerate(p):
+            if n >= 2:
+                left[j] = bb[n - 2]
+            elif n == 1:
+                b = _striker_beta(surface_map)
+                left[j] = np.nan if b is None else b
+            if n <= bb.size:
+                right[j] = bb[n - 1]
+            elif n == ch.n_beads and getattr(ch, "wall_right", False):
+                right[j] = ch.wall_right_beta
+    elif surface_map.bead_beta is not None and surface_map.bead_beta.size == n_p - 1:
+        right[:-1] = surface_map.bead_beta
+        left[1:] = surface_map.bead_beta
+    return left, right
+
+
+def contact_forces(surface_map, u=None):
+    """Contact force on the left and right of every particle, from displacements and Newton's law.
+
+    Parameters
+    ----------
+    surface_map : ldvkit.SurfaceMap
+    u : ndarray, shape (n_rep, n_p, n_t), m, optional
+        Displacements (default :func:`displacement`).
+
+    Returns
+    -------
+    F_left, F_right : ndarray, shape (n_rep, n_p, n_t), N
+        Compressive force of the contact before and after each particle (NaN where unknown).
+
+    Notes
+    -----
+    Between consecutive map particles ``F = beta [u_n - u_{n+1}]_+^{3/2}`` (DESIGN.md). The last
+    bead before a rigid wall: ``F = beta_wall [u_N]_+^{3/2}``. A contact whose partner is not
+    measured (the striker on bead 1, a particle outside the map or missing in a repetition)
+    follows from Newton's law on the measured particle, ``F_left = M a + F_right`` or
+    ``F_right = F_left - M a`` (``a`` by central differences, :func:`numpy.gradient`), clipped
+    at zero (no tension); it stays NaN when neither side is known.
+    """
+    m = surface_map
+    if u is None:
+        u = displacement(m)
+    v = np.asarray(m.v, dtype=float)
+    n_rep, n_p, n_t = v.shape
+    bl, br = _edge_betas(m)
+    FL = np.full(v.shape, np.nan)
+    FR = np.full(v.shape, np.nan)
+    consec = np.diff(m.particles) == 1
+    for j in range(n_p - 1):
+        if consec[j] and np.isfinite(br[j]):
+            d = np.maximum(u[:, j] - u[:, j + 1], 0.0)
+            f = br[j] * d * np.sqrt(d)
+            FR[:, j] = f
+            FL[:, j + 1] = f
+    ch = m.chain
+    if ch is not None and getattr(ch, "wall_right", False) and m.particles[-1] == getattr(ch, "n_beads", -1):
+        d = np.maximum(u[:, -1], 0.0)
+        FR[:, -1] = ch.wall_right_beta * d * np.sqrt(d)
+    if n_t >= 2:
+        a = np.gradient(v, m.t, axis=-1)
+        ma = m.masses_kg[None, :, None] * a
+        need_l = np.isnan(FL) & ~np.isnan(FR)
+        FL = np.where(need_l, np.maximum(ma + FR, 0.0), FL)
+        need_r = np.isnan(FR) & ~np.isnan(FL)
+        FR = np.where(need_r, np.maximum(FL - ma, 0.0), FR)
+    return FL, FR
+
+
+def _half_potential(F, beta):
+    """1/5 beta delta^{5/2} = 1/5 F delta with delta = (F/beta)^{2/3}, J."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        b = beta[None, :, None]
+        d = np.where(F > 0, (np.maximum(F, 0.0) / b) ** (2.0 / 3.0), 0.0)
+        return 0.2 * np.maximum(F, 0.0) * d
+
+
+def particle_energy(surface_map, *, kinetic_only=False):
+    """Energy of every particle from its measured velocity (paper supplement I).
+
+    ``E_n = 1/2 M_n v_n^2 + 1/5 beta [u_{n-1}-u_n]_+^{5/2} + 1/5 beta [u_n-u_{n+1}]_+^{5/2}``:
+    each particle gets half of the potential of each of its two contacts.
+
+    Parameters
+    ----------
+    surface_map : ldvkit.SurfaceMap
+        With ``chain`` (Hertz coefficients of every contact, the striker and wall ones
+        included) or at least ``bead_beta`` (then only the contacts between map particles count).
+    kinetic_only : bool
+        Return ``1/2 M v^2`` only.
+
+    Returns
+    -------
+    E : ndarray, shape (n_rep, n_p, n_t), J
+        NaN for a missing trace.
+
+    Notes
+    -----
+    Displacements: :func:`displacement` (cumulative trapezoid from rest at t = 0). Contact
+    forces: :func:`contact_forces`; a contact's compression is ``(F / beta)^{2/3}``, its half
+    potential ``1/5 F delta``. On a simulation this agrees with ``Result.particle_energy()``
+    (the striker contact of bead 1 comes from Newton's law on bead 1). Contacts whose force
+    stays unknown (no neighbour on either side, no coefficients) add nothing; a warning says so.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ldvkit import SurfaceMap
+    >>> t = np.linspace(0, 1e-3, 11); v = np.full((1, 2, 11), 0.5)
+    >>> m = SurfaceMap(t, [1, 2], v, [0, 0.02], [0.028, 0.028], [True, True], 0.5, 0.5, bead_beta=[1e10])
+    >>> float(particle_energy(m, kinetic_only=True)[0, 0, 0])   # 1/2 * 0.028 * 0.5**2
+    0.0035
+    """
+    m = surface_map
+    v = np.asarray(m.v, dtype=float)
+    ek = 0.5 * m.masses_kg[None, :, None] * v * v
+    if kinetic_only:
+        return ek
+    FL, FR = contact_forces(m)
+    bl, br = _edge_betas(m)
+    pl = _half_potential(np.where(np.isnan(bl)[None, :, None], 0.0, FL), np.where(np.isnan(bl), 1.0, bl))
+    pr = _half_potential(np.where(np.isnan(br)[None, :, None], 0.0, FR), np.where(np.isnan(br), 1.0, br))
+    lost = (np.isnan(FL) & np.isfinite(bl)[None, :, None]) | (np.isnan(FR) & np.isfinite(br)[None, :, None])
+    lost &= ~np.isnan(v)
+    if lost.any():
+        warnings.warn(f"{int(lost.any(axis=-1).sum())} trace(s) have a contact whose force is unknown (no "
+                      f"measured neighbour on either side); its potential is counted as zero", RuntimeWarning,
+                      stacklevel=2)
+    e = ek + np.nan_to_num(pl) + np.nan_to_num(pr)
+    return np.where(np.isnan(v), np.nan, e)
+
+
+# -------------------------------------------------------------------------------- leading pulse
+@dataclass
+class EnergyCurve:
+    """Leading-pulse energy over time (result of :func:`leading_pulse_energy`).
+
+    Attributes
+    ----------
+    t_s : ndarray, shape (n_t,), s
+        The map's time grid.
+    mean, std : ndarray, shape (n_t,)
+        Mean and standard deviation (ddof=1) over repetitions of the normalized energy E/E0
+        (dimensionless); NaN where fewer than 1 (mean) or 2 (std) repetitions contribute.
+    n : ndarray of int, shape (n_t,)
+        Contributing repetitions per time.
+    curves : ndarray, shape (n_rep, n_t)
+        One normalized curve per repetition (NaN before the pulse is found, after the window
+        reached the wall, or where a particle of the window is missing).
+    centre : ndarray, shape (n_rep, n_t)
+        Particle number at the window centre (the tracked leading peak); NaN where none.
+    window : int
+        Particles summed.
+    E0_J : ndarray, shape (n_rep, n_p), J
+        Impact energy each particle's energy was divided by.
+    ci_low, ci_high : ndarray, shape (n_t,), or None
+        Percentile bootstrap interval of the mean over repetitions (when requested).
+    ci_level : float or None
+    """
+
+    t_s: np.ndarray
+    mean: np.ndarray
+    std: np.ndarray
+    n: np.ndarray
+    curves: np.ndarray
+    centre: np.ndarray
+    window: int
+    E0_J: np.ndarray
+    ci_low: np.ndarray | None = None
+    ci_high: np.ndarray | None = None
+    ci_level: float | None = None
+
+    def to_dict(self):
+        """``{t_s, mean, std, n}`` as JSON-ready lists (NaN -> None), the ``energy`` entry of summary.json."""
+        def clean(a):
+            return [None if not np.isfinite(x) else float(x) for x in np.asarray(a, dtype=float)]
+        return {"t_s": clean(self.t_s), "mean": clean(self.mean), "std": clean(self.std),
+                "n": [int(x) for x in self.n]}
+
+
+def _E0(surface_map, E0_J):
+    m = surface_map
+    shape = (m.n_rep, m.n_p)
+    if E0_J is not None:
+        e = float(E0_J)
+        if not (e > 0 and np.isfinite(e)):
+            raise ValueError(f"E0_J={E0_J!r} J; need a finite value > 0")
+        return np.full(shape, e)
+    if m.striker_mass_kg is None:
+        raise ValueError("the map has no striker_mass_kg, so E0 = 1/2 M0 v0^2 is unknown; pass E0_J")
+    nominal = m.E0_J
+    if m.stitching == "raw":
+        v0 = m.striker_velocity_m_s
+        e = 0.5 * m.striker_mass_kg * v0 ** 2
+        unknown = ~np.isfinite(e) & ~m.missing
+        if unknown.any():
+            warnings.warn(f"{int(unknown.sum())} shot(s) of the raw map have no striker velocity; their energy is "
+                          f"normalized by the nominal E0 = {nominal:.4g} J", RuntimeWarning, stacklevel=3)
+        return np.where(np.isfinite(e), e, nominal)
+    if not (np.isfinite(nominal) and nominal > 0):
+        raise ValueError(f"nominal E0 = {nominal!r} J (v0_nominal={m.v0_nominal!r} m/s); pass E0_J")
+    return np.full(shape, nominal)
+
+
+def _nanmean_std(x, axis=0):
+    ok = np.isfinite(x)
+    n = ok.sum(axis=axis)
+    s = np.where(ok, x, 0.0).sum(axis=axis)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.where(n > 0, s / np.maximum(n, 1), np.nan)
+        dev = np.where(ok, x - np.expand_dims(mean, axis), 0.0)
+        std = np.where(n > 1, np.sqrt((dev ** 2).sum(axis=axis) / np.maximum(n - 1, 1)), np.nan)
+    return mean, std, n
+
+
+def leading_pulse_energy(surface_map, *, window=7, fraction=0.3, noise_sigmas=5.0, kinetic_only=False,
+                         E0_J=None, ci=None, n_boot=2000, seed=None):
+    """Energy carried by the leading pulse over time, normalized by the impact energy (paper Fig. 4).
+
+    Parameters
+    ----------
+    surface_map : ldvkit.SurfaceMap
+        Consecutive particles from the impact end.
+    window : int
+        Odd number of particles summed, centred on the leading peak: 7 (paper), 9 for the R1
+        beating packet.
+    fraction : float
+        Leading-peak threshold, a fraction of the largest velocity along the chain (see Notes).
+    noise_sigmas : float
+        On measured maps (pre-impact samples at t < 0), peaks must also exceed this many
+        baseline noise sigmas of their trace.
+    kinetic_only : bool
+        Sum kinetic energy only.
+    E0_J : float, optional, J
+        Override the normalization.
+    ci : float, optional
+        Confidence level in (0, 1) of a percentile bootstrap interval of the mean over repetitions.
+    n_boot : int
+        Bootstrap resamples.
+    seed : int or numpy.random.Generator, optional
+
+    Returns
+    -------
+    EnergyCurve
+
+    Raises
+    ------
+    ValueError
+        Even or < 1 window, a window wider than the map, unknown E0, non-consecutive particles,
+        ``ci`` outside (0, 1).
+
+    Notes
+    -----
+    *Leading peak*: at each time, among particles whose velocity is a local maximum along the
+    chain, exceeds ``fraction`` of the current maximum along the chain and (measured data)
+    ``noise_sigmas`` noise sigmas, the front-most; tracked as a running maximum so it moves
+    forward monotonically (:func:`ldvkit.analysis._tracking.leading_peak`). It is not the
+    particle of largest energy, which jumps into the tail or to the wall reflection.
+
+    The window is ``centre - window//2 .. centre + window//2`` (clipped at the first particle).
+    The curve stops (NaN) once the window reaches the last particle of the map (the wall, or
+    the last measured particle). Each particle's energy (:func:`particle_energy`) is divided
+    by E0 = 1/2 M0 v0^2 before summing: the nominal E0 for a rescaled or simulated map, each
+    shot's own E0 for a raw map (DESIGN.md, stitching rule).
+
+    Examples
+    --------
+    See ``tests/test_analysis_energy.py``: on simulated chains the curve stays near 1 in AR1.
+    """
+    m = surface_map
+    if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1 or window % 2 == 0:
+        raise ValueError(f"window={window!r}; need an odd number of particles >= 1 (7, or 9 for R1)")
+    if window > m.n_p:
+        raise ValueError(f"window={window} particles is wider than the map ({m.n_p} particles)")
+    if m.n_p > 1 and np.any(np.diff(m.particles) != 1):
+        gap = int(np.flatnonzero(np.diff(m.particles) != 1)[0])
+        raise ValueError(f"leading_pulse_energy needs consecutive particles; the map jumps from particle "
+                         f"{m.particles[gap]} to {m.particles[gap + 1]}")
+    if ci is not None and not (0.0 < ci < 1.0):
+        raise ValueError(f"ci={ci!r}; need a confidence level in (0, 1), e.g. 0.95")
+    e0 = _E0(m, E0_J)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        E = particle_energy(m, kinetic_only=kinetic_only)
+    En = E / e0[..., None]
+    sig = noise_sigma(m)
+    floor = noise_sigmas * sig if np.any(sig > 0) else None
+    idx = leading_peak(m.v, fraction=fraction, floor=floor)          # (n_rep, n_t)
+    h = window // 2
+    stopped = idx + h >= m.n_p - 1
+    valid = (idx >= 0) & ~stopped
+    # windowed sum via a cumulative sum along particles
+    cs = np.concatenate([np.zeros_like(En[:, :1]), np.cumsum(En, axis=1)], axis=1)   # NaN propagates
+    lo = np.clip(idx - h, 0, m.n_p)
+    hi = np.clip(idx + h + 1, 0, m.n_p)
+    take = lambda ii: np.take_along_axis(cs, ii[:, None, :], axis=1)[:, 0]  # noqa: E731
+    s = take(hi) - take(lo)
+    # a NaN anywhere before the window poisons the cumulative sum: recompute those directly
+    bad = valid & ~np.isfinite(s)
+    if bad.any():
+        r_i, t_i = np.nonzero(bad)
+        for r, ti in zip(r_i, t_i):
+            s[r, ti] = np.sum(En[r, lo[r, ti]:hi[r, ti], ti])
+    curves = np.where(valid, s, np.nan)
+    centre = np.where(valid, m.particles[np.clip(idx, 0, m.n_p - 1)], np.nan).astype(float)
+    mean, std, n = _nanmean_std(curves, axis=0)
+    out = EnergyCurve(m.t.copy(), mean, std, n.astype(int), curves, centre, int(window), e0)
+    if ci is not None:
+        out.ci_low, out.ci_high = _bootstrap_mean(curves, ci, n_boot, seed)
+        out.ci_level = float(ci)
+    return out
+
+
+def _bootstrap_mean(curves, ci, n_boot, seed):
+    """Percentile bootstrap of the mean over repetitions (axis 0), NaN-aware, per time."""
+    if isinstance(n_boot, bool) or not isinstance(n_boot, (int, np.integer)) or n_boot < 10:
+        raise ValueError(f"n_boot={n_boot!r}; need an integer >= 10")
+    rng = np.random.default_rng(seed)
+    n_rep = curves.shape[0]
+    lo = np.full(curves.shape[1], np.nan)
+    hi = np.full(curves.shape[1], np.nan)
+    if n_rep < 2:
+        return lo, hi
+    pick = rng.integers(0, n_rep, size=(n_boot, n_rep))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        boot = np.nanmean(curves[pick], axis=1)                  # (n_boot, n_t)
+        enough = np.sum(np.isfinite(curves), axis=0) >= 2
+        q = np.nanpercentile(boot, [50 * (1 - ci), 50 * (1 + ci)], axis=0)
+    lo = np.where(enough, q[0], np.nan)
+    hi = np.where(enough, q[1], np.nan)
+    return lo, hi

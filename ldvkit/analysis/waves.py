@@ -1,0 +1,513 @@
+"""Pulse tracking along the chain: arrival times, peak velocity and force, speed, width.
+
+The leading pulse is followed with the front-most-peak tracker shared with the energy
+analysis (:func:`ldvkit.analysis._tracking.leading_peak`); speeds come from linear fits of
+arrival time against the particles' positions (``SurfaceMap.positions_m``). Nesterenko's
+solitary-wave speed gives the reference curve of the speed-force relation ``V ~ F_m^{1/6}``.
+"""
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, fields
+
+import numpy as np
+import scipy.stats
+
+from ._tracking import leading_peak, noise_sigma
+from .energy import contact_forces
+
+__all__ = ["PulseTrack", "track_pulse", "PulseSpeed", "pulse_speed", "SpeedForceFit", "fit_speed_force",
+           "nesterenko_speed", "WidthResult", "solitary_wave_width"]
+
+
+class _Keys:
+    """``result["name"]`` reads the field ``name`` (results also read like the summary.json dicts)."""
+
+    def __getitem__(self, key):
+        if key in {f.name for f in fields(self)}:
+            return getattr(self, key)
+        raise KeyError(f"{key!r}; fields are {', '.join(f.name for f in fields(self))}")
+
+    def keys(self):
+        return [f.name for f in fields(self)]
+
+
+def _consecutive(m, what):
+    if m.n_p > 1 and np.any(np.diff(m.particles) != 1):
+        gap = int(np.flatnonzero(np.diff(m.particles) != 1)[0])
+        raise ValueError(f"{what} needs consecutive particles; the map jumps from particle "
+                         f"{m.particles[gap]} to {m.particles[gap + 1]} (select a range first)")
+    if m.n_p < 3:
+        raise ValueError(f"{what} needs at least 3 particles; the map has {m.n_p}")
+
+
+def _floor(m, noise_sigmas):
+    sig = noise_sigma(m)
+    return (noise_sigmas * sig) if np.any(sig > 0) else None
+
+
+# ------------------------------------------------------------------------------------ tracking
+@dataclass
+class PulseTrack(_Keys):
+    """The leading pulse at every particle (result of :func:`track_pulse`).
+
+    Attributes
+    ----------
+    particles : ndarray of int, shape (n_p,)
+    positions_m : ndarray, shape (n_p,), m
+    arrival_s : ndarray, shape (n_rep, n_p), s
+        Arrival of the leading pulse (half-maximum rise or peak time, see :func:`track_pulse`).
+    peak_velocity_m_s : ndarray, shape (n_rep, n_p), m/s
+    peak_force_N : ndarray, shape (n_rep, n_p), N
+        Peak compressive force on the particle's two contacts while the pulse passes (the larger
+        of the two; from :func:`ldvkit.analysis.energy.contact_forces`). In a diatomic chain the
+        heavy-light and light-heavy contacts peak differently; taking the larger one at every
+        particle gives the pulse amplitude ``F_m`` without the alternation.
+    """
+
+    particles: np.ndarray
+    positions_m: np.ndarray
+    arrival_s: np.ndarray
+    peak_velocity_m_s: np.ndarray
+    peak_force_N: np.ndarray
+
+    def mean_arrival_s(self):
+        """(n_p,) arrival time averaged over repetitions (NaN where none), s."""
+        return _nanmean(self.arrival_s)
+
+
+def _nanmean(a, axis=0):
+    ok = np.isfinite(a)
+    n = ok.sum(axis=axis)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(n > 0, np.where(ok, a, 0).sum(axis=axis) / np.maximum(n, 1), np.nan)
+
+
+def track_pulse(surface_map, *, arrival="half_max", fraction=0.3, noise_sigmas=5.0, reach=2):
+    """Arrival time, peak velocity and peak contact force of the leading pulse at every particle.
+
+    Parameters
+    ----------
+    surface_map : ldvkit.SurfaceMap
+        Consecutive particles.
+    arrival : {"half_max", "peak"}
+        Arrival time definition: ``"half_max"`` (default), when the velocity first rises
+        through half of its peak (linear interpolation between samples) -- robust where the
+        peak is flat or double-humped, as for the light beads of AR2; ``"peak"``, the time of the
+        velocity maximum (parabolic sub-sample refinement).
+    fraction, noise_sigmas : float
+        Leading-peak thresholds, as in :func:`ldvkit.analysis.leading_pulse_energy`.
+    reach : int
+        A particle's peak is searched while the tracked leading peak is within ``reach``
+        particles of it (2 covers a diatomic chain, where the front-most peak sits on the
+        light beads).
+
+    Returns
+    -------
+    PulseTrack
+
+    Notes
+    -----
+    A particle's leading pulse is searched while the tracked front-most peak is within
+    ``reach`` particles of it; its peak velocity is the maximum there, refined by a parabola
+    through the three samples around it.
+
+    Examples
+    --------
+    A pulse moving at 500 m/s over particles 17.5 mm apart:
+
+    >>> import numpy as np
+    >>> from ldvkit import SurfaceMap
+    >>> x = np.arange(30) * 0.0175; t = np.arange(2000) * 1e-6
+    >>> v = np.exp(-((t[None, :] - x[:, None] / 500.0 - 1e-4) / 2e-5) ** 2)
+    >>> m = SurfaceMap(t, np.arange(1, 31), v, x, np.ones(30), np.ones(30, bool), 1.0, 1.0)
+    >>> tr = track_pulse(m)
+    >>> tp = track_pulse(m, arrival="peak")
+    >>> round(float(tp.arrival_s[0, 10] * 1e6), 3)   # 100 us + 0.175 m / 500 m/s
+    450.0
+    >>> round(float((tr.arrival_s[0, 10] - tp.arrival_s[0, 10]) * 1e6), 1)   # half max: 2e-5 * sqrt(ln 2) s earlier
+    -16.7
+    """
+    m = surface_map
+    _consecutive(m, "track_pulse")
+    if isinstance(reach, bool) or not isinstance(reach, (int, np.integer)) or reach < 0:
+        raise ValueError(f"reach={reach!r}; need an integer >= 0")
+    if arrival not in ("half_max", "peak"):
+        raise ValueError(f"Unknown arrival: {arrival!r}; use 'half_max' or 'peak'")
+    v = np.asarray(m.v, dtype=float)
+    n_rep, n_p, n_t = v.shape
+    idx = leading_peak(v, fraction=fraction, floor=_floor(m, noise_sigmas))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        FL, FR = contact_forces(m)
+    arr = np.full((n_rep, n_p), np.nan)
+    pv = np.full((n_rep, n_p), np.nan)
+    pf = np.full((n_rep, n_p), np.nan)
+    t = m.t
+    dt = m.dt
+    for r in range(n_rep):
+        tr = idx[r]
+        for j in range(n_p):
+            near = np.flatnonzero((tr >= j - reach) & (tr <= j + reach))
+            if near.size == 0:
+                continue
+            a, b = near[0], near[-1] + 1
+            seg = v[r, j, a:b]
+            if np.all(np.isnan(seg)):
+                continue
+            i = a + int(np.nanargmax(seg))
+            y1 = v[r, j, i]
+            vpk, tpk = y1, t[i]
+            if 0 < i < n_t - 1 and np.isfinite(v[r, j, i - 1]) and np.isfinite(v[r, j, i + 1]):
+                y0, y2 = v[r, j, i - 1], v[r, j, i + 1]
+                den = y0 - 2 * y1 + y2
+                off = 0.5 * (y0 - y2) / den if den < 0 else 0.0
+                off = min(max(off, -0.5), 0.5)
+                tpk = t[i] + off * dt
+                vpk = y1 - 0.25 * (y0 - y2) * off
+            pv[r, j] = vpk
+            if arrival == "peak":
+                arr[r, j] = tpk
+            else:
+                # first rise through half the peak in the search interval (the first hump of a
+                # double-humped light bead), linear interpolation between the two samples
+                k = a + int(np.argmax(seg >= 0.5 * vpk))
+                if k > 0 and np.isfinite(v[r, j, k - 1]) and v[r, j, k - 1] < 0.5 * vpk:
+                    y_a, y_b = v[r, j, k - 1], v[r, j, k]
+                    arr[r, j] = t[k - 1] + (0.5 * vpk - y_a) / (y_b - y_a) * dt
+                else:
+                    arr[r, j] = t[k]
+            fseg = np.concatenate([FL[r, j, a:b], FR[r, j, a:b]])
+            if np.any(np.isfinite(fseg)):
+                pf[r, j] = np.nanmax(fseg)
+    return PulseTrack(m.particles.copy(), m.positions_m.copy(), arr, pv, pf)
+
+
+# --------------------------------------------------------------------------------------- speed
+@dataclass
+class PulseSpeed(_Keys):
+    """Pulse speed along the chain (result of :func:`pulse_speed`).
+
+    Attributes
+    ----------
+    pulse_speed_m_s : float, m/s
+        Slope of a straight-line fit of position against mean arrival time over the particles used.
+    stderr_m_s : float, m/s
+        Standard error of that speed (from the fit).
+    pulse_speed_profile : dict
+        ``{"particle": ndarray of int, "speed_m_s": ndarray}``: local speed per particle from a
+        centred sliding fit over ``span`` particles (NaN at the ends).
+    particles_used : ndarray of int
+    track : PulseTrack
+    """
+
+    pulse_speed_m_s: float
+    stderr_m_s: float
+    pulse_speed_profile: dict
+    particles_used: np.ndarray
+    track: PulseTrack
+
+
+def _fit_speed(x, t):
+    ok = np.isfinite(x) & np.isfinite(t)
+    if ok.sum() < 3:
+        return np.nan, np.nan
+    x, t = x[ok], t[ok]
+    if np.ptp(t) <= 0:
+        return np.nan, np.nan
+    res = scipy.stats.linregress(x, t)        # t = x / V + t0: the error is in time
+    if not res.slope > 0:
+        return np.nan, np.nan
+    V = 1.0 / res.slope
+    return V, V * res.stderr / res.slope
+
+
+def pulse_speed(surface_map_or_track, *, particles=None, span=3, **track_options):
+    """Speed of the leading pulse, fitted along the chain, and its local profile.
+
+    Parameters
+    ----------
+    surface_map_or_track : ldvkit.SurfaceMap or PulseTrack
+        A map is tracked first with :func:`track_pulse` (``track_options`` passed on).
+    particles : (int, int), optional
+        First and last particle number of the overall fit (default: every tracked particle).
+    span : int
+        Odd number of particles of each local fit of the profile (>= 3). The default 3 is the
+        centred difference ``(x_{n+1} - x_{n-1}) / (t_{n+1} - t_{n-1})``, which is free of the
+        heavy/light alternation of arrival times in a diatomic chain; wider spans smooth noise.
+
+    Returns
+    -------
+    PulseSpeed
+        Also readable as ``result["pulse_speed_m_s"]``, ``result["pulse_speed_profile"]``.
+
+    Notes
+    -----
+    Fit of mean arrival time against position, ``t = x / V + t0`` (least squares in time,
+    :func:`scipy.stats.linregress`), so ``V`` is in m/s.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ldvkit import SurfaceMap
+    >>> x = np.arange(30) * 0.0175; t = np.arange(2000) * 1e-6
+    >>> v = np.exp(-((t[None, :] - x[:, None] / 500.0 - 1e-4) / 2e-5) ** 2)
+    >>> m = SurfaceMap(t, np.arange(1, 31), v, x, np.ones(30), np.ones(30, bool), 1.0, 1.0)
+    >>> round(float(pulse_speed(m).pulse_speed_m_s), 2)
+    500.0
+    """
+    tr = surface_map_or_track if isinstance(surface_map_or_track, PulseTrack) else \
+        track_pulse(surface_map_or_track, **track_options)
+    if isinstance(span, bool) or not isinstance(span, (int, np.integer)) or span < 3 or span % 2 == 0:
+        raise ValueError(f"span={span!r}; need an odd number of particles >= 3")
+    ta = tr.mean_arrival_s()
+    x = tr.positions_m
+    use = np.ones(x.size, dtype=bool)
+    if particles is not None:
+        use = (tr.particles >= particles[0]) & (tr.particles <= particles[1])
+        if not use.any():
+            raise ValueError(f"particles={particles!r} selects none of the tracked particles "
+                             f"{tr.particles[0]}..{tr.particles[-1]}")
+    V, se = _fit_speed(x[use], ta[use])
+    if not np.isfinite(V):
+        raise ValueError("the leading pulse was found at fewer than 3 particles (or did not move forward); "
+                         "no speed can be fitted")
+    h = span // 2
+    prof = np.full(x.size, np.nan)
+    for j in range(h, x.size - h):
+        prof[j] = _fit_speed(x[j - h:j + h + 1], ta[j - h:j + h + 1])[0]
+    return PulseSpeed(float(V), float(se), {"particle": tr.particles.copy(), "speed_m_s": prof},
+                      tr.particles[use & np.isfinite(ta)], tr)
+
+
+@dataclass
+class SpeedForceFit(_Keys):
+    """Power-law fit ``V = prefactor * F_m**exponent`` (result of :func:`fit_speed_force`).
+
+    Attributes
+    ----------
+    exponent : float
+        Fitted exponent (1/6 for solitary waves in a Hertzian chain).
+    prefactor : float, m/s per N^exponent
+    stderr : float
+        Standard error of the exponent.
+    """
+
+    exponent: float
+    prefactor: float
+    stderr: float
+
+    def __call__(self, F_m):
+        """The fitted speed at peak force ``F_m`` (N), m/s."""
+        return self.prefactor * np.asarray(F_m, dtype=float) ** self.exponent
+
+
+def fit_speed_force(F_m, V):
+    """Fit the speed-force relation ``V ~ F_m^p`` on log-log axes.
+
+    Parameters
+    ----------
+    F_m : array_like, N
+        Peak contact forces (> 0).
+    V : array_like, m/s
+        Speeds (> 0), one per force (e.g. per impact velocity, or per pulse of a train).
+
+    Returns
+    -------
+    SpeedForceFit
+
+    Raises
+    ------
+    ValueError
+        Fewer than 2 finite positive pairs, or a single force value.
+
+    Examples
+    --------
+    >>> F = np.array([10.0, 50.0, 200.0])
+    >>> round(fit_speed_force(F, 120.0 * F ** (1 / 6)).exponent, 6)
+    0.166667
+    """
+    F_m = np.asarray(F_m, dtype=float).ravel()
+    V = np.asarray(V, dtype=float).ravel()
+    if F_m.shape != V.shape:
+        raise ValueError(f"F_m has {F_m.size} values and V {V.size}; need one speed per force")
+    ok = np.isfinite(F_m) & np.isfinite(V) & (F_m > 0) & (V > 0)
+    if ok.sum() < 2 or np.ptp(np.log(F_m[ok])) == 0:
+        raise ValueError(f"need at least 2 distinct positive forces with positive speeds; got {int(ok.sum())}")
+    res = scipy.stats.linregress(np.log(F_m[ok]), np.log(V[ok]))
+    se = float(res.stderr) if ok.sum() > 2 else float("nan")
+    return SpeedForceFit(float(res.slope), float(math.exp(res.intercept)), se)
+
+
+def nesterenko_speed(F_m, diameter, material=None):
+    """Nesterenko's solitary-wave speed in an uncompressed homogeneous Hertzian chain.
+
+    ``V_s = 0.6802 (2E / (a rho^{3/2} (1 - nu^2)))^{1/3} F_m^{1/6}``
+
+    Parameters
+    ----------
+    F_m : float or array_like, N
+        Peak contact force of the wave.
+    diameter : float, m
+        Bead diameter ``a``.
+    material : object with ``E`` (Pa), ``nu``, ``rho`` (kg/m^3), optional
+        Default chrome steel (``sim.CHROME_STEEL``: 210 GPa, 0.29, 7810 kg/m^3).
+
+    Returns
+    -------
+    V_s : float or ndarray, m/s
+
+    References
+    ----------
+    V. F. Nesterenko, *Dynamics of Heterogeneous Materials* (Springer, 2001), ch. 1.
+
+    Examples
+    --------
+    >>> round(float(nesterenko_speed(100.0, 19.05e-3)), 1)   # chrome steel, 19.05 mm beads
+    478.8
+    """
+    if material is None:
+        import sim
+        material = sim.CHROME_STEEL
+    a = float(diameter)
+    if not (a > 0 and math.isfinite(a)):
+        raise ValueError(f"diameter={diameter!r} m; need a finite value > 0")
+    E, nu, rho = float(material.E), float(material.nu), float(material.rho)
+    F = np.asarray(F_m, dtype=float)
+    if np.any(F < 0):
+        raise ValueError("F_m must be >= 0 N (compressive peak force)")
+    out = 0.6802 * (2.0 * E / (a * rho ** 1.5 * (1.0 - nu * nu))) ** (1.0 / 3.0) * F ** (1.0 / 6.0)
+    return float(out) if out.ndim == 0 else out
+
+
+# --------------------------------------------------------------------------------------- width
+@dataclass
+class WidthResult(_Keys):
+    """Solitary-wave width by the n + 1 rule (result of :func:`solitary_wave_width`).
+
+    Attributes
+    ----------
+    wavelength_particles : float
+        Mean of ``widths`` over the frames counted (particles); also ``float(result)``.
+    std : float
+        Standard deviation (ddof=1) over those frames.
+    n_frames : int
+    widths : ndarray, shape (n_rep, n_t)
+        ``n + 1`` per repetition and time; NaN where the frame was not counted.
+    counts : ndarray, shape (n_rep, n_t)
+        ``n``, the particles above threshold in the block around the peak.
+    threshold_m_s : ndarray, shape (n_rep, n_t), m/s
+        The velocity threshold used in each frame.
+    """
+
+    wavelength_particles: float
+    std: float
+    n_frames: int
+    widths: np.ndarray
+    counts: np.ndarray
+    threshold_m_s: np.ndarray
+
+    def __float__(self):
+        return float(self.wavelength_particles)
+
+
+def solitary_wave_width(surface_map, *, threshold=1e-3, noise_sigmas=5.0, fraction=0.3, t_window=None,
+                        particles=None, step=1):
+    """Width of the leading solitary wave: particles above a threshold around the peak, plus one.
+
+    Parameters
+    ----------
+    surface_map : ldvkit.SurfaceMap
+        Consecutive particles.
+    threshold : float
+        Fraction of the peak velocity (default 0.1 %, supplement V).
+    noise_sigmas : float
+        On measured maps the threshold is raised to this many noise sigmas of the pre-impact
+        baseline (per trace) where that is higher.
+    fraction : float
+        Leading-peak tracker threshold (see :func:`ldvkit.analysis.leading_pulse_energy`).
+    t_window : (float, float), optional, s
+        Frames counted.
+    particles : (int, int), optional
+        Count only frames whose peak lies on these particles (e.g. skip the formation region).
+    step : int
+        Count every ``step``-th time sample as a frame.
+
+    Returns
+    -------
+    WidthResult
+
+    Raises
+    ------
+    ValueError
+        Threshold outside (0, 1), no frame to count.
+
+    Notes
+    -----
+    In each frame (one time sample of one repetition) the peak is the largest velocity within
+    two particles of the tracked leading peak. The block is the contiguous run of particles
+    around it whose velocity exceeds ``max(threshold * v_peak, noise_sigmas * sigma)``; a
+    trailing pulse separated by a particle below threshold is not counted. Frames whose block
+    touches the first or last particle of the map are skipped (the block may extend beyond
+    it). The width is ``n + 1`` (supplement V: the +1 accounts for the smoothly decaying edges).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ldvkit import SurfaceMap
+    >>> n = np.arange(40); t = np.arange(3) * 1e-6
+    >>> v = np.clip(1 - np.abs(n - 20) / 3.5, 0, None)[:, None] * np.ones(3)   # 7 particles > 0
+    >>> m = SurfaceMap(t, n + 1, v, n * 0.019, np.ones(40), np.ones(40, bool), 1.0, 1.0)
+    >>> float(solitary_wave_width(m))
+    8.0
+    """
+    m = surface_map
+    _consecutive(m, "solitary_wave_width")
+    if not (0.0 < threshold < 1.0):
+        raise ValueError(f"threshold={threshold!r}; need a fraction of the peak velocity in (0, 1), e.g. 1e-3")
+    if isinstance(step, bool) or not isinstance(step, (int, np.integer)) or step < 1:
+        raise ValueError(f"step={step!r}; need an integer >= 1")
+    v = np.asarray(m.v, dtype=float)
+    n_rep, n_p, n_t = v.shape
+    sig = noise_sigma(m)
+    floor = (noise_sigmas * sig) if np.any(sig > 0) else None
+    idx = leading_peak(v, fraction=fraction, floor=floor)
+    frame = np.zeros(n_t, dtype=bool)
+    frame[::step] = True
+    if t_window is not None:
+        frame &= (m.t >= t_window[0]) & (m.t <= t_window[1])
+    counts = np.full((n_rep, n_t), np.nan)
+    thr_all = np.full((n_rep, n_t), np.nan)
+    w = np.where(np.isnan(v), -np.inf, v)
+    for r in range(n_rep):
+        s_r = 0.0 if floor is None else float(np.nan_to_num(floor[r], nan=np.inf).max())
+        for i in np.flatnonzero(frame & (idx[r] >= 0)):
+            c0 = idx[r, i]
+            lo, hi = max(c0 - 2, 0), min(c0 + 3, n_p)
+            c = lo + int(np.argmax(w[r, lo:hi, i]))
+            if particles is not None and not (particles[0] <= m.particles[c] <= particles[1]):
+                continue
+            vp = w[r, c, i]
+            if not np.isfinite(vp) or vp <= 0:
+                continue
+            thr = max(threshold * vp, s_r)
+            above = w[r, :, i] > thr
+            a = c
+            while a > 0 and above[a - 1]:
+                a -= 1
+            b = c
+            while b < n_p - 1 and above[b + 1]:
+                b += 1
+            if a == 0 or b == n_p - 1:
+                continue
+            counts[r, i] = b - a + 1
+            thr_all[r, i] = thr
+    widths = counts + 1
+    good = np.isfinite(widths)
+    if not good.any():
+        raise ValueError("no frame to count: the leading pulse was never found clear of the map's ends "
+                         "(map too short, or t_window/particles exclude every frame)")
+    vals = widths[good]
+    std = float(np.std(vals, ddof=1)) if vals.size > 1 else float("nan")
+    return WidthResult(float(vals.mean()), std, int(vals.size), widths, counts, thr_all)
