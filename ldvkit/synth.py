@@ -47,8 +47,9 @@ ignored file). Floats are rounded to 7 significant digits. Keys:
 
 ``ldvkit_synth_truth``
     1 (schema version).
-``ldvkit_version``, ``case``, ``seed``
-    Package version, paper case name (or null), and the SeedSequence entropy actually used.
+``ldvkit_version``, ``numpy_version``, ``scipy_version``, ``case``, ``seed``
+    Versions that made the file (bit-for-bit reproduction needs the same numpy and scipy), paper case
+    name (or null), and the SeedSequence entropy actually used.
 ``config``
     Every :class:`SynthConfig` field (null where unset), plus ``n_beads``, ``particles``,
     ``repetitions``, ``format``.
@@ -656,6 +657,8 @@ def generate(case_or_chain, *, repetitions=5, particles=None, config=None, seed=
     truth = {
         "ldvkit_synth_truth": TRUTH_VERSION,
         "ldvkit_version": _version(),
+        "numpy_version": np.__version__,
+        "scipy_version": _scipy_version(),
         "case": case,
         "seed": int(ss.entropy) if isinstance(ss.entropy, int) else ss.entropy,
         "config": {**conf, "n_beads": chain.n_beads, "particles": parts, "repetitions": int(repetitions),
@@ -692,6 +695,11 @@ def _crossing(f, a, b):
     if fa >= 0:
         return float(a)
     return float(brentq(f, a, b, xtol=1e-13, rtol=1e-12))
+
+
+def _scipy_version() -> str:
+    import scipy
+    return scipy.__version__
 
 
 def _version() -> str:

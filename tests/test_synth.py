@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -254,7 +255,9 @@ def _files(folder: Path):
                                      ("tektronix", True), ("picoscope", False)])
 def test_folder_round_trip(run, tmp_path, fmt, gz):
     folder = synth.write_folder(run, tmp_path / "shots", format=fmt, gzip=gz)
-    back = read_folder(folder)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                           # headers agree with experiment.toml
+        back = read_folder(folder)
     assert back.errors == [] and back.ignored_files == [synth.TRUTH_FILE]
     assert len(back) == len(run.shots)
     truth = json.loads((folder / synth.TRUTH_FILE).read_text())
