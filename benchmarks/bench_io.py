@@ -71,7 +71,8 @@ def main(argv=None):
         folder = Path(tmp)
         paths = write_folder(folder, args.shots, args.samples, args.gz)
         ss = ldvkit.read_folder(folder)
-        assert len(ss) == args.shots and not ss.errors, ss.errors
+        if len(ss) != args.shots or ss.errors:
+            raise RuntimeError(f"read_folder read {len(ss)} of {args.shots} shots; errors {ss.errors[:3]}")
         t_pd, t_rf = best_interleaved([lambda: [pd.read_csv(p, comment="#").to_numpy() for p in paths],
                                        lambda: ldvkit.read_folder(folder)], args.repeat)
     kind = "gzipped " if args.gz else ""

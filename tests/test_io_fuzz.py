@@ -177,3 +177,30 @@ def test_write_helpers_agree(tmp_path):
     for fmt, f in FORMATS.items():
         p = write_shot(s, tmp_path / f"x_{fmt}.csv", format=fmt)[0]
         assert p.read_text() == f(s)
+
+
+# real exports: (first data line, 0-based; separator; numeric columns, 0-based)
+REAL = {"tek_tds1012b_F0000CH1.CSV": (0, ",", (3, 4)), "keysight_scope_0.csv": (2, ",", (0, 1, 2)),
+        "rigol_DS1054Z-A.csv": (2, ",", (0, 1, 2, 3, 4)), "labview_short.lvm": (23, "\t", (1, 2)),
+        "labview_with_comments.lvm": (23, "\t", (0, 1, 2, 3)), "tek_mso64_analog_waveform.csv": (14, ",", (0, 1))}
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(name=st.sampled_from(sorted(REAL)), token=st.sampled_from(["", "abc", "1.2.3", "--1", "nan", "0x1", "e5"]),
+       data=st.data())
+def test_real_exports_with_a_bad_cell(instrument_samples, tmp_path, name, token, data):
+    first, sep, cols = REAL[name]
+    raw = (instrument_samples / name).read_bytes().decode("latin-1" if "comments" in name else "utf-8")
+    lines = raw.splitlines(keepends=True)
+    row = data.draw(st.integers(first, len(lines) - 1))
+    col = data.draw(st.sampled_from(cols))
+    body = lines[row].rstrip("\r\n")
+    end = lines[row][len(body):]
+    cells = body.split(sep)
+    cells[col] = token
+    lines[row] = sep.join(cells) + end
+    p = tmp_path / name
+    p.write_bytes("".join(lines).encode("latin-1" if "comments" in name else "utf-8"))
+    with pytest.raises(ShotReadError) as e:
+        read_records(p)
+    assert (e.value.path, e.value.line, e.value.column) == (str(p), row + 1, col + 1)

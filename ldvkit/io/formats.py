@@ -502,13 +502,17 @@ def read_lvm(path, text, **options) -> list[Shot]:
         if len(set(dx)) > 1 or len(set(x0)) > 1:
             raise ShotReadError(path, f"channels have different X0 {x0} or Delta_X {dx}; expected one time axis",
                                 line=where["Delta_X"])
+        samples = sh.get("Samples", ["0"])
+        try:
+            ns = int(samples[0])
+        except (ValueError, IndexError):
+            raise ShotReadError(path, f"Samples {samples[:1]}, expected a sample count",
+                                line=where.get("Samples")) from None
+        if data.shape[0] < ns:
+            raise ShotReadError(path, f"segment has {data.shape[0]} data rows, its header says Samples {ns} "
+                                      "(truncated file?)", line=where.get("Samples"))
         if xcols == "One":
             t = data[:, 0].copy()
-            samples = sh.get("Samples", ["0"])
-            try:
-                ns = int(samples[0])
-            except ValueError:
-                ns = 0
             if ns > 1:
                 check_interval(path, t, dx[0], what="Delta_X", line=where["Delta_X"])
             vals = data[:, 1:]
