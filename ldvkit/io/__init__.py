@@ -5,9 +5,16 @@ Public API
 detect_format(path) -> str
 read_records(path_or_paths, *, format=None, columns=None, **options) -> list[Shot]
 read_shot(path_or_paths, *, format=None, record=None, columns=None, **options) -> Shot
-write_shot(shot, path, *, format="native") -> list[Path]
+write_shot(shot, path, *, format="native", digits=None) -> list[Path]
+    formats: native, keysight, tektronix (4/5/6-series MSO CSV, one file), tektronix-tds (one file per
+    channel, all paths returned, LDV first), picoscope
 read_folder(folder, *, progress=False, **options) -> ShotSet
 ShotReadError(ValueError) with .path, .line, .column
+CHANNEL_NAMES: per writer format, i (0-based, LDV first) -> the channel name its reader reports
+
+Reader formats: native, tektronix-tds, tektronix-mso, keysight, rigol, picoscope, lecroy,
+generic-csv, labview-lvm, tdms (npTDMS optional).  Over-range values (+-Infinity, |x| >= 9.9e37)
+load as +-inf, so ``Shot.saturated`` is True.
 
 See :mod:`ldvkit.io.native` (native layout), :mod:`ldvkit.io.formats` (instrument readers and
 channel names), :mod:`ldvkit.io._writers` (instrument writers) and :mod:`ldvkit.io.folder`
