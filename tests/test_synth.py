@@ -345,3 +345,29 @@ def test_cli_writes_a_readable_folder(tmp_path, capsys):
     assert truth["seed"] == 9 and truth["config"]["ldv_noise"] == 0.005
     rc = main(["synth", "--case", "AR2", "--beads", "6", "-o", str(out), "-q"])
     assert rc == 1 and "not empty" in capsys.readouterr().err
+
+
+def test_seed_none_records_entropy_that_reproduces_the_run():
+    kw = dict(n_beads=4, particles=[2], repetitions=2)
+    a = synth.generate("R1", seed=None, **kw)
+    b = synth.generate("R1", seed=a.truth["seed"], **kw)
+    assert isinstance(a.truth["seed"], int) and a.truth["seed"] > 2 ** 32
+    for sa, sb in zip(a.shots, b.shots):
+        np.testing.assert_array_equal(sa.ldv, sb.ldv)
+        np.testing.assert_array_equal(sa.trigger, sb.trigger)
+
+
+def test_custom_chain_with_sensor_bead_mass(tmp_path):
+    base = sim.paper_chain("AR2", 5)
+    masses = np.array(base.masses)
+    masses[0] *= 1.05                                            # the embedded piezo makes bead 1 heavier
+    chain = sim.Chain(base.radii, wall_right=True, masses=masses)
+    r = synth.generate(chain, particles=[1], repetitions=1, seed=4)
+    assert r.experiment.chain.sensor_mass_g == pytest.approx(masses[0] * 1e3, rel=1e-12)
+    back = read_folder(synth.write_folder(r, tmp_path / "c"))
+    assert back.experiment.chain.to_sim() == r.experiment.chain.to_sim()      # the chain synth simulated
+    np.testing.assert_allclose(back.experiment.chain.to_sim().masses, chain.masses, rtol=1e-14)
+    assert r.truth["case"] is None and back.shots[0].meta.case is None
+    with pytest.raises(ValueError, match="bead 3"):
+        masses[2] *= 2
+        synth.generate(sim.Chain(base.radii, masses=masses), particles=[1], repetitions=1, seed=4)
