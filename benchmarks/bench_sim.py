@@ -137,18 +137,28 @@ def main():
     n_steps = int(round(T_END / DT))
     print(f"\n== R1, 300 beads, {T_END * 1e3:g} ms, v0 = {V0} m/s, samples at 1 MHz; best of {args.repeat} ==")
     print(f"{'method':<34}{'dt [s]':>10}{'time [s]':>11}{'vs rk4':>9}{'energy error':>15}")
-    rows = {}
-    for method, dt in (("rk4", DT), ("rkn4", DT), ("rkn4", 1.25e-7), ("verlet", DT)):
-        tt, res = best(lambda: sim.simulate(chain, T_END, sim.Striker(V0), dt=dt, method=method), args.repeat)
-        rows[(method, dt)] = tt
-        print(f"{'sim.simulate ' + method:<34}{dt:>10.3g}{tt:>11.3f}{tt / rows[('rk4', DT)]:>9.2f}"
-              f"{res.energy_error():>15.2e}")
-    for method in ("rk4", "rkn4"):
-        for track in (True, False):
-            kt = kernel_time(chain, method, track, args.repeat)
-            label = f"kernel {method} ({'front tracking' if track else 'all beads every step'})"
-            dt = DT if method == "rk4" else 1.25e-7
-            print(f"{label:<34}{dt:>10.3g}{kt:>11.3f}{kt / rows[('rk4', DT)]:>9.2f}{'':>15}")
+    configs = [("rk4", DT), ("rkn4", DT), ("rkn4", 1.25e-7), ("verlet", DT)]
+    times = {c: [] for c in configs}
+    ktimes = {(m, tr): [] for m in ("rk4", "rkn4") for tr in (True, False)}
+    errs = {}
+    for _ in range(args.repeat):  # interleaved, so load changes hit every variant alike
+        for method, dt in configs:
+            t = time.perf_counter()
+            res = sim.simulate(chain, T_END, sim.Striker(V0), dt=dt, method=method)
+            times[(method, dt)].append(time.perf_counter() - t)
+            errs[(method, dt)] = res.energy_error()
+        for key in ktimes:
+            ktimes[key].append(kernel_time(chain, key[0], key[1], 1))
+    rows = {c: min(v) for c, v in times.items()}
+    ref = rows[("rk4", DT)]
+    for (method, dt), tt in rows.items():
+        print(f"{'sim.simulate ' + method:<34}{dt:>10.3g}{tt:>11.3f}{tt / ref:>9.2f}{errs[(method, dt)]:>15.2e}"
+              f"   (median {np.median(times[(method, dt)]):.3f} s)")
+    for (method, track), tl in ktimes.items():
+        kt = min(tl)
+        label = f"kernel {method} ({'front tracking' if track else 'all beads every step'})"
+        dt = DT if method == "rk4" else 1.25e-7
+        print(f"{label:<34}{dt:>10.3g}{kt:>11.3f}{kt / ref:>9.2f}{'':>15}   (median {np.median(tl):.3f} s)")
 
     # numpy and scipy run a 0.5 ms window from the sim state at 10 ms (the whole chain in motion,
     # so step sizes are representative), scaled linearly to 20 ms
