@@ -529,7 +529,6 @@ def generate(case_or_chain, *, repetitions=5, particles=None, config=None, seed=
         For a bad case, particle list, repetition count or configuration, or when a shot's trigger
         voltage never reaches the trigger level.
     """
-    import sim
     cfg = SynthConfig() if config is None else config
     if not isinstance(cfg, SynthConfig):
         raise ValueError(f"synth: config must be a SynthConfig, got {type(cfg).__name__}")
@@ -590,10 +589,10 @@ def generate(case_or_chain, *, repetitions=5, particles=None, config=None, seed=
         trig_noise = rng.normal(0.0, 1.0, size=jj.size) * cfg.trigger_noise_V
         trig_rec = adc(trig_clean + trig_noise)
         # the recorder triggers on its own samples: first sample >= level after being below it
+        # (armed from n_pre samples before the impact's sample on, so a full pre-trigger segment exists)
         seen = cfg.trigger_polarity * trig_rec >= cfg.trigger_level_V
-        below = np.flatnonzero(~seen)
-        first_below = below[0] if below.size else seen.size
-        hits = np.flatnonzero(seen[first_below:]) + first_below
+        hits = np.flatnonzero(seen[1:] & ~seen[:-1]) + 1
+        hits = hits[hits >= n_pre]
         if hits.size == 0:
             raise ValueError(f"synth: particle {p}, repetition {rep} (v0 = {v0:.6g} m/s): the trigger voltage "
                              f"never reaches trigger_level_V = {cfg.trigger_level_V} V")
