@@ -66,9 +66,12 @@ def _signature_names(fn) -> frozenset:
     if names is None:
         import inspect
         try:
-            names = frozenset(inspect.signature(fn).parameters)
+            params = inspect.signature(fn).parameters.values()
         except (TypeError, ValueError):
-            names = frozenset()
+            params = ()
+        names = frozenset(p.name for p in params)
+        if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):
+            names |= {"planner_effort", "workers"}      # a wrapper taking **kwargs gets them too
         _SIG_CACHE[fn] = names
     return names
 

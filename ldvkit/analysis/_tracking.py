@@ -1,6 +1,8 @@
 """Shared helpers: the pre-impact noise level of a map and the leading (front-most) peak tracker."""
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 __all__ = ["noise_sigma", "leading_peak"]
@@ -26,8 +28,8 @@ def noise_sigma(surface_map, *, min_samples=16):
         out = np.zeros((n_rep, n_p))
         out[surface_map.missing] = np.nan
         return out
-    with np.errstate(invalid="ignore"), np.testing.suppress_warnings() as sup:
-        sup.filter(RuntimeWarning)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)         # all-NaN (missing) traces give NaN
         return np.nanstd(surface_map.v[..., pre], axis=-1, ddof=1)
 
 
