@@ -184,7 +184,7 @@ def find_impact(shot: Shot, *, method: str = "hertz", polarity: int = 1, thresho
         y(t) = b + sum_j c_j [t - t0]_+^{p_j},   p = (3/2, 4, 21/4),
 
     with the baseline ``b`` measured before the impact, the ``c_j`` linear and ``t0`` found by a
-    grid search (1/20 sample) refined with Brent's method.  The model holds on the rising edge
+    grid search (1/5 sample) refined with Brent's method.  The model holds on the rising edge
     (``fit_fraction`` 0.8 of the peak by default).  On the synthetic default (4 V peak, 5 mV noise,
     1 MHz) the error is about 0.04 sample RMS, where the threshold crossing lags by 4-6 samples
     (numbers in benchmarks/README.md, ``## stitch``).
@@ -285,7 +285,7 @@ def find_impact(shot: Shot, *, method: str = "hertz", polarity: int = 1, thresho
         r = ys - X @ c
         return float(r @ r), c
 
-    grid = t0g + np.linspace(-search_samples, search_samples, int(round(40 * search_samples)) + 1) * dt
+    grid = t0g + np.linspace(-search_samples, search_samples, int(round(5 * search_samples)) + 1) * dt
     X = np.clip((ts[None, :] - grid[:, None]) / scale, 0.0, None)[..., None] ** powers   # (G, n, q)
     G = np.einsum("gni,gnj->gij", X, X)
     rhs = np.einsum("gni,n->gi", X, ys)
@@ -304,7 +304,7 @@ def find_impact(shot: Shot, *, method: str = "hertz", polarity: int = 1, thresho
                                                     f"+-{search_samples} sample search near t = {t0g:.6g} s",
                               **fail)
     opt = optimize.minimize_scalar(lambda x: rss(x)[0], bounds=(grid[j - 1], grid[j + 1]), method="bounded",
-                                   options={"xatol": 1e-6 * dt})
+                                   options={"xatol": 1e-4 * dt})
     t0 = float(opt.x)
     r2, c = rss(t0)
     if not c[0] > 0:
@@ -440,7 +440,7 @@ def resample(y, t0: float, dt: float, t_out, *, half_width: int = _HALF_WIDTH, b
         Kaiser window shape parameter.
     cutoff : float, optional
         Kernel cutoff as a fraction of the input Nyquist; default 1, lowered to the output Nyquist
-        when `t_out` is coarser than `dt`.
+        when `t_out` is coarser than `dt` by more than 10 %.
 
     Returns
     -------
@@ -466,7 +466,9 @@ def resample(y, t0: float, dt: float, t_out, *, half_width: int = _HALF_WIDTH, b
     n = y.size
     step = abs(x[-1] - x[0]) / (x.size - 1) if x.size > 1 else 1.0
     if cutoff is None:
-        cutoff = 1.0 / step if step > 1.0 else 1.0
+        # a grid coarser by 10 % or more gets an anti-aliasing cutoff at its Nyquist; the Hertz
+        # time rescaling (about 1 % at most) keeps the full-band kernel
+        cutoff = 1.0 / step if step > 1.1 else 1.0
     hw = int(math.ceil(half_width / cutoff))
     out = np.full(x.size, np.nan)
     inside = (x >= -1e-9) & (x <= n - 1 + 1e-9)

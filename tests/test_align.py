@@ -333,3 +333,13 @@ def test_process_accepts_plain_list_without_experiment(small_run):
     P = align.process(list(small_run.shots)[:4], xcorr_check=False)
     assert P.delay_s == 0.0 and P.experiment is None and len(P.shots) == 4
     assert isinstance(small_run.shots, ShotSet)
+
+
+def test_resample_coarser_grid_is_antialiased():
+    n = 4096
+    k = np.arange(n)
+    low = np.sin(2 * np.pi * 0.05 * k)           # below the output Nyquist (0.25 of the input rate)
+    high = np.sin(2 * np.pi * 0.4 * k)           # above it: must not alias into the output
+    x = np.arange(200, 1800) * 2.0
+    out = align.resample(low + high, 0.0, DT, x * DT)
+    assert np.max(np.abs(out - np.sin(2 * np.pi * 0.05 * x))) < 5e-3
