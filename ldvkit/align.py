@@ -865,8 +865,9 @@ def process(shotset, *, method: str = "hertz", t_window=(-0.1e-3, 1.5e-3), dt: f
     Raises
     ------
     ValueError
-        For an unknown method, a bad window or grid step, or when no shot is ok (the records then
-        are in the message).
+        For an unknown method, a bad window or grid step, or when no shot is ok and ``t_window`` is
+        None (no grid; the reasons are in the message).  With a window and no ok shot, a Processed
+        without shots is returned (its records say why).
 
     Notes
     -----
@@ -917,12 +918,12 @@ def process(shotset, *, method: str = "hertz", t_window=(-0.1e-3, 1.5e-3), dt: f
         else:
             seen[key] = rec["file"]
     ok = [(rec, conv) for rec, conv in results if rec["status"] == "ok"]
-    if not ok:
+    if not ok and (t_window is None or not shots):
         lines = "; ".join(f"{r['file']}: {r['reason']}" for r in records[:10])
-        raise ValueError(f"no shot could be aligned ({len(records)} shots): {lines}")
+        raise ValueError(f"no shot could be aligned ({len(records)} shots) and t_window=None leaves no grid: {lines}")
     # grid
     if dt is None:
-        dt = float(np.median([c.sample_interval for _, c in ok]))
+        dt = float(np.median([c.sample_interval for _, c in ok] if ok else [s.sample_interval for s in shots]))
     if t_window is None:
         lo = max(c.time[0] - r["impact_time_s"] - delay for r, c in ok)
         hi = min((c.time[-1] - r["impact_time_s"] - delay) / s_max for r, c in ok)

@@ -343,3 +343,16 @@ def test_resample_coarser_grid_is_antialiased():
     x = np.arange(200, 1800) * 2.0
     out = align.resample(low + high, 0.0, DT, x * DT)
     assert np.max(np.abs(out - np.sin(2 * np.pi * 0.05 * x))) < 5e-3
+
+
+def test_process_nothing_ok_lists_reasons(small_run):
+    ss = small_run.shots.copy()
+    for s in ss:
+        s.channels["ldv"][10] = np.inf
+    P = align.process(ss)
+    assert P.shots == [] and all(r["reason"].startswith("saturated LDV") for r in P.records)
+    with pytest.raises(ValueError, match="saturated LDV"):
+        align.process(ss, t_window=None)
+    from ldvkit import stitch
+    with pytest.raises(ValueError, match="no ok shot"):
+        stitch.stitch(P)

@@ -11,9 +11,15 @@ from ldvkit.surface import SurfaceMap
 
 
 @pytest.fixture(scope="module")
-def r1():
+def r1(tmp_path_factory):
+    """A synthetic shot folder (native CSV files), read back and processed."""
+    from ldvkit.io import read_folder
     run = synth.generate("R1", repetitions=4, particles=list(range(1, 13)), seed=31)
-    return run, align.process(run.shots)
+    folder = tmp_path_factory.mktemp("r1") / "shots"
+    synth.write_folder(run, folder)
+    shots = read_folder(folder)
+    assert len(shots) == 48 and shots.errors == []
+    return run, align.process(shots)
 
 
 def _leading_window(v, frac=0.1, after=40, before=20):
