@@ -76,3 +76,16 @@ def test_bad_options():
     with pytest.raises(ValueError, match="threads=0"):
         with fft_backend(threads=0):
             pass
+
+
+def test_awkward_lengths_go_to_pocketfft(spy):
+    # 20001 = 3 * 59 * 113 (the simulator's 20 ms record): FFTW's generic radix is slower there
+    from ldvkit.analysis._fft import uses_fftw
+    assert uses_fftw(20000) and uses_fftw(13 * 11 * 7 * 2 ** 5) and not uses_fftw(20001) and not uses_fftw(34)
+    x = np.random.default_rng(3).normal(size=(4, 20001))
+    with fft_backend():
+        X = scipy.fft.rfft(x)
+        assert not spy
+        scipy.fft.rfft(x[:, :20000])
+        assert len(spy) == 1
+    np.testing.assert_array_equal(X, scipy.fft.rfft(x))

@@ -11,8 +11,12 @@ functions run those calls inside :func:`fft_backend`, which installs pyFFTW's
 * the planner effort and the thread count are passed explicitly on every call
   (defaults ``"FFTW_ESTIMATE"`` and 1 thread: safe inside process pools, where pyFFTW
   threads must not be used);
-* transforms pyFFTW does not implement return ``NotImplemented`` and fall back to
-  scipy's own pocketfft.
+* transforms pyFFTW does not implement, and transform lengths with a prime factor above
+  :data:`MAX_PRIME_FACTOR` (13, the largest of FFTW's hard-coded radices), return
+  ``NotImplemented`` and fall back to scipy's own pocketfft. On such lengths FFTW's
+  generic-radix path was 1.2-2.9x slower than pocketfft here (``benchmarks/bench_fft.py``;
+  the simulator's 20 ms record has 20001 = 3 * 59 * 113 samples), while on 13-smooth
+  lengths pyFFTW was 1.3-1.8x faster.
 
 Results equal scipy's own to rounding (``tests/test_analysis_fft.py``).
 """
@@ -26,7 +30,7 @@ import pyfftw.interfaces.cache
 import pyfftw.interfaces.scipy_fft as _pyfftw_scipy_fft
 import scipy.fft
 
-__all__ = ["fft_backend", "PLANNER_EFFORTS", "CACHE_KEEPALIVE_S"]
+__all__ = ["fft_backend", "uses_fftw", "PLANNER_EFFORTS", "CACHE_KEEPALIVE_S", "MAX_PRIME_FACTOR"]
 
 #: FFTW planner flags accepted by :func:`fft_backend`.
 PLANNER_EFFORTS = ("FFTW_ESTIMATE", "FFTW_MEASURE", "FFTW_PATIENT", "FFTW_EXHAUSTIVE")
@@ -34,7 +38,86 @@ PLANNER_EFFORTS = ("FFTW_ESTIMATE", "FFTW_MEASURE", "FFTW_PATIENT", "FFTW_EXHAUS
 #: Seconds an unused cached plan is kept (pyFFTW's default is 0.1 s).
 CACHE_KEEPALIVE_S = 60.0
 
+#: Lengths with a larger prime factor are left to scipy's pocketfft.
+MAX_PRIME_FACTOR = 13
+
 _lock = threading.Lock()
+
+
+def _largest_prime_factor(n: int) -> int:
+    n = int(n)
+    if n < 2:
+        return 1
+    largest = 1
+    for p in (2, 3, 5, 7, 11, 13):
+        while n % p == 0:
+            n //= p
+            largest = p
+    f = 17
+    while f * f <= n:
+        while n % f == 0:
+            n //= f
+            largest = f
+        f += 2
+    return max(largest, n) if n > 1 else largest
+
+
+def uses_fftw(n: int) -> bool:
+    """True when a transform of length ``n`` goes to pyFFTW inside :func:`fft_backend`.
+
+    Parameters
+    ----------
+    n : int
+        Transform length (samples).
+
+    Examples
+    --------
+    >>> uses_fftw(20000), uses_fftw(20001)     # 2^5 5^4 ; 3 59 113
+    (True, False)
+    """
+    return _largest_prime_factor(n) <= MAX_PRIME_FACTOR
+
+
+_ONE_D = {"fft", "ifft", "rfft", "irfft", "hfft", "ihfft", "dct", "idct", "dst", "idst"}
+
+
+def _lengths(method, args, kwargs):
+    """Transform lengths of a scipy.fft call, or None when they cannot be read."""
+    import inspect
+    name = getattr(method, "__name__", "")
+    try:
+        bound = inspect.signature(method).bind(*args, **kwargs)
+    except (TypeError, ValueError):
+        return None
+    a = bound.arguments
+    x = a.get("x")
+    shape = getattr(x, "shape", None)
+    if shape is None:
+        try:
+            import numpy as np
+            shape = np.shape(x)
+        except Exception:  # noqa: BLE001 - any unreadable input: let scipy decide
+            return None
+    if name in _ONE_D:
+        n = a.get("n")
+        axis = a.get("axis", -1)
+        if n is None:
+            if not shape:
+                return None
+            m = shape[axis]
+            n = 2 * (m - 1) if name in ("irfft", "hfft") else m
+        return [n]
+    s_ = a.get("s")
+    axes = a.get("axes")
+    if s_ is not None:
+        return list(s_) if not isinstance(s_, int) else [s_]
+    if not shape:
+        return None
+    if axes is None:
+        axes = range(len(shape))
+    elif isinstance(axes, int):
+        axes = [axes]
+    return [shape[ax] for ax in axes]
 
 
 class _PyFFTWBackend:
@@ -50,6 +133,9 @@ class _PyFFTWBackend:
         fn = getattr(_pyfftw_scipy_fft, getattr(method, "__name__", ""), None)
         if fn is None or fn is method:
             return NotImplemented
+        lengths = _lengths(method, args, kwargs)
+        if lengths is None or not all(uses_fftw(n) for n in lengths):
+            return NotImplemented                     # pocketfft is faster on these lengths
         kwargs = dict(kwargs)
         if "planner_effort" in _signature_names(fn):
             kwargs.setdefault("planner_effort", self.planner_effort)
