@@ -104,9 +104,9 @@ def main(argv=None):
     print(f"  process + stitch: {(best['process'] + best['stitch']) * 1e3:.0f} ms")
 
     # accuracy against the synthetic truth
-    for label, r in (("default trigger noise (5 mV)", run),
-                     ("5x trigger noise (25 mV)", synth.generate("R1", repetitions=10, particles=list(range(1, 11)),
-                                                                 seed=7, config=synth.SynthConfig(trigger_noise_V=25e-3)))):
+    noisy = synth.generate("R1", repetitions=10, particles=list(range(1, 11)), seed=7,
+                           config=synth.SynthConfig(trigger_noise_V=25e-3))
+    for label, r in (("default trigger noise (5 mV)", run), ("5x trigger noise (25 mV)", noisy)):
         eh, et = impact_errors(r, "hertz"), impact_errors(r, "threshold")
         print(f"impact moment, {label}, {eh.size} shots: hertz RMS {np.sqrt(np.mean(eh ** 2)):.3f} samples "
               f"(bias {eh.mean():+.3f}, max |e| {np.abs(eh).max():.3f}); threshold RMS {np.sqrt(np.mean(et ** 2)):.3f} "

@@ -30,7 +30,6 @@ lowered to the output Nyquist (no aliasing).
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -762,6 +761,15 @@ def _first_stage(shot: Shot, opts: dict):
     if np.isnan(ldv).any():
         rec.update(status="rejected", reason="LDV channel holds NaN samples")
         return rec, None
+    if ldv.size and np.min(ldv) == np.max(ldv):
+        rec.update(status="rejected", reason=f"LDV channel is constant ({float(ldv[0]):.6g}): no signal")
+        return rec, None
+    run = _flat_extreme(ldv)
+    if run is not None:
+        rec.update(status="rejected", reason=f"saturated LDV: flat top of {run[0]} samples at {run[1]:.6g} "
+                                             f"{shot.units.get(shot.meta.ldv_channel, '')} (clipped at the "
+                                             f"recorder's range, first at t = {float(shot.time[run[2]]):.6g} s)")
+        return rec, None
     # edges: the window (with room for the Hertz time rescaling and the kernel) must lie in the record
     t_imp = est.time_s
     dt = shot.sample_interval
@@ -797,11 +805,29 @@ def _first_stage(shot: Shot, opts: dict):
                                 f"{exp.ldv.angle_deg:g}: the file's is used")
     try:
         to_velocity(conv, scale_m_s_per_V=scale, angle_deg=angle)
-        remove_baseline(conv, t_imp + delay - 2 * dt)
+        remove_baseline(conv, t_imp + min(delay, 0.0) - 2 * dt)
     except ValueError as e:
         rec.update(status="rejected", reason=str(e))
         return rec, None
     return rec, conv
+
+
+def _flat_extreme(x, min_run: int = 4):
+    """(length, value, first index) of the longest run of >= min_run samples equal to the record's maximum
+    or minimum (an ADC rail: a clipped flat top); None if there is none."""
+    best = None
+    for val in (np.max(x), np.min(x)):
+        hit = np.flatnonzero(x == val)
+        if hit.size < min_run:
+            continue
+        breaks = np.flatnonzero(np.diff(hit) != 1)
+        starts = np.concatenate([[0], breaks + 1])
+        ends = np.concatenate([breaks, [hit.size - 1]])
+        lengths = ends - starts + 1
+        j = int(np.argmax(lengths))
+        if lengths[j] >= min_run and (best is None or lengths[j] > best[0]):
+            best = (int(lengths[j]), float(val), int(hit[starts[j]]))
+    return best
 
 
 def _chunk_first_stage(args):
@@ -872,7 +898,8 @@ def process(shotset, *, method: str = "hertz", t_window=(-0.1e-3, 1.5e-3), dt: f
     Notes
     -----
     The records' reasons: ``no particle/repetition number``, ``missing channel``, ``no impact found:
-    ...``, ``trigger at the record's edge: ...``, ``saturated LDV: ...``, ``duplicate of ...``,
+    ...``, ``trigger at the record's edge: ...``, ``saturated LDV: ...`` (over-range +-inf samples, or a
+    flat top: 4 or more consecutive samples at the record's extreme value, an ADC rail), ``duplicate of ...``,
     ``alignment disagrees with its repetitions ...``, and ``unreadable: ...`` for ``shotset.errors``.
     Flags (kept, not rejected): ``v0 unknown`` (stitched without Hertz rescaling), a poor Hertz fit,
     metadata disagreeing with experiment.toml, two repetitions disagreeing.

@@ -356,3 +356,31 @@ def test_process_nothing_ok_lists_reasons(small_run):
     from ldvkit import stitch
     with pytest.raises(ValueError, match="no ok shot"):
         stitch.stitch(P)
+
+
+@pytest.mark.parametrize("overrange", ["inf", "clip"])
+def test_saturated_ldv_rejected_both_ways(overrange):
+    """Over-range as +-inf or as a flat top at the ADC rail (synth overrange='clip') is rejected."""
+    cfg = synth.SynthConfig(scale_m_s_per_V=0.05, overrange=overrange)      # peaks beyond +-10 V
+    run = synth.generate("R1", repetitions=2, particles=[1, 9], config=cfg, seed=1)
+    lsb = run.truth["adc_lsb_V"]
+    truth = {(s["particle"], s["repetition"]): s["peak_velocity_m_s"] * math.cos(math.pi / 4) / 0.05 > 10.0 - 2 * lsb
+             for s in run.truth["shots"]}
+    P = align.process(run.shots)
+    for r in P.records:
+        sat = bool(truth[(r["particle"], r["repetition"])])
+        assert (r["status"] == "rejected") == sat
+        if sat:
+            assert r["reason"].startswith("saturated LDV")
+
+
+def test_no_false_saturation_and_negative_polarity():
+    cfg = synth.SynthConfig(trigger_polarity=-1)
+    run = synth.generate("R1", repetitions=3, particles=list(range(1, 35)), config=cfg, seed=9)
+    P = align.process(run.shots)
+    assert run.experiment.trigger.polarity == -1
+    assert [r["reason"] for r in P.records if r["status"] != "ok"] == []
+    flat = run.shots[0].copy()
+    flat.channels["ldv"][:] = 0.0
+    rec = align.process(ShotSet([flat], run.experiment), xcorr_check=False).records[0]
+    assert rec["status"] == "rejected" and "constant" in rec["reason"]

@@ -8,7 +8,7 @@ import pytest
 import sim
 from ldvkit import align, stitch, synth
 from ldvkit.io import hdf5
-from ldvkit.shot import Shot, ShotSet
+from ldvkit.shot import Shot
 from ldvkit.surface import SurfaceMap
 
 

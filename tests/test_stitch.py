@@ -57,7 +57,8 @@ def test_stitched_map_matches_noise_free_truth(r1, capsys):
             raw_ratios.append(np.sqrt(np.mean((m_raw.v[j, i, w] - truth[w]) ** 2)) / sg)
     ratios, raw_ratios = np.asarray(ratios), np.asarray(raw_ratios)
     with capsys.disabled():
-        print(f"\n[stitch] leading pulse, {ratios.size} traces: RMS(stitched - truth)/sigma median {np.median(ratios):.2f}"
+        print(f"\n[stitch] leading pulse, {ratios.size} traces: RMS(stitched - truth)/sigma "
+              f"median {np.median(ratios):.2f}"
               f", max {ratios.max():.2f} (rescaled); raw stitching median {np.median(raw_ratios):.2f}, "
               f"max {raw_ratios.max():.2f}")
     assert np.max(ratios) <= 2.0
