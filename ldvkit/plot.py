@@ -17,7 +17,7 @@ import io
 import numpy as np
 
 __all__ = ["PAPER_STYLE", "paper_style", "new_figure", "figure_png", "surface_map", "spectrum_map",
-           "energy", "traces", "repetition_overlay", "impact_offsets", "striker_velocities", "inventory",
+           "energy", "traces", "repetition_overlay", "repetition_residuals", "impact_offsets", "striker_velocities", "inventory",
            "pulse_speed_profile", "heavy_light_triplet", "STATUS_CODES"]
 
 #: rcParams for print-size figures (a journal column is ~3.4 in, a page ~7 in wide).
@@ -37,8 +37,7 @@ PAPER_STYLE = {
     "legend.frameon": False,
     "mathtext.fontset": "dejavuserif",
     "font.family": "serif",
-    "savefig.bbox": "tight",
-    "savefig.pad_inches": 0.05,
+    "savefig.bbox": "standard",     # constrained layout sets the margins; "tight" would draw twice
     "image.interpolation": "nearest",
 }
 
@@ -101,6 +100,25 @@ def _edges(c):
     return np.concatenate([[c[0] - (mid[0] - c[0])], mid, [c[-1] + (c[-1] - mid[-1])]])
 
 
+def _uniform(c):
+    c = np.asarray(c, dtype=float)
+    if c.size < 3:
+        return True
+    d = np.diff(c)
+    return bool(np.all(d > 0) and np.allclose(d, d[0], rtol=1e-6, atol=0))
+
+
+def _mesh(ax, x, y, z, **kw):
+    """Colour map of ``z`` (n_y, n_x) at centres ``x``, ``y``: ``imshow`` on uniform grids (fast, one
+    image), ``pcolormesh`` otherwise. Returns the mappable."""
+    z = np.ma.masked_invalid(np.asarray(z, dtype=float))
+    xe, ye = _edges(x), _edges(y)
+    if _uniform(x) and _uniform(y):
+        return ax.imshow(z, extent=(xe[0], xe[-1], ye[0], ye[-1]), origin="lower", aspect="auto",
+                         interpolation="nearest", **kw)
+    return ax.pcolormesh(xe, ye, z, shading="flat", rasterized=True, **kw)
+
+
 def _cmap(name):
     """The named colour map with missing data (NaN) drawn light grey."""
     import matplotlib as mpl
@@ -161,8 +179,7 @@ def surface_map(smap, ax=None, *, statistic="mean", cmap="viridis", vmin=None, v
             vmax = 1.0
     if vmin is None:
         vmin = 0.0 if statistic != "std" else 0.0
-    mesh = ax.pcolormesh(_edges(_ms(t)), _edges(smap.particles), np.ma.masked_invalid(z), cmap=_cmap(cmap),
-                         vmin=vmin, vmax=vmax, shading="flat", rasterized=True)
+    mesh = _mesh(ax, _ms(t), smap.particles, z, cmap=_cmap(cmap), vmin=vmin, vmax=vmax)
     ax.set_xlabel("time (ms)")
     ax.set_ylabel("particle number")
     if smap.particles.size > 1:
@@ -212,8 +229,7 @@ def spectrum_map(x, y, z, ax=None, *, xlabel, ylabel, clabel="amplitude (dB re m
     else:
         zz = z
         vmin, vmax = _finite_range(z, 0.0, 99.8)
-    mesh = ax.pcolormesh(_edges(x), _edges(y), np.ma.masked_invalid(zz), cmap=_cmap(cmap), vmin=vmin, vmax=vmax,
-                         shading="flat", rasterized=True)
+    mesh = _mesh(ax, x, y, zz, cmap=_cmap(cmap), vmin=vmin, vmax=vmax)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if ylim is not None:
@@ -336,11 +352,33 @@ def repetition_overlay(smap, particle, ax=None, *, t_window=None):
     if n > 1:
         ax.plot(tm, smap.mean()[i], color="k", lw=1.0, ls="--", label="mean")
     kind = "heavy" if smap.heavy[i] else "light"
-    ax.set_title(f"particle {int(particle)} ({kind}), {n} repetition{'s' if n != 1 else ''}")
+    ax.set_title(f"particle {int(particle)} ({kind}), n = {n}")
     ax.set_xlabel("time after impact (ms)")
     ax.set_ylabel("velocity (m/s)")
     if t_window is not None:
         _window_limits(ax, t_window, [(tm, smap.v[r, i], None) for r in range(smap.n_rep)])
+    return ax
+
+
+def repetition_residuals(smap, particle, ax=None, *, t_window=None):
+    """Each repetition minus the mean over repetitions, for one particle (m/s): misalignment shows
+    as a derivative-shaped residual at the pulse, noise as a flat band."""
+    ax = _ax(ax)
+    i = int(np.flatnonzero(smap.particles == particle)[0])
+    tm = _ms(smap.t)
+    mean = smap.mean()[i]
+    series = []
+    for r in range(smap.n_rep):
+        v = smap.v[r, i]
+        if np.all(np.isnan(v)):
+            continue
+        ax.plot(tm, v - mean, lw=0.8, alpha=0.8)
+        series.append((tm, v - mean, None))
+    ax.axhline(0, color="0.5", lw=0.6)
+    ax.set_xlabel("time after impact (ms)")
+    ax.set_ylabel("repetition - mean (m/s)")
+    if t_window is not None and series:
+        _window_limits(ax, t_window, series)
     return ax
 
 
@@ -359,15 +397,22 @@ def impact_offsets(particle, impact_time_s, ok, ax=None, *, repetition=None):
     ti = np.asarray(impact_time_s, dtype=float) * 1e6
     ok = np.asarray(ok, dtype=bool)
     c = None if repetition is None else np.asarray(repetition, dtype=float)
-    sc = ax.scatter(p[ok], ti[ok], c=None if c is None else c[ok], cmap="tab10", s=14, vmin=0.5,
-                    vmax=10.5, label="ok", zorder=3)
+    kw = {}
+    if c is not None and ok.any():
+        import matplotlib as mpl
+        lo, hi = int(np.nanmin(c[ok])), int(np.nanmax(c[ok]))
+        kw = {"c": c[ok], "cmap": mpl.colormaps["tab10"].resampled(max(hi - lo + 1, 1)) if hi - lo < 10
+              else "viridis", "vmin": lo - 0.5, "vmax": hi + 0.5}
+    sc = ax.scatter(p[ok], ti[ok], s=14, label="ok", zorder=3, **kw)
     bad = ~ok & np.isfinite(ti)
     if bad.any():
         ax.scatter(p[bad], ti[bad], marker="x", color="k", s=20, label="rejected", zorder=4)
     ax.set_xlabel("particle number")
     ax.set_ylabel(r"impact moment on file axis ($\mu$s)")
-    if c is not None and ok.any():
-        ax.figure.colorbar(sc, ax=ax, label="repetition", pad=0.02)
+    if kw:
+        cb = ax.figure.colorbar(sc, ax=ax, label="repetition", pad=0.02)
+        if kw["vmax"] - kw["vmin"] <= 10:
+            cb.set_ticks(np.arange(kw["vmin"] + 0.5, kw["vmax"]))
     if bad.any():
         ax.legend(loc="best")
     return ax

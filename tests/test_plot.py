@@ -21,6 +21,10 @@ def _map(n_rep=3, n_p=6, n_t=200, seed=0):
                       0.028, np.full(n_p - 1, 1e9), "rescaled", np.arange(1, n_rep + 1))
 
 
+def _mappable(ax):
+    return (ax.images or ax.collections)[0]
+
+
 def test_edges_known_answer():
     np.testing.assert_allclose(plot._edges([1, 2, 3]), [0.5, 1.5, 2.5, 3.5])
     np.testing.assert_allclose(plot._edges([0.0, 1.0, 3.0]), [-0.5, 0.5, 2.0, 4.0])
@@ -31,8 +35,7 @@ def test_surface_map_draws_the_mean_with_units_and_colorbar():
     m = _map()
     m.v[1, 2] = np.nan                      # a missing trace: mean of the other repetitions
     ax = plot.surface_map(m)
-    mesh = ax.collections[0]
-    drawn = np.asarray(mesh.get_array()).reshape(m.n_p, m.n_t)
+    drawn = np.asarray(_mappable(ax).get_array()).reshape(m.n_p, m.n_t)
     np.testing.assert_allclose(drawn, m.mean())
     assert ax.get_xlabel() == "time (ms)"
     assert ax.get_ylabel() == "particle number"
@@ -54,11 +57,20 @@ def test_spectrum_map_db_known_answer():
     z[1, 2] = 100.0
     z[0, 0] = 0.0                           # -inf dB is clipped to the bottom of the range
     ax = plot.spectrum_map(x, y, z, xlabel="particle number", ylabel="frequency (kHz)", dynamic_range_db=50)
-    drawn = np.asarray(ax.collections[0].get_array()).reshape(3, 4)
+    drawn = np.asarray(_mappable(ax).get_array()).reshape(3, 4)
     assert drawn[1, 2] == pytest.approx(0.0)
     assert drawn[0, 1] == pytest.approx(-20.0)
     assert drawn[0, 0] == pytest.approx(-50.0)
-    assert ax.collections[0].get_clim() == (-50.0, 0.0)
+    assert _mappable(ax).get_clim() == (-50.0, 0.0)
+
+
+def test_uneven_grid_falls_back_to_pcolormesh_with_true_cell_edges():
+    ax = plot.spectrum_map(np.array([1.0, 2.0, 4.0]), np.arange(2.0), np.ones((2, 3)), xlabel="x", ylabel="y",
+                           log=False)
+    assert not ax.images and len(ax.collections) == 1
+    assert ax.get_xlim() == pytest.approx((0.5, 5.0))
+    ax = plot.spectrum_map(np.arange(3.0), np.arange(2.0), np.ones((2, 3)), xlabel="x", ylabel="y")
+    assert len(ax.images) == 1 and ax.images[0].get_extent() == pytest.approx([-0.5, 2.5, -0.5, 1.5])
 
 
 def test_spectrum_map_shape_mismatch_names_shapes():
@@ -101,7 +113,7 @@ def test_figure_png_size_follows_dpi():
     png = plot.figure_png(fig)
     assert png.startswith(PNG_MAGIC)
     w, h = int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")
-    assert 300 < w <= 400 and 150 < h <= 200      # bbox "tight" trims the margins only
+    assert (w, h) == (400, 200)
 
 
 def test_render_all_pool_equals_serial():

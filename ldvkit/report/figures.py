@@ -50,11 +50,16 @@ def fig_alignment(particle, repetition, impact_time_s, striker_velocity_m_s, ok,
 
 def fig_overlay(smap, particles, t_windows):
     n = len(particles)
-    fig = plot.new_figure(6.8, 2.3)
-    axes = np.atleast_1d(fig.subplots(1, n))
-    for ax, p, tw in zip(axes, particles, t_windows):
-        plot.repetition_overlay(smap, p, ax=ax, t_window=tw)
-    axes[0].legend(loc="upper right", fontsize=6)
+    fig = plot.new_figure(6.8, 4.0)
+    axes = fig.subplots(2, n, squeeze=False, sharex="col")
+    for k, (p, tw) in enumerate(zip(particles, t_windows)):
+        plot.repetition_overlay(smap, p, ax=axes[0, k], t_window=tw)
+        axes[0, k].set_xlabel("")
+        plot.repetition_residuals(smap, p, ax=axes[1, k], t_window=tw)
+        if k:
+            axes[0, k].set_ylabel("")
+            axes[1, k].set_ylabel("")
+    axes[0, 0].legend(loc="upper right", fontsize=6)
     return fig
 
 
@@ -81,10 +86,18 @@ def fig_spectra(panels, ncols=None):
     nrows = int(np.ceil(n / ncols))
     fig = plot.new_figure(6.8 if ncols > 1 else 4.5, 2.5 * nrows)
     axes = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False)).ravel()
+    # panels in dB share one colour scale, so one colour bar serves them all
+    shared = all(kw.get("log", True) for kw in panels) and \
+        len({kw.get("dynamic_range_db", 60.0) for kw in panels}) == 1
     for ax, kw in zip(axes, panels):
-        plot.spectrum_map(ax=ax, **kw)
+        plot.spectrum_map(ax=ax, **{**kw, "colorbar": not shared and kw.get("colorbar", True)})
+        if shared and ax not in axes[::ncols]:
+            ax.set_ylabel("")
     for ax in axes[n:]:
         ax.set_visible(False)
+    if shared:
+        fig.colorbar(axes[0].images[0] if axes[0].images else axes[0].collections[0], ax=list(axes[:n]),
+                     label=panels[0].get("clabel", "amplitude (dB re max)"), pad=0.02, shrink=0.9)
     return fig
 
 
@@ -134,6 +147,16 @@ def render_one(task: FigureTask, dpi: float = DPI) -> bytes:
 def _render_worker(args):
     task, dpi = args
     return task.name, render_one(task, dpi)
+
+
+def warm_up():
+    """Load fonts and draw one small figure, so forked workers inherit a ready matplotlib."""
+    with plot.paper_style():
+        fig = plot.new_figure(1, 1, dpi=20)
+        ax = fig.add_subplot()
+        ax.set_xlabel("time (ms)")
+        ax.set_title(r"$\pi/2$")
+        plot.figure_png(fig)
 
 
 def _pool_context():
