@@ -109,9 +109,12 @@ def test_width_threshold_raised_to_noise():
     quiet = solitary_wave_width(_profile_map(prof, n_t=60, t_start=-40e-6))
     noisy = solitary_wave_width(_profile_map(prof, n_t=60, t_start=-40e-6, noise=0.02))
     assert quiet.wavelength_particles == np.sum(prof > 1e-3) + 1
-    # 5 sigma of 0.02 = 0.1: exp(-x^2/4.5) > 0.1 -> |x| < 3.2 -> 7 particles + noise jitter
+    # the threshold is 3 baseline sigmas (the largest of the repetition's traces), ~0.06 m/s here
+    from ldvkit.analysis import noise_sigma
+    sig = noise_sigma(_profile_map(prof, n_t=60, t_start=-40e-6, noise=0.02))
+    assert 0.016 < sig.min() and sig.max() < 0.025
+    np.testing.assert_allclose(noisy.threshold_m_s[np.isfinite(noisy.widths)], 3 * sig.max())
     assert noisy.wavelength_particles < quiet.wavelength_particles
-    assert np.nanmin(noisy.threshold_m_s) > 0.08
 
 
 def test_width_errors():
@@ -124,3 +127,19 @@ def test_width_errors():
     with pytest.raises(ValueError, match="Unknown arrival"):
         track_pulse(m, arrival="foot")
     assert isinstance(track_pulse(_gauss_map(n_p=5)), PulseTrack)
+
+
+def test_width_noise_floor_ignores_missing_traces():
+    # a missing trace (NaN sigma) must not make the threshold infinite for its repetition
+    n = np.arange(40)
+    prof = np.exp(-0.5 * ((n - 25) / 1.5) ** 2)
+    m = _profile_map(prof, n_t=60, t_start=-40e-6, noise=0.02)
+    ref = solitary_wave_width(m)
+    m.v[0, 5] = np.nan
+    w = solitary_wave_width(m)
+    assert np.all(np.isfinite(w.threshold_m_s[np.isfinite(w.widths)]))
+    assert w.wavelength_particles == pytest.approx(ref.wavelength_particles, abs=0.5)
+    # a block ending at a missing trace is not counted (it could extend past it)
+    m.v[0, 22] = np.nan
+    with pytest.raises(ValueError, match="no frame to count"):
+        solitary_wave_width(m)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.integrate
 
+from ._result import KeyAccess
 from ._tracking import leading_peak, noise_sigma
 
 __all__ = ["displacement", "contact_forces", "particle_energy", "leading_pulse_energy", "EnergyCurve"]
@@ -201,7 +202,7 @@ def particle_energy(surface_map, *, kinetic_only=False):
 
 # -------------------------------------------------------------------------------- leading pulse
 @dataclass
-class EnergyCurve:
+class EnergyCurve(KeyAccess):
     """Leading-pulse energy over time (result of :func:`leading_pulse_energy`).
 
     Attributes
@@ -334,7 +335,16 @@ def leading_pulse_energy(surface_map, *, window=7, fraction=0.3, noise_sigmas=5.
 
     Examples
     --------
-    See ``tests/test_analysis_energy.py``: on simulated chains the curve stays near 1 in AR1.
+    A one-particle pulse moving one particle per sample (kinetic energy 1/2 M v^2 = E0 / 2):
+
+    >>> import numpy as np
+    >>> from ldvkit import SurfaceMap
+    >>> v = np.zeros((1, 20, 20)); v[0, np.arange(20), np.arange(20)] = 1.0
+    >>> m = SurfaceMap(np.arange(20) * 1e-6, np.arange(1, 21), v, np.arange(20) * 0.019, np.full(20, 0.5),
+    ...                np.ones(20, bool), 1.0, 1.0, striker_mass_kg=1.0)
+    >>> ec = leading_pulse_energy(m, kinetic_only=True)
+    >>> float(ec.mean[5]), float(ec.centre[0, 5]), int(np.isfinite(ec.mean).sum())   # stops at centre 16
+    (0.5, 6.0, 16)
     """
     m = surface_map
     if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1 or window % 2 == 0:

@@ -9,28 +9,17 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.stats
 
+from ._result import KeyAccess
 from ._tracking import leading_peak, noise_sigma
 from .energy import contact_forces
 
 __all__ = ["PulseTrack", "track_pulse", "PulseSpeed", "pulse_speed", "SpeedForceFit", "fit_speed_force",
            "nesterenko_speed", "WidthResult", "solitary_wave_width"]
-
-
-class _Keys:
-    """``result["name"]`` reads the field ``name`` (results also read like the summary.json dicts)."""
-
-    def __getitem__(self, key):
-        if key in {f.name for f in fields(self)}:
-            return getattr(self, key)
-        raise KeyError(f"{key!r}; fields are {', '.join(f.name for f in fields(self))}")
-
-    def keys(self):
-        return [f.name for f in fields(self)]
 
 
 def _consecutive(m, what):
@@ -49,7 +38,7 @@ def _floor(m, noise_sigmas):
 
 # ------------------------------------------------------------------------------------ tracking
 @dataclass
-class PulseTrack(_Keys):
+class PulseTrack(KeyAccess):
     """The leading pulse at every particle (result of :func:`track_pulse`).
 
     Attributes
@@ -186,7 +175,7 @@ def track_pulse(surface_map, *, arrival="half_max", fraction=0.3, noise_sigmas=5
 
 # --------------------------------------------------------------------------------------- speed
 @dataclass
-class PulseSpeed(_Keys):
+class PulseSpeed(KeyAccess):
     """Pulse speed along the chain (result of :func:`pulse_speed`).
 
     Attributes
@@ -282,7 +271,7 @@ def pulse_speed(surface_map_or_track, *, particles=None, span=3, **track_options
 
 
 @dataclass
-class SpeedForceFit(_Keys):
+class SpeedForceFit(KeyAccess):
     """Power-law fit ``V = prefactor * F_m**exponent`` (result of :func:`fit_speed_force`).
 
     Attributes
@@ -383,7 +372,7 @@ def nesterenko_speed(F_m, diameter, material=None):
 
 # --------------------------------------------------------------------------------------- width
 @dataclass
-class WidthResult(_Keys):
+class WidthResult(KeyAccess):
     """Solitary-wave width by the n + 1 rule (result of :func:`solitary_wave_width`).
 
     Attributes
@@ -412,7 +401,7 @@ class WidthResult(_Keys):
         return float(self.wavelength_particles)
 
 
-def solitary_wave_width(surface_map, *, threshold=1e-3, noise_sigmas=5.0, fraction=0.3, t_window=None,
+def solitary_wave_width(surface_map, *, threshold=1e-3, noise_sigmas=3.0, fraction=0.3, t_window=None,
                         particles=None, step=1):
     """Width of the leading solitary wave: particles above a threshold around the peak, plus one.
 
@@ -424,7 +413,7 @@ def solitary_wave_width(surface_map, *, threshold=1e-3, noise_sigmas=5.0, fracti
         Fraction of the peak velocity (default 0.1 %, supplement V).
     noise_sigmas : float
         On measured maps the threshold is raised to this many noise sigmas of the pre-impact
-        baseline (per trace) where that is higher.
+        baseline (the largest sigma of the repetition's traces) where that is higher.
     fraction : float
         Leading-peak tracker threshold (see :func:`ldvkit.analysis.leading_pulse_energy`).
     t_window : (float, float), optional, s
@@ -449,8 +438,10 @@ def solitary_wave_width(surface_map, *, threshold=1e-3, noise_sigmas=5.0, fracti
     two particles of the tracked leading peak. The block is the contiguous run of particles
     around it whose velocity exceeds ``max(threshold * v_peak, noise_sigmas * sigma)``; a
     trailing pulse separated by a particle below threshold is not counted. Frames whose block
-    touches the first or last particle of the map are skipped (the block may extend beyond
-    it). The width is ``n + 1`` (supplement V: the +1 accounts for the smoothly decaying edges).
+    touches the first or last particle of the map, or a missing trace, are skipped (the block
+    may extend beyond it). On measured maps the noise floor (3 sigmas by default, the
+    tracker's own 5 sigmas for finding the peak) shortens the block compared with a noise-free
+    simulation at 0.1 %: compare widths at equal thresholds. The width is ``n + 1`` (supplement V: the +1 accounts for the smoothly decaying edges).
 
     Examples
     --------
@@ -471,8 +462,9 @@ def solitary_wave_width(surface_map, *, threshold=1e-3, noise_sigmas=5.0, fracti
     v = np.asarray(m.v, dtype=float)
     n_rep, n_p, n_t = v.shape
     sig = noise_sigma(m)
-    floor = (noise_sigmas * sig) if np.any(sig > 0) else None
-    idx = leading_peak(v, fraction=fraction, floor=floor)
+    noisy = bool(np.any(sig > 0))
+    floor = (noise_sigmas * sig) if noisy else None
+    idx = leading_peak(v, fraction=fraction, floor=(5.0 * sig) if noisy else None)
     frame = np.zeros(n_t, dtype=bool)
     frame[::step] = True
     if t_window is not None:
@@ -481,7 +473,8 @@ def solitary_wave_width(surface_map, *, threshold=1e-3, noise_sigmas=5.0, fracti
     thr_all = np.full((n_rep, n_t), np.nan)
     w = np.where(np.isnan(v), -np.inf, v)
     for r in range(n_rep):
-        s_r = 0.0 if floor is None else float(np.nan_to_num(floor[r], nan=np.inf).max())
+        fin = np.isfinite(floor[r]) if floor is not None else None
+        s_r = float(np.max(floor[r][fin])) if floor is not None and fin.any() else 0.0   # missing traces: NaN
         for i in np.flatnonzero(frame & (idx[r] >= 0)):
             c0 = idx[r, i]
             lo, hi = max(c0 - 2, 0), min(c0 + 3, n_p)
@@ -492,6 +485,8 @@ def solitary_wave_width(surface_map, *, threshold=1e-3, noise_sigmas=5.0, fracti
             if not np.isfinite(vp) or vp <= 0:
                 continue
             thr = max(threshold * vp, s_r)
+            if vp <= thr:
+                continue                      # the peak itself is within the noise
             above = w[r, :, i] > thr
             a = c
             while a > 0 and above[a - 1]:
@@ -499,8 +494,8 @@ def solitary_wave_width(surface_map, *, threshold=1e-3, noise_sigmas=5.0, fracti
             b = c
             while b < n_p - 1 and above[b + 1]:
                 b += 1
-            if a == 0 or b == n_p - 1:
-                continue
+            if a == 0 or b == n_p - 1 or np.isnan(v[r, a - 1, i]) or np.isnan(v[r, b + 1, i]):
+                continue                      # the block may extend past the map or a missing trace
             counts[r, i] = b - a + 1
             thr_all[r, i] = thr
     widths = counts + 1
