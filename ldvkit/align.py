@@ -583,7 +583,7 @@ def _grid_dt(t):
 # ---------------------------------------------------------------------------------------------------
 # cross-correlation
 # ---------------------------------------------------------------------------------------------------
-def xcorr_lag(a, b, *, max_lag: float | None = None, upsample: int = 8) -> float:
+def xcorr_lag(a, b, *, max_lag: float | None = None, upsample: int = 8, refine: bool = True) -> float:
     """Sub-sample lag of `b` relative to `a` (positive when `b` is later), from their cross-correlation.
 
     Parameters
@@ -596,6 +596,12 @@ def xcorr_lag(a, b, *, max_lag: float | None = None, upsample: int = 8) -> float
         Band-limited upsampling factor of the correlation (zero-padded cross spectrum) before the
         parabolic peak interpolation; 1 gives the plain parabolic interpolation of
         ``scipy.signal.correlate``.
+    refine : bool
+        Refine the correlation peak by least squares: minimise ``sum (b(k + lag) - a(k))^2`` over the
+        interior samples (Gauss-Newton, `b` shifted by :func:`resample`).  The plain correlation peak
+        of finite records is biased toward zero lag when the traces do not vanish at both ends (the
+        overlap shrinks with the lag; a velocity trace that ends in motion loses ~0.1 sample per
+        sample of lag); the least-squares lag has no such bias.
 
     Returns
     -------
@@ -639,7 +645,30 @@ def xcorr_lag(a, b, *, max_lag: float | None = None, upsample: int = 8) -> float
         den = y0 - 2 * y1 + y2
         if den < 0:
             lag += 0.5 * (y0 - y2) / den * (lags[1] - lags[0])
+    if refine:
+        lag = _refine_lag(a, b, lag)
     return float(lag)
+
+
+def _refine_lag(a, b, lag, iterations: int = 4):
+    """Gauss-Newton least-squares refinement of the lag of `b` against `a` on the interior samples."""
+    n = a.size
+    k = np.arange(n, dtype=float)
+    for _ in range(iterations):
+        m = int(math.ceil(abs(lag))) + _HALF_WIDTH + 1
+        if n - 2 * m < 8:
+            break
+        kk = k[m:n - m]
+        bs = resample(b, 0.0, 1.0, kk + lag)
+        g = np.gradient(resample(b, 0.0, 1.0, k + lag))[m:n - m]
+        den = float(g @ g)
+        if not den > 0:
+            break
+        step = float((a[m:n - m] - bs) @ g) / den
+        lag += step
+        if abs(step) < 1e-4:
+            break
+    return lag
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -764,8 +793,13 @@ def _first_stage(shot: Shot, opts: dict):
     if ldv.size and np.min(ldv) == np.max(ldv):
         rec.update(status="rejected", reason=f"LDV channel is constant ({float(ldv[0]):.6g}): no signal")
         return rec, None
-    run = _flat_extreme(ldv)
-    if run is not None:
+    n_pre = int(np.count_nonzero(shot.time < est.time_s - 2 * shot.sample_interval))
+    noise = float(np.std(ldv[:n_pre])) if n_pre > 2 else 0.0
+    run = _flat_extreme(ldv, noise)
+    if run is not None and not run[3]:
+        rec["flags"].append(f"possible LDV clipping: flat top of {run[0]} samples at {run[1]:.6g} "
+                            f"{shot.units.get(shot.meta.ldv_channel, '')}, within 3 noise sigma of the pulse shape")
+    elif run is not None:
         rec.update(status="rejected", reason=f"saturated LDV: flat top of {run[0]} samples at {run[1]:.6g} "
                                              f"{shot.units.get(shot.meta.ldv_channel, '')} (clipped at the "
                                              f"recorder's range, first at t = {float(shot.time[run[2]]):.6g} s)")
@@ -812,21 +846,39 @@ def _first_stage(shot: Shot, opts: dict):
     return rec, conv
 
 
-def _flat_extreme(x, min_run: int = 4):
-    """(length, value, first index) of the longest run of >= min_run samples equal to the record's maximum
-    or minimum (an ADC rail: a clipped flat top); None if there is none."""
+def _flat_extreme(x, noise: float, min_run: int = 4, flank: int = 6):
+    """(length, value, first index, clipped) of the longest flat top at the record's extreme, or None.
+
+    A candidate is a run of >= `min_run` consecutive samples equal to the record's maximum (or
+    minimum).  Such runs also happen by chance at a slow, quantized peak, so the run counts as clipped
+    only when a parabola fitted to the `flank` samples on each side rises above the run by more than
+    3 x `noise` (the pulse would have gone beyond the rail); otherwise ``clipped`` is False (a
+    possible, harmless clip: within the noise).
+    """
     best = None
-    for val in (np.max(x), np.min(x)):
-        hit = np.flatnonzero(x == val)
+    for sign in (1.0, -1.0):
+        y = sign * x
+        val = np.max(y)
+        hit = np.flatnonzero(y == val)
         if hit.size < min_run:
             continue
         breaks = np.flatnonzero(np.diff(hit) != 1)
         starts = np.concatenate([[0], breaks + 1])
         ends = np.concatenate([breaks, [hit.size - 1]])
-        lengths = ends - starts + 1
-        j = int(np.argmax(lengths))
-        if lengths[j] >= min_run and (best is None or lengths[j] > best[0]):
-            best = (int(lengths[j]), float(val), int(hit[starts[j]]))
+        for a, b in zip(hit[starts], hit[ends]):
+            length = int(b - a + 1)
+            if length < min_run:
+                continue
+            lo, hi = max(0, a - flank), min(y.size, b + 1 + flank)
+            idx = np.r_[lo:a, b + 1:hi]
+            if idx.size < 4 or a - lo < 2 or hi - b - 1 < 2:
+                excess = np.inf          # at the record's edge: cannot tell, treat as clipped
+            else:
+                c = np.polyfit(idx - a, y[idx], 2)
+                excess = float(np.max(np.polyval(c, np.arange(length))) - val)
+            clipped = bool(excess > 3.0 * noise)
+            if best is None or (clipped, length) > (best[3], best[0]):
+                best = (length, float(sign * val), int(a), clipped)
     return best
 
 
@@ -852,7 +904,7 @@ def _missing(records):
 
 
 def process(shotset, *, method: str = "hertz", t_window=(-0.1e-3, 1.5e-3), dt: float | None = None,
-            tolerance_samples: float = 1.0, xcorr_check: bool = True, progress: bool = False, jobs: int = 1,
+            tolerance_samples: float = 2.0, xcorr_check: bool = True, progress: bool = False, jobs: int = 1,
             polarity: int | None = None, threshold: float | None = None, v0_nominal: float | None = None) -> Processed:
     """Find every shot's impact, convert the LDV channel to velocity and align the shots on one grid.
 
@@ -870,6 +922,10 @@ def process(shotset, *, method: str = "hertz", t_window=(-0.1e-3, 1.5e-3), dt: f
     tolerance_samples : float, samples
         A shot whose cross-correlation lag against the median of its particle's other repetitions
         exceeds this is rejected (needs 3 or more ok repetitions; with 2 the disagreement is flagged).
+        The traces are Hertz-rescaled to the nominal v0 before correlating, so v0 scatter does not
+        count; on the synthetic default the lags are ~0.03 sample RMS.  The default, 2 samples, leaves
+        room for what synthetic data lacks (a v0 known to ~0.5 %, i.e. ~1 sample of time scale at
+        1 ms, dissipation) while catching gross misalignments.
     xcorr_check : bool
         Run that check.
     progress : bool
@@ -899,7 +955,8 @@ def process(shotset, *, method: str = "hertz", t_window=(-0.1e-3, 1.5e-3), dt: f
     -----
     The records' reasons: ``no particle/repetition number``, ``missing channel``, ``no impact found:
     ...``, ``trigger at the record's edge: ...``, ``saturated LDV: ...`` (over-range +-inf samples, or a
-    flat top: 4 or more consecutive samples at the record's extreme value, an ADC rail), ``duplicate of ...``,
+    clipped flat top: 4 or more consecutive samples at the record's extreme value where the flanks'
+    parabola rises more than 3 noise sigma above it), ``duplicate of ...``,
     ``alignment disagrees with its repetitions ...``, and ``unreadable: ...`` for ``shotset.errors``.
     Flags (kept, not rejected): ``v0 unknown`` (stitched without Hertz rescaling), a poor Hertz fit,
     metadata disagreeing with experiment.toml, two repetitions disagreeing.

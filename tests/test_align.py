@@ -367,11 +367,17 @@ def test_saturated_ldv_rejected_both_ways(overrange):
     truth = {(s["particle"], s["repetition"]): s["peak_velocity_m_s"] * math.cos(math.pi / 4) / 0.05 > 10.0 - 2 * lsb
              for s in run.truth["shots"]}
     P = align.process(run.shots)
+    n_rejected = 0
     for r in P.records:
         sat = bool(truth[(r["particle"], r["repetition"])])
-        assert (r["status"] == "rejected") == sat
-        if sat:
+        if overrange == "inf" or r["status"] == "rejected":
+            assert (r["status"] == "rejected") == sat
+        else:   # a clip within the noise (the pulse only just touched the rail) is flagged, not rejected
+            assert any("possible LDV clipping" in f for f in r["flags"]) == sat
+        if sat and r["status"] == "rejected":
             assert r["reason"].startswith("saturated LDV")
+            n_rejected += 1
+    assert n_rejected >= 1
 
 
 def test_no_false_saturation_and_negative_polarity():
@@ -384,3 +390,23 @@ def test_no_false_saturation_and_negative_polarity():
     flat.channels["ldv"][:] = 0.0
     rec = align.process(ShotSet([flat], run.experiment), xcorr_check=False).records[0]
     assert rec["status"] == "rejected" and "constant" in rec["reason"]
+
+
+def _ldv_late(shot, n):
+    shot.channels["ldv"] = np.concatenate([np.full(n, shot.ldv[0]), shot.ldv[:-n]])
+
+
+def test_xcorr_tolerance_and_two_repetitions(small_run):
+    ss = small_run.shots.copy()
+    _ldv_late(next(s for s in ss if (s.meta.particle, s.meta.repetition) == (5, 2)), 1)
+    by = {(r["particle"], r["repetition"]): r for r in align.process(ss, tolerance_samples=0.5).records}
+    assert by[(5, 2)]["status"] == "rejected" and by[(5, 2)]["xcorr_lag_samples"] == pytest.approx(1.0, abs=0.2)
+    by = {(r["particle"], r["repetition"]): r for r in align.process(ss).records}      # default 2 samples
+    assert by[(5, 2)]["status"] == "ok"
+    # with only two repetitions, a disagreement is flagged on both, neither rejected
+    two = ShotSet([s for s in ss if s.meta.particle == 3 and s.meta.repetition <= 2], ss.experiment)
+    _ldv_late(two.shots[1], 4)
+    recs = align.process(two).records
+    assert [r["status"] for r in recs] == ["ok", "ok"]
+    assert all(any("disagree" in f for f in r["flags"]) for r in recs)
+    assert recs[1]["xcorr_lag_samples"] == pytest.approx(2.0, abs=0.2)     # half of the 4-sample difference
