@@ -121,7 +121,10 @@ class Chain:
 
     def __init__(self, radii, material=CHROME_STEEL, wall_left=False, wall_right=True, masses=None,
                  name=None):
-        r = np.array(radii, dtype=float).ravel()
+        try:
+            r = np.array(radii, dtype=float).ravel()
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"radii must be numbers (m), got {radii!r}") from e
         if r.size < 1:
             raise ValueError("Chain needs at least one bead; got radii of length 0")
         bad = ~np.isfinite(r) | (r <= 0)
@@ -139,7 +142,10 @@ class Chain:
         if masses is None:
             m = material.sphere_mass(r)
         else:
-            m = np.array(masses, dtype=float).ravel()
+            try:
+                m = np.array(masses, dtype=float).ravel()
+            except (TypeError, ValueError) as e:
+                raise ValueError(f"masses must be numbers (kg), got {masses!r}") from e
             if m.shape != r.shape:
                 raise ValueError(f"masses has {m.size} values; need one per bead ({r.size})")
             bad = ~np.isfinite(m) | (m <= 0)

@@ -324,8 +324,14 @@ def test_validation_errors(kwargs, match):
 def test_validation_errors_objects():
     with pytest.raises(ValueError, match="radius of bead 2 is -0.001 m"):
         sim.Chain([0.01, -0.001])
+    with pytest.raises(ValueError, match="radii must be numbers"):
+        sim.Chain(["a", "b"])
+    with pytest.raises(ValueError, match="masses has 1 values"):
+        sim.Chain([0.01, 0.01], masses=[0.03])
     with pytest.raises(ValueError, match="striker velocity"):
         sim.Striker(velocity=-1)
+    with pytest.raises(ValueError, match="t_end"):
+        sim.simulate(sim.paper_chain("R1", 3), t_end="soon")
     with pytest.raises(ValueError, match="left wall and a striker"):
         sim.simulate(sim.Chain([0.01] * 3, wall_left=True), 1e-4)
     with pytest.raises(ValueError, match="n_beads"):
