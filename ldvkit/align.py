@@ -658,9 +658,9 @@ def _refine_lag(a, b, lag, iterations: int = 4):
         m = int(math.ceil(abs(lag))) + _HALF_WIDTH + 1
         if n - 2 * m < 8:
             break
-        kk = k[m:n - m]
-        bs = resample(b, 0.0, 1.0, kk + lag)
-        g = np.gradient(resample(b, 0.0, 1.0, k + lag))[m:n - m]
+        part = resample(b, 0.0, 1.0, k[m - 1:n - m + 1] + lag)     # inside the record: the FIR fast path
+        bs = part[1:-1]
+        g = 0.5 * (part[2:] - part[:-2])
         den = float(g @ g)
         if not den > 0:
             break
