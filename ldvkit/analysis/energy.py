@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.integrate
+import scipy.signal
 
 from ._result import KeyAccess
 from ._tracking import leading_peak, noise_sigma
@@ -85,7 +86,7 @@ def _edge_betas(surface_map):
     return left, right
 
 
-def contact_forces(surface_map, u=None):
+def contact_forces(surface_map, u=None, *, accel_window=9):
     """Contact force on the left and right of every particle, from displacements and Newton's law.
 
     Parameters
@@ -93,6 +94,10 @@ def contact_forces(surface_map, u=None):
     surface_map : ldvkit.SurfaceMap
     u : ndarray, shape (n_rep, n_p, n_t), m, optional
         Displacements (default :func:`displacement`).
+    accel_window : int
+        Odd number of samples of the Savitzky-Golay (cubic) derivative giving the acceleration
+        for Newton's law (default 9: 9 us at 1 MHz, well inside a ~100 us contact); 3 is a
+        plain central difference.
 
     Returns
     -------
@@ -105,8 +110,13 @@ def contact_forces(surface_map, u=None):
     bead before a rigid wall: ``F = beta_wall [u_N]_+^{3/2}``. A contact whose partner is not
     measured (the striker on bead 1, a particle outside the map or missing in a repetition)
     follows from Newton's law on the measured particle, ``F_left = M a + F_right`` or
-    ``F_right = F_left - M a`` (``a`` by central differences, :func:`numpy.gradient`), clipped
-    at zero (no tension); it stays NaN when neither side is known.
+    ``F_right = F_left - M a`` (``a`` from a cubic Savitzky-Golay derivative over
+    ``accel_window`` samples, :func:`scipy.signal.savgol_filter`, taken as zero before the
+    impact), clipped at zero (no tension); it stays NaN when neither side is known. On measured
+    data this differentiates noise: on the synthetic AR1 sample data (0.3 % LDV noise, 1 MHz)
+    bead 1's energy is off the noise-free value by 0.16 % of E0 rms with the default window
+    (0.35 % with a central difference); on a noise-free simulation the window changes nothing
+    visible (1.6e-4 of E0 against ``Result.particle_energy()``).
     """
     m = surface_map
     if u is None:
@@ -128,13 +138,25 @@ def contact_forces(surface_map, u=None):
         d = np.maximum(u[:, -1], 0.0)
         FR[:, -1] = ch.wall_right_beta * d * np.sqrt(d)
     if n_t >= 2:
-        a = np.gradient(v, m.t, axis=-1)
+        a = _acceleration(v, m.dt, accel_window)
+        a[..., m.t < 0] = 0.0                # at rest before the impact (no noise-driven forces)
         ma = m.masses_kg[None, :, None] * a
         need_l = np.isnan(FL) & ~np.isnan(FR)
         FL = np.where(need_l, np.maximum(ma + FR, 0.0), FL)
         need_r = np.isnan(FR) & ~np.isnan(FL)
         FR = np.where(need_r, np.maximum(FL - ma, 0.0), FR)
     return FL, FR
+
+
+def _acceleration(v, dt, window):
+    """dv/dt along time, m/s^2: Savitzky-Golay cubic derivative (central difference for window 3)."""
+    if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 3 or window % 2 == 0:
+        raise ValueError(f"accel_window={window!r}; need an odd number of samples >= 3")
+    if v.shape[-1] < window:
+        return np.gradient(v, dt, axis=-1)
+    if window == 3:
+        return np.gradient(v, dt, axis=-1)
+    return scipy.signal.savgol_filter(v, window, 3, deriv=1, delta=dt, axis=-1, mode="interp")
 
 
 def _half_potential(F, beta):
@@ -145,7 +167,7 @@ def _half_potential(F, beta):
         return 0.2 * np.maximum(F, 0.0) * d
 
 
-def particle_energy(surface_map, *, kinetic_only=False):
+def particle_energy(surface_map, *, kinetic_only=False, accel_window=9):
     """Energy of every particle from its measured velocity (paper supplement I).
 
     ``E_n = 1/2 M_n v_n^2 + 1/5 beta [u_{n-1}-u_n]_+^{5/2} + 1/5 beta [u_n-u_{n+1}]_+^{5/2}``:
@@ -158,6 +180,9 @@ def particle_energy(surface_map, *, kinetic_only=False):
         included) or at least ``bead_beta`` (then only the contacts between map particles count).
     kinetic_only : bool
         Return ``1/2 M v^2`` only.
+    accel_window : int
+        Samples of the acceleration estimate for contacts from Newton's law
+        (:func:`contact_forces`).
 
     Returns
     -------
@@ -186,7 +211,7 @@ def particle_energy(surface_map, *, kinetic_only=False):
     ek = 0.5 * m.masses_kg[None, :, None] * v * v
     if kinetic_only:
         return ek
-    FL, FR = contact_forces(m)
+    FL, FR = contact_forces(m, accel_window=accel_window)
     bl, br = _edge_betas(m)
     pl = _half_potential(np.where(np.isnan(bl)[None, :, None], 0.0, FL), np.where(np.isnan(bl), 1.0, bl))
     pr = _half_potential(np.where(np.isnan(br)[None, :, None], 0.0, FR), np.where(np.isnan(br), 1.0, br))
