@@ -19,12 +19,14 @@ initial gap (< 0).  ``fext`` is a constant external force per body (precompressi
 wall), ``invm`` the inverse masses (0 for ghosts).  Body ``i`` feels
 ``(F_{i-1} - F_i + fext[i]) * invm[i]``.
 
-Each force evaluation is two tight loops over the contacts and the bodies: the contact forces
-(branch-free ``d = max(d, 0)``, one square root each, ``beta * d * sqrt(d)``, so the loop
-vectorises to packed square roots) into one scratch array, then the accelerations and the stage
-update of every body, written in place.  Scratch arrays are allocated once per call, never in the
-time loop.  fastmath is off.  With no offsets and no external forces the integrators skip the
-bodies still at rest ahead of the wave (``track``), which changes no bit of the result.
+Each force evaluation is one fused pass over the bodies: the force of the contact to the right
+(branch-free ``d = max(d, 0)``, ``beta * d * sqrt(d)``, one square root per contact), the body's
+acceleration from it and the force carried from the left, and the body's next-stage position,
+written in place (both its contacts are already evaluated, so only read-ahead remains).  LLVM
+vectorises this loop (the carried force is a first-order recurrence) into packed square roots.
+Scratch arrays are allocated once per call, never in the time loop; fastmath is off.  With no
+offsets and no external forces the integrators skip the bodies still exactly at rest ahead of the
+wave (``track``), which changes no bit of the result.
 """
 
 import math
@@ -35,10 +37,9 @@ from numba import njit
 
 @njit(cache=True, inline="always")
 def _hertz(d, beta):
-    """Hertz force ``beta * d**1.5`` for compression ``d > 0``, else 0 (N)."""
-    if d > 0.0:
-        return beta * d * math.sqrt(d)
-    return 0.0
+    """Hertz force ``beta * max(d, 0)**1.5`` (N), branch-free so that loops vectorise."""
+    d = max(d, 0.0)
+    return beta * d * math.sqrt(d)
 
 
 @njit(cache=True)
@@ -75,14 +76,6 @@ def _store(u, v, buf_u, buf_v, out_u, out_v, col0, s, n_samples):
             for r in range(b + 1):
                 out_u[i, col0 + start + r] = buf_u[r, i]
                 out_v[i, col0 + start + r] = buf_v[r, i]
-
-
-@njit(cache=True, inline="always")
-def _contact_forces(p, beta, off, f, hi):
-    """Contact forces ``f[0..hi]`` (N) at padded positions ``p``; branch-free, so it vectorises."""
-    for j in range(hi + 1):
-        d = max(p[j] - p[j + 1] + off[j], 0.0)
-        f[j] = beta[j] * d * math.sqrt(d)
 
 
 @njit(cache=True)
@@ -129,7 +122,6 @@ def run_rk4(u, v, beta, off, fext, invm, h, n_sub, n_samples, out_u, out_v, col0
     q = np.zeros_like(u)
     au = np.zeros_like(u)
     av = np.zeros_like(u)
-    f = np.zeros(k + 1)
     hh = 0.5 * h
     h2_4 = 0.25 * h * h
     h2_2 = 0.5 * h * h
@@ -139,27 +131,35 @@ def run_rk4(u, v, beta, off, fext, invm, h, n_sub, n_samples, out_u, out_v, col0
     for s in range(n_samples):
         for _ in range(n_sub):
             hi = min(k, front + _AHEAD)
-            _contact_forces(p, beta, off, f, hi)
+            fl = _hertz(p[0] - p[1] + off[0], beta[0])
             for i in range(1, hi + 1):
-                a = (f[i - 1] - f[i] + fext[i]) * invm[i]
+                fr = _hertz(p[i] - p[i + 1] + off[i], beta[i])
+                a = (fl - fr + fext[i]) * invm[i]
+                fl = fr
                 au[i] = a
                 p[i] = u[i] + hh * v[i]
-            _contact_forces(p, beta, off, f, hi)
+            fl = _hertz(p[0] - p[1] + off[0], beta[0])
             for i in range(1, hi + 1):
-                a = (f[i - 1] - f[i] + fext[i]) * invm[i]
+                fr = _hertz(p[i] - p[i + 1] + off[i], beta[i])
+                a = (fl - fr + fext[i]) * invm[i]
+                fl = fr
                 p[i] = p[i] + h2_4 * au[i]
                 q[i] = u[i] + h * v[i] + h2_2 * a
                 av[i] = au[i] + 2.0 * a  # a1 + 2 a2
                 au[i] += a
-            _contact_forces(p, beta, off, f, hi)
+            fl = _hertz(p[0] - p[1] + off[0], beta[0])
             for i in range(1, hi + 1):
-                a = (f[i - 1] - f[i] + fext[i]) * invm[i]
+                fr = _hertz(p[i] - p[i + 1] + off[i], beta[i])
+                a = (fl - fr + fext[i]) * invm[i]
+                fl = fr
                 p[i] = q[i]
                 au[i] += a
                 av[i] += 2.0 * a
-            _contact_forces(p, beta, off, f, hi)
+            fl = _hertz(p[0] - p[1] + off[0], beta[0])
             for i in range(1, hi + 1):
-                a = (f[i - 1] - f[i] + fext[i]) * invm[i]
+                fr = _hertz(p[i] - p[i + 1] + off[i], beta[i])
+                a = (fl - fr + fext[i]) * invm[i]
+                fl = fr
                 un = u[i] + h * v[i] + h2_6 * au[i]
                 v[i] = v[i] + h_6 * (av[i] + a)
                 u[i] = un
@@ -202,7 +202,6 @@ def run_rkn4(u, v, beta, off, fext, invm, h, n_sub, n_samples, out_u, out_v, col
     k1 = np.zeros_like(u)
     k2 = np.zeros_like(u)
     w = np.zeros_like(u)
-    f = np.zeros(k + 1)
     hsq = h * h
     accelerations(u, beta, off, fext, invm, k1)
     for i in range(1, k + 1):
@@ -211,21 +210,27 @@ def run_rkn4(u, v, beta, off, fext, invm, h, n_sub, n_samples, out_u, out_v, col
     for s in range(n_samples):
         for _ in range(n_sub):
             hi = min(k, front + _AHEAD)
-            _contact_forces(p, beta, off, f, hi)
+            fl = _hertz(p[0] - p[1] + off[0], beta[0])
             for i in range(1, hi + 1):
-                a = (f[i - 1] - f[i] + fext[i]) * invm[i]
+                fr = _hertz(p[i] - p[i + 1] + off[i], beta[i])
+                a = (fl - fr + fext[i]) * invm[i]
+                fl = fr
                 k2[i] = a
                 p[i] = u[i] + _C3 * h * v[i] + hsq * (_A31 * k1[i] + _A32 * a)
-            _contact_forces(p, beta, off, f, hi)
+            fl = _hertz(p[0] - p[1] + off[0], beta[0])
             for i in range(1, hi + 1):
-                a = (f[i - 1] - f[i] + fext[i]) * invm[i]
+                fr = _hertz(p[i] - p[i + 1] + off[i], beta[i])
+                a = (fl - fr + fext[i]) * invm[i]
+                fl = fr
                 w[i] = _B1 * k1[i] + _B2 * k2[i] + _B3 * a
                 un = u[i] + h * v[i] + hsq * (_BB1 * k1[i] + _BB2 * k2[i] + _BB3 * a)
                 p[i] = un
                 u[i] = un
-            _contact_forces(p, beta, off, f, hi)
+            fl = _hertz(p[0] - p[1] + off[0], beta[0])
             for i in range(1, hi + 1):
-                a = (f[i - 1] - f[i] + fext[i]) * invm[i]
+                fr = _hertz(p[i] - p[i + 1] + off[i], beta[i])
+                a = (fl - fr + fext[i]) * invm[i]
+                fl = fr
                 v[i] = v[i] + h * (w[i] + _B4 * a)
                 k1[i] = a
                 p[i] = u[i] + _C2 * h * v[i] + hsq * _A21 * a
@@ -241,7 +246,6 @@ def run_verlet(u, v, beta, off, fext, invm, h, n_sub, n_samples, out_u, out_v, c
     buf_u = np.empty((_BLOCK, k))
     buf_v = np.empty((_BLOCK, k))
     a = np.zeros_like(u)
-    f = np.zeros(k + 1)
     accelerations(u, beta, off, fext, invm, a)
     hh = 0.5 * h
     front = _start_front(u, v, off, fext, track)
@@ -251,9 +255,11 @@ def run_verlet(u, v, beta, off, fext, invm, h, n_sub, n_samples, out_u, out_v, c
             for i in range(1, hi + 1):
                 v[i] += hh * a[i]
                 u[i] += h * v[i]
-            _contact_forces(u, beta, off, f, hi)
+            fl = _hertz(u[0] - u[1] + off[0], beta[0])
             for i in range(1, hi + 1):
-                ai = (f[i - 1] - f[i] + fext[i]) * invm[i]
+                fr = _hertz(u[i] - u[i + 1] + off[i], beta[i])
+                ai = (fl - fr + fext[i]) * invm[i]
+                fl = fr
                 a[i] = ai
                 v[i] += hh * ai
             if front < k:
