@@ -1024,7 +1024,7 @@ def process(shotset, *, method: str = "hertz", t_window=(-0.1e-3, 1.5e-3), dt: f
         aligned.append(a)
     # cross-correlation check between repetitions of one particle
     if xcorr_check:
-        _xcorr_check(ok, aligned, t, delay, v0_nominal, tolerance_samples, dt)
+        _xcorr_check(ok, aligned, t, delay, v0_nominal, tolerance_samples)
     keep = [i for i, (rec, _) in enumerate(ok) if rec["status"] == "ok"]
     for rec in records:
         rec["flags"] = list(rec["flags"])
@@ -1071,7 +1071,7 @@ def _run_first_stage(shots, opts, *, progress, jobs):
     return out
 
 
-def _xcorr_check(ok, aligned, t, delay, v0_nominal, tol, dt):
+def _xcorr_check(ok, aligned, t, delay, v0_nominal, tol):
     """Lag of each ok shot against the median of its particle's other repetitions (Hertz-rescaled)."""
     by_particle: dict = {}
     for i, (rec, _) in enumerate(ok):
