@@ -158,10 +158,8 @@ def test_pulse_speed_nesterenko_and_speed_force(cases):
     fit = A.fit_speed_force(F_m, V)
     # R2: the decaying leading pulse keeps V ~ F_m^(1/6) particle by particle
     res2, m2 = cases["R2"]
-    s2 = A.pulse_speed(m2)
-    sl = slice(30, 280)
-    fit2 = A.fit_speed_force(s2.track.peak_force_N[0, sl], s2.pulse_speed_profile["speed_m_s"][sl])
-    print(f"AR1 over v0 = 0.3-3 m/s: V ~ F_m^{fit.exponent:.4f}; R2 along the chain: V ~ F_m^{fit2.exponent:.3f}")
+    fit2 = A.speed_force_relation(m2, particles=(31, 280))
+    print(f"AR1 over v0 = 0.3-3 m/s: V ~ F_m^{fit.exponent:.4f}; R2 along the chain: V ~ F_m^{fit2.exponent:.4f}")
     assert abs(fit.exponent - 1 / 6) < 0.003
     assert abs(fit2.exponent - 1 / 6) < 0.005
 

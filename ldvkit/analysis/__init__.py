@@ -10,7 +10,7 @@ from .energy import EnergyCurve, contact_forces, displacement, leading_pulse_ene
 from .spectra import (MODES, SCALINGS, WavenumberReading, frequency_map, frequency_spectrum, true_wavenumbers,
                       wavenumber_map, wavenumber_spectrum)
 from .waves import (PulseSpeed, PulseTrack, SpeedForceFit, WidthResult, fit_speed_force, nesterenko_speed,
-                    pulse_speed, solitary_wave_width, track_pulse)
+                    pulse_speed, solitary_wave_width, speed_force_relation, track_pulse)
 
 __all__ = [
     "fft_backend",
@@ -21,5 +21,5 @@ __all__ = [
     "displacement", "contact_forces", "particle_energy", "leading_pulse_energy", "EnergyCurve",
     # waves
     "leading_peak", "noise_sigma", "track_pulse", "PulseTrack", "pulse_speed", "PulseSpeed",
-    "fit_speed_force", "SpeedForceFit", "nesterenko_speed", "solitary_wave_width", "WidthResult",
+    "fit_speed_force", "speed_force_relation", "SpeedForceFit", "nesterenko_speed", "solitary_wave_width", "WidthResult",
 ]

@@ -109,12 +109,11 @@ def frequency_spectrum(x, fs=1.0, *, window="hann", nfft=None, scaling="density"
     return _periodogram(x, float(fs), window, nfft, detrend, scaling, axis, True)
 
 
-def _map_values(surface_map, repetitions):
-    if repetitions == "mean":
-        return None
-    if repetitions != "all":
+def _want_all(repetitions):
+    """True for one spectrum per repetition, False for their mean; validates the option."""
+    if repetitions not in ("mean", "all"):
         raise ValueError(f"Unknown repetitions: {repetitions!r}; use 'mean' or 'all'")
-    return True
+    return repetitions == "all"
 
 
 def frequency_map(surface_map, *, window="hann", nfft=None, scaling="density", detrend=False,
@@ -150,7 +149,7 @@ def frequency_map(surface_map, *, window="hann", nfft=None, scaling="density", d
     >>> P.shape, float(f[np.argmax(P[0])])
     ((3, 2001), 8000.0)
     """
-    want_all = _map_values(surface_map, repetitions)
+    want_all = _want_all(repetitions)
     m = surface_map if t_window is None else surface_map.select(t_window=t_window)
     f, P = frequency_spectrum(m.v, m.fs, window=window, nfft=nfft, scaling=scaling, axis=-1, detrend=detrend)
     if want_all:
@@ -318,7 +317,7 @@ def wavenumber_map(surface_map, *, mode="mixed", window="hann", nfft=None, scali
     >>> P.shape, round(float(k[np.argmax(P[:, 0])] / np.pi), 2)
     ((51, 5), 0.48)
     """
-    want_all = _map_values(surface_map, repetitions)
+    want_all = _want_all(repetitions)
     m, v = _map_profiles(surface_map, particles)
     k, P = wavenumber_spectrum(v, mode=mode, heavy=m.heavy, window=window, nfft=nfft, scaling=scaling,
                                detrend=detrend, axis=1, return_onesided=return_onesided)
@@ -452,8 +451,7 @@ def true_wavenumbers(profile, *, heavy=None, window="hann", nfft=None, band=(0.0
         prev = peaks[..., :j]
         dup = np.any(np.abs(cand[..., j:j + 1] - prev) <= tol, axis=-1)
         peaks[..., j] = np.where(dup, np.nan, cand[..., j])
-    # merged duplicates: keep the mean of a coincident pair where they were within tol
-    peaks = np.sort(peaks, axis=-1)
+    peaks = np.sort(peaks, axis=-1)                 # NaN (duplicates) last
     n_peaks = np.sum(np.isfinite(peaks), axis=-1)
     km, Pm = wavenumber_spectrum(x, mode="mixed", heavy=heavy, window=window, nfft=2 * nfft,
                                  scaling="spectrum", axis=-1, return_onesided=True)

@@ -19,6 +19,7 @@ from ._tracking import leading_peak, noise_sigma
 from .energy import contact_forces
 
 __all__ = ["PulseTrack", "track_pulse", "PulseSpeed", "pulse_speed", "SpeedForceFit", "fit_speed_force",
+           "speed_force_relation",
            "nesterenko_speed", "WidthResult", "solitary_wave_width"]
 
 
@@ -281,11 +282,15 @@ class SpeedForceFit(KeyAccess):
     prefactor : float, m/s per N^exponent
     stderr : float
         Standard error of the exponent.
+    F_m, V : ndarray or None, N and m/s
+        The points fitted (finite, positive pairs).
     """
 
     exponent: float
     prefactor: float
     stderr: float
+    F_m: np.ndarray | None = None
+    V: np.ndarray | None = None
 
     def __call__(self, F_m):
         """The fitted speed at peak force ``F_m`` (N), m/s."""
@@ -326,7 +331,39 @@ def fit_speed_force(F_m, V):
         raise ValueError(f"need at least 2 distinct positive forces with positive speeds; got {int(ok.sum())}")
     res = scipy.stats.linregress(np.log(F_m[ok]), np.log(V[ok]))
     se = float(res.stderr) if ok.sum() > 2 else float("nan")
-    return SpeedForceFit(float(res.slope), float(math.exp(res.intercept)), se)
+    return SpeedForceFit(float(res.slope), float(math.exp(res.intercept)), se, F_m[ok], V[ok])
+
+
+def speed_force_relation(surface_map_or_speed, *, particles=None, **speed_options):
+    """Local pulse speed against peak force along the chain, fitted as ``V ~ F_m^p``.
+
+    Parameters
+    ----------
+    surface_map_or_speed : ldvkit.SurfaceMap or PulseSpeed
+        A map is run through :func:`pulse_speed` first (``speed_options`` passed on).
+    particles : (int, int), optional
+        First and last particle of the fit (default: every particle with a local speed).
+
+    Returns
+    -------
+    SpeedForceFit
+        Mean over repetitions of each particle's peak force (``PulseTrack.peak_force_N``) against
+        the local speed profile. A decaying pulse that stays solitary (R2's leading pulse, for
+        instance) gives ``p`` close to 1/6; compare with :func:`nesterenko_speed` for a
+        homogeneous chain.
+
+    Examples
+    --------
+    See ``tests/test_analysis_physics.py`` (R2: p = 0.1667 over particles 31-280).
+    """
+    sp = surface_map_or_speed if isinstance(surface_map_or_speed, PulseSpeed) else \
+        pulse_speed(surface_map_or_speed, **speed_options)
+    F = _nanmean(sp.track.peak_force_N)
+    V = np.asarray(sp.pulse_speed_profile["speed_m_s"], dtype=float)
+    use = np.ones(F.size, dtype=bool)
+    if particles is not None:
+        use = (sp.track.particles >= particles[0]) & (sp.track.particles <= particles[1])
+    return fit_speed_force(F[use], V[use])
 
 
 def nesterenko_speed(F_m, diameter, material=None):
