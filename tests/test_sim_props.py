@@ -1,4 +1,4 @@
-"""Property tests of sim (hypothesis) and use from several processes; slow accuracy table."""
+"""Property tests of sim (hypothesis), use from several processes, and the per-case dt table."""
 
 import concurrent.futures as cf
 import multiprocessing as mp
@@ -57,7 +57,6 @@ def test_many_processes():
     assert out == here
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("case, dt", [("AR1", 5e-8), ("R1", 1e-7), ("AR2", 4e-8), ("R2", 5e-8)])
 def test_paper_cases_below_1e8(case, dt):
     """The dt per paper case (300 beads, 20 ms, RK4) that brings the energy error below 1e-8."""
