@@ -4,6 +4,8 @@ import warnings
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
+from hypothesis.extra.numpy import arrays
 
 import sim
 from ldvkit import SurfaceMap
@@ -165,3 +167,18 @@ def test_noise_floor_keeps_the_tracker_off_pre_pulse_noise():
         ec = leading_pulse_energy(m, kinetic_only=True, fraction=0.01)
     ok = np.isfinite(ec.centre[0])
     np.testing.assert_array_equal(ec.centre[0, ok], np.arange(n_t)[ok] - 20 + 1)
+
+
+@settings(max_examples=40, deadline=None)
+@given(arrays(np.float64, st.tuples(st.integers(2, 12), st.integers(1, 30)),
+              elements=st.floats(-1, 1, allow_nan=False, allow_subnormal=False)))
+def test_leading_peak_is_monotone_and_a_local_maximum_where_it_moves(v):
+    from ldvkit.analysis import leading_peak
+    idx = leading_peak(v, fraction=0.3)
+    assert idx.shape == (v.shape[1],)
+    assert np.all(np.diff(idx) >= 0) and idx.min() >= -1 and idx.max() < v.shape[0]
+    pad = np.pad(v, ((1, 1), (0, 0)), constant_values=-np.inf)
+    for i in np.flatnonzero(np.diff(np.r_[-1, idx]) > 0):   # the front moved: a genuine candidate there
+        j = idx[i]
+        assert v[j, i] > 0 and v[j, i] >= pad[j, i] and v[j, i] >= pad[j + 2, i]
+        assert v[j, i] > 0.3 * v[:, i].max()

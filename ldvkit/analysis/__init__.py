@@ -21,5 +21,6 @@ __all__ = [
     "displacement", "contact_forces", "particle_energy", "leading_pulse_energy", "EnergyCurve",
     # waves
     "leading_peak", "noise_sigma", "track_pulse", "PulseTrack", "pulse_speed", "PulseSpeed",
-    "fit_speed_force", "speed_force_relation", "SpeedForceFit", "nesterenko_speed", "solitary_wave_width", "WidthResult",
+    "fit_speed_force", "speed_force_relation", "SpeedForceFit", "nesterenko_speed",
+    "solitary_wave_width", "WidthResult",
 ]

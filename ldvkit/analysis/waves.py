@@ -478,7 +478,8 @@ def solitary_wave_width(surface_map, *, threshold=1e-3, noise_sigmas=3.0, fracti
     touches the first or last particle of the map, or a missing trace, are skipped (the block
     may extend beyond it). On measured maps the noise floor (3 sigmas by default, the
     tracker's own 5 sigmas for finding the peak) shortens the block compared with a noise-free
-    simulation at 0.1 %: compare widths at equal thresholds. The width is ``n + 1`` (supplement V: the +1 accounts for the smoothly decaying edges).
+    simulation at 0.1 %: compare widths at equal thresholds. The width is ``n + 1``
+    (supplement V: the +1 accounts for the smoothly decaying edges).
 
     Examples
     --------
