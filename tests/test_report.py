@@ -66,6 +66,9 @@ def tree_state(folder):
     return sorted(out)
 
 
+SAMPLE_DATA = Path(__file__).resolve().parents[1] / "sample_data"
+
+
 @pytest.fixture(scope="module")
 def ar1(tmp_path_factory):
     """An AR1 synthetic folder (all 32 beads, 3 repetitions) and its report."""
@@ -74,6 +77,46 @@ def ar1(tmp_path_factory):
     state = tree_state(folder)
     summary = ldvkit.report(folder, root / "out", progress=False)
     return folder, root / "out", summary, state
+
+
+def _none_to_nan(values):
+    return np.array([np.nan if x is None else x for x in values], dtype=float)
+
+
+def check_against_truth(folder, out, summary, *, energy_near_one):
+    """The report of a synthetic folder against its truth.json and the report's own simulation."""
+    truth = json.loads((folder / "truth.json").read_text())
+    by_file = {s["file"]: s for s in truth["shots"]}
+    assert summary["n_shots"] == len(by_file)
+    assert {s["file"] for s in summary["shots"]} == set(by_file)
+    assert summary["bad_shots"] == [] and all(s["status"] == "ok" for s in summary["shots"])
+    for s in summary["shots"]:
+        tr = by_file[s["file"]]
+        assert (s["particle"], s["repetition"]) == (tr["particle"], tr["repetition"])
+        assert s["impact_time_s"] == pytest.approx(tr["impact_time_s"], abs=0.5e-6), s["file"]
+        assert s["striker_velocity_m_s"] == pytest.approx(tr["striker_velocity_m_s"], abs=1e-9)
+    assert summary["particles"] == truth["config"]["particles"]
+    assert summary["repetitions"] == list(range(1, truth["config"]["repetitions"] + 1))
+    # the stitched mean map against the clean (noise-free, unfiltered) velocities at the nominal v0
+    clean = truth["clean"]
+    with h5py.File(out / "stitched.h5", "r") as f:
+        t, v = f["map/t"][:], f["map/v"][:]
+    mean = np.nanmean(v, axis=0)
+    vc = np.array(clean["velocity_m_s"])
+    for i in range(mean.shape[0]):
+        ref = np.interp(t, clean["t_s"], vc[i], left=0.0)
+        peak = np.max(np.abs(ref))
+        # the 200 kHz decoder low-pass and 0.3 % noise leave ~1-2 % of the peak
+        assert np.nanmax(np.abs(mean[i] - ref)) < 0.04 * peak, f"particle {i + 1}"
+    e_t = np.array(summary["energy"]["t_s"])
+    e = _none_to_nan(summary["energy"]["mean"])
+    sim_e = _none_to_nan(summary["simulation"]["energy"]["value"])
+    formed = np.isfinite(e) & np.isfinite(sim_e) & (e_t >= 0.1e-3)
+    assert formed.sum() > 200
+    np.testing.assert_allclose(e[formed], sim_e[formed], atol=0.03)
+    if energy_near_one:
+        assert np.all((e[formed] > 0.9) & (e[formed] < 1.05))
+    assert summary["pulse_speed_m_s"] == pytest.approx(summary["simulation"]["pulse_speed_m_s"], rel=0.01)
 
 
 def test_outputs_and_contract_keys(ar1):
@@ -104,16 +147,21 @@ def test_outputs_and_contract_keys(ar1):
          "wavenumber_map.png", "energy.png", "pulse_speed.png", "traces_hlh.png"])
 
 
-def test_shots_agree_with_truth(ar1):
-    folder, _, summary, _ = ar1
-    truth = {s["file"]: s for s in json.loads((folder / "truth.json").read_text())["shots"]}
-    assert {s["file"] for s in summary["shots"]} == set(truth)
-    for s in summary["shots"]:
-        tr = truth[s["file"]]
-        assert s["status"] == "ok" and s["reason"] is None
-        assert (s["particle"], s["repetition"]) == (tr["particle"], tr["repetition"])
-        assert s["impact_time_s"] == pytest.approx(tr["impact_time_s"], abs=0.5e-6), s["file"]
-        assert s["striker_velocity_m_s"] == pytest.approx(tr["striker_velocity_m_s"], abs=1e-9)
+def test_ar1_report_agrees_with_truth(ar1):
+    folder, out, summary, _ = ar1
+    check_against_truth(folder, out, summary, energy_near_one=True)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["AR1", "R1", "AR2", "R2"])
+def test_sample_data_reports_agree_with_truth(case, tmp_path):
+    folder = SAMPLE_DATA / case
+    if not (folder / "truth.json").is_file():
+        pytest.skip(f"{folder} not present")
+    state = tree_state(folder)
+    summary = ldvkit.report(folder, tmp_path / "out", progress=False)
+    check_against_truth(folder, tmp_path / "out", summary, energy_near_one=case == "AR1")
+    assert tree_state(folder) == state
 
 
 def test_energy_and_speed_agree_with_physics(ar1):
@@ -172,10 +220,12 @@ def test_rerun_replaces_the_report_atomically(ar1, tmp_path):
     dest = tmp_path / "again"
     shutil.copytree(out, dest)
     (dest / "figures" / "stale.png").write_bytes(b"old")
-    rc = main(["report", str(folder), "-o", str(dest), "-q", "--no-compare-sim"])
+    rc = main(["report", str(folder), "-o", str(dest), "-q", "--no-compare-sim", "--raw", "--jobs", "1"])
     assert rc == 0
     assert not (dest / "figures" / "stale.png").exists()
-    assert "simulation" not in json.loads((dest / "summary.json").read_text())
+    again = json.loads((dest / "summary.json").read_text())
+    assert "simulation" not in again
+    assert again["stitching"] == "raw" and again["options"]["jobs"] == 1
     assert sorted(os.listdir(tmp_path)) == ["again"]          # nothing left beside it
     assert tree_state(folder) == state
 
@@ -207,6 +257,11 @@ def _evil_folder(root):
     lines = files[2].read_text().splitlines()
     lines[15] = lines[15].split(",")[0] + f",{EVIL},0.0"
     files[2].write_text("\n".join(lines) + "\n")
+    # an over-range LDV sample: read, then rejected with a reason, the report still written
+    lines = files[3].read_text().splitlines()
+    row = lines[400].split(",")
+    lines[400] = ",".join([row[0], "inf", row[2]])
+    files[3].write_text("\n".join(lines) + "\n")
     (folder / f"notes {EVIL_IMG}.txt").write_text("lab notes")
     (folder / "shots.csv").unlink(missing_ok=True)
     return folder
@@ -218,7 +273,11 @@ def test_markup_in_names_and_headers_is_escaped(tmp_path):
     names = {s["file"] for s in summary["shots"]}
     assert f"{EVIL}.csv" in names                             # read, and named as it is
     assert any(EVIL_IMG in f for f in summary["ignored_files"])
-    assert summary["bad_shots"], "the corrupt shot is listed as rejected"
+    bad = {b["file"]: b["reason"] for b in summary["bad_shots"]}
+    assert len(bad) == 2, bad                                 # the corrupt and the saturated shot
+    assert "p02_r1.csv" in bad and "not a number" in bad["p02_r1.csv"]
+    assert "p02_r2.csv" in bad and "saturat" in bad["p02_r2.csv"].lower()
+    assert summary["n_shots"] == 8 and summary["n_ok"] == 6
     doc = (tmp_path / "out" / "report.html").read_text(encoding="utf-8")
     assert EVIL not in doc and EVIL_IMG not in doc
     assert "&lt;script&gt;alert(1)&lt;/script&gt;" in doc

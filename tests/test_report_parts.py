@@ -171,3 +171,56 @@ def test_swap_in_replaces_an_existing_report(tmp_path, exchange):
     staged = outdir.staging_dir(tmp_path / "fresh")
     outdir.swap_in(staged, tmp_path / "fresh", exchange=exchange)
     assert (tmp_path / "fresh").is_dir()
+
+
+# ---- choices the report makes -------------------------------------------------------------------
+from ldvkit.report import build  # noqa: E402
+from ldvkit.surface import SurfaceMap  # noqa: E402
+
+
+def _map(particles, heavy=None, n_rep=2, n_t=50, missing=()):
+    p = np.asarray(particles)
+    heavy = p % 2 == 1 if heavy is None else np.asarray(heavy)
+    v = np.ones((n_rep, p.size, n_t))
+    for q in missing:
+        v[:, list(p).index(q)] = np.nan
+    masses = np.where(heavy, 0.0283, 0.0167)
+    return SurfaceMap(np.arange(n_t) * 1e-6, p, v, 0.019 * p, masses, heavy, 0.94, 0.94)
+
+
+def test_longest_run_of_consecutive_particles_with_data():
+    assert build.longest_run(_map(range(1, 11))) == (1, 10)
+    assert build.longest_run(_map(range(1, 11), missing=[4])) == (5, 10)
+    assert build.longest_run(_map([1, 2, 3, 5, 6, 7, 8, 9])) == (5, 9)
+    assert build.longest_run(_map([1, 2, 3, 5, 6]), min_len=4) is None
+
+
+def test_pick_triplet_is_heavy_light_heavy_near_the_middle():
+    first = build.pick_triplet(_map(range(1, 21)))
+    assert first in (9, 11) and first % 2 == 1          # heavy (odd) particle, light next
+    assert build.pick_triplet(_map(range(1, 21), missing=[9, 10, 11, 12])) in (7, 13)
+    assert build.pick_triplet(_map([2, 3, 4])) is None   # light-heavy-light only
+    assert build.pick_triplet(_map([2, 3, 4], heavy=[True] * 3)) == 2    # homogeneous: any three
+
+
+def test_energy_window_nine_for_the_first_resonance_only():
+    import sim
+    for case, window in (("AR1", 7), ("R1", 9), ("AR2", 7), ("R2", 7)):
+        ch = sim.paper_chain(case)
+        m = SurfaceMap(np.arange(3) * 1e-6, np.arange(1, ch.n_beads + 1), np.zeros((1, ch.n_beads, 3)),
+                       ch.positions, ch.masses, ch.heavy, 0.94, 0.94)
+        assert build.energy_window(m) == window, case
+
+
+def test_simulation_resampled_onto_the_measured_grid():
+    t_sim = np.arange(0, 101) * 1e-6
+    m = SurfaceMap(t_sim, [1, 2], np.stack([np.sin(2e4 * t_sim), t_sim])[None], [0, 1], [1, 1], [True, False],
+                   0.94, 0.94)
+    t = np.arange(-10, 120) * 1e-6 + 0.25e-6
+    g = build._sim_on_grid(m, t)
+    assert g.v.shape == (1, 2, t.size)
+    before, inside, after = t < 0, (t >= 0) & (t <= t_sim[-1]), t > t_sim[-1]
+    assert np.all(g.v[0, :, before] == 0.0)              # at rest before the impact
+    np.testing.assert_allclose(g.v[0, 1, inside], t[inside], rtol=0, atol=1e-15)   # linear: exact
+    assert np.all(np.isnan(g.v[0, :, after]))
+    assert build._sim_on_grid(m, t_sim) is m

@@ -440,7 +440,7 @@ def _build(folder, out, *, compare_sim, rescale, method, jobs, progress, dpi, ca
         summary["timings_s"] = {k: round(v, 3) for k, v in timings.items()}
         write_json(summary, staged / "summary.json")
         from .page import render_page
-        page = render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q)
+        page = render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, processed)
         (staged / "report.html").write_text(page, encoding="utf-8")
         publish_permissions(staged)
         swap_in(staged, out_r)
@@ -586,8 +586,10 @@ def _late_tasks(smap, meas, sim_map, sim_q):
     if sim_q is not None:
         kw.update(sim_t=sim_q.energy["t_s"], sim_energy=sim_q.energy["mean"])
     tasks.append(F("energy", "energy", kw,
-                   "Energy carried by the leading pulse (sum over the particles centred on the front-most velocity "
-                   "peak) normalized by the nominal impact energy E0 = M0 v0^2 / 2; error bars: one standard "
+                   "Energy carried by the leading pulse (sum over the "
+                   + (f"{e['window']} " if e.get("window") else "") +
+                   "particles centred on the front-most velocity peak; it stops when the window reaches the last "
+                   "particle) normalized by the nominal impact energy E0 = M0 v0^2 / 2; error bars: one standard "
                    "deviation over repetitions" + ("; solid line: simulation." if sim_q is not None else "."),
                    "energy"))
     prof = meas.pulse_speed_profile

@@ -58,7 +58,7 @@ def _chain_text(experiment):
     return "; ".join(parts)
 
 
-def render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q) -> str:
+def render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, processed=None) -> str:
     """The whole HTML document (a string)."""
     folder_name = summary["provenance"]["source_folder"]
     page = Page(f"ldvkit report: {folder_name}")
@@ -123,9 +123,10 @@ def render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q) ->
     page.section("setup", "Setup and provenance")
     page.h3("experiment.toml (as read)")
     page.pre(experiment.to_toml())
-    page.h3("Processing of the first ok shot")
-    first_ok = next((s for s in getattr(shotset, "shots", [])), None)
-    page.items(first_ok.meta.processing if first_ok is not None and first_ok.meta.processing else ["(none logged)"])
+    first_ok = next(iter(getattr(processed, "shots", None) or []), None)
+    if first_ok is not None:
+        page.h3(f"Processing log of the first ok shot ({first_ok.meta.source})")
+        page.items(first_ok.meta.processing or ["(none logged)"])
     page.h3("Provenance")
     page.table(("key", "value"), [(k, v) for k, v in summary["provenance"].items()] +
                [("timings (s)", summary.get("timings_s", {}))])
