@@ -313,3 +313,20 @@ def test_progress_bar_and_quiet(tmp_path):
                             "--no-compare-sim", "-q"], capture_output=True, text=True, env=env, timeout=300)
     assert quiet.returncode == 0, quiet.stderr
     assert quiet.stderr == "" and quiet.stdout == ""
+
+
+def test_gap_in_the_measured_particles(tmp_path):
+    """Particles 7-8 never measured: the map shows the gap, the analyses use the longest run and the
+    simulation is analysed on the same particles."""
+    folder = synth.make_folder("R1", tmp_path / "gap", repetitions=2, particles=[1, 2, 3, 4, 5, 6] + list(range(9, 21)),
+                               n_beads=22, seed=8)
+    summary = ldvkit.report(folder, tmp_path / "out", progress=False)
+    assert summary["particles"] == [1, 2, 3, 4, 5, 6] + list(range(9, 21))
+    assert {m["particle"]: m["repetitions"] for m in summary["missing"]} == {7: [1, 2], 8: [1, 2]}
+    assert any("particles 9-20" in n for n in summary["notes"])
+    assert summary["pulse_speed_profile"]["particle"][0] == 9
+    assert summary["pulse_speed_m_s"] == pytest.approx(summary["simulation"]["pulse_speed_m_s"], rel=0.01)
+    assert summary["simulation"]["n_beads"] == 22
+    with h5py.File(tmp_path / "out" / "stitched.h5", "r") as f:
+        v = f["map/v"][:]
+        assert np.all(np.isnan(v[:, 6:8])) and not np.any(np.isnan(v[:, 8:]))

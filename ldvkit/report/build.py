@@ -23,7 +23,7 @@ from . import figures as _figs
 from .outdir import check_out, publish_permissions, staging_dir, swap_in
 from .summary import json_safe, shot_entries, write_json
 
-__all__ = ["build_report", "default_jobs", "Quantities", "compute_quantities", "simulate_chain", "pick_triplet",
+__all__ = ["build_report", "default_jobs", "Quantities", "compute_quantities", "choose_runs", "simulate_chain", "pick_triplet",
            "pick_overlay_particles"]
 
 
@@ -49,6 +49,8 @@ class Quantities:
         Solitary-wave width (n + 1 rule), particles.
     notes : list of str
         What could not be computed, and why.
+    runs : dict
+        Particle range (first, last) each analysis used (:func:`choose_runs`).
     """
 
     energy: dict
@@ -58,6 +60,7 @@ class Quantities:
     pulse_speed_profile: dict = field(default_factory=lambda: {"particle": [], "speed_m_s": []})
     wavelength_particles: float = float("nan")
     notes: list = field(default_factory=list)
+    runs: dict = field(default_factory=dict)
 
 
 def _nan_energy(smap):
@@ -65,15 +68,37 @@ def _nan_energy(smap):
     return {"t_s": smap.t.copy(), "mean": np.full(n, np.nan), "std": np.full(n, np.nan), "n": np.zeros(n, int)}
 
 
-def compute_quantities(smap, *, what: str = "measured") -> Quantities:
+def choose_runs(smap) -> dict:
+    """Particle ranges (first, last) each analysis uses: the longest run of consecutive particles with
+    data long enough for it (None where there is none).  Keys ``energy``, ``spectra``, ``waves``."""
+    window = energy_window(smap)
+    return {"energy": longest_run(smap, min_len=window + 2), "spectra": longest_run(smap, min_len=4),
+            "waves": longest_run(smap, min_len=3)}
+
+
+def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None) -> Quantities:
     """Run the analysis the report shows on ``smap``.
 
+    Parameters
+    ----------
+    smap : SurfaceMap
+    what : str
+        Label used in the notes (``"measured"``, ``"simulation"``).
+    runs : dict, optional
+        Particle ranges to use (:func:`choose_runs`; default: chosen on ``smap``).  The simulation is
+        analysed on the measured map's ranges, so both sides of every comparison cover the same particles.
+
+    Notes
+    -----
     A quantity that cannot be computed on this map (too few particles, no light particles for
-    the heavy/light separation, ...) is left NaN/None and explained in ``notes`` — the
+    the heavy/light separation, ...) is left NaN/None and explained in ``notes``: the
     report still gets written and says so.
     """
     from .. import analysis
     notes = []
+    own = runs is None
+    runs = choose_runs(smap) if own else runs
+    full = (int(smap.particles[0]), int(smap.particles[-1]))
 
     def attempt(label, fn):
         try:
@@ -82,49 +107,50 @@ def compute_quantities(smap, *, what: str = "measured") -> Quantities:
             notes.append(f"{what} {label}: not computed ({e})")
             return None
 
+    def view(key, label, need):
+        run = runs.get(key)
+        if run is None:
+            notes.append(f"{what} {label}: not computed (needs {need} consecutive particles with data)")
+            return None, None
+        if run != full and own:
+            notes.append(f"{what} {label}: computed on particles {run[0]}-{run[1]}, the longest run of "
+                         f"consecutive particles with data")
+        return run, (smap if run == full else smap.select(particles=run))
+
     window = energy_window(smap)
-    run = longest_run(smap, min_len=window + 2)
-    en = None
-    if run is None:
-        notes.append(f"{what} leading-pulse energy: not computed (needs {window + 2} consecutive particles with data)")
-    else:
-        sel = smap if run == (int(smap.particles[0]), int(smap.particles[-1])) else smap.select(particles=run)
-        en = attempt("leading-pulse energy", lambda: analysis.leading_pulse_energy(sel, window=window))
+    run, sel = view("energy", "leading-pulse energy", window + 2)
+    en = None if sel is None else attempt("leading-pulse energy",
+                                          lambda: analysis.leading_pulse_energy(sel, window=window))
     energy = _nan_energy(smap) if en is None else {"t_s": en.t_s, "mean": en.mean, "std": en.std, "n": en.n,
                                                    "window": en.window}
     q = Quantities(energy=energy, notes=notes)
     fr = attempt("frequency map", lambda: analysis.frequency_map(smap))
     if fr is not None:
         q.frequency = _frequency_dict(fr, smap)
-    run = longest_run(smap)
     homogeneous = bool(np.all(smap.heavy) or not np.any(smap.heavy))
     modes = ("mixed",) if homogeneous else ("mixed", "heavy", "light")
-    if homogeneous and what == "measured":
+    if homogeneous and own:
         notes.append("homogeneous chain (all particles alike): wavenumber maps of all particles only, no "
                      "heavy/light separation")
-    if run is None:
-        notes.append(f"{what} wavenumber maps: not computed (fewer than 4 consecutive particles with data)")
-    else:
-        if (run[0], run[1]) != (int(smap.particles[0]), int(smap.particles[-1])):
-            notes.append(f"{what} wavenumber maps use particles {run[0]}-{run[1]}, the longest run of "
-                         f"consecutive particles with data")
+    run, sel = view("spectra", "wavenumber maps", 4)
+    if sel is not None:
         for mode in modes:
             wk = attempt(f"wavenumber map ({mode})",
-                         lambda: analysis.wavenumber_map(smap, mode=mode, particles=run,
-                                                         nfft=_wavenumber_nfft(run, mode)))
+                         lambda: analysis.wavenumber_map(sel, mode=mode, nfft=_wavenumber_nfft(run, mode)))
             if wk is not None:
                 q.wavenumber[mode] = _wavenumber_dict(wk)
-    run_all = longest_run(smap, min_len=3)
-    wave_map = smap if run_all is None or run_all == (int(smap.particles[0]), int(smap.particles[-1])) \
-        else smap.select(particles=run_all)
-    sp = attempt("pulse speed", lambda: analysis.pulse_speed(wave_map))
-    if sp is not None:
-        q.pulse_speed_m_s = float(sp["pulse_speed_m_s"])
-        prof = sp["pulse_speed_profile"]
-        q.pulse_speed_profile = {"particle": np.asarray(prof["particle"]), "speed_m_s": np.asarray(prof["speed_m_s"])}
-    w = attempt("solitary-wave width", lambda: analysis.solitary_wave_width(wave_map))
-    if w is not None:
-        q.wavelength_particles = float(w["wavelength_particles"])
+    run, sel = view("waves", "pulse speed and width", 3)
+    if sel is not None:
+        sp = attempt("pulse speed", lambda: analysis.pulse_speed(sel))
+        if sp is not None:
+            q.pulse_speed_m_s = float(sp["pulse_speed_m_s"])
+            prof = sp["pulse_speed_profile"]
+            q.pulse_speed_profile = {"particle": np.asarray(prof["particle"]),
+                                     "speed_m_s": np.asarray(prof["speed_m_s"])}
+        w = attempt("solitary-wave width", lambda: analysis.solitary_wave_width(sel))
+        if w is not None:
+            q.wavelength_particles = float(w["wavelength_particles"])
+    q.runs = runs
     return q
 
 
@@ -406,10 +432,12 @@ def _build(folder, out, *, compare_sim, rescale, method, jobs, progress, dpi, ca
         if sim_args is not None:
             t0 = time.perf_counter()
             sim_full = sim_future.result() if sim_future is not None else simulate_chain(*sim_args)
-            sim_map = _sim_on_grid(sim_full, smap.t)
+            # the same particles as measured (the chain may be longer than the measured stretch)
+            sim_map = _sim_on_grid(sim_full, smap.t).select(particles=(int(smap.particles[0]),
+                                                                       int(smap.particles[-1])))
             timings["simulate_wait_s"] = time.perf_counter() - t0
             t0 = time.perf_counter()
-            sim_q = compute_quantities(sim_map, what="simulation")
+            sim_q = compute_quantities(sim_map, what="simulation", runs=meas.runs)
             timings["sim_analysis_s"] = time.perf_counter() - t0
             notes += sim_q.notes
         late = _late_tasks(smap, meas, sim_map, sim_q)
@@ -487,7 +515,7 @@ def _summary(version, shotset, processed, entries, smap, meas, sim_map, sim_q, o
             "pulse_speed_m_s": sim_q.pulse_speed_m_s,
             "pulse_speed_profile": sim_q.pulse_speed_profile,
             "wavelength_particles": sim_q.wavelength_particles,
-            "n_beads": int(sim_map.n_p),
+            "n_beads": int(sim_map.chain.n_beads) if sim_map.chain is not None else int(sim_map.n_p),
         }
     return s
 
