@@ -12,6 +12,7 @@ from __future__ import annotations
 import datetime as _dt
 import os
 import platform
+import shlex
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -457,7 +458,10 @@ def _build(folder, out, *, compare_sim, rescale, method, jobs, progress, dpi, ca
             (staged / "figures" / f"{task.name}.png").write_bytes(pngs[task.name])
         options = {"compare_sim": sim_map is not None, "rescale": bool(rescale), "method": method, "jobs": jobs,
                    "dpi": dpi}
-        provenance = {"source_folder": str(folder.resolve()), "ldvkit_version": __version__,
+        command = " ".join(["ldvkit report", shlex.quote(str(folder)), "-o", shlex.quote(str(out))]
+                           + ([] if sim_map is not None else ["--no-compare-sim"]) + ([] if rescale else ["--raw"])
+                           + ([] if method == "hertz" else ["--method", shlex.quote(method)]))
+        provenance = {"source_folder": str(folder.resolve()), "command": command, "ldvkit_version": __version__,
                       "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
                       "python": _machine(), "options": options}
         hdf5.save_map(smap, staged / "stitched.h5", provenance=provenance)
@@ -495,7 +499,8 @@ def _summary(version, shotset, processed, entries, smap, meas, sim_map, sim_q, o
         "repetitions": reps,
         "stitching": smap.stitching,
         "energy": {"t_s": smap.t, "mean": meas.energy["mean"], "std": meas.energy["std"],
-                   "n": meas.energy["n"]},
+                   "n": meas.energy["n"], "window_particles": meas.energy.get("window"),
+                   "particles": meas.runs.get("energy")},
         "pulse_speed_m_s": meas.pulse_speed_m_s,
         "pulse_speed_profile": meas.pulse_speed_profile,
         "wavelength_particles": meas.wavelength_particles,
