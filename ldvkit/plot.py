@@ -126,6 +126,12 @@ def _cmap(name):
     return base.with_extremes(bad="0.85")
 
 
+def _integer_axis(axis):
+    """Ticks at whole numbers only (particle numbers, repetitions)."""
+    from matplotlib.ticker import MaxNLocator
+    axis.set_major_locator(MaxNLocator(integer=True))
+
+
 def _finite_range(z, lo_pct=0.5, hi_pct=99.5):
     z = np.asarray(z, dtype=float)
     z = z[np.isfinite(z)]
@@ -182,6 +188,7 @@ def surface_map(smap, ax=None, *, statistic="mean", cmap="viridis", vmin=None, v
     mesh = _mesh(ax, _ms(t), smap.particles, z, cmap=_cmap(cmap), vmin=vmin, vmax=vmax)
     ax.set_xlabel("time (ms)")
     ax.set_ylabel("particle number")
+    _integer_axis(ax.yaxis)
     if smap.particles.size > 1:
         ax.set_ylim(smap.particles[0] - 0.5, smap.particles[-1] + 0.5)
     if title:
@@ -408,6 +415,7 @@ def impact_offsets(particle, impact_time_s, ok, ax=None, *, repetition=None):
     if bad.any():
         ax.scatter(p[bad], ti[bad], marker="x", color="k", s=20, label="rejected", zorder=4)
     ax.set_xlabel("particle number")
+    _integer_axis(ax.xaxis)
     ax.set_ylabel(r"impact moment on file axis ($\mu$s)")
     if kw:
         cb = ax.figure.colorbar(sc, ax=ax, label="repetition", pad=0.02)
@@ -431,6 +439,7 @@ def striker_velocities(particle, velocity_m_s, ok, ax=None, *, nominal=None):
     if nominal is not None:
         ax.axhline(nominal, color="0.4", ls=":", lw=0.8, label=f"nominal {nominal:.3g} m/s")
     ax.set_xlabel("particle number")
+    _integer_axis(ax.xaxis)
     ax.set_ylabel("striker velocity (m/s)")
     ax.legend(loc="best")
     return ax
@@ -449,6 +458,7 @@ def inventory(particles, repetitions, status, ax=None):
     ax.pcolormesh(_edges(particles), _edges(repetitions), status, cmap=cmap, vmin=-0.5, vmax=2.5,
                   edgecolors="white", linewidth=0.5)
     ax.set_xlabel("particle number")
+    _integer_axis(ax.xaxis)
     ax.set_ylabel("repetition")
     ax.set_yticks(np.asarray(repetitions))
     ax.legend(handles=[Patch(color="#3c8d4f", label="ok"), Patch(color="#c0392b", label="rejected"),
@@ -470,6 +480,7 @@ def pulse_speed_profile(particle, speed_m_s, ax=None, *, fitted=None, sim_partic
     if sim_fitted is not None and np.isfinite(sim_fitted):
         ax.axhline(sim_fitted, color=SIM_HEAVY, ls=":", lw=0.9, label=f"simulation fit {sim_fitted:.0f} m/s")
     ax.set_xlabel("particle number")
+    _integer_axis(ax.xaxis)
     ax.set_ylabel("leading-pulse speed (m/s)")
     finite = s[np.isfinite(s)]
     if finite.size:

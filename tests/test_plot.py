@@ -105,6 +105,9 @@ def test_inventory_colours_follow_status():
     status = np.array([[1, 2, 0], [1, 1, 1]])
     ax = plot.inventory([1, 2, 3], [1, 2], status)
     np.testing.assert_array_equal(np.asarray(ax.collections[0].get_array()).reshape(2, 3), status)
+    ax.figure.canvas.draw()
+    ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
+    assert ticks and all(float(t).is_integer() for t in ticks)     # particle numbers only
 
 
 def test_figure_png_size_follows_dpi():
