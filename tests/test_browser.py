@@ -14,15 +14,14 @@ import ldvkit
 from ldvkit import synth
 from ldvkit.report.html import Page
 
-pytestmark = pytest.mark.browser
-
 CHROMIUM = next((p for p in (shutil.which("chromium"), shutil.which("chromium-browser"), "/usr/bin/chromium")
                  if p and os.path.exists(p)), None)
 
+pytestmark = [pytest.mark.browser,
+              pytest.mark.skipif(CHROMIUM is None, reason="chromium not installed (apt-get install -y chromium)")]
+
 
 def chromium(tmp_path, url, *extra, timeout=120):
-    if CHROMIUM is None:
-        pytest.skip("chromium not installed (apt-get install -y chromium)")
     profile = tmp_path / "profile"
     profile.mkdir(exist_ok=True)
     cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
