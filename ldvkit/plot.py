@@ -8,6 +8,20 @@ carry colour bars; time is shown in ms.
 
 Use :func:`paper_style` around figure construction for print-size fonts, and
 :func:`figure_png` to render a figure to PNG bytes.
+
+Examples
+--------
+A simulated R1 chain's surface map, as in the paper's Fig. 2:
+
+>>> import sim
+>>> from ldvkit import SurfaceMap, plot
+>>> m = SurfaceMap.from_result(sim.simulate(sim.paper_chain("R1"), t_end=1.5e-3))   # doctest: +SKIP
+>>> with plot.paper_style():                                                       # doctest: +SKIP
+...     fig = plot.new_figure(4.8, 3.0)
+...     plot.surface_map(m, ax=fig.add_subplot())
+...     png = plot.figure_png(fig)
+>>> png[:4]                                                                        # doctest: +SKIP
+b'\x89PNG'
 """
 from __future__ import annotations
 
