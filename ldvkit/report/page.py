@@ -68,6 +68,7 @@ def render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, pr
            f"{summary['stitching']}; options: {opts}", "meta")
 
     # key numbers
+    n_flagged = sum(1 for s in summary["shots"] if s["status"] == "ok" and s.get("flags"))
     e = summary["energy"]
     t_last, e_last = _last_finite(np.asarray(e["t_s"]), e["mean"])
     rows = [
@@ -75,7 +76,8 @@ def render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, pr
         ("striker", f"{experiment.striker.diameter_mm:g} mm, nominal {experiment.striker.velocity_m_s:g} m/s, "
                     f"E0 = {_fmt(summary['E0_J'], '.4g', 'J')}"),
         ("shots", f"{summary['n_shots']} read: {summary['n_ok']} ok, {summary['n_rejected']} rejected; "
-                  f"{len(summary['ignored_files'])} files ignored"),
+                  f"{len(summary['ignored_files'])} files ignored"
+                  + (f"; {n_flagged} ok shots flagged (see the shot table)" if n_flagged else "")),
         ("particles measured", _ranges(summary["particles"])),
         ("repetitions", _ranges(summary["repetitions"])),
         ("leading-pulse energy E/E0", "n/a" if e_last is None else
@@ -204,10 +206,12 @@ def _shot_table(page, summary):
     inner = Page("")
     rows, classes = [], []
     for s in summary["shots"]:
+        flags = s.get("flags") or []
         rows.append((s["file"], s["particle"], s["repetition"], s["status"], s["reason"] or "",
                      _fmt(None if s["impact_time_s"] is None else s["impact_time_s"] * 1e6, ".2f"),
-                     _fmt(s["striker_velocity_m_s"], ".4f")))
+                     _fmt(s["striker_velocity_m_s"], ".4f"),
+                     "; ".join(str(f) for f in flags) if isinstance(flags, list) else str(flags)))
         classes.append("rejected" if s["status"] != "ok" else "")
-    inner.table(("file", "particle", "repetition", "status", "reason", "impact (us, file axis)", "striker v (m/s)"),
-                rows, row_classes=classes, numeric=(1, 2, 5, 6))
+    inner.table(("file", "particle", "repetition", "status", "reason", "impact (us, file axis)", "striker v (m/s)",
+                 "flags"), rows, row_classes=classes, numeric=(1, 2, 5, 6))
     page.details(f"All {len(rows)} shots (click to expand)", inner)
