@@ -320,7 +320,17 @@ def test_gap_in_the_measured_particles(tmp_path):
     simulation is analysed on the same particles."""
     folder = synth.make_folder("R1", tmp_path / "gap", repetitions=2, particles=[1, 2, 3, 4, 5, 6] + list(range(9, 21)),
                                n_beads=22, seed=8)
+    # one shot without a known striker velocity (empty manifest cell and header value): kept, flagged
+    manifest = (folder / "shots.csv").read_text().splitlines()
+    manifest[1] = manifest[1].rsplit(",", 1)[0] + ","
+    (folder / "shots.csv").write_text("\n".join(manifest) + "\n")
+    first = folder / manifest[1].split(",")[0]
+    first.write_text("\n".join("# striker_velocity_m_s: " if line.startswith("# striker_velocity_m_s:") else line
+                               for line in first.read_text().splitlines()) + "\n")
     summary = ldvkit.report(folder, tmp_path / "out", progress=False)
+    unknown = summary["shots"][0]
+    assert unknown["status"] == "ok" and unknown["striker_velocity_m_s"] is None and unknown["flags"]
+    assert "1 ok shots flagged" in (tmp_path / "out" / "report.html").read_text()
     assert summary["particles"] == [1, 2, 3, 4, 5, 6] + list(range(9, 21))
     assert {m["particle"]: m["repetitions"] for m in summary["missing"]} == {7: [1, 2], 8: [1, 2]}
     assert any("particles 9-20" in n for n in summary["notes"])
