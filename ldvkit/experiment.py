@@ -10,7 +10,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["Experiment", "ChainSpec", "StrikerSpec", "LDVSpec", "TriggerSpec", "read_experiment",
+__all__ = ["Experiment", "ChainSpec", "StrikerSpec", "LDVSpec", "TriggerSpec", "read_experiment", "parse_experiment",
            "MATERIALS"]
 
 #: Named materials: (E in Pa, Poisson's ratio, density in kg/m^3).
@@ -193,6 +193,16 @@ def read_experiment(path) -> Experiment:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as e:
         raise ValueError(f"{path}: not UTF-8 text (byte {e.start}); expected an experiment.toml") from e
+    return parse_experiment(text, source=path)
+
+
+def parse_experiment(text: str, source="experiment.toml") -> Experiment:
+    """Validate the TOML `text` of an experiment description (see :func:`read_experiment`).
+
+    `source` names the text in error messages and becomes ``Experiment.source``.
+    """
+    path = source
+    text = text.removeprefix("\ufeff")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -284,4 +294,4 @@ def read_experiment(path) -> Experiment:
     trig = TriggerSpec(channel=tr.get("channel", "CH2"), polarity=tr.get("polarity", 1))
     if trig.polarity not in (1, -1):
         raise err(f"trigger.polarity = {trig.polarity!r}: expected 1 or -1")
-    return Experiment(chain, striker, ldv, trig, source=str(path), extra=extra)
+    return Experiment(chain, striker, ldv, trig, source=None if path is None else str(path), extra=extra)

@@ -9,7 +9,6 @@ methods work in place, return ``self`` so calls chain, and append one line to
 from __future__ import annotations
 
 import copy as _copy
-import dataclasses
 from dataclasses import dataclass, field
 from typing import Iterator, Mapping
 

@@ -93,6 +93,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._files import default_permissions
 from .experiment import ChainSpec, Experiment, LDVSpec, StrikerSpec, TriggerSpec
 from .shot import Shot, ShotMeta, ShotSet
 
@@ -846,7 +847,7 @@ def write_folder(run: SynthRun, folder, *, format="native", gzip=False, digits="
         _write_text(tmp / "shots.csv", "\n".join(rows) + "\n")
         _write_text(tmp / "experiment.toml", exp.to_toml())
         _write_text(tmp / TRUTH_FILE, json.dumps(truth, separators=(",", ":"), allow_nan=False) + "\n")
-        _umask_permissions(tmp)
+        default_permissions(tmp)
         if old_files is not None:
             trash = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", suffix=".old", dir=folder.parent))
             os.replace(folder, trash / "old")
@@ -860,18 +861,6 @@ def write_folder(run: SynthRun, folder, *, format="native", gzip=False, digits="
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return folder
-
-
-def _umask_permissions(folder: Path) -> None:
-    """Give the temporary folder and its files the permissions the umask grants new files/folders."""
-    mask = os.umask(0)
-    os.umask(mask)
-    for p in folder.rglob("*"):
-        if p.is_file():
-            os.chmod(p, 0o666 & ~mask)
-        elif p.is_dir():
-            os.chmod(p, 0o777 & ~mask)
-    os.chmod(folder, 0o777 & ~mask)
 
 
 def _write_text(path: Path, text: str) -> None:

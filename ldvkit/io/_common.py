@@ -12,13 +12,13 @@ from __future__ import annotations
 import gzip
 import io
 import math
-import os
 import re
-import tempfile
 import zlib
 from pathlib import Path
 
 import numpy as np
+
+from .._files import atomic_write  # noqa: F401  (re-exported for the writers)
 
 __all__ = ["ShotReadError", "OVER_RANGE", "load_text", "parse_block", "parse_number", "check_time",
            "check_interval", "atomic_write", "open_bytes", "NUMERIC_RE"]
@@ -263,24 +263,6 @@ def check_interval(path, t: np.ndarray, dt_header: float, *, rtol: float = 1e-3,
     if not math.isfinite(dt_header) or dt_header <= 0 or abs(dt - dt_header) > rtol * abs(dt_header):
         raise ShotReadError(path, f"header {what} {dt_header!r} s disagrees with the time column "
                                   f"(mean step {dt!r} s, tolerance {rtol:g} relative)", line=line)
-
-
-def atomic_write(path, data: bytes) -> Path:
-    """Write `data` to `path` through a temporary file in the same folder and ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
 
 
 def split_lines(text: str) -> list[str]:

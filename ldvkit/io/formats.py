@@ -25,7 +25,6 @@ tdms               the TDMS channel names (one record per group)
 from __future__ import annotations
 
 import io
-import math
 import re
 
 import numpy as np

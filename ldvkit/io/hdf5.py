@@ -31,11 +31,11 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from .._files import atomic_path
 from ..shot import Shot, ShotMeta, ShotSet
 from ..surface import SurfaceMap
 
@@ -128,19 +128,8 @@ def _check_target(path, inputs) -> Path:
 
 def _atomic_h5(target: Path, write):
     import h5py
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + target.name + ".", suffix=".tmp", dir=target.parent)
-    os.close(fd)
-    try:
-        with h5py.File(tmp, "w") as f:
-            write(f)
-        os.replace(tmp, target)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    with atomic_path(target) as tmp, h5py.File(tmp, "w") as f:
+        write(f)
     return target
 
 
@@ -355,11 +344,8 @@ def save_shotset(shotset_or_shots, path, *, provenance: dict | None = None) -> P
 
 
 def _experiment_from_toml(text: str, source):
-    from ..experiment import read_experiment
-    with tempfile.TemporaryDirectory() as d:
-        p = Path(d) / "experiment.toml"
-        p.write_text(text, encoding="utf-8")
-        exp = read_experiment(p)
+    from ..experiment import parse_experiment
+    exp = parse_experiment(text, source="experiment.toml stored in HDF5")
     exp.source = source
     return exp
 
