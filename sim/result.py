@@ -376,6 +376,9 @@ class Result:
                 a["has_striker"] = self.striker is not None
                 a["precompression"] = 0.0 if not self.precompression else self.precompression
                 a["chain_name"] = "" if self.chain.name is None else str(self.chain.name)
+            mask = os.umask(0o022)      # mkstemp files are private (0600): publish with umask permissions
+            os.umask(mask)
+            os.chmod(tmp, 0o666 & ~mask)
             os.replace(tmp, path)
         except BaseException:
             if os.path.exists(tmp):
