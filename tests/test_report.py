@@ -122,6 +122,11 @@ def check_against_truth(folder, out, summary, *, energy_near_one):
 def test_outputs_and_contract_keys(ar1):
     folder, out, summary, _ = ar1
     assert sorted(p.name for p in out.iterdir()) == ["figures", "report.html", "stitched.h5", "summary.json"]
+    mask = os.umask(0o022)
+    os.umask(mask)
+    assert (out.stat().st_mode & 0o777) == 0o777 & ~mask          # shareable, not a private temp folder
+    for p in [out / "summary.json", out / "stitched.h5", *(out / "figures").iterdir()]:
+        assert (p.stat().st_mode & 0o777) == 0o666 & ~mask, p.name
     on_disk = json.loads((out / "summary.json").read_text(), parse_constant=lambda c: pytest.fail(f"JSON has {c}"))
     assert on_disk == summary                         # the API returns what it wrote
     assert CONTRACT_KEYS <= set(summary)

@@ -141,20 +141,6 @@ def test_check_out_refuses_unsafe_places(tmp_path):
     outdir.check_out(folder, other)
 
 
-def test_publish_permissions_follow_the_umask(tmp_path):
-    staged = outdir.staging_dir(tmp_path / "out")
-    (staged / "figures").mkdir(mode=0o700)
-    summary.write_json({}, staged / "summary.json")
-    old = os.umask(0o027)
-    try:
-        outdir.publish_permissions(staged)
-    finally:
-        os.umask(old)
-    assert (staged.stat().st_mode & 0o777) == 0o750
-    assert ((staged / "figures").stat().st_mode & 0o777) == 0o750
-    assert ((staged / "summary.json").stat().st_mode & 0o777) == 0o640
-
-
 @pytest.mark.parametrize("exchange", [True, False])
 def test_swap_in_replaces_an_existing_report(tmp_path, exchange):
     out = tmp_path / "out"

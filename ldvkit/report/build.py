@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from . import figures as _figs
-from .outdir import check_out, publish_permissions, staging_dir, swap_in
+from .._files import default_permissions
+from .outdir import check_out, staging_dir, swap_in
 from .summary import json_safe, shot_entries, write_json
 
 __all__ = ["build_report", "default_jobs", "Quantities", "compute_quantities", "choose_runs", "simulate_chain", "pick_triplet",
@@ -474,7 +475,7 @@ def _build(folder, out, *, compare_sim, rescale, method, jobs, progress, dpi, ca
         from .page import render_page
         page = render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, processed)
         (staged / "report.html").write_text(page, encoding="utf-8")
-        publish_permissions(staged)
+        default_permissions(staged)
         swap_in(staged, out_r)
         staged = None
     finally:

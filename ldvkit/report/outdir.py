@@ -17,7 +17,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-__all__ = ["check_out", "staging_dir", "swap_in", "is_report_dir", "publish_permissions"]
+__all__ = ["check_out", "staging_dir", "swap_in", "is_report_dir"]
 
 REPORT_FILES = ("summary.json", "report.html")
 
@@ -58,28 +58,12 @@ def check_out(folder, out) -> Path:
 
 
 def staging_dir(out: Path) -> Path:
-    """A fresh temporary directory next to ``out`` (same file system, so renames are atomic)."""
+    """A fresh temporary directory next to ``out`` (same file system, so renames are atomic).
+
+    It is private (0700) while being written; give it :func:`ldvkit._files.default_permissions`
+    before :func:`swap_in`, since a report is meant to be shared."""
     out.parent.mkdir(parents=True, exist_ok=True)
     return Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-def publish_permissions(folder: Path) -> None:
-    """Give ``folder`` and everything in it the permissions of a normally created file or folder
-    (``0o666`` / ``0o777`` less the umask): temporary files and folders are created private
-    (0600 / 0700), but a report is meant to be shared."""
-    mask = _umask()
-    os.chmod(folder, 0o777 & ~mask)
-    for root, dirs, files in os.walk(folder):
-        for d in dirs:
-            os.chmod(os.path.join(root, d), 0o777 & ~mask)
-        for f in files:
-            os.chmod(os.path.join(root, f), 0o666 & ~mask)
 
 
 _RENAME_EXCHANGE = 2

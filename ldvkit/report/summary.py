@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -101,15 +99,6 @@ def json_safe(obj):
 
 
 def write_json(obj, path) -> None:
-    """Write ``json_safe(obj)`` to ``path`` atomically (temp file in the same folder + os.replace)."""
-    path = Path(path)
-    text = json.dumps(json_safe(obj), indent=1, allow_nan=False)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text + "\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Write ``json_safe(obj)`` to ``path`` atomically (:func:`ldvkit._files.atomic_write`)."""
+    from .._files import atomic_write
+    atomic_write(path, json.dumps(json_safe(obj), indent=1, allow_nan=False) + "\n")
