@@ -25,6 +25,15 @@ _READERS = {"tektronix-tds": _f.read_tektronix_tds, "tektronix-mso": _f.read_tek
             "lecroy": _f.read_lecroy, "generic-csv": _f.read_generic, "labview-lvm": _f.read_lvm}
 
 
+def _units_row(line: str) -> bool:
+    """A PicoScope units row: every field ``(unit)`` (``(ms),(V)``, ``(s);(v)``), in any language."""
+    sep = "\t" if "\t" in line else (";" if ";" in line else ",")
+    f = [x.strip() for x in line.split(sep)]
+    while f and not f[-1]:
+        f.pop()
+    return len(f) >= 2 and all(len(x) >= 2 and x[0] == "(" and x[-1] == ")" for x in f)
+
+
 def _detect_text(path, text: str) -> str:
     head = text[:4000].lstrip("\ufeff")
     lines = [ln for ln in head.splitlines()[:40]]
@@ -45,10 +54,9 @@ def _detect_text(path, text: str) -> str:
         return "tektronix-tds"
     if low.startswith("x-axis,"):
         return "keysight"
-    fields = [x.strip() for x in first.split(",")]
-    if fields and fields[0] == "X" and "Start" in fields and "Increment" in fields:
+    if _f.rigol_layout(first, lines[1] if len(lines) > 1 else None):
         return "rigol"
-    if len(lines) > 1 and low.startswith("time") and lines[1].strip().startswith("("):
+    if len(lines) > 1 and _units_row(lines[1]):
         return "picoscope"
     if any(ln.split(",")[0].strip().upper() == "TIME" for ln in lines) and \
             any(ln.split(",")[0].strip() in ("Record Length", "Sample Interval", "Model", "Zero Index")

@@ -34,11 +34,12 @@ from ._common import (ShotReadError, check_interval, check_time, parse_block, pa
                       OVER_RANGE)
 
 __all__ = ["read_tektronix_tds", "read_tektronix_mso", "read_keysight", "read_rigol", "read_picoscope",
-           "read_lecroy", "read_generic", "read_lvm", "read_tdms", "time_factor"]
+           "read_lecroy", "read_generic", "read_lvm", "read_tdms", "time_factor", "rigol_layout",
+           "uniform_from_rounded"]
 
 _TIME_UNITS = {"s": 1.0, "sec": 1.0, "second": 1.0, "seconds": 1.0, "ms": 1e-3, "us": 1e-6, "\u00b5s": 1e-6,
                "\u03bcs": 1e-6, "ns": 1e-9, "ps": 1e-12, "ks": 1e3, "min": 60.0}
-_VOLT_UNITS = {"v": ("V", 1.0), "volt": ("V", 1.0), "volts": ("V", 1.0), "mv": ("V", 1e-3), "uv": ("V", 1e-6),
+_VOLT_UNITS = {"v": ("V", 1.0), "volt": ("V", 1.0), "volts": ("V", 1.0), "voltage": ("V", 1.0), "mv": ("V", 1e-3), "uv": ("V", 1e-6),
                "\u00b5v": ("V", 1e-6), "\u03bcv": ("V", 1e-6), "kv": ("V", 1e3)}
 
 
@@ -107,13 +108,16 @@ def read_tektronix_tds(path, text, **options) -> list[Shot]:
 
 # ---------------------------------------------------------------------------------------- Tektronix MSO
 def read_tektronix_mso(path, text, **options) -> list[Shot]:
-    """Tektronix 4/5/6-series CSV: ``key,value`` header, then ``TIME,CH1,...`` and data.
+    """Tektronix 4/5/6-series and MSO/DPO2000-4000 CSV: ``key,value`` header, then ``TIME,CH1,...`` and data.
 
-    ``Record Length`` and ``Sample Interval`` are checked; ``Zero Index`` (fractional) is kept in
+    A file of several channels repeats each header value once per channel (``Sample Interval,4e-09,4e-09``,
+    ``Vertical Units,V,A``); firmware may end every row with a comma.  Time keys (``Horizontal Units``,
+    ``Sample Interval``, ``Record Length``) must agree across channels; ``Vertical Units`` gives each channel
+    its unit.  ``Record Length`` and ``Sample Interval`` are checked; ``Zero Index`` (fractional) is kept in
     ``meta.header`` (t0 = -Zero Index * Sample Interval for a record that starts before the trigger).
     """
     lines = split_lines(text)
-    header, where = {}, {}
+    header, where, values = {}, {}, {}
     hdr = None
     for i, ln in enumerate(lines):
         f = [x.strip() for x in ln.split(",")]
@@ -121,7 +125,9 @@ def read_tektronix_mso(path, text, **options) -> list[Shot]:
             hdr = i
             break
         if f[0]:
-            header[f[0]] = ",".join(x for x in f[1:] if x) if len(f) > 1 else ""
+            vals = [x for x in f[1:] if x]
+            header[f[0]] = ",".join(vals)
+            values[f[0]] = vals
             where[f[0]] = i + 1
     if hdr is None:
         raise ShotReadError(path, "no 'TIME,CH1,...' column header line found (Tektronix 4/5/6 CSV)")
@@ -131,18 +137,35 @@ def read_tektronix_mso(path, text, **options) -> list[Shot]:
     chans = names[1:]
     if not chans or any(not c for c in chans):
         raise ShotReadError(path, f"column header {lines[hdr]!r}, expected TIME and channel names", line=hdr + 1)
-    data = parse_block(path, lines[hdr + 1:], hdr + 2, len(names), range(len(names)), names=names)
-    t = data[:, 0] * time_factor(header.get("Horizontal Units", "s"), path, where.get("Horizontal Units"))
+    if len(set(chans)) != len(chans):
+        raise ShotReadError(path, f"column header {lines[hdr]!r} names a channel twice; expected distinct names "
+                                  "(a FastFrame or multi-record layout is not supported)", line=hdr + 1)
+
+    def one(key, default=None):
+        """The single value of a time key; per-channel copies must agree."""
+        vals = values.get(key)
+        if not vals:
+            return default
+        if len(set(vals)) > 1:
+            raise ShotReadError(path, f"{key} differs between channels ({', '.join(vals)}); expected one time axis "
+                                      "for every channel of the file", line=where[key])
+        return vals[0]
+
+    n_fields = max(lines[hdr + 1].count(",") + 1 if hdr + 1 < len(lines) else 0, len(names))
+    data = parse_block(path, lines[hdr + 1:], hdr + 2, n_fields, range(len(names)), names=names)
+    t = data[:, 0] * time_factor(one("Horizontal Units", "s"), path, where.get("Horizontal Units"))
     check_time(path, t, hdr + 2)
-    if "Record Length" in header:
-        n = _num(path, "Record Length", header["Record Length"], where["Record Length"])
+    rl = one("Record Length")
+    if rl is not None:
+        n = _num(path, "Record Length", rl, where["Record Length"])
         if n != len(t):
-            raise ShotReadError(path, f"Record Length {header['Record Length']} but {len(t)} data rows "
+            raise ShotReadError(path, f"Record Length {rl} but {len(t)} data rows "
                                       "(truncated file?)", line=where["Record Length"])
-    if "Sample Interval" in header:
-        check_interval(path, t, _num(path, "Sample Interval", header["Sample Interval"], where["Sample Interval"]),
+    si = one("Sample Interval")
+    if si is not None:
+        check_interval(path, t, _num(path, "Sample Interval", si, where["Sample Interval"]),
                        line=where["Sample Interval"])
-    vu = [u for u in header.get("Vertical Units", "V").split(",")] or ["V"]
+    vu = values.get("Vertical Units") or ["V"]
     if len(vu) == 1:
         vu = vu * len(chans)
     if len(vu) != len(chans):
@@ -183,40 +206,184 @@ def read_keysight(path, text, **options) -> list[Shot]:
 
 
 # ---------------------------------------------------------------------------------------- Rigol
+_RIGOL_CHANNEL_RE = re.compile(r"^(CH\d+|MATH\d*|M\d+|D\d+|REF\d*|R\d+)\((?P<u>[^)]*)\)$")
+_RIGOL_MEMORY_RE = re.compile(r"^\s*(?P<k>t0|tInc)\s*=\s*(?P<v>\S+?)\s*$", re.IGNORECASE)
+
+
+def rigol_layout(first: str, second: str | None) -> str | None:
+    """Which Rigol CSV layout the first two lines show (None when none).
+
+    ``"start-increment"`` (``X,CH1,..,Start,Increment``), ``"x-second"`` (DS1000E ``X,CH1`` / ``Second,Volt``),
+    ``"alternate"`` (``X(CH1),CH1,X(CH2),CH2``), ``"time-column"`` (``Time(s),CH1(V)``), ``"memory"``
+    (``CH1(V),t0 = -25s, tInc = 2e-06s,``).
+    """
+    f = [x.strip() for x in first.split(",")]
+    while f and not f[-1]:
+        f.pop()
+    if not f:
+        return None
+    if f[0] == "X" and "Start" in f and "Increment" in f:
+        return "start-increment"
+    sec = [x.strip().lower() for x in second.split(",")] if second is not None else []
+    if f[0].startswith("X(") and f[0].endswith(")"):
+        return "alternate"
+    if f[0] == "X" and len(f) >= 2 and sec and sec[0] in ("second", "seconds", "s"):
+        return "x-second"
+    if f[0].lower() in ("time(s)", "time(ms)", "time(us)", "time(ns)") and len(f) >= 2 and \
+            all(_RIGOL_CHANNEL_RE.match(c) for c in f[1:]):
+        return "time-column"
+    if any(_RIGOL_MEMORY_RE.match(c) for c in f) and _RIGOL_CHANNEL_RE.match(f[0]):
+        return "memory"
+    return None
+
+
+def _seconds(path, key, value, line):
+    """``-25s``, ``2e-06s``, ``500ms``, ``2us`` as seconds."""
+    m = re.match(r"^([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*(s|ms|us|\u00b5s|ns|ps)?$", value.strip())
+    if not m:
+        raise ShotReadError(path, f"{key} = {value!r}, expected a time such as -25s or 2e-06s", line=line)
+    return float(m.group(1)) * _TIME_UNITS[m.group(2) or "s"]
+
+
+def uniform_from_rounded(path, t: np.ndarray, first_line: int, *, column: int = 1):
+    """A uniform time axis from a time column printed with too few digits (repeated values).
+
+    Rigol DS1000E (3 significant digits) and MSO5000 'Save Screen' (5 digits) print times so coarsely that
+    neighbouring samples share a value.  When the column never goes backwards and a straight line
+    t0 + n dt fits every printed value within half the print step (the largest step between distinct
+    printed values), the fitted axis is returned with a note; otherwise the column is returned unchanged
+    (and :func:`check_time` reports the repeat).
+
+    Returns
+    -------
+    t : ndarray
+    note : str or None
+        What was done, for ``meta.header["time_axis"]``.
+    """
+    if t.size < 3 or not np.all(np.isfinite(t)):
+        return t, None
+    d = np.diff(t)
+    if np.any(d < 0) or not np.any(d == 0) or not np.any(d > 0):
+        return t, None
+    n = np.arange(t.size, dtype=np.float64)
+    dt, t0 = np.polyfit(n, t, 1)
+    fit = t0 + n * dt
+    step = float(d.max())
+    if not dt > 0 or np.max(np.abs(fit - t)) > 0.5 * step * 1.01:
+        return t, None
+    note = (f"time column rounded to print precision ({int(np.sum(d == 0))} repeated values, print step "
+            f"{step:.3g} s); uniform axis fitted: t0 {t0!r} s, interval {dt!r} s")
+    return fit, note
+
+
 def read_rigol(path, text, **options) -> list[Shot]:
-    """Rigol DS1000Z/MSO CSV: ``X,CH1,..,Start,Increment`` with sequence numbers; t = Start + X * Increment."""
+    """Rigol CSV exports (DS1000Z/DS2000/DS4000/MSO5000/DS1000E), five layouts.
+
+    ``X,CH1,..,Start,Increment`` / ``Sequence,Volt,..,<start>,<increment>``: t = Start + X * Increment
+    (X is the sample number, which need not start at 0).  ``X,CH1,..`` / ``Second,Volt,..`` (DS1000E):
+    X is the time in s.  ``Time(s),CH1(V),..`` ('Save Screen'): explicit time column.
+    ``CH1(V),..,t0 = -25s, tInc = 2e-06s,`` ('Save Memory'): values only, t = t0 + n * tInc.
+    Time columns printed with too few digits are rebuilt by :func:`uniform_from_rounded` (noted in
+    ``meta.header["time_axis"]``).  Channels are named ``CH1``.. with the unit given (``Volt``, ``Voltage``,
+    ``(V)`` -> V).  The alternate-trigger layout (``X(CH1),CH1,X(CH2),CH2``, one time axis per channel) is
+    refused.
+    """
     lines = split_lines(text)
+    if not lines:
+        raise ShotReadError(path, "no header line", line=1)
+    layout = rigol_layout(lines[0], lines[1] if len(lines) > 1 else None)
     names = [x.strip() for x in lines[0].split(",")]
-    if "Start" not in names or "Increment" not in names:
-        raise ShotReadError(path, "header lacks Start and Increment columns (Rigol CSV)", line=1)
-    i_start, i_inc = names.index("Start"), names.index("Increment")
-    chans = names[1:i_start]
-    second = [x.strip() for x in lines[1].split(",")]
-    if len(second) <= i_inc:
-        raise ShotReadError(path, f"second line has {len(second)} fields, expected Start and Increment values "
-                                  f"in fields {i_start + 1} and {i_inc + 1}", line=2)
-    start = _num(path, "Start", second[i_start], 2)
-    inc = _num(path, "Increment", second[i_inc], 2)
-    if not inc > 0:
-        raise ShotReadError(path, f"Increment {inc!r}, expected a positive sample interval", line=2)
-    if len(lines) < 3:
-        raise ShotReadError(path, "no data lines", line=3)
-    n_fields = lines[2].count(",") + 1
-    n_fields = max(n_fields, len(chans) + 1)
-    data = parse_block(path, lines[2:], 3, n_fields, range(len(chans) + 1), names=["X"] + chans)
-    xunit = second[0].lower()
-    if xunit == "sequence":
-        t = start + data[:, 0] * inc
+    while names and not names[-1]:
+        names.pop()
+    header = {"layout": layout or "unknown"}
+    if layout == "alternate":
+        raise ShotReadError(path, f"header {lines[0][:60]!r} has a time column per channel (alternate-trigger "
+                                  "export), not supported; expected one time axis shared by every channel "
+                                  "(X,CH1,CH2,... or X,CH1,..,Start,Increment)", line=1)
+    if layout == "memory":
+        chans, units, t0, tinc = [], [], None, None
+        for j, c in enumerate(names):
+            m = _RIGOL_MEMORY_RE.match(c)
+            if m:
+                if m.group("k").lower() == "t0":
+                    t0 = _seconds(path, "t0", m.group("v"), 1)
+                else:
+                    tinc = _seconds(path, "tInc", m.group("v"), 1)
+                continue
+            cm = _RIGOL_CHANNEL_RE.match(c)
+            if not cm or tinc is not None or t0 is not None:
+                raise ShotReadError(path, f"header field {j + 1} {c!r}, expected channel names such as CH1(V) "
+                                          "before t0 = ... and tInc = ...", line=1, column=j + 1)
+            chans.append(c[:c.index("(")])
+            units.append(cm.group("u"))
+        if t0 is None or tinc is None:
+            raise ShotReadError(path, "header lacks 't0 = ...' or 'tInc = ...' (Rigol 'Save Memory' CSV)", line=1)
+        if not tinc > 0:
+            raise ShotReadError(path, f"tInc {tinc!r} s, expected a positive sample interval", line=1)
+        if len(lines) < 2:
+            raise ShotReadError(path, "no data lines", line=2)
+        n_fields = max(lines[1].count(",") + 1, len(chans))
+        data = parse_block(path, lines[1:], 2, n_fields, range(len(chans)), names=chans)
+        t = t0 + np.arange(data.shape[0]) * tinc
+        vals = data
+        header.update({"t0": repr(t0), "tInc": repr(tinc)})
+    elif layout == "time-column":
+        chans = [c[:c.index("(")] for c in names[1:]]
+        units = [_RIGOL_CHANNEL_RE.match(c).group("u") for c in names[1:]]
+        if len(lines) < 2:
+            raise ShotReadError(path, "no data lines", line=2)
+        n_fields = max(lines[1].count(",") + 1, len(names))
+        data = parse_block(path, lines[1:], 2, n_fields, range(len(names)), names=["Time"] + chans)
+        t = data[:, 0] * time_factor(names[0][5:-1], path, 1)
+        t, note = uniform_from_rounded(path, t, 2)
+        if note:
+            header["time_axis"] = note
+        check_time(path, t, 2)
+        vals = data[:, 1:]
+    elif layout in ("start-increment", "x-second"):
+        i_end = names.index("Start") if layout == "start-increment" else len(names)
+        chans = names[1:i_end]
+        second = [x.strip() for x in lines[1].split(",")]
+        if layout == "start-increment":
+            i_start, i_inc = names.index("Start"), names.index("Increment")
+            if len(second) <= i_inc:
+                raise ShotReadError(path, f"second line has {len(second)} fields, expected Start and Increment "
+                                          f"values in fields {i_start + 1} and {i_inc + 1}", line=2)
+            start = _num(path, "Start", second[i_start], 2)
+            inc = _num(path, "Increment", second[i_inc], 2)
+            if not inc > 0:
+                raise ShotReadError(path, f"Increment {inc!r}, expected a positive sample interval", line=2)
+            header.update({"Start": second[i_start], "Increment": second[i_inc]})
+        if len(second) < len(chans) + 1:
+            raise ShotReadError(path, f"units line has {len(second)} fields, expected {len(chans) + 1}", line=2)
+        units = second[1:len(chans) + 1]
+        header["X"] = second[0]
+        if len(lines) < 3:
+            raise ShotReadError(path, "no data lines", line=3)
+        n_fields = max(lines[2].count(",") + 1, len(chans) + 1)
+        data = parse_block(path, lines[2:], 3, n_fields, range(len(chans) + 1), names=["X"] + chans)
+        if second[0].lower() == "sequence":
+            t = start + data[:, 0] * inc
+        else:
+            t = data[:, 0] * time_factor(second[0], path, 2)
+            t, note = uniform_from_rounded(path, t, 3)
+            if note:
+                header["time_axis"] = note
+            if layout == "start-increment":
+                check_interval(path, t, inc, what="Increment", line=2)
+        check_time(path, t, 3)
+        vals = data[:, 1:]
     else:
-        t = data[:, 0] * time_factor(second[0], path, 2)
-        check_interval(path, t, inc, what="Increment", line=2)
-    check_time(path, t, 3)
+        raise ShotReadError(path, f"header {lines[0][:60]!r} is not a Rigol CSV layout; expected "
+                                  "X,CH1,..,Start,Increment / X,CH1,.. with a Second,Volt line / Time(s),CH1(V),.. / "
+                                  "CH1(V),..,t0 = ..., tInc = ...", line=1)
+    if not chans or any(not c for c in chans):
+        raise ShotReadError(path, f"header {lines[0][:60]!r} names no channel (expected CH1, ...)", line=1)
     ch, un = {}, {}
-    for j, c in enumerate(chans, start=1):
-        u, k = _volts(second[j])
-        ch[c] = data[:, j] * k
+    for j, c in enumerate(chans):
+        u, k = _volts(units[j])
+        ch[c] = vals[:, j] * k
         un[c] = u
-    header = {"Start": second[i_start], "Increment": second[i_inc], "X": second[0]}
     return [Shot(t, ch, un, _meta(path, "rigol", header))]
 
 
@@ -278,6 +445,10 @@ def read_lecroy(path, text, **options) -> list[Shot]:
     """
     lines = split_lines(text)
     header = {"instrument": lines[0].strip()}
+    kind = [x.strip() for x in lines[0].split(",")]
+    if len(kind) >= 3 and kind[2] and kind[2].lower() != "waveform":
+        raise ShotReadError(path, f"LeCroy {kind[2]} export ({lines[0].strip()[:60]!r}), not a waveform; expected "
+                                  "the third field of the first line to be 'Waveform'", line=1)
     f = [x.strip() for x in lines[1].split(",")] if len(lines) > 1 else []
     if len(f) < 4 or f[0] != "Segments" or f[2] != "SegmentSize":
         raise ShotReadError(path, f"line {lines[1][:60]!r}, expected 'Segments,N,SegmentSize,M'" if len(lines) > 1
@@ -296,8 +467,11 @@ def read_lecroy(path, text, **options) -> list[Shot]:
             break
         if c[0].startswith("#"):
             trig.append(lines[i].strip())
+        elif i > 2:
+            raise ShotReadError(path, f"line {lines[i][:60]!r}, expected a segment line '#k,...' or the column "
+                                      "header 'Time,Ampl'", line=i + 1)
     if hdr is None:
-        raise ShotReadError(path, "no 'Time,Ampl' column header line")
+        raise ShotReadError(path, "no 'Time,Ampl' column header line", line=len(lines))
     names = [x.strip() for x in lines[hdr].split(",") if x.strip()]
     if len(names) < 2:
         raise ShotReadError(path, f"column header {lines[hdr]!r}, expected Time,Ampl", line=hdr + 1)
@@ -428,8 +602,10 @@ def read_lvm(path, text, **options) -> list[Shot]:
         sep = ","
     decimal = fh.get("Decimal_Separator", ".") or "."
     xcols = fh.get("X_Columns", "One")
-    if xcols not in ("No", "One"):
-        raise ShotReadError(path, f"X_Columns {xcols!r} not supported, expected 'No' or 'One'")
+    if xcols not in ("No", "One", "Multi"):
+        raise ShotReadError(path, f"X_Columns {xcols!r} not supported, expected 'No', 'One' or 'Multi'",
+                            line=next((k + 1 for k, ln in enumerate(lines) if ln.startswith("X_Columns")), None))
+    width = 2 if xcols == "Multi" else 1        # fields per channel: (X_Value, value) or value
     i += 1
     shots_raw = []
     while i < len(lines):
@@ -456,21 +632,23 @@ def read_lvm(path, text, **options) -> list[Shot]:
             nch = int(sh["Channels"][0])
         except (KeyError, IndexError, ValueError):
             raise ShotReadError(path, "segment header lacks a valid 'Channels' count", line=seg_start + 1) from None
-        chans = names[1:1 + nch]
-        if len(chans) != nch or any(not c for c in chans):
-            raise ShotReadError(path, f"column names {names}, expected X_Value and {nch} channel names",
-                                line=names_line)
+        chans = names[1:width * nch:width] if xcols == "Multi" else names[1:1 + nch]
+        if len(chans) != nch or any(not c for c in chans) or \
+                (xcols == "Multi" and any(x != "X_Value" for x in names[0:width * nch:width])):
+            want = "X_Value and a channel name per channel" if xcols == "Multi" else f"X_Value and {nch} channel names"
+            raise ShotReadError(path, f"column names {names}, expected {want}", line=names_line)
         i += 1
         first = i
         while i < len(lines) and lines[i].strip(sep + " ") and not lines[i].startswith("Channels"):
             i += 1
         body = lines[first:i]
+        ncore = (width * nch) if xcols == "Multi" else 1 + nch
         core = []
         comments = []
         for ln in body:
             f = ln.split(sep)
-            core.append(sep.join(f[:1 + nch]))
-            comments.append(sep.join(f[1 + nch:]).strip())
+            core.append(sep.join(f[:ncore]))
+            comments.append(sep.join(f[ncore:]).strip())
         shots_raw.append((sh, where, chans, first, core, comments, seg_start))
     if not shots_raw:
         raise ShotReadError(path, "no data segment after the file header", line=len(lines))
@@ -480,37 +658,67 @@ def read_lvm(path, text, **options) -> list[Shot]:
     n = len(shots_raw)
     for k, (sh, where, chans, first, core, comments, seg_start) in enumerate(shots_raw, start=1):
         nch = len(chans)
-        use = range(0 if xcols == "One" else 1, 1 + nch)
-        data = parse_block(path, core, first + 1, 1 + nch, use, sep=sep, decimal=decimal,
-                           names=(["X_Value"] if xcols == "One" else []) + chans)
 
-        def per_channel(key, conv):
+        def per_channel(key, conv, required=True):
+            """One value per channel (Multi layouts leave an empty field after each), or one for all."""
             vals = sh.get(key)
             if vals is None:
+                if not required:
+                    return None
                 raise ShotReadError(path, f"segment header lacks {key}", line=seg_start + 1)
-            vals = [v for v in vals if v != ""][:nch]
+            vals = vals[0:width * nch:width] if xcols == "Multi" else vals[:nch]
+            while vals and vals[-1] == "":
+                vals.pop()
             if len(vals) not in (1, nch):
                 raise ShotReadError(path, f"{key} has {len(vals)} values, expected {nch}", line=where[key])
+            vals = vals * nch if len(vals) == 1 else vals
             return [conv(key, v) for v in vals]
 
         def num(key, v):
             return _num(path, key, v, where.get(key), decimal)
 
-        dx = per_channel("Delta_X", num)
-        x0 = per_channel("X0", num)
+        def count(key, v):
+            try:
+                return int(v)
+            except ValueError:
+                raise ShotReadError(path, f"{key} {v!r}, expected a sample count", line=where.get(key)) from None
+
+        samples = per_channel("Samples", count, required=False) or [0] * nch
+        keep = [j for j in range(nch) if samples[j] != 0 or all(s == 0 for s in samples)]
+        empty = [chans[j] for j in range(nch) if j not in keep]
+        ns = max(samples)
+        kept = [chans[j] for j in keep]
+        if xcols == "Multi":
+            use = [c for j in keep for c in (2 * j, 2 * j + 1)]
+            cols = [x for c in kept for x in ("X_Value", c)]
+            nf = 2 * nch
+        else:
+            use = ([0] if xcols == "One" else []) + [1 + j for j in keep]
+            cols = (["X_Value"] if xcols == "One" else []) + kept
+            nf = 1 + nch
+        data = parse_block(path, core, first + 1, nf, use, sep=sep, decimal=decimal, names=cols)
+        dx = [v for j, v in enumerate(per_channel("Delta_X", num)) if j in keep]
+        x0 = [v for j, v in enumerate(per_channel("X0", num)) if j in keep]
         if len(set(dx)) > 1 or len(set(x0)) > 1:
             raise ShotReadError(path, f"channels have different X0 {x0} or Delta_X {dx}; expected one time axis",
                                 line=where["Delta_X"])
-        samples = sh.get("Samples", ["0"])
-        try:
-            ns = int(samples[0])
-        except (ValueError, IndexError):
-            raise ShotReadError(path, f"Samples {samples[:1]}, expected a sample count",
-                                line=where.get("Samples")) from None
         if data.shape[0] < ns:
             raise ShotReadError(path, f"segment has {data.shape[0]} data rows, its header says Samples {ns} "
                                       "(truncated file?)", line=where.get("Samples"))
-        if xcols == "One":
+        if xcols == "Multi":
+            t = data[:, 0].copy()
+            for m in range(1, len(keep)):
+                other = data[:, 2 * m]
+                bad = np.flatnonzero(other != t)
+                if bad.size:
+                    r = int(bad[0])
+                    raise ShotReadError(path, f"X_Value of channel {kept[m]!r} is {other[r]!r}, that of "
+                                              f"{kept[0]!r} {t[r]!r}; expected one time axis for every channel",
+                                        line=first + 1 + r, column=2 * keep[m] + 1)
+            if ns > 1:
+                check_interval(path, t, dx[0], what="Delta_X", line=where["Delta_X"])
+            vals = data[:, 1::2]
+        elif xcols == "One":
             t = data[:, 0].copy()
             if ns > 1:
                 check_interval(path, t, dx[0], what="Delta_X", line=where["Delta_X"])
@@ -521,13 +729,15 @@ def read_lvm(path, text, **options) -> list[Shot]:
             t = x0[0] + np.arange(data.shape[0]) * dx[0]
             vals = data
         check_time(path, t, first + 1)
-        units = sh.get("Y_Unit_Label", [])
-        un = {c: (units[j] if j < len(units) and units[j] else "") for j, c in enumerate(chans)}
+        units = per_channel("Y_Unit_Label", lambda key, v: v, required=False) or [""] * nch
+        un = {c: units[j] for j, c in zip(keep, kept)}
         header = dict(fh)
         header.update({key: sep.join(v) for key, v in sh.items()})
         if any(comments):
             header["comments"] = comments
-        shots.append(Shot(t, {c: vals[:, j].copy() for j, c in enumerate(chans)}, un,
+        if empty:
+            header["empty_channels"] = empty
+        shots.append(Shot(t, {c: vals[:, m].copy() for m, c in enumerate(kept)}, un,
                           _meta(path, "labview-lvm", header, k, n)))
     return shots
 
