@@ -12,7 +12,7 @@ import sys
 import numpy as np
 import pytest
 
-from ldvkit.io import ShotReadError, detect_format, read_shot
+from ldvkit.io import ShotReadError, detect_format, read_records, read_shot
 
 NEG_INF = "-\u221e"     # PicoScope's over-range marker
 
@@ -325,3 +325,45 @@ def test_lvm_empty_channels(tmp_path):
     assert list(s.channels) == ["Dev0/Ai0", "Dev0/Ai2", "Dev0/Ai0 1"] and s.n_samples == 5
     assert s.meta.header["empty_channels"] == ["Untitled"]
     assert s.sample_interval == pytest.approx(1e-3)
+
+
+# ------------------------------------------------------------------------------------ Tektronix FastFrame
+def test_mso_fastframe_frames_are_records(tmp_path):
+    """MSO 4/5/6 FastFrame '_ALL.csv': ``FastFrame Count,3`` in the key,value header, then ``TIME,CH3,CH4`` and
+    the frames one after another, each frame's time relative to its own trigger (layout read by a public
+    FastFrame analysis script that splits rows by ``FastFrame Count``)."""
+    n, dt, frames = 8, 1e-9, 3
+    lines = ["Model,MSO58", "Firmware Version,1.30", "Waveform Type,ANALOG,ANALOG", "Horizontal Units,s,s",
+             f"Sample Interval,{dt},{dt}", f"Record Length,{n},{n}", f"FastFrame Count,{frames},{frames}",
+             "Vertical Units,V,V", "Label,,", "TIME,CH3,CH4"]
+    for k in range(frames):
+        lines += [f"{(i - 2) * dt:.4e},{k + 0.1 * i:.3f},{-k:.3f}" for i in range(n)]
+    p = _write(tmp_path / "and-16mV-big_ALL.csv", lines)
+    recs = read_records(p)
+    assert len(recs) == frames and [r.meta.record for r in recs] == [1, 2, 3]
+    assert recs[2].meta.source == f"{p}#3"
+    for k, r in enumerate(recs):
+        assert r.n_samples == n and r.t0 == pytest.approx(-2 * dt) and list(r.channels) == ["CH3", "CH4"]
+        assert r.channels["CH3"][0] == pytest.approx(k) and r.channels["CH4"][0] == pytest.approx(-k)
+    info = _inspect(p)
+    assert [d["record"] for d in info] == [1, 2, 3] and info[1]["file"] == f"{p}#2"
+    bad = _write(tmp_path / "cut_ALL.csv", lines[:-1])
+    with pytest.raises(ShotReadError, match=r"cut_ALL\.csv, line 6: FastFrame Count 3 x Record Length 8 but 23"):
+        read_records(bad)
+
+
+def test_dpo_tds_layout_fastframe(tmp_path):
+    """DPO/MSO5000/7000 one-channel CSV in the TDS layout (metadata columns 1-2, data 4-5) with a
+    ``FastFrame Count`` row: frames of ``Record Length`` rows each (as read by a public read_scope_cvs)."""
+    n, frames, dt = 10, 2, 2e-10
+    meta = [("Record Length", str(n)), ("Sample Interval", repr(dt)), ("Trigger Point", "3"), ("Source", "CH2"),
+            ("Vertical Units", "V"), ("Horizontal Units", "s"), ("FastFrame Count", str(frames))]
+    lines = []
+    for r in range(n * frames):
+        k, v = meta[r] if r < len(meta) else ("", "")
+        lines.append(f"{k},{v},,{((r % n) - 3) * dt:.5e},{r // n + 0.01 * (r % n):.3f}")
+    p = _write(tmp_path / "C2_ff.csv", lines)
+    assert detect_format(p) == "tektronix-tds"
+    recs = read_records(p)
+    assert len(recs) == 2 and all(r.n_samples == n for r in recs)
+    assert recs[1].channels["CH2"][0] == pytest.approx(1.0) and recs[1].t0 == pytest.approx(-3 * dt)

@@ -71,10 +71,51 @@ def _num(path, key, value, line, decimal="."):
 
 
 # ---------------------------------------------------------------------------------------- Tektronix TDS
+def _tek_records(path, fmt, t, channels, units, header, where, *, record_length, interval, frames, first_line,
+                 column=1):
+    """Tektronix shots from a parsed file: one, or one per FastFrame frame (``FastFrame Count`` > 1).
+
+    A FastFrame CSV holds the frames one after another (``FastFrame Count`` x ``Record Length`` rows), each
+    with its own time column (relative to its own trigger): every frame is checked and becomes a record.
+    """
+    rows = t.size
+    n_fr = 1
+    if frames is not None:
+        n_fr = _num(path, "FastFrame Count", frames, where.get("FastFrame Count"))
+        if n_fr != int(n_fr) or n_fr < 1:
+            raise ShotReadError(path, f"FastFrame Count {frames!r}, expected a positive integer",
+                                line=where.get("FastFrame Count"))
+        n_fr = int(n_fr)
+    if record_length is not None:
+        size = _num(path, "Record Length", record_length, where["Record Length"])
+        if size * n_fr != rows:
+            what = f"FastFrame Count {n_fr} x Record Length {record_length}" if n_fr > 1 else \
+                f"Record Length {record_length}"
+            raise ShotReadError(path, f"{what} but {rows} data rows (truncated file?)", line=where["Record Length"])
+        size = int(size)
+    else:
+        if rows % n_fr:
+            raise ShotReadError(path, f"{rows} data rows do not divide into FastFrame Count {n_fr} frames",
+                                line=where.get("FastFrame Count"))
+        size = rows // n_fr
+    shots = []
+    for k in range(n_fr):
+        sl = slice(k * size, (k + 1) * size)
+        tk = t[sl].copy()
+        check_time(path, tk, first_line + k * size, column=column)
+        if interval is not None:
+            check_interval(path, tk, _num(path, "Sample Interval", interval, where["Sample Interval"]),
+                           line=where["Sample Interval"])
+        shots.append(Shot(tk, {c: a[sl].copy() if n_fr > 1 else a for c, a in channels.items()}, dict(units),
+                          _meta(path, fmt, header, k + 1, n_fr)))
+    return shots
+
+
 def read_tektronix_tds(path, text, **options) -> list[Shot]:
     """Tektronix TDS/TBS one-channel CSV: metadata in columns 1-2, time and value in columns 4-5.
 
-    Checks ``Record Length`` against the rows and ``Sample Interval`` against the time column;
+    Checks ``Record Length`` against the rows and ``Sample Interval`` against the time column (DPO/MSO
+    5000/7000 FastFrame files: ``FastFrame Count`` frames of ``Record Length`` rows, one record each);
     the channel is named by the ``Source`` line (``CH1``) with the ``Vertical Units`` unit.
     """
     lines = split_lines(text)
@@ -90,20 +131,13 @@ def read_tektronix_tds(path, text, **options) -> list[Shot]:
             where[k] = i + 1
     data = parse_block(path, lines, 1, n_fields, (3, 4), names=("time", "value"))
     t = data[:, 0] * time_factor(header.get("Horizontal Units", "s"), path, where.get("Horizontal Units"))
-    check_time(path, t, 1, column=4)
-    if "Record Length" in header:
-        n = _num(path, "Record Length", header["Record Length"], where["Record Length"])
-        if n != len(t):
-            raise ShotReadError(path, f"Record Length {header['Record Length']} but {len(t)} data rows "
-                                      "(truncated file?)", line=where["Record Length"])
-    if "Sample Interval" in header:
-        check_interval(path, t, _num(path, "Sample Interval", header["Sample Interval"], where["Sample Interval"]),
-                       line=where["Sample Interval"])
     name = header.get("Source")
     if not name:
         raise ShotReadError(path, "no Source line naming the channel (expected e.g. 'Source,CH1')")
     unit, k = _volts(header.get("Vertical Units", "V"))
-    return [Shot(t, {name: data[:, 1] * k}, {name: unit}, _meta(path, "tektronix-tds", header))]
+    return _tek_records(path, "tektronix-tds", t, {name: data[:, 1] * k}, {name: unit}, header, where,
+                        record_length=header.get("Record Length"), interval=header.get("Sample Interval"),
+                        frames=header.get("FastFrame Count"), first_line=1, column=4)
 
 
 # ---------------------------------------------------------------------------------------- Tektronix MSO
@@ -113,7 +147,8 @@ def read_tektronix_mso(path, text, **options) -> list[Shot]:
     A file of several channels repeats each header value once per channel (``Sample Interval,4e-09,4e-09``,
     ``Vertical Units,V,A``); firmware may end every row with a comma.  Time keys (``Horizontal Units``,
     ``Sample Interval``, ``Record Length``) must agree across channels; ``Vertical Units`` gives each channel
-    its unit.  ``Record Length`` and ``Sample Interval`` are checked; ``Zero Index`` (fractional) is kept in
+    its unit.  ``Record Length`` and ``Sample Interval`` are checked; a ``FastFrame Count`` N > 1 splits the
+    rows into N records (frames) of ``Record Length`` rows.  ``Zero Index`` (fractional) is kept in
     ``meta.header`` (t0 = -Zero Index * Sample Interval for a record that starts before the trigger).
     """
     lines = split_lines(text)
@@ -154,17 +189,6 @@ def read_tektronix_mso(path, text, **options) -> list[Shot]:
     n_fields = max(lines[hdr + 1].count(",") + 1 if hdr + 1 < len(lines) else 0, len(names))
     data = parse_block(path, lines[hdr + 1:], hdr + 2, n_fields, range(len(names)), names=names)
     t = data[:, 0] * time_factor(one("Horizontal Units", "s"), path, where.get("Horizontal Units"))
-    check_time(path, t, hdr + 2)
-    rl = one("Record Length")
-    if rl is not None:
-        n = _num(path, "Record Length", rl, where["Record Length"])
-        if n != len(t):
-            raise ShotReadError(path, f"Record Length {rl} but {len(t)} data rows "
-                                      "(truncated file?)", line=where["Record Length"])
-    si = one("Sample Interval")
-    if si is not None:
-        check_interval(path, t, _num(path, "Sample Interval", si, where["Sample Interval"]),
-                       line=where["Sample Interval"])
     vu = values.get("Vertical Units") or ["V"]
     if len(vu) == 1:
         vu = vu * len(chans)
@@ -176,7 +200,8 @@ def read_tektronix_mso(path, text, **options) -> list[Shot]:
         u, k = _volts(vu[j])
         channels[c] = data[:, j + 1] * k
         units[c] = u
-    return [Shot(t, channels, units, _meta(path, "tektronix-mso", header))]
+    return _tek_records(path, "tektronix-mso", t, channels, units, header, where, record_length=one("Record Length"),
+                        interval=one("Sample Interval"), frames=one("FastFrame Count"), first_line=hdr + 2)
 
 
 # ---------------------------------------------------------------------------------------- Keysight
