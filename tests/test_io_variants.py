@@ -367,3 +367,52 @@ def test_dpo_tds_layout_fastframe(tmp_path):
     recs = read_records(p)
     assert len(recs) == 2 and all(r.n_samples == n for r in recs)
     assert recs[1].channels["CH2"][0] == pytest.approx(1.0) and recs[1].t0 == pytest.approx(-3 * dt)
+
+
+# ------------------------------------------------------------------------------------ Keysight Infiniium
+def _infiniium_header(n_seg, npts, xinc, xorgs):
+    def row(label, vals):
+        return f"{label}," + ",".join(str(v) for v in vals)
+    return [row("", ["Channel 2"] * n_seg), row("Revision:", [0] * n_seg), row("Type:", ["raw"] * n_seg),
+            row("Start:", [0] * n_seg), row("Points:", [npts] * n_seg), row("Count:", [1] * n_seg),
+            row("XDispRange:", [1e-6] * n_seg), row("XDispOrg:", [-5e-7] * n_seg), row("XInc:", [xinc] * n_seg),
+            row("XOrg:", xorgs), row("Units:", ["Second"] * n_seg), row("XReference:", [0] * n_seg),
+            row("YDispRange:", [0.8] * n_seg), row("YDispOrg:", [0] * n_seg), row("YInc:", [1e-4] * n_seg),
+            row("YOrg:", [0] * n_seg), row("Units:", ["Volt"] * n_seg), row("YReference:", [0] * n_seg),
+            row("Frame:", ["DSO9254A:MY12345678"] * n_seg), row("Date:", ["13 DEC 2026"] * n_seg),
+            row("Time:", ["10:00:00:00"] * n_seg), row("Time Since Seg 1::", [k * 1e-3 for k in range(n_seg)]),
+            row("Max Bandwidth:", [2.5e9] * n_seg), row("Min Bandwidth:", [0] * n_seg)]
+
+
+def test_infiniium_segmented_time_value_pairs(tmp_path):
+    """Infiniium 'header on' CSV of a segmented acquisition: label rows with one value per segment
+    (``Points:``, ``XInc:``, ``XOrg:``, ``Units:`` X then Y, ``Time Since Seg 1::``), then rows of
+    time,value pairs, one pair per segment.  Layout described (row by row, checked against real files)
+    in a public Infiniium CSV -> HDF5 converter."""
+    npts, xinc, xorgs = 12, 5e-10, [-2e-9, -2.5e-9]
+    lines = _infiniium_header(2, npts, xinc, xorgs)
+    lines += [",".join(f"{xorgs[k] + i * xinc:.6e},{0.01 * i + k:.4f}" for k in range(2)) for i in range(npts)]
+    p = _write(tmp_path / "CH2.csv", lines)
+    assert detect_format(p) == "keysight"
+    recs = read_records(p)
+    assert len(recs) == 2 and [list(r.channels) for r in recs] == [["2"], ["2"]]
+    assert recs[1].t0 == pytest.approx(-2.5e-9) and recs[0].sample_interval == pytest.approx(xinc, rel=1e-6)
+    assert recs[1].channels["2"][3] == pytest.approx(1.03) and recs[0].units == {"2": "V"}
+    assert recs[1].meta.header["Time Since Seg 1"] == "0.0,0.001"
+
+
+def test_infiniium_key_value_values_only(tmp_path):
+    """``Key:value`` header ending in ``Data:`` and one value per row (Keysight's own bin2csv/csv2bin
+    tools write and read this form): t = XOrg + n XInc, no channel title -> ``1``."""
+    npts = 15
+    lines = ["Revision:0", "Type:raw", "Start:0", f"Points:{npts}", "Count:1", "XDispRange:1e-06",
+             "XDispOrg:-5e-07", "XInc:2e-09", "XOrg:-1e-08", "XUnits:Second", "YUnits:Volt", "Frame:MSOS804A:MY1",
+             "Date:13 DEC 2026", "Time:10:00:00:00", "Max Bandwidth:8000000000", "Min Bandwidth:0", "Data:"]
+    lines += [f"{0.1 * i:.3f}" for i in range(npts)]
+    p = _write(tmp_path / "wave.csv", lines)
+    assert detect_format(p) == "keysight"
+    s = read_shot(p)
+    assert list(s.channels) == ["1"] and s.n_samples == npts and s.t0 == pytest.approx(-1e-8)
+    assert s.sample_interval == pytest.approx(2e-9) and s.channels["1"][4] == pytest.approx(0.4)
+    with pytest.raises(ShotReadError, match=r"wave2\.csv, line 4: Points 16 but 15 data rows"):
+        read_shot(_write(tmp_path / "wave2.csv", [x.replace(f"Points:{npts}", "Points:16") for x in lines]))

@@ -52,7 +52,7 @@ def _detect_text(path, text: str) -> str:
         return "lecroy"
     if low.startswith("record length,") and first.count(",") >= 4:
         return "tektronix-tds"
-    if low.startswith("x-axis,"):
+    if low.startswith("x-axis,") or _f.is_infiniium(lines):
         return "keysight"
     if _f.rigol_layout(first, lines[1] if len(lines) > 1 else None):
         return "rigol"
