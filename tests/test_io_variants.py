@@ -416,3 +416,40 @@ def test_infiniium_key_value_values_only(tmp_path):
     assert s.sample_interval == pytest.approx(2e-9) and s.channels["1"][4] == pytest.approx(0.4)
     with pytest.raises(ShotReadError, match=r"wave2\.csv, line 4: Points 16 but 15 data rows"):
         read_shot(_write(tmp_path / "wave2.csv", [x.replace(f"Points:{npts}", "Points:16") for x in lines]))
+
+
+def test_picoscope_digital_and_ns(tmp_path):
+    """PicoScope MSO export ``Time,Channel A,D15,D12`` / ``(ns),(mV),(Binary),(Binary)`` (layout quoted in a
+    public CTF write-up of PicoScope traces): digital channels keep unit 'Binary', mV becomes V."""
+    lines = ["Time,Channel A,D15,D12", "(ns),(mV),(Binary),(Binary)", ""]
+    lines += [f"{-100 + 8 * i:.1f},{250.0 * (i % 2):.2f},{i % 2},{(i // 2) % 2}" for i in range(16)]
+    p = _write(tmp_path / "trace_01.csv", lines)
+    s = read_shot(p)
+    assert s.units == {"Channel A": "V", "D15": "Binary", "D12": "Binary"}
+    assert s.t0 == pytest.approx(-1e-7) and s.sample_interval == pytest.approx(8e-9)
+    assert s.channels["Channel A"][1] == pytest.approx(0.25) and s.channels["D12"][2] == 1.0
+
+
+# ------------------------------------------------------------------------------------ TDMS
+def test_tdms_time_channel_group(tmp_path):
+    """A TDMS group written from arrays (no waveform properties) with a ``Time`` channel, as LabVIEW's
+    Write to TDMS does for plain arrays: the time channel is the axis, the others are channels."""
+    nptdms = pytest.importorskip("nptdms")
+    p = tmp_path / "arrays.tdms"
+    t = -1e-4 + np.arange(20) * 1e-6
+    with nptdms.TdmsWriter(str(p)) as w:
+        w.write_segment([nptdms.GroupObject("Measured"),
+                         nptdms.ChannelObject("Measured", "Time", t * 1e3, properties={"unit_string": "ms"}),
+                         nptdms.ChannelObject("Measured", "LDV", np.sin(np.arange(20.0)),
+                                              properties={"unit_string": "V"}),
+                         nptdms.ChannelObject("Measured", "Piezo", np.arange(20.0))])
+    s = read_shot(p)
+    assert list(s.channels) == ["LDV", "Piezo"] and s.units == {"LDV": "V", "Piezo": "V"}
+    np.testing.assert_allclose(s.time, t, rtol=1e-12)
+    (rec,) = _inspect(p)
+    assert rec["format"] == "tdms" and rec["n_samples"] == 20
+    q = tmp_path / "notime.tdms"
+    with nptdms.TdmsWriter(str(q)) as w:
+        w.write_segment([nptdms.GroupObject("g"), nptdms.ChannelObject("g", "a", np.arange(3.0))])
+    with pytest.raises(ShotReadError, match=r"notime\.tdms: group 'g' channel 'a' has no wf_increment"):
+        read_shot(q)
