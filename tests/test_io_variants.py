@@ -453,3 +453,16 @@ def test_tdms_time_channel_group(tmp_path):
         w.write_segment([nptdms.GroupObject("g"), nptdms.ChannelObject("g", "a", np.arange(3.0))])
     with pytest.raises(ShotReadError, match=r"notime\.tdms: group 'g' channel 'a' has no wf_increment"):
         read_shot(q)
+
+
+def test_tbs1000c_key_value_capital_s(tmp_path):
+    """TBS1052C/TBS2000 single-channel CSV: key,value header with a truly empty line and
+    ``Horizontal Units,S`` (capital S), then ``TIME,CH1`` (layout quoted in a public TBS1052C shock-test parser)."""
+    lines = ["Model,TBS1052C", "Firmware Version,v2015-08-04", "", "Point Format,Y", "Horizontal Units,S",
+             "Sample Interval,0.00016", "Record Length,20", "Vertical Units,V", "Vertical Scale,0.5", "Label,",
+             "TIME,CH1"] + [f"{-1.6e-3 + i * 1.6e-4:.3e},{0.02 * i:.2f}" for i in range(20)]
+    p = _write(tmp_path / "TEK0000.CSV", lines, crlf=True)
+    assert detect_format(p) == "tektronix-mso"
+    s = read_shot(p)
+    assert list(s.channels) == ["CH1"] and s.n_samples == 20 and s.sample_interval == pytest.approx(1.6e-4)
+    assert s.t0 == pytest.approx(-1.6e-3) and s.meta.header["Model"] == "TBS1052C"

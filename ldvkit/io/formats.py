@@ -2,8 +2,9 @@
 
 Each ``read_<format>(path, text, **options)`` returns a list of :class:`~ldvkit.shot.Shot` (one per
 record) with time in seconds, channels named as the instrument names them and the raw header
-key/values in ``meta.header``.  Units stated in the header are converted: time to s; PicoScope's
-``mV``/``uV`` channels to V.  A sample interval stated in the header is checked against the time
+key/values in ``meta.header``.  Units stated in the header are converted: time to s; ``mV``/``uV``
+channels (PicoScope, any reader) to V, so every volt channel is in V (other units, ``A``, ``g``,
+``Binary``, are kept as written).  A sample interval stated in the header is checked against the time
 column (relative tolerance 1e-3); a stated record length against the number of rows.
 
 Channel names (those ``experiment.toml``'s ``[ldv] channel`` / ``[trigger] channel`` refer to):
@@ -11,16 +12,22 @@ Channel names (those ``experiment.toml``'s ``[ldv] channel`` / ``[trigger] chann
 =================  ==========================================================================
 format             channel names
 =================  ==========================================================================
-tektronix-tds      the ``Source`` line (``CH1``); one file per channel
-tektronix-mso      the column header (``CH1``, ``REF7``, ...)
-keysight           the first-row labels (``1``, ``2``)
-rigol              ``CH1``.. (column header)
-picoscope          ``Channel A``.. (column header, surrounding spaces removed)
-lecroy             ``Ampl`` (the column header; LeCroy CSV states no unit: V is assumed)
+tektronix-tds      the ``Source`` line (``CH1``, ``MATH``, ``REFA``); one file per channel
+tektronix-mso      the column header (``CH1``, ``REF7``, ...); FastFrame: one record per frame
+keysight           InfiniiVision: the first-row labels (``1``, ``2``); Infiniium: the title
+                   (``Channel 2`` -> ``2``), one record per segment
+rigol              ``CH1``.. (column header, a ``(V)`` suffix removed)
+picoscope          ``Channel A``.. as written, localized too (``Kanal A``; surrounding spaces removed)
+lecroy             ``Ampl``, ``Ampl1``.. (the column header; LeCroy CSV states no unit: V is assumed)
 generic-csv        the column header (see :func:`read_generic`)
-labview-lvm        the column names of the segment (unit from ``Y_Unit_Label``)
+labview-lvm        the column names of the segment (unit from ``Y_Unit_Label``); channels with
+                   ``Samples 0`` are left out and listed in ``meta.header["empty_channels"]``
 tdms               the TDMS channel names (one record per group)
 =================  ==========================================================================
+
+Not supported (a :class:`ShotReadError` names the file, line and what was expected): Rigol
+alternate-trigger CSV (one time column per channel), LeCroy histogram/other non-waveform CSV, binary
+formats (``.wfm``, ``.trc``, ``.bin``, ``.isf``: export CSV instead).
 """
 from __future__ import annotations
 
