@@ -12,7 +12,7 @@ read_folder(folder, *, progress=False, **options) -> ShotSet
 ShotReadError(ValueError) with .path, .line, .column
 CHANNEL_NAMES: per writer format, i (0-based, LDV first) -> the channel name its reader reports
 
-Reader formats: native, tektronix-tds, tektronix-mso, keysight, rigol, picoscope, lecroy,
+Reader formats: native, tektronix-tds, tektronix-mso, keysight, rigol, siglent, picoscope, lecroy,
 generic-csv, labview-lvm, tdms (npTDMS optional).  Over-range values (+-Infinity, |x| >= 9.9e37)
 load as +-inf, so ``Shot.saturated`` is True.
 

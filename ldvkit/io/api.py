@@ -15,13 +15,14 @@ from ._writers import (format_keysight, format_picoscope, format_tektronix, form
 __all__ = ["FORMATS", "WRITE_FORMATS", "detect_format", "read_records", "read_shot", "write_shot"]
 
 #: Reader formats, by name.
-FORMATS = ("native", "tektronix-tds", "tektronix-mso", "keysight", "rigol", "picoscope", "lecroy",
+FORMATS = ("native", "tektronix-tds", "tektronix-mso", "keysight", "rigol", "siglent", "picoscope", "lecroy",
            "generic-csv", "labview-lvm", "tdms")
 #: Writer formats, by name.
 WRITE_FORMATS = ("native", "keysight", "tektronix", "tektronix-tds", "picoscope")
 
 _READERS = {"tektronix-tds": _f.read_tektronix_tds, "tektronix-mso": _f.read_tektronix_mso,
-            "keysight": _f.read_keysight, "rigol": _f.read_rigol, "picoscope": _f.read_picoscope,
+            "keysight": _f.read_keysight, "rigol": _f.read_rigol, "siglent": _f.read_siglent,
+            "picoscope": _f.read_picoscope,
             "lecroy": _f.read_lecroy, "generic-csv": _f.read_generic, "labview-lvm": _f.read_lvm}
 
 
@@ -56,6 +57,8 @@ def _detect_text(path, text: str) -> str:
         return "keysight"
     if _f.rigol_layout(first, lines[1] if len(lines) > 1 else None):
         return "rigol"
+    if _f.is_siglent(lines):
+        return "siglent"
     if len(lines) > 1 and _units_row(lines[1]):
         return "picoscope"
     if any(ln.split(",")[0].strip().upper() == "TIME" for ln in lines) and \
