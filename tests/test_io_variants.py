@@ -78,14 +78,14 @@ def test_tds_ref_source_pair(tmp_path):
 def _mso_header(model, n, dt, units, chans, trailing):
     c = "," if trailing else ""
     pad = "," * (len(chans) - 1) if not trailing else "," * len(chans)
-    return [f"Model,{model}{c}", f"Firmware Version,1.28{c}", pad, f"Waveform Type,{','.join(['ANALOG'] * len(chans))}{c}",
-            f"Point Format,{','.join(['Y'] * len(chans))}{c}", f"Horizontal Units,{','.join(['s'] * len(chans))}{c}",
-            f"Horizontal Scale,{','.join(['1e-05'] * len(chans))}{c}", f"Horizontal Delay,{','.join(['0'] * len(chans))}{c}",
-            f"Sample Interval,{','.join([repr(dt)] * len(chans))}{c}", f"Record Length,{','.join([str(n)] * len(chans))}{c}",
-            f"Gating,{','.join(['0.0% to 100.0%'] * len(chans))}{c}", f"Probe Attenuation,{','.join(['1'] * len(chans))}{c}",
-            f"Vertical Units,{','.join(units)}{c}", f"Vertical Offset,{','.join(['0'] * len(chans))}{c}",
-            f"Vertical Scale,{','.join(['0.1'] * len(chans))}{c}", f"Label,{','.join([''] * len(chans))}{c}",
-            f"TIME,{','.join(chans)}{c}"]
+
+    def row(key, value):
+        return f"{key},{','.join([value] * len(chans))}{c}"
+    return [f"Model,{model}{c}", f"Firmware Version,1.28{c}", pad, row("Waveform Type", "ANALOG"),
+            row("Point Format", "Y"), row("Horizontal Units", "s"), row("Horizontal Scale", "1e-05"),
+            row("Horizontal Delay", "0"), row("Sample Interval", repr(dt)), row("Record Length", str(n)),
+            row("Gating", "0.0% to 100.0%"), row("Probe Attenuation", "1"), f"Vertical Units,{','.join(units)}{c}",
+            row("Vertical Offset", "0"), row("Vertical Scale", "0.1"), row("Label", ""), f"TIME,{','.join(chans)}{c}"]
 
 
 @pytest.mark.parametrize("trailing", [False, True])
@@ -493,9 +493,31 @@ def test_siglent_older_header_and_menu_save(tmp_path):
     """Older Siglent header (``Sample Rate``, ``Vertical Scale,CH1: 0.05``, ``Second,Volt``: channel from the
     ``CH1:`` prefix) and the scope-menu save with only ``Source,CH2`` / ``Second,Volt``."""
     rows = [f"{-7e-5 + i * 1e-8:.11f},{-0.194 + 0.002 * i:.5f}" for i in range(12)]
-    a = _write(tmp_path / "a.csv", ["Record Length,Analog:12", "Sample Rate,100000000.0", "Vertical Scale,CH1: 0.05",
-                                    "Vertical Offset,CH1:0.00000", "Horizontal Scale, 0.000010000", "Second,Volt"] + rows)
+    head = ["Record Length,Analog:12", "Sample Rate,100000000.0", "Vertical Scale,CH1: 0.05",
+            "Vertical Offset,CH1:0.00000", "Horizontal Scale, 0.000010000", "Second,Volt"]
+    a = _write(tmp_path / "a.csv", head + rows)
     s = read_shot(a)
     assert list(s.channels) == ["CH1"] and s.sample_interval == pytest.approx(1e-8, rel=1e-6)
     b = _write(tmp_path / "b.csv", ["Source,CH2", "Second,Volt"] + rows)
     assert detect_format(b) == "siglent" and list(read_shot(b).channels) == ["CH2"]
+
+
+@pytest.mark.parametrize("fmt", ["tds", "keysight", "rigol"])
+def test_values_beyond_named_columns_are_refused(tmp_path, fmt):
+    """A value in a field the header does not name (a third data column) is an error naming the line and
+    column, not silently left out; empty trailing fields are fine."""
+    if fmt == "tds":
+        lines = _tds_lines(12, 1e-6, 2, trailing=True)
+        lines[7] = lines[7] + "0.5"
+        line, col = 8, 6
+    elif fmt == "keysight":
+        lines = ["x-axis,1", "second,Volt"] + [f"{i}e-6,0.1," for i in range(8)]
+        lines[5] = "3e-6,0.1,7.0"
+        line, col = 6, 3
+    else:
+        lines = ["X,CH1,Start,Increment,", "Sequence,Volt,0,1e-6,"] + [f"{i},0.1," for i in range(8)]
+        lines[4] = "2,0.1,0.2"
+        line, col = 5, 3
+    p = _write(tmp_path / "extra.csv", lines)
+    with pytest.raises(ShotReadError, match=rf"extra\.csv, line {line}, column {col}: field {col} holds"):
+        read_shot(p)

@@ -132,7 +132,8 @@ def _describe(cell: str) -> str:
 
 
 def parse_block(path, lines, first_line: int, n_fields: int, usecols, *, sep: str = ",",
-                decimal: str = ".", allow_extra_empty: bool = True, names=None) -> np.ndarray:
+                decimal: str = ".", allow_extra_empty: bool = True, names=None, named: int | None = None
+                ) -> np.ndarray:
     """Parse data lines into a float64 array of shape (n_rows, len(usecols)).
 
     Parameters
@@ -154,6 +155,9 @@ def parse_block(path, lines, first_line: int, n_fields: int, usecols, *, sep: st
         Accept empty fields beyond `n_fields` (a trailing separator).
     names : sequence of str, optional
         Column names for messages.
+    named : int, optional
+        Number of leading fields the header names; fields after them (a trailing separator) must be
+        empty in every row, so that no value is silently left out.
 
     Returns
     -------
@@ -179,6 +183,9 @@ def parse_block(path, lines, first_line: int, n_fields: int, usecols, *, sep: st
         n_rows = len(lines)
     if n_rows == 0:
         raise ShotReadError(path, "no data lines after the header", line=first_line)
+    if named is not None and n_fields > named:
+        _check_unnamed_empty(path, lines_list if lines_list is not None else block.split("\n"), first_line, named,
+                             sep)
     arr = None
     if block.count(sep) == n_rows * (n_fields - 1):      # every row has exactly n_fields fields
         try:
@@ -201,6 +208,17 @@ def parse_block(path, lines, first_line: int, n_fields: int, usecols, *, sep: st
     if big.any():
         arr[big] = np.copysign(np.inf, arr[big])
     return arr
+
+
+def _check_unnamed_empty(path, lines, first_line, named, sep):
+    strip = sep + " \t\r"
+    for i, ln in enumerate(lines):
+        rest = ln.split(sep, named)
+        if len(rest) > named and rest[named].strip(strip):
+            cell = rest[named].split(sep)[0]
+            raise ShotReadError(path, f"field {named + 1} holds {_describe(cell) if cell.strip() else 'a value'}, "
+                                      f"but the header names only {named} columns; expected nothing (or empty fields) "
+                                      "after them", line=first_line + i, column=named + 1)
 
 
 def _parse_careful(path, lines, first_line, n_fields, usecols, sep, decimal, allow_extra_empty, names):

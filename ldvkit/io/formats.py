@@ -1,4 +1,4 @@
-"""Readers of instrument exports: Tektronix, Keysight, Rigol, Siglent, PicoScope, LeCroy, generic CSV, LabVIEW LVM, TDMS.
+"""Readers of instrument exports: Tektronix, Keysight, Rigol, Siglent, PicoScope, LeCroy, generic CSV, LVM, TDMS.
 
 Each ``read_<format>(path, text, **options)`` returns a list of :class:`~ldvkit.shot.Shot` (one per
 record) with time in seconds, channels named as the instrument names them and the raw header
@@ -42,14 +42,13 @@ from ._common import (ShotReadError, check_interval, check_time, parse_block, pa
                       OVER_RANGE)
 
 __all__ = ["read_tektronix_tds", "read_tektronix_mso", "read_keysight", "read_rigol", "read_picoscope",
-           "read_lecroy", "read_generic", "read_lvm", "read_tdms", "time_factor", "rigol_layout", "is_infiniium", "is_siglent",
-           "read_siglent",
-           "uniform_from_rounded"]
+           "read_lecroy", "read_generic", "read_lvm", "read_tdms", "read_siglent", "time_factor", "rigol_layout",
+           "is_infiniium", "is_siglent", "uniform_from_rounded"]
 
 _TIME_UNITS = {"s": 1.0, "sec": 1.0, "second": 1.0, "seconds": 1.0, "ms": 1e-3, "us": 1e-6, "\u00b5s": 1e-6,
                "\u03bcs": 1e-6, "ns": 1e-9, "ps": 1e-12, "ks": 1e3, "min": 60.0}
-_VOLT_UNITS = {"v": ("V", 1.0), "volt": ("V", 1.0), "volts": ("V", 1.0), "voltage": ("V", 1.0), "mv": ("V", 1e-3), "uv": ("V", 1e-6),
-               "\u00b5v": ("V", 1e-6), "\u03bcv": ("V", 1e-6), "kv": ("V", 1e3)}
+_VOLT_UNITS = {"v": ("V", 1.0), "volt": ("V", 1.0), "volts": ("V", 1.0), "voltage": ("V", 1.0), "mv": ("V", 1e-3),
+               "uv": ("V", 1e-6), "\u00b5v": ("V", 1e-6), "\u03bcv": ("V", 1e-6), "kv": ("V", 1e3)}
 
 
 def time_factor(unit: str, path=None, line=None) -> float:
@@ -138,7 +137,7 @@ def read_tektronix_tds(path, text, **options) -> list[Shot]:
             k = f[0].strip()
             header[k] = f[1].strip()
             where[k] = i + 1
-    data = parse_block(path, lines, 1, n_fields, (3, 4), names=("time", "value"))
+    data = parse_block(path, lines, 1, n_fields, (3, 4), names=("time", "value"), named=5)
     t = data[:, 0] * time_factor(header.get("Horizontal Units", "s"), path, where.get("Horizontal Units"))
     name = header.get("Source")
     if not name:
@@ -196,7 +195,7 @@ def read_tektronix_mso(path, text, **options) -> list[Shot]:
         return vals[0]
 
     n_fields = max(lines[hdr + 1].count(",") + 1 if hdr + 1 < len(lines) else 0, len(names))
-    data = parse_block(path, lines[hdr + 1:], hdr + 2, n_fields, range(len(names)), names=names)
+    data = parse_block(path, lines[hdr + 1:], hdr + 2, n_fields, range(len(names)), names=names, named=len(names))
     t = data[:, 0] * time_factor(one("Horizontal Units", "s"), path, where.get("Horizontal Units"))
     vu = values.get("Vertical Units") or ["V"]
     if len(vu) == 1:
@@ -350,7 +349,7 @@ def read_keysight(path, text, **options) -> list[Shot]:
     n_fields = lines[2].count(",") + 1
     if n_fields < len(names):
         n_fields = len(names)
-    data = parse_block(path, lines[2:], 3, n_fields, range(len(names)), names=names)
+    data = parse_block(path, lines[2:], 3, n_fields, range(len(names)), names=names, named=len(names))
     t = data[:, 0] * time_factor(units[0], path, 2)
     check_time(path, t, 3)
     ch, un = {}, {}
@@ -479,7 +478,7 @@ def read_rigol(path, text, **options) -> list[Shot]:
         if len(lines) < 2:
             raise ShotReadError(path, "no data lines", line=2)
         n_fields = max(lines[1].count(",") + 1, len(chans))
-        data = parse_block(path, lines[1:], 2, n_fields, range(len(chans)), names=chans)
+        data = parse_block(path, lines[1:], 2, n_fields, range(len(chans)), names=chans, named=len(chans))
         t = t0 + np.arange(data.shape[0]) * tinc
         vals = data
         header.update({"t0": repr(t0), "tInc": repr(tinc)})
@@ -489,7 +488,8 @@ def read_rigol(path, text, **options) -> list[Shot]:
         if len(lines) < 2:
             raise ShotReadError(path, "no data lines", line=2)
         n_fields = max(lines[1].count(",") + 1, len(names))
-        data = parse_block(path, lines[1:], 2, n_fields, range(len(names)), names=["Time"] + chans)
+        data = parse_block(path, lines[1:], 2, n_fields, range(len(names)), names=["Time"] + chans,
+                           named=len(names))
         t = data[:, 0] * time_factor(names[0][5:-1], path, 1)
         t, note = uniform_from_rounded(path, t, 2)
         if note:
@@ -517,7 +517,8 @@ def read_rigol(path, text, **options) -> list[Shot]:
         if len(lines) < 3:
             raise ShotReadError(path, "no data lines", line=3)
         n_fields = max(lines[2].count(",") + 1, len(chans) + 1)
-        data = parse_block(path, lines[2:], 3, n_fields, range(len(chans) + 1), names=["X"] + chans)
+        data = parse_block(path, lines[2:], 3, n_fields, range(len(chans) + 1), names=["X"] + chans,
+                           named=len(chans) + 1)
         if second[0].lower() == "sequence":
             t = start + data[:, 0] * inc
         else:
@@ -606,7 +607,8 @@ def read_siglent(path, text, **options) -> list[Shot]:
                                   "expected a Source line naming each column", line=where.get("Source", h + 1))
     vunits = prefixed("Vertical Units")
     n_fields = max(lines[h + 1].count(",") + 1 if h + 1 < len(lines) else 0, len(cols))
-    data = parse_block(path, lines[h + 1:], h + 2, n_fields, range(len(cols)), names=["Second"] + names)
+    data = parse_block(path, lines[h + 1:], h + 2, n_fields, range(len(cols)), names=["Second"] + names,
+                       named=len(cols))
     t = data[:, 0].copy()
     check_time(path, t, h + 2)
     ch, un = {}, {}
@@ -653,7 +655,7 @@ def read_picoscope(path, text, **options) -> list[Shot]:
     decimal = "," if sep != "," and "," in lines[first] else "."
     n_fields = max(lines[first].count(sep) + 1, len(names))
     data = parse_block(path, lines[first:], first + 1, n_fields, range(len(names)), sep=sep, decimal=decimal,
-                       names=names)
+                       names=names, named=len(names))
     t = data[:, 0] * time_factor(units[0], path, 2)
     check_time(path, t, first + 1)
     ch, un = {}, {}
@@ -706,7 +708,7 @@ def read_lecroy(path, text, **options) -> list[Shot]:
     if len(names) < 2:
         raise ShotReadError(path, f"column header {lines[hdr]!r}, expected Time,Ampl", line=hdr + 1)
     n_fields = max(lines[hdr + 1].count(",") + 1 if hdr + 1 < len(lines) else 2, len(names))
-    data = parse_block(path, lines[hdr + 1:], hdr + 2, n_fields, range(len(names)), names=names)
+    data = parse_block(path, lines[hdr + 1:], hdr + 2, n_fields, range(len(names)), names=names, named=len(names))
     if data.shape[0] != n_seg * size:
         raise ShotReadError(path, f"{data.shape[0]} data rows, expected Segments x SegmentSize = {n_seg} x {size} "
                                   f"= {n_seg * size} (truncated file?)", line=2)
@@ -789,7 +791,7 @@ def read_generic(path, text, *, columns=None, **options) -> list[Shot]:
         raise ShotReadError(path, f"no channel columns besides the time column; columns are {names}", line=1)
     n_fields = max(lines[1].count(sep) + 1, len(names))
     use = [i_time] + [j for _, j in picks]
-    data = parse_block(path, lines[1:], 2, n_fields, sorted(set(use)), sep=sep, decimal=decimal)
+    data = parse_block(path, lines[1:], 2, n_fields, sorted(set(use)), sep=sep, decimal=decimal, named=len(names))
     col = {j: data[:, i] for i, j in enumerate(sorted(set(use)))}
     tunit = _split_unit(names[i_time])[1] or "s"
     t = col[i_time] * time_factor(tunit, path, 1)
