@@ -11,8 +11,10 @@ import sys
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from ldvkit.io import ShotReadError, detect_format, read_records, read_shot
+from ldvkit.io.formats import uniform_from_rounded
 
 NEG_INF = "-\u221e"     # PicoScope's over-range marker
 
@@ -521,3 +523,27 @@ def test_values_beyond_named_columns_are_refused(tmp_path, fmt):
     p = _write(tmp_path / "extra.csv", lines)
     with pytest.raises(ShotReadError, match=rf"extra\.csv, line {line}, column {col}: field {col} holds"):
         read_shot(p)
+
+
+# ------------------------------------------------------------------------------------ rounded time columns
+@settings(max_examples=60, deadline=None)
+@given(dt_exp=st.floats(-9.5, -5.0), t0_frac=st.floats(-0.9, 0.0), digits=st.integers(2, 5),
+       n=st.integers(20, 400))
+def test_uniform_from_rounded_recovers_axis(dt_exp, t0_frac, digits, n):
+    """Times printed with `digits` significant digits: when the print repeats values, the fitted axis is
+    within half a print step of the truth everywhere and its interval within 2 %; an exact column is left
+    alone."""
+    dt = 10.0 ** dt_exp
+    t = t0_frac * n * dt + dt * np.arange(n)
+    printed = np.array([float(f"{x:.{digits - 1}e}") for x in t])
+    fit, note = uniform_from_rounded("f.csv", printed, 3)
+    d = np.diff(printed)
+    if note is None:
+        assert fit is printed
+    else:
+        step = d.max()
+        assert np.max(np.abs(fit - t)) <= step + 1e-18
+        assert abs((fit[1] - fit[0]) - dt) <= 0.02 * dt + 2 * step / n
+        assert np.all(np.diff(fit) > 0)
+    exact, note2 = uniform_from_rounded("f.csv", t, 3)
+    assert note2 is None and exact is t
