@@ -547,3 +547,36 @@ def test_uniform_from_rounded_recovers_axis(dt_exp, t0_frac, digits, n):
         assert np.all(np.diff(fit) > 0)
     exact, note2 = uniform_from_rounded("f.csv", t, 3)
     assert note2 is None and exact is t
+
+
+def test_rigol_time_column_with_t0_tinc(tmp_path):
+    """Rigol 'Save Screen' with the time base appended to the header:
+    ``Time(s),CH1(V),CH2(V),CH4(V),t0 = -5e-07s, tInc = 4e-10s,`` and rows ending in ``,,`` with
+    ``+``-signed values (layout quoted in a public reader of these exports)."""
+    n, dt = 30, 4e-10
+    lines = ["Time(s),CH1(V),CH2(V),CH4(V),t0 = -5e-07s, tInc = 4e-10s,"]
+    lines += [f"{-5e-7 + (i + 1) * dt:.4e},{1.343352e-2 * i:+.6E},{1.824256e-2:+.6E},{-1.364244e-2:+.6E},,"
+              for i in range(n)]
+    p = _write(tmp_path / "RigolDS0.csv", lines)
+    assert detect_format(p) == "rigol"
+    s = read_shot(p)
+    assert list(s.channels) == ["CH1", "CH2", "CH4"] and s.n_samples == n
+    assert s.sample_interval == pytest.approx(dt, rel=1e-3) and s.t0 == pytest.approx(-4.996e-7)
+    assert s.meta.header["tInc"] == repr(4e-10) and s.channels["CH4"][0] == pytest.approx(-1.364244e-2)
+    bad = _write(tmp_path / "bad.csv", [x.replace("tInc = 4e-10s", "tInc = 8e-10s") if i == 0 else x
+                                        for i, x in enumerate(lines)])
+    with pytest.raises(ShotReadError, match=r"bad\.csv, line 1: header tInc"):
+        read_shot(bad)
+
+
+def test_rigol_memory_per_channel_time_base(tmp_path):
+    """'Save Memory' of two channels, each followed by its own (equal) t0 / tInc in the header; the rows
+    hold the values in channel order.  Different t0 values are refused."""
+    head = "CH1(V),t0 = -1ms, tInc = 1us,CH2(V),t0 = -1ms, tInc = 1us,"
+    lines = [head] + [f"{0.1 * i:.2f},{-0.1 * i:.2f}," for i in range(10)]
+    s = read_shot(_write(tmp_path / "mem.csv", lines))
+    assert list(s.channels) == ["CH1", "CH2"] and s.channels["CH2"][3] == pytest.approx(-0.3)
+    assert s.t0 == pytest.approx(-1e-3) and s.sample_interval == pytest.approx(1e-6)
+    lines[0] = head.replace("CH2(V),t0 = -1ms", "CH2(V),t0 = -2ms")
+    with pytest.raises(ShotReadError, match=r"mem2\.csv, line 1: channels give different t0"):
+        read_shot(_write(tmp_path / "mem2.csv", lines))

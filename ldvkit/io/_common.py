@@ -215,10 +215,12 @@ def _check_unnamed_empty(path, lines, first_line, named, sep):
     for i, ln in enumerate(lines):
         rest = ln.split(sep, named)
         if len(rest) > named and rest[named].strip(strip):
-            cell = rest[named].split(sep)[0]
-            raise ShotReadError(path, f"field {named + 1} holds {_describe(cell) if cell.strip() else 'a value'}, "
-                                      f"but the header names only {named} columns; expected nothing (or empty fields) "
-                                      "after them", line=first_line + i, column=named + 1)
+            extra = rest[named].split(sep)
+            k = next(j for j, c in enumerate(extra) if c.strip())
+            col = named + 1 + k
+            raise ShotReadError(path, f"field {col} holds {_describe(extra[k])}, but the header names only {named} "
+                                      "columns; expected nothing (or empty fields) after them", line=first_line + i,
+                                column=col)
 
 
 def _parse_careful(path, lines, first_line, n_fields, usecols, sep, decimal, allow_extra_empty, names):

@@ -384,12 +384,37 @@ def rigol_layout(first: str, second: str | None) -> str | None:
         return "alternate"
     if f[0] == "X" and len(f) >= 2 and sec and sec[0] in ("second", "seconds", "s"):
         return "x-second"
-    if f[0].lower() in ("time(s)", "time(ms)", "time(us)", "time(ns)") and len(f) >= 2 and \
-            all(_RIGOL_CHANNEL_RE.match(c) for c in f[1:]):
+    rest = [c for c in f[1:] if not _RIGOL_MEMORY_RE.match(c)]
+    if f[0].lower() in ("time(s)", "time(ms)", "time(us)", "time(ns)") and rest and \
+            all(_RIGOL_CHANNEL_RE.match(c) for c in rest):
         return "time-column"
-    if any(_RIGOL_MEMORY_RE.match(c) for c in f) and _RIGOL_CHANNEL_RE.match(f[0]):
+    if any(_RIGOL_MEMORY_RE.match(c) for c in f) and _RIGOL_CHANNEL_RE.match(f[0]) and \
+            all(_RIGOL_CHANNEL_RE.match(c) for c in rest):
         return "memory"
     return None
+
+
+def _rigol_fields(path, names, skip=0):
+    """Channel names, units and the t0 / tInc values (None when absent) of a Rigol header row."""
+    chans, units, found = [], [], {"t0": [], "tinc": []}
+    for j, c in enumerate(names[skip:], start=skip):
+        m = _RIGOL_MEMORY_RE.match(c)
+        if m:
+            found[m.group("k").lower()].append(_seconds(path, m.group("k"), m.group("v"), 1))
+            continue
+        cm = _RIGOL_CHANNEL_RE.match(c)
+        if not cm:
+            raise ShotReadError(path, f"header field {j + 1} {c!r}, expected a channel such as CH1(V) or "
+                                      "t0 = ... / tInc = ...", line=1, column=j + 1)
+        chans.append(c[:c.index("(")])
+        units.append(cm.group("u"))
+    out = []
+    for key, label in (("t0", "t0"), ("tinc", "tInc")):
+        vals = found[key]
+        if len(set(vals)) > 1:
+            raise ShotReadError(path, f"channels give different {label} values {vals}; expected one time axis", line=1)
+        out.append(vals[0] if vals else None)
+    return chans, units, out[0], out[1]
 
 
 def _seconds(path, key, value, line):
@@ -436,7 +461,8 @@ def read_rigol(path, text, **options) -> list[Shot]:
 
     ``X,CH1,..,Start,Increment`` / ``Sequence,Volt,..,<start>,<increment>``: t = Start + X * Increment
     (X is the sample number, which need not start at 0).  ``X,CH1,..`` / ``Second,Volt,..`` (DS1000E):
-    X is the time in s.  ``Time(s),CH1(V),..`` ('Save Screen'): explicit time column.
+    X is the time in s.  ``Time(s),CH1(V),..`` ('Save Screen'): explicit time column (a trailing
+    ``t0 = -5e-07s, tInc = 4e-10s`` is kept, tInc checked against the column).
     ``CH1(V),..,t0 = -25s, tInc = 2e-06s,`` ('Save Memory'): values only, t = t0 + n * tInc.
     Time columns printed with too few digits are rebuilt by :func:`uniform_from_rounded` (noted in
     ``meta.header["time_axis"]``).  Channels are named ``CH1``.. with the unit given (``Volt``, ``Voltage``,
@@ -456,21 +482,7 @@ def read_rigol(path, text, **options) -> list[Shot]:
                                   "export), not supported; expected one time axis shared by every channel "
                                   "(X,CH1,CH2,... or X,CH1,..,Start,Increment)", line=1)
     if layout == "memory":
-        chans, units, t0, tinc = [], [], None, None
-        for j, c in enumerate(names):
-            m = _RIGOL_MEMORY_RE.match(c)
-            if m:
-                if m.group("k").lower() == "t0":
-                    t0 = _seconds(path, "t0", m.group("v"), 1)
-                else:
-                    tinc = _seconds(path, "tInc", m.group("v"), 1)
-                continue
-            cm = _RIGOL_CHANNEL_RE.match(c)
-            if not cm or tinc is not None or t0 is not None:
-                raise ShotReadError(path, f"header field {j + 1} {c!r}, expected channel names such as CH1(V) "
-                                          "before t0 = ... and tInc = ...", line=1, column=j + 1)
-            chans.append(c[:c.index("(")])
-            units.append(cm.group("u"))
+        chans, units, t0, tinc = _rigol_fields(path, names)
         if t0 is None or tinc is None:
             raise ShotReadError(path, "header lacks 't0 = ...' or 'tInc = ...' (Rigol 'Save Memory' CSV)", line=1)
         if not tinc > 0:
@@ -483,18 +495,20 @@ def read_rigol(path, text, **options) -> list[Shot]:
         vals = data
         header.update({"t0": repr(t0), "tInc": repr(tinc)})
     elif layout == "time-column":
-        chans = [c[:c.index("(")] for c in names[1:]]
-        units = [_RIGOL_CHANNEL_RE.match(c).group("u") for c in names[1:]]
+        chans, units, t0, tinc = _rigol_fields(path, names, skip=1)
         if len(lines) < 2:
             raise ShotReadError(path, "no data lines", line=2)
-        n_fields = max(lines[1].count(",") + 1, len(names))
-        data = parse_block(path, lines[1:], 2, n_fields, range(len(names)), names=["Time"] + chans,
-                           named=len(names))
+        ncol = 1 + len(chans)
+        n_fields = max(lines[1].count(",") + 1, ncol)
+        data = parse_block(path, lines[1:], 2, n_fields, range(ncol), names=["Time"] + chans, named=ncol)
         t = data[:, 0] * time_factor(names[0][5:-1], path, 1)
         t, note = uniform_from_rounded(path, t, 2)
         if note:
             header["time_axis"] = note
         check_time(path, t, 2)
+        if tinc is not None:
+            check_interval(path, t, tinc, what="tInc", line=1)
+            header.update({"t0": repr(t0), "tInc": repr(tinc)})
         vals = data[:, 1:]
     elif layout in ("start-increment", "x-second"):
         i_end = names.index("Start") if layout == "start-increment" else len(names)
