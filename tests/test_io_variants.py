@@ -580,3 +580,13 @@ def test_rigol_memory_per_channel_time_base(tmp_path):
     lines[0] = head.replace("CH2(V),t0 = -1ms", "CH2(V),t0 = -2ms")
     with pytest.raises(ShotReadError, match=r"mem2\.csv, line 1: channels give different t0"):
         read_shot(_write(tmp_path / "mem2.csv", lines))
+
+
+def test_dpo_record_length_first_with_trailing_commas(tmp_path):
+    """``Record Length,25,,,`` (header row padded with commas, no data in columns 4-5) is the key,value layout,
+    not the TDS one."""
+    lines = ["Record Length,25,,,", "Sample Interval,1e-06,,,", "Horizontal Units,s,,,", "TIME,CH1,,,"]
+    lines += [f"{(i - 5) * 1e-6:.6e},{0.5 * i:.3f},,," for i in range(25)]
+    p = _write(tmp_path / "dpo2.csv", lines)
+    assert detect_format(p) == "tektronix-mso"
+    assert read_shot(p).n_samples == 25

@@ -51,8 +51,8 @@ def _detect_text(path, text: str) -> str:
         return "labview-lvm"
     if first.upper().startswith("LECROY"):
         return "lecroy"
-    if low.startswith("record length,") and first.count(",") >= 4:
-        return "tektronix-tds"
+    if low.startswith("record length,") and first.count(",") >= 4 and any(x.strip() for x in first.split(",")[3:5]):
+        return "tektronix-tds"          # TDS: data in columns 4-5 from line 1 (a padded key,value row has none)
     if low.startswith("x-axis,") or _f.is_infiniium(lines):
         return "keysight"
     if _f.rigol_layout(first, lines[1] if len(lines) > 1 else None):
