@@ -10,6 +10,7 @@ write_shot(shot, path, *, format="native", digits=None) -> list[Path]
     channel, all paths returned, LDV first), picoscope
 read_folder(folder, *, progress=False, **options) -> ShotSet
 ShotReadError(ValueError) with .path, .line, .column
+save_map / load_map, save_shotset / load_shotset: versioned HDF5 (:mod:`ldvkit.io.hdf5`)
 CHANNEL_NAMES: per writer format, i (0-based, LDV first) -> the channel name its reader reports
 
 Reader formats: native, tektronix-tds, tektronix-mso, keysight, rigol, siglent, picoscope, lecroy,
@@ -24,6 +25,8 @@ from ._common import OVER_RANGE, ShotReadError
 from .api import FORMATS, WRITE_FORMATS, detect_format, read_records, read_shot, write_shot
 from .folder import read_folder, read_manifest
 from ._writers import CHANNEL_NAMES
+from .hdf5 import load_map, load_shotset, save_map, save_shotset
 
 __all__ = ["ShotReadError", "OVER_RANGE", "FORMATS", "WRITE_FORMATS", "CHANNEL_NAMES", "detect_format",
-           "read_records", "read_shot", "write_shot", "read_folder", "read_manifest"]
+           "read_records", "read_shot", "write_shot", "read_folder", "read_manifest",
+           "save_map", "load_map", "save_shotset", "load_shotset"]
