@@ -321,8 +321,9 @@ def test_progress_bar_and_quiet(tmp_path):
 
 
 def test_gap_in_the_measured_particles(tmp_path):
-    """Particles 7-8 never measured: the map shows the gap, the analyses use the longest run and the
-    simulation is analysed on the same particles."""
+    """Particles 7-8 never measured: the map shows the gap, the pulse speed is fitted over every
+    measured particle (the gap skipped), the other analyses use the longest run, and the simulation
+    is analysed on the same particles."""
     folder = synth.make_folder("R1", tmp_path / "gap", repetitions=2, particles=[1, 2, 3, 4, 5, 6] + list(range(9, 21)),
                                n_beads=22, seed=8)
     # one shot without a known striker velocity (empty manifest cell and header value): kept, flagged
@@ -339,7 +340,10 @@ def test_gap_in_the_measured_particles(tmp_path):
     assert summary["particles"] == [1, 2, 3, 4, 5, 6] + list(range(9, 21))
     assert {m["particle"]: m["repetitions"] for m in summary["missing"]} == {7: [1, 2], 8: [1, 2]}
     assert any("particles 9-20" in n for n in summary["notes"])
-    assert summary["pulse_speed_profile"]["particle"][0] == 9
+    prof = summary["pulse_speed_profile"]
+    assert prof["particle"][0] == 1 and prof["particle"][-1] == 20
+    assert prof["speed_m_s"][6] is None and prof["speed_m_s"][7] is None      # particles 7, 8: no data
+    assert sum(s is not None for s in prof["speed_m_s"]) >= 12
     assert summary["pulse_speed_m_s"] == pytest.approx(summary["simulation"]["pulse_speed_m_s"], rel=0.01)
     assert summary["simulation"]["n_beads"] == 22
     with h5py.File(tmp_path / "out" / "stitched.h5", "r") as f:

@@ -152,11 +152,16 @@ def _acceleration(v, dt, window):
     """dv/dt along time, m/s^2: Savitzky-Golay cubic derivative (central difference for window 3)."""
     if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 3 or window % 2 == 0:
         raise ValueError(f"accel_window={window!r}; need an odd number of samples >= 3")
-    if v.shape[-1] < window:
+    if v.shape[-1] < window or window == 3:
         return np.gradient(v, dt, axis=-1)
-    if window == 3:
-        return np.gradient(v, dt, axis=-1)
-    return scipy.signal.savgol_filter(v, window, 3, deriv=1, delta=dt, axis=-1, mode="interp")
+    # Savitzky-Golay on traces without gaps; a trace with NaN (a missing particle in a
+    # repetition, samples outside a shot's record) gets the central difference, which keeps
+    # NaN local instead of failing the whole map.
+    finite = np.all(np.isfinite(v), axis=-1)
+    a = np.gradient(v, dt, axis=-1)
+    if finite.any():
+        a[finite] = scipy.signal.savgol_filter(v[finite], window, 3, deriv=1, delta=dt, axis=-1, mode="interp")
+    return a
 
 
 def _half_potential(F, beta):

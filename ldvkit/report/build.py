@@ -74,8 +74,13 @@ def choose_runs(smap) -> dict:
     """Particle ranges (first, last) each analysis uses: the longest run of consecutive particles with
     data long enough for it (None where there is none).  Keys ``energy``, ``spectra``, ``waves``."""
     window = energy_window(smap)
+    measured = [int(p) for p, n in zip(smap.particles, smap.count()) if n > 0]
+    span = (measured[0], measured[-1]) if len(measured) >= 3 else None
     return {"energy": longest_run(smap, min_len=window + 2), "spectra": longest_run(smap, min_len=4),
-            "waves": longest_run(smap, min_len=3)}
+            "waves": longest_run(smap, min_len=3),
+            # the pulse speed is a fit of arrival time against position over every measured particle:
+            # a missing particle (a NaN row of the map) leaves a gap in the fit, not a shorter range
+            "speed": span}
 
 
 def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None) -> Quantities:
@@ -141,14 +146,19 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
                          lambda: analysis.wavenumber_map(sel, mode=mode, nfft=_wavenumber_nfft(run, mode)))
             if wk is not None:
                 q.wavenumber[mode] = _wavenumber_dict(wk)
-    run, sel = view("waves", "pulse speed and width", 3)
-    if sel is not None:
+    speed_parts = runs.get("speed")
+    if speed_parts is None:
+        notes.append(f"{what} pulse speed: not computed (needs 3 particles with data)")
+    else:
+        sel = smap if speed_parts == full else smap.select(particles=speed_parts)
         sp = attempt("pulse speed", lambda: analysis.pulse_speed(sel))
         if sp is not None:
             q.pulse_speed_m_s = float(sp["pulse_speed_m_s"])
             prof = sp["pulse_speed_profile"]
             q.pulse_speed_profile = {"particle": np.asarray(prof["particle"]),
                                      "speed_m_s": np.asarray(prof["speed_m_s"])}
+    run, sel = view("waves", "solitary-wave width", 3)
+    if sel is not None:
         w = attempt("solitary-wave width", lambda: analysis.solitary_wave_width(sel))
         if w is not None:
             q.wavelength_particles = float(w["wavelength_particles"])
