@@ -302,9 +302,13 @@ def find_impact(shot: Shot, *, method: str = "hertz", polarity: int = 1, thresho
                               peak_V=height, reason=f"no impact found: the Hertz onset fit ran to the edge of its "
                                                     f"+-{search_samples} sample search near t = {t0g:.6g} s",
                               **fail)
-    opt = optimize.minimize_scalar(lambda x: rss(x)[0], bounds=(grid[j - 1], grid[j + 1]), method="bounded",
-                                   options={"xatol": 1e-4 * dt})
-    t0 = float(opt.x)
+    # refine in samples from the best grid point: the bounded search's tolerance grows with |x|
+    # (sqrt(eps) |x|), which on an absolute time axis (t ~ 1e3 s) would exceed the bracket itself
+    tj = float(grid[j])
+    opt = optimize.minimize_scalar(lambda x: rss(tj + x * dt)[0],
+                                   bounds=((grid[j - 1] - tj) / dt, (grid[j + 1] - tj) / dt), method="bounded",
+                                   options={"xatol": 1e-4})
+    t0 = tj + float(opt.x) * dt
     r2, c = rss(t0)
     if not c[0] > 0:
         return ImpactEstimate(None, threshold_V=level, threshold_time_s=t_c, baseline_V=b, noise_V=sigma,
@@ -1012,8 +1016,8 @@ def process(shotset, *, method: str = "hertz", t_window=(-0.1e-3, 1.5e-3), dt: f
         lo = max(c.time[0] - r["impact_time_s"] - delay for r, c in ok)
         hi = min((c.time[-1] - r["impact_time_s"] - delay) / s_max for r, c in ok)
         t_window = (lo, hi)
-    k0 = math.ceil(t_window[0] / dt - 1e-9)
-    k1 = math.floor(t_window[1] / dt + 1e-9)
+    k0 = math.ceil(t_window[0] / dt - 1e-6)
+    k1 = math.floor(t_window[1] / dt + 1e-6)
     if k1 <= k0:
         raise ValueError(f"t_window {t_window} holds no sample of step {dt:g} s")
     t = np.arange(k0, k1 + 1) * dt

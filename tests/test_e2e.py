@@ -182,3 +182,32 @@ def test_duplicate_rows_and_foreign_output_refused(tmp_path):
     rc, _ = _report(src, foreign)
     assert rc == 1
     assert [p.name for p in foreign.iterdir()] == ["thesis.tex"]
+
+
+def test_generic_csv_on_an_absolute_time_axis(tmp_path):
+    """A generic CSV export (channels named by its header, units in the names) whose time axis counts from
+    the start of the acquisition run, here 3600 s before the shot: the impacts come out as on a trigger-zero
+    axis (the onset fit's refinement used to stop at sqrt(eps) * 3600 s ~ 50 us tolerance, ~0.25 us off)."""
+    src = synth.make_folder("AR2", tmp_path / "src", repetitions=2, n_beads=6, seed=25)
+    truth = _truth(src)
+    folder = tmp_path / "generic"
+    folder.mkdir()
+    shutil.copy(src / "experiment.toml", folder / "experiment.toml")
+    _set(folder, "ldv", "channel", '"Velocity (V)"')
+    _set(folder, "trigger", "channel", '"Force (V)"')
+    rows, new_truth, off = ["file,particle,repetition,striker_velocity_m_s"], {}, 3600.0
+    for name, t in truth.items():
+        shot = lio.read_shot(src / name)
+        body = "\n".join(f"{a!r},{b!r},{c!r}" for a, b, c in
+                         zip((shot.time + off).tolist(), shot.ldv.tolist(), shot.trigger.tolist()))
+        out = name.replace(".csv", "_export.csv")
+        (folder / out).write_text("Time (s),Velocity (V),Force (V)\n" + body + "\n")
+        rows.append(f"{out},{t['particle']},{t['repetition']},{t['striker_velocity_m_s']}")
+        new_truth[out] = dict(t, impact_time_s=t["impact_time_s"] + off)
+    (folder / "shots.csv").write_text("\n".join(rows) + "\n")
+    rc, s = _report(folder, tmp_path / "out")
+    assert rc == 0 and not s["bad_shots"]
+    assert _check_impacts(s, new_truth) == 12
+    # the -0.1..1.5 ms default window is kept whole (the rebuilt axis' step is 1e-6 s to ~1e-10 relative)
+    assert s["energy"]["t_s"][0] == pytest.approx(-1e-4, abs=1e-9)
+    assert s["energy"]["t_s"][-1] == pytest.approx(1.5e-3, abs=1e-9)
