@@ -765,6 +765,11 @@ def _first_stage(shot: Shot, opts: dict):
     if shot.meta.particle is None or shot.meta.repetition is None:
         rec.update(status="rejected", reason="no particle/repetition number for this shot")
         return rec, None
+    exp = opts["experiment"]
+    if exp is not None and not 1 <= shot.meta.particle <= exp.chain.n_beads:
+        rec.update(status="rejected", reason=f"particle {shot.meta.particle} is not in the chain of "
+                                             f"{exp.chain.n_beads} beads ({exp.source or 'experiment.toml'})")
+        return rec, None
     try:
         est = find_impact(shot, method=opts["method"], polarity=opts["polarity"], threshold=opts["threshold"])
     except KeyError as e:
@@ -891,8 +896,10 @@ def _chunk_first_stage(args):
     return [_first_stage(s, opts) for s in shots]
 
 
-def _missing(records):
-    parts = sorted({r["particle"] for r in records if r["particle"] is not None})
+def _missing(records, n_beads=None):
+    # a particle outside the chain (rejected with its reason) does not stretch the range
+    parts = sorted({r["particle"] for r in records if r["particle"] is not None
+                    and (n_beads is None or 1 <= r["particle"] <= n_beads)})
     reps = sorted({r["repetition"] for r in records if r["repetition"] is not None})
     have: dict = {}
     for r in records:
@@ -957,7 +964,8 @@ def process(shotset, *, method: str = "hertz", t_window=(-0.1e-3, 1.5e-3), dt: f
 
     Notes
     -----
-    The records' reasons: ``no particle/repetition number``, ``missing channel``, ``no impact found:
+    The records' reasons: ``no particle/repetition number``, ``particle ... is not in the chain``,
+    ``missing channel``, ``no impact found:
     ...``, ``trigger at the record's edge: ...``, ``saturated LDV: ...`` (over-range +-inf samples, or a
     clipped flat top: 4 or more consecutive samples at the record's extreme value where the flanks'
     parabola rises more than 3 noise sigma above it), ``duplicate of ...``,
@@ -1041,7 +1049,7 @@ def process(shotset, *, method: str = "hertz", t_window=(-0.1e-3, 1.5e-3), dt: f
                    tolerance_samples=tolerance_samples, xcorr_check=xcorr_check, polarity=polarity,
                    threshold=threshold, delay_s=delay, interpolation=f"Kaiser-windowed sinc, {_HALF_WIDTH} taps "
                                                                      f"each side, beta {_KAISER_BETA}")
-    return Processed([aligned[i] for i in keep], records, _missing(records), t, exp, folder, options,
+    return Processed([aligned[i] for i in keep], records, _missing(records, exp.chain.n_beads if exp is not None else None), t, exp, folder, options,
                      [ok[i][1] for i in keep], [ok[i][0]["impact_time_s"] for i in keep], delay, ignored)
 
 

@@ -138,7 +138,9 @@ def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nomi
         delay = float(proc.delay_s)
         records = proc.records
         shots_meta = [s.meta for s in proc.shots]
-        all_p = [r["particle"] for r in records if r["particle"] is not None]
+        # a shot numbered beyond the chain is rejected by align.process; it does not stretch the map
+        all_p = [r["particle"] for r in records if r["particle"] is not None
+                 and (exp is None or 1 <= r["particle"] <= exp.chain.n_beads)]
         all_r = [r["repetition"] for r in records if r["repetition"] is not None]
         base_prov = {"folder": proc.folder, "method": proc.options.get("method"),
                      "interpolation": proc.options.get("interpolation"), "n_records": len(records),

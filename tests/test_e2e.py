@@ -211,3 +211,20 @@ def test_generic_csv_on_an_absolute_time_axis(tmp_path):
     # the -0.1..1.5 ms default window is kept whole (the rebuilt axis' step is 1e-6 s to ~1e-10 relative)
     assert s["energy"]["t_s"][0] == pytest.approx(-1e-4, abs=1e-9)
     assert s["energy"]["t_s"][-1] == pytest.approx(1.5e-3, abs=1e-9)
+
+
+def test_particle_beyond_the_chain_is_rejected_not_fatal(tmp_path):
+    """A manifest row numbering a particle past the chain's last bead: that shot is rejected with the
+    reason; the others make the report (it used to fail as a whole on the map's particle range)."""
+    folder = synth.make_folder("AR2", tmp_path / "f", repetitions=2, n_beads=5, seed=26)
+    lines = (folder / "shots.csv").read_text().splitlines()
+    row = lines[-1].split(",")
+    row[1] = "9"
+    (folder / "shots.csv").write_text("\n".join(lines[:-1] + [",".join(row)]) + "\n")
+    rc, s = _report(folder, tmp_path / "out")
+    assert rc == 0
+    (bad,) = s["bad_shots"]
+    assert bad["file"] == row[0] and bad["reason"].startswith("particle 9 is not in the chain of 5 beads")
+    assert s["particles"] == [1, 2, 3, 4, 5] and s["n_shots"] == 10
+    assert _check_impacts(s, _truth(folder)) == 9
+    assert s["missing"] == [{"particle": 5, "repetitions": [2]}]
