@@ -39,10 +39,13 @@ from scipy import optimize, signal, special
 from .shot import Shot, ShotSet
 
 __all__ = ["ImpactEstimate", "Processed", "find_impact", "to_velocity", "remove_baseline", "resample",
-           "align_shot", "xcorr_lag", "process", "HERTZ_TERMS", "METHODS"]
+           "align_shot", "xcorr_lag", "process", "HERTZ_TERMS", "METHODS", "DEFAULT_WINDOW"]
 
 #: Impact-detection methods of :func:`find_impact`.
 METHODS = ("hertz", "threshold")
+
+#: Start of the rejection reason for a shot whose record does not hold the window it needs.
+_EDGE = "trigger at the record's edge"
 
 #: Powers of ``tau = t - t0`` in the Hertz onset model of the sensor-bead force (see :func:`find_impact`).
 HERTZ_TERMS = (1.5, 4.0, 5.25)
@@ -234,7 +237,7 @@ def find_impact(shot: Shot, *, method: str = "hertz", polarity: int = 1, thresho
                               **fail)
     if k < min_pre_samples:
         return ImpactEstimate(None, threshold_V=level, threshold_time_s=t_c,
-                              reason=f"trigger at the record's edge: it crosses {level:.3g} V at sample {k} "
+                              reason=f"{_EDGE}: it crosses {level:.3g} V at sample {k} "
                                      f"(t = {t_c:.6g} s), fewer than {min_pre_samples} samples after the "
                                      f"record's start", **fail)
     if method == "threshold":
@@ -252,7 +255,7 @@ def find_impact(shot: Shot, *, method: str = "hertz", polarity: int = 1, thresho
     n_pre = int(np.count_nonzero(pre_mask))
     if n_pre < min_pre_samples:
         return ImpactEstimate(None, threshold_V=level, threshold_time_s=t_c,
-                              reason=f"trigger at the record's edge: only {n_pre} samples before the impact "
+                              reason=f"{_EDGE}: only {n_pre} samples before the impact "
                                      f"(near t = {t0g:.6g} s; need {min_pre_samples} for the baseline)", **fail)
     pre = y[pre_mask]
     b = float(np.mean(pre))
@@ -824,7 +827,7 @@ def _first_stage(shot: Shot, opts: dict):
         need_hi = t_imp + delay + tw[1] * (s_max if tw[1] > 0 else 1.0)
         if need_lo < shot.time[0] or need_hi > shot.time[-1]:
             rec.update(status="rejected",
-                       reason=f"trigger at the record's edge: the window {tw[0]:.6g}..{tw[1]:.6g} s from the impact "
+                       reason=f"{_EDGE}: the window {tw[0]:.6g}..{tw[1]:.6g} s from the impact "
                               f"needs own-axis times {need_lo:.6g}..{need_hi:.6g} s; the record spans "
                               f"{shot.time[0]:.6g}..{shot.time[-1]:.6g} s")
             return rec, None
@@ -914,7 +917,11 @@ def _missing(records, n_beads=None):
     return out
 
 
-def process(shotset, *, method: str = "hertz", t_window=(-0.1e-3, 1.5e-3), dt: float | None = None,
+#: Default common window from the impact, s: the leading pulse and its wall reflection in the paper's chains.
+DEFAULT_WINDOW = (-0.1e-3, 1.5e-3)
+
+
+def process(shotset, *, method: str = "hertz", t_window="auto", dt: float | None = None,
             tolerance_samples: float = 2.0, xcorr_check: bool = True, progress: bool = False, jobs: int = 1,
             polarity: int | None = None, threshold: float | None = None, v0_nominal: float | None = None) -> Processed:
     """Find every shot's impact, convert the LDV channel to velocity and align the shots on one grid.
@@ -926,8 +933,11 @@ def process(shotset, *, method: str = "hertz", t_window=(-0.1e-3, 1.5e-3), dt: f
         angle, ``delay_s`` and trigger polarity where a shot's metadata lacks them.
     method : {"hertz", "threshold"}
         Impact detection (:func:`find_impact`).
-    t_window : (float, float) or None, s
+    t_window : "auto", (float, float) or None, s
         Common grid range from the impact.  None: the largest window every ok shot covers.
+        ``"auto"`` (default): :data:`DEFAULT_WINDOW` (-0.1..1.5 ms), or, when no shot's record covers
+        it (an instrument set to a shorter record or pre-trigger), the largest window every ok shot
+        covers; ``Processed.options["window_fallback"]`` then says so.
     dt : float, optional, s
         Grid step (default: the median sample interval of the shots).
     tolerance_samples : float, samples
@@ -975,6 +985,11 @@ def process(shotset, *, method: str = "hertz", t_window=(-0.1e-3, 1.5e-3), dt: f
     """
     if method not in METHODS:
         raise ValueError(f"Unknown method: {method!r}; use one of {list(METHODS)}")
+    auto = isinstance(t_window, str)
+    if auto:
+        if t_window != "auto":
+            raise ValueError(f"t_window = {t_window!r}: expected 'auto', None or (t_min, t_max) in s")
+        t_window = DEFAULT_WINDOW
     if t_window is not None:
         t_window = (float(t_window[0]), float(t_window[1]))
         if not t_window[0] < t_window[1]:
@@ -1001,6 +1016,13 @@ def process(shotset, *, method: str = "hertz", t_window=(-0.1e-3, 1.5e-3), dt: f
                 time_scale_max=s_max, experiment=exp)
 
     results = _run_first_stage(shots, opts, progress=progress, jobs=jobs)
+    fallback = False
+    if (auto and not any(r["status"] == "ok" for r, _ in results)
+            and any((r["reason"] or "").startswith(_EDGE) for r, _ in results)):
+        # no record covers the default window: align on the largest window every shot covers
+        retry = _run_first_stage(shots, {**opts, "t_window": None}, progress=progress, jobs=jobs)
+        if any(r["status"] == "ok" for r, _ in retry):
+            results, t_window, fallback = retry, None, True
     records = [r for r, _ in results]
     # duplicates: the first ok shot of a (particle, repetition) wins
     seen = {}
@@ -1047,7 +1069,7 @@ def process(shotset, *, method: str = "hertz", t_window=(-0.1e-3, 1.5e-3), dt: f
                         "xcorr_lag_samples": None, "fit_residual_V": None, "flags": []})
     options = dict(method=method, t_window=tuple(float(x) for x in t_window), dt=dt,
                    tolerance_samples=tolerance_samples, xcorr_check=xcorr_check, polarity=polarity,
-                   threshold=threshold, delay_s=delay, interpolation=f"Kaiser-windowed sinc, {_HALF_WIDTH} taps "
+                   threshold=threshold, delay_s=delay, window_fallback=fallback, interpolation=f"Kaiser-windowed sinc, {_HALF_WIDTH} taps "
                                                                      f"each side, beta {_KAISER_BETA}")
     return Processed([aligned[i] for i in keep], records, _missing(records, exp.chain.n_beads if exp is not None else None), t, exp, folder, options,
                      [ok[i][1] for i in keep], [ok[i][0]["impact_time_s"] for i in keep], delay, ignored)

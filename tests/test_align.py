@@ -410,3 +410,19 @@ def test_xcorr_tolerance_and_two_repetitions(small_run):
     assert [r["status"] for r in recs] == ["ok", "ok"]
     assert all(any("disagree" in f for f in r["flags"]) for r in recs)
     assert recs[1]["xcorr_lag_samples"] == pytest.approx(2.0, abs=0.2)     # half of the 4-sample difference
+
+
+def test_auto_window_falls_back_when_no_record_covers_the_default():
+    """Records of 50 us before and 1 ms after the trigger cannot hold -0.1..1.5 ms: the default
+    ("auto") aligns them on the window they all cover and says so; an explicit window rejects them."""
+    cfg = synth.SynthConfig(pre_trigger_s=5e-5, post_trigger_s=1e-3)
+    run = synth.generate("AR2", repetitions=2, n_beads=6, config=cfg, seed=4)
+    auto = align.process(run.shots)
+    assert auto.options["window_fallback"] is True
+    assert len(auto.shots) == 12 and all(r["status"] == "ok" for r in auto.records)
+    assert -5e-5 < auto.t[0] < 0 < auto.t[-1] < 1e-3
+    fixed = align.process(run.shots, t_window=align.DEFAULT_WINDOW)
+    assert not fixed.shots and fixed.options["window_fallback"] is False
+    assert all(r["reason"].startswith("trigger at the record's edge") for r in fixed.records)
+    with pytest.raises(ValueError, match="t_window"):
+        align.process(run.shots, t_window="largest")

@@ -424,22 +424,11 @@ def _build(folder, out, *, compare_sim, rescale, method, jobs, progress, dpi, ca
         t0 = time.perf_counter()
         processed = align.process(shotset, method=method, progress=progress, jobs=jobs)
         entries = shot_entries(processed.records, shotset.errors)
-        edge = "trigger at the record's edge"
-        if (not any(e["status"] == "ok" for e in entries)
-                and any((e["reason"] or "").startswith(edge) for e in entries)):
-            # records shorter than the default window (an instrument set to a shorter record or
-            # pre-trigger): align on the largest window every shot covers rather than reject them all
-            try:
-                short = align.process(shotset, method=method, progress=progress, jobs=jobs, t_window=None)
-            except ValueError:
-                short = None
-            if short is not None and short.shots:
-                processed = short
-                entries = shot_entries(processed.records, shotset.errors)
-                tw = processed.t
-                notes.append(f"no shot's record covers the default window -0.1..1.5 ms from the "
-                             f"impact: aligned on the largest window every ok shot covers, "
-                             f"{tw[0] * 1e3:.4g}..{tw[-1] * 1e3:.4g} ms")
+        if processed.options.get("window_fallback"):
+            tw = processed.t
+            notes.append(f"no shot's record covers the default window -0.1..1.5 ms from the "
+                         f"impact: aligned on the largest window every ok shot covers, "
+                         f"{tw[0] * 1e3:.4g}..{tw[-1] * 1e3:.4g} ms")
         timings["align_s"] = time.perf_counter() - t0
         if not any(e["status"] == "ok" for e in entries):
             reasons = sorted({e["reason"] for e in entries})
