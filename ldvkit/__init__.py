@@ -10,11 +10,7 @@ from __future__ import annotations
 
 import importlib
 
-try:
-    from importlib.metadata import PackageNotFoundError, version as _version
-    __version__ = _version("ldvkit")
-except PackageNotFoundError:       # running from a source tree that is not installed
-    __version__ = "0.0.0+unknown"
+from ._version import __version__
 
 from .experiment import Experiment, read_experiment
 from .shot import Shot, ShotMeta, ShotSet

@@ -14,7 +14,7 @@ COMMANDS = ("simulate", "synth", "inspect", "report")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import __version__
+    from ._version import __version__
     parser = argparse.ArgumentParser(prog="ldvkit", description=(
         "Laser Doppler vibrometer experiments on granular crystals: simulate chains, "
         "generate synthetic shots, inspect instrument files, build reports."))

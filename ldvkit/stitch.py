@@ -224,7 +224,7 @@ def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nomi
         mass = np.full(particles.size, np.nan)
         heavy = np.zeros(particles.size, bool)
         bb, m0, chain = None, None, None
-    from . import __version__
+    from ._version import __version__
     prov = {"ldvkit_version": __version__, "stitching": "rescaled" if rescale else "raw",
             "v0_nominal_m_s": v0_nominal, "unrescaled_shots": unrescaled, **base_prov}
     if exp is not None and exp.source:

@@ -703,7 +703,7 @@ def _scipy_version() -> str:
 
 
 def _version() -> str:
-    from . import __version__
+    from ._version import __version__
     return __version__
 
 

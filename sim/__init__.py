@@ -12,6 +12,7 @@ Public API::
 
 from .chain import CHROME_STEEL, PAPER_CASES, Chain, Material, diatomic_chain, hertz_beta, paper_chain
 from .result import FORMAT_VERSION, Result, Striker, load_result
+from .scaling import HertzFactors, hertz_factors
 from .simulate import DT_FRACTION, METHODS, contact_time, simulate, warmup
 
 __all__ = [
@@ -31,4 +32,6 @@ __all__ = [
     "contact_time",
     "METHODS",
     "DT_FRACTION",
+    "HertzFactors",
+    "hertz_factors",
 ]

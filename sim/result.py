@@ -11,6 +11,7 @@ import numpy as np
 
 from . import _kernels
 from .chain import Chain, Material
+from .scaling import hertz_factors
 
 __all__ = ["Striker", "Result", "load_result", "FORMAT_VERSION"]
 
@@ -309,9 +310,8 @@ class Result:
         v1 = _finite(v0, "v0", "m/s")
         if v1 <= 0:
             raise ValueError(f"v0={v0!r} m/s; need > 0")
-        s = v1 / self.striker.velocity
-        ts = s ** -0.2
-        us = s ** 0.8
+        f = hertz_factors(v1, self.striker.velocity)
+        ts, us, s = f.t, f.u, f.v
         out = Result(self.t * ts, self.u * us, self.v * s, self.striker_u * us, self.striker_v * s,
                      self.chain, replace(self.striker, velocity=v1), dt=self.dt * ts, method=self.method,
                      sample_rate=self.sample_rate / ts, damping=None, initial_gap=self.initial_gap,

@@ -49,7 +49,7 @@ _META_SCALARS = ("particle", "repetition", "angle_deg", "scale_m_s_per_V", "stri
 
 
 def _version() -> str:
-    from .. import __version__
+    from .._version import __version__
     return __version__
 
 

@@ -365,7 +365,8 @@ def _warning_lines(caught) -> list[str]:
 
 
 def _build(folder, out, *, compare_sim, rescale, method, jobs, progress, dpi, caught):
-    from .. import __version__, align, io, stitch as _stitch
+    from .._version import __version__
+    from .. import align, io, stitch as _stitch
     from ..io import hdf5
     t_start = time.perf_counter()
     folder = Path(folder)
