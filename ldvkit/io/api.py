@@ -8,6 +8,7 @@ import numpy as np
 from ..shot import Shot
 from ._common import ShotReadError, load_text, open_bytes
 from . import formats as _f
+from .formats._registry import REGISTRY, Source, by_name
 from .native import read_native, format_native
 from ._writers import (format_keysight, format_picoscope, format_tektronix, format_tektronix_tds, tds_paths,
                        write_text)
@@ -20,55 +21,31 @@ FORMATS = ("native", "tektronix-tds", "tektronix-mso", "keysight", "rigol", "sig
 #: Writer formats, by name.
 WRITE_FORMATS = ("native", "keysight", "tektronix", "tektronix-tds", "picoscope")
 
-_READERS = {"tektronix-tds": _f.read_tektronix_tds, "tektronix-mso": _f.read_tektronix_mso,
-            "keysight": _f.read_keysight, "rigol": _f.read_rigol, "siglent": _f.read_siglent,
-            "picoscope": _f.read_picoscope,
-            "lecroy": _f.read_lecroy, "generic-csv": _f.read_generic, "labview-lvm": _f.read_lvm}
+_NOT_RECOGNIZED = ("format not recognized (expected a native ldvkit shot, an instrument CSV export, "
+                   "a LabVIEW .lvm or a TDMS file)")
 
 
-def _units_row(line: str) -> bool:
-    """A PicoScope units row: every field ``(unit)`` (``(ms),(V)``, ``(s);(v)``), in any language."""
-    sep = "\t" if "\t" in line else (";" if ";" in line else ",")
-    f = [x.strip() for x in line.split(sep)]
-    while f and not f[-1]:
-        f.pop()
-    return len(f) >= 2 and all(len(x) >= 2 and x[0] == "(" and x[-1] == ")" for x in f)
+def _detect(src: Source) -> str:
+    """Walk :data:`~ldvkit.io.formats.REGISTRY`: raw-byte sniffers first, then the text detectors in order."""
+    for f in REGISTRY:
+        if f.sniff is not None and f.sniff(src.raw, src.path):
+            return f.name
+    lines = src.head_lines()
+    for f in REGISTRY:
+        if f.detect is not None and f.detect(lines):
+            return f.name
+    raise ShotReadError(src.path, _NOT_RECOGNIZED, line=1)
 
 
 def _detect_text(path, text: str) -> str:
-    head = text[:4000].lstrip("\ufeff")
-    lines = [ln for ln in head.splitlines()[:40]]
-    first = lines[0].strip() if lines else ""
-    low = first.lower()
-    if first.startswith("#"):
-        for ln in lines:
-            s = ln.strip()
-            if not s.startswith("#"):
-                break
-            if s[1:].strip().startswith("ldvkit_shot"):
-                return "native"
-    if first.startswith("LabVIEW Measurement"):
-        return "labview-lvm"
-    if first.upper().startswith("LECROY"):
-        return "lecroy"
-    if low.startswith("record length,") and first.count(",") >= 4 and any(x.strip() for x in first.split(",")[3:5]):
-        return "tektronix-tds"          # TDS: data in columns 4-5 from line 1 (a padded key,value row has none)
-    if low.startswith("x-axis,") or _f.is_infiniium(lines):
-        return "keysight"
-    if _f.rigol_layout(first, lines[1] if len(lines) > 1 else None):
-        return "rigol"
-    if _f.is_siglent(lines):
-        return "siglent"
-    if len(lines) > 1 and _units_row(lines[1]):
-        return "picoscope"
-    if any(ln.split(",")[0].strip().upper() == "TIME" for ln in lines) and \
-            any(ln.split(",")[0].strip() in ("Record Length", "Sample Interval", "Model", "Zero Index")
-                for ln in lines):
-        return "tektronix-mso"
-    if len(lines) > 1 and not first.startswith("#"):
-        return "generic-csv"
-    raise ShotReadError(path, "format not recognized (expected a native ldvkit shot, an instrument CSV export, "
-                              "a LabVIEW .lvm or a TDMS file)", line=1)
+    """Name of the text format of `text` (the text detectors of the registry, in order)."""
+    src = Source(path, b"")
+    src._text = text
+    lines = src.head_lines()
+    for f in REGISTRY:
+        if f.detect is not None and f.detect(lines):
+            return f.name
+    raise ShotReadError(path, _NOT_RECOGNIZED, line=1)
 
 
 def detect_format(path) -> str:
@@ -84,10 +61,7 @@ def detect_format(path) -> str:
     ShotReadError
         Empty, binary (other than TDMS) or unrecognized content.
     """
-    raw = open_bytes(path)
-    if raw[:4] == b"TDSm":
-        return "tdms"
-    return _detect_text(path, load_text(path, raw))
+    return _detect(Source(path, open_bytes(path)))
 
 
 def _apply_columns(shots, columns, path):
@@ -107,22 +81,15 @@ def _read_one(path, fmt=None, columns=None, **options) -> list[Shot]:
     path_s = str(path)
     if not Path(path).exists():
         raise FileNotFoundError(f"{path_s}: no such file")
-    raw = open_bytes(path)
+    src = Source(path_s, open_bytes(path))
     if fmt is None:
-        fmt = "tdms" if raw[:4] == b"TDSm" else None
-    if fmt == "tdms":
-        return _f.read_tdms(path_s, raw, **options)
-    text = load_text(path_s, raw)
-    if fmt is None:
-        fmt = _detect_text(path_s, text)
+        fmt = _detect(src)
     if fmt not in FORMATS:
         raise ValueError(f"Unknown format: {fmt!r}; use one of {', '.join(FORMATS)}")
-    if fmt == "native":
-        shots = read_native(path_s, text)
-    elif fmt == "generic-csv":
-        return _READERS[fmt](path_s, text, columns=columns, **options)
-    else:
-        shots = _READERS[fmt](path_s, text, **options)
+    entry = by_name(fmt)
+    if fmt == "generic-csv":
+        return entry.read(src, columns=columns, **options)
+    shots = entry.read(src, **options)
     if columns:
         cols = {k: v for k, v in columns.items() if k != "time"}
         shots = _apply_columns(shots, cols, path_s)

@@ -1,0 +1,177 @@
+"""Keysight/Agilent CSV exports (InfiniiVision, Infiniium): detection, reader, writer."""
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from ...shot import Shot
+from .._common import ShotReadError, check_interval, check_time, parse_block, parse_number, split_lines
+from ._util import _meta, _num, _volts, time_factor
+from ._util import _rows, _unit_word, _values, ordered_channels
+
+
+# ---------------------------------------------------------------------------------------- Keysight
+_INFINIIUM_LABEL_RE = re.compile(r"^\s*([A-Za-z][^:,]*?)\s*:+\s*(.*)$")
+
+
+def is_infiniium(lines) -> bool:
+    """Whether the first lines are an Infiniium 'header on' CSV (``XInc:`` / ``XOrg:`` label rows)."""
+    labels = set()
+    for ln in lines[:40]:
+        m = _INFINIIUM_LABEL_RE.match(ln.split(",")[0] if ln.split(",")[0].strip() else "")
+        if m:
+            labels.add(m.group(1))
+    return {"XInc", "XOrg", "Points"} <= labels
+
+
+def _read_infiniium(path, lines) -> list[Shot]:
+    """Infiniium 'waveform with header' CSV (one record per segment); see :func:`read_keysight`."""
+    rows, where, title = {}, {}, None
+    units_seen = []
+    i = 0
+    while i < len(lines):
+        f = [x.strip() for x in lines[i].split(",")]
+        first = f[0]
+        try:
+            parse_number(first)
+            break                   # first data row
+        except ValueError:
+            pass
+        m = _INFINIIUM_LABEL_RE.match(first) if first else None
+        if m:
+            key = m.group(1)
+            vals = ([m.group(2).strip()] if m.group(2).strip() else []) + [x for x in f[1:]]
+            while vals and not vals[-1]:
+                vals.pop()
+            if key == "Units":          # 'Units:' rows: the X units row comes first, then the Y units row
+                units_seen.append((vals, i + 1))
+                key = "XUnits" if len(units_seen) == 1 else "YUnits"
+            rows.setdefault(key, vals)
+            where.setdefault(key, i + 1)
+        elif title is None and any(f):
+            title = [x for x in f if x]     # ',Channel 1,Channel 1' or 'Channel 2'
+        i += 1
+    first_data = i
+    if first_data >= len(lines):
+        raise ShotReadError(path, "no data rows after the Infiniium header", line=len(lines))
+
+    def vals_of(key, conv=None, required=True):
+        v = rows.get(key)
+        if not v:
+            if required:
+                raise ShotReadError(path, f"Infiniium header lacks '{key}:', expected it among the label rows",
+                                    line=first_data)
+            return None
+        return [conv(key, x) for x in v] if conv else v
+
+    def num(key, x):
+        return _num(path, key, x, where.get(key))
+
+    points = vals_of("Points", num)
+    xinc = vals_of("XInc", num)
+    xorg = vals_of("XOrg", num)
+    n_seg = len(points)
+    if len(set(points)) != 1 or points[0] != int(points[0]) or points[0] < 1:
+        raise ShotReadError(path, f"Points {rows['Points']}, expected one positive sample count for every segment",
+                            line=where["Points"])
+    if len(xinc) not in (1, n_seg) or len(xorg) not in (1, n_seg):
+        raise ShotReadError(path, f"XInc/XOrg give {len(xinc)}/{len(xorg)} values for {n_seg} segments",
+                            line=where["XInc"])
+    xinc, xorg = xinc * (n_seg // len(xinc)), xorg * (n_seg // len(xorg))
+    xu = (vals_of("XUnits", required=False) or ["Second"])[0]
+    yu = (vals_of("YUnits", required=False) or ["Volt"])[0]
+    tf = time_factor(xu, path, where.get("XUnits"))
+    unit, k_v = _volts(yu)
+    nf = lines[first_data].count(",") + 1
+    while nf > 1 and not lines[first_data].split(",")[nf - 1].strip():
+        nf -= 1
+    if nf == 2 * n_seg:
+        xy = True
+    elif nf == n_seg:
+        xy = False
+    else:
+        raise ShotReadError(path, f"{nf} fields, expected {n_seg} (values) or {2 * n_seg} (time,value pairs) for "
+                                  f"{n_seg} segment(s) of the header", line=first_data + 1)
+    data = parse_block(path, lines[first_data:], first_data + 1, nf, range(nf))
+    npts = int(points[0])
+    if data.shape[0] != npts:
+        raise ShotReadError(path, f"Points {npts} but {data.shape[0]} data rows (truncated file?)",
+                            line=where["Points"])
+    label = title[0] if title else "Channel 1"
+    name = label[len("Channel "):].strip() if label.startswith("Channel ") else label
+    header = {key: ",".join(v) for key, v in rows.items()}
+    if title:
+        header["title"] = ",".join(title)
+    shots = []
+    for k in range(n_seg):
+        if xy:
+            t = data[:, 2 * k] * tf
+            check_time(path, t, first_data + 1, column=2 * k + 1)
+            check_interval(path, t, xinc[k] * tf, what="XInc", line=where["XInc"])
+            v = data[:, 2 * k + 1]
+        else:
+            if not xinc[k] > 0:
+                raise ShotReadError(path, f"XInc {xinc[k]!r}, expected a positive interval", line=where["XInc"])
+            t = (xorg[k] + np.arange(npts) * xinc[k]) * tf
+            v = data[:, k]
+        h = dict(header)
+        if n_seg > 1:
+            h["segment"] = k + 1
+        shots.append(Shot(t, {name: v * k_v}, {name: unit}, _meta(path, "keysight", h, k + 1, n_seg)))
+    return shots
+
+
+def read_keysight(path, text, **options) -> list[Shot]:
+    """Keysight/Agilent oscilloscope CSV: InfiniiVision and Infiniium.
+
+    InfiniiVision: ``x-axis,1,2`` / ``second,Volt,Volt`` then data rows; channels named by the first-row
+    labels (``1``, ``2``), engineering exponents and ``+`` signs accepted, 9.9E+37 is over-range.
+
+    Infiniium 'header on' CSV: label rows ``Revision:``, ``Points:``, ``XInc:``, ``XOrg:``, ``Units:`` (X
+    then Y), ... with one value per segment (a ``Key:value`` single-column form is accepted too), an
+    optional title row (``,Channel 1``), then data rows of values (t = XOrg + n XInc) or time,value pairs,
+    one pair per segment.  Each segment is one record; the channel is named by the title with
+    ``Channel `` removed (``1``, as InfiniiVision names it; ``1`` when there is no title).
+    """
+    lines = split_lines(text)
+    if lines and not lines[0].lower().startswith("x-axis") and is_infiniium(lines):
+        return _read_infiniium(path, lines)
+    if len(lines) < 3:
+        raise ShotReadError(path, "expected the 'x-axis,...' line, a units line and data", line=len(lines))
+    names = [x.strip() for x in lines[0].split(",")]
+    while names and not names[-1]:
+        names.pop()
+    units = [x.strip() for x in lines[1].split(",")][:len(names)]
+    if len(units) != len(names):
+        raise ShotReadError(path, f"units line has {len(units)} fields, expected {len(names)}", line=2)
+    n_fields = lines[2].count(",") + 1
+    if n_fields < len(names):
+        n_fields = len(names)
+    data = parse_block(path, lines[2:], 3, n_fields, range(len(names)), names=names, named=len(names))
+    t = data[:, 0] * time_factor(units[0], path, 2)
+    check_time(path, t, 3)
+    ch, un = {}, {}
+    for j, c in enumerate(names[1:], start=1):
+        u, k = _volts(units[j])
+        ch[c] = data[:, j] * k
+        un[c] = u
+    return [Shot(t, ch, un, _meta(path, "keysight", {"x-axis": ",".join(names[1:]), "units": ",".join(units)}))]
+
+
+def detect(lines) -> bool:
+    """InfiniiVision (``x-axis,...``) or Infiniium 'header on' CSV."""
+    first = lines[0].strip() if lines else ""
+    return first.lower().startswith("x-axis,") or is_infiniium(lines)
+
+
+# ---------------------------------------------------------------------------------------- writer
+def format_keysight(shot: Shot) -> str:
+    """Keysight InfiniiVision CSV text of `shot`."""
+    names = ordered_channels(shot)
+    out = "x-axis," + ",".join(str(i + 1) for i in range(len(names))) + "\n"
+    out += "second," + ",".join(_unit_word(shot.units[n]) for n in names) + "\n"
+    cols = [_values(shot.time, "9.9E37")] + [_values(shot.channels[n], "9.9E37") for n in names]
+    return out + _rows(cols)
+
+

@@ -1,0 +1,208 @@
+"""Tektronix CSV exports (TDS/TBS one file per channel, 4/5/6-series MSO): detection, readers, writers."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ...shot import Shot
+from .._common import ShotReadError, check_interval, check_time, parse_block, parse_number, split_lines
+from ._util import _meta, _num, _volts, time_factor
+from ._util import _rows, _values, ordered_channels
+
+
+# ---------------------------------------------------------------------------------------- Tektronix TDS
+def _tek_records(path, fmt, t, channels, units, header, where, *, record_length, interval, frames, first_line,
+                 column=1):
+    """Tektronix shots from a parsed file: one, or one per FastFrame frame (``FastFrame Count`` > 1).
+
+    A FastFrame CSV holds the frames one after another (``FastFrame Count`` x ``Record Length`` rows), each
+    with its own time column (relative to its own trigger): every frame is checked and becomes a record.
+    """
+    rows = t.size
+    n_fr = 1
+    if frames is not None:
+        n_fr = _num(path, "FastFrame Count", frames, where.get("FastFrame Count"))
+        if n_fr != int(n_fr) or n_fr < 1:
+            raise ShotReadError(path, f"FastFrame Count {frames!r}, expected a positive integer",
+                                line=where.get("FastFrame Count"))
+        n_fr = int(n_fr)
+    if record_length is not None:
+        size = _num(path, "Record Length", record_length, where["Record Length"])
+        if size * n_fr != rows:
+            what = f"FastFrame Count {n_fr} x Record Length {record_length}" if n_fr > 1 else \
+                f"Record Length {record_length}"
+            raise ShotReadError(path, f"{what} but {rows} data rows (truncated file?)", line=where["Record Length"])
+        size = int(size)
+    else:
+        if rows % n_fr:
+            raise ShotReadError(path, f"{rows} data rows do not divide into FastFrame Count {n_fr} frames",
+                                line=where.get("FastFrame Count"))
+        size = rows // n_fr
+    shots = []
+    for k in range(n_fr):
+        sl = slice(k * size, (k + 1) * size)
+        tk = t[sl].copy()
+        check_time(path, tk, first_line + k * size, column=column)
+        if interval is not None:
+            check_interval(path, tk, _num(path, "Sample Interval", interval, where["Sample Interval"]),
+                           line=where["Sample Interval"])
+        shots.append(Shot(tk, {c: a[sl].copy() if n_fr > 1 else a for c, a in channels.items()}, dict(units),
+                          _meta(path, fmt, header, k + 1, n_fr)))
+    return shots
+
+
+def read_tektronix_tds(path, text, **options) -> list[Shot]:
+    """Tektronix TDS/TBS one-channel CSV: metadata in columns 1-2, time and value in columns 4-5.
+
+    Checks ``Record Length`` against the rows and ``Sample Interval`` against the time column (DPO/MSO
+    5000/7000 FastFrame files: ``FastFrame Count`` frames of ``Record Length`` rows, one record each);
+    the channel is named by the ``Source`` line (``CH1``) with the ``Vertical Units`` unit.
+    """
+    lines = split_lines(text)
+    n_fields = lines[0].count(",") + 1
+    if n_fields < 5:
+        raise ShotReadError(path, f"{n_fields} fields, expected at least 5 (Tektronix TDS layout)", line=1)
+    header, where = {}, {}
+    for i, ln in enumerate(lines):
+        f = ln.split(",", 2)
+        if len(f) >= 2 and f[0].strip():
+            k = f[0].strip()
+            header[k] = f[1].strip()
+            where[k] = i + 1
+    data = parse_block(path, lines, 1, n_fields, (3, 4), names=("time", "value"), named=5)
+    t = data[:, 0] * time_factor(header.get("Horizontal Units", "s"), path, where.get("Horizontal Units"))
+    name = header.get("Source")
+    if not name:
+        raise ShotReadError(path, "no Source line naming the channel (expected e.g. 'Source,CH1')")
+    unit, k = _volts(header.get("Vertical Units", "V"))
+    return _tek_records(path, "tektronix-tds", t, {name: data[:, 1] * k}, {name: unit}, header, where,
+                        record_length=header.get("Record Length"), interval=header.get("Sample Interval"),
+                        frames=header.get("FastFrame Count"), first_line=1, column=4)
+
+
+# ---------------------------------------------------------------------------------------- Tektronix MSO
+def read_tektronix_mso(path, text, **options) -> list[Shot]:
+    """Tektronix 4/5/6-series and MSO/DPO2000-4000 CSV: ``key,value`` header, then ``TIME,CH1,...`` and data.
+
+    A file of several channels repeats each header value once per channel (``Sample Interval,4e-09,4e-09``,
+    ``Vertical Units,V,A``); firmware may end every row with a comma.  Time keys (``Horizontal Units``,
+    ``Sample Interval``, ``Record Length``) must agree across channels; ``Vertical Units`` gives each channel
+    its unit.  ``Record Length`` and ``Sample Interval`` are checked; a ``FastFrame Count`` N > 1 splits the
+    rows into N records (frames) of ``Record Length`` rows.  ``Zero Index`` (fractional) is kept in
+    ``meta.header`` (t0 = -Zero Index * Sample Interval for a record that starts before the trigger).
+    """
+    lines = split_lines(text)
+    header, where, values = {}, {}, {}
+    hdr = None
+    for i, ln in enumerate(lines):
+        f = [x.strip() for x in ln.split(",")]
+        if f[0].upper() == "TIME":
+            hdr = i
+            break
+        if f[0]:
+            vals = [x for x in f[1:] if x]
+            header[f[0]] = ",".join(vals)
+            values[f[0]] = vals
+            where[f[0]] = i + 1
+    if hdr is None:
+        raise ShotReadError(path, "no 'TIME,CH1,...' column header line found (Tektronix 4/5/6 CSV)")
+    names = [x.strip() for x in lines[hdr].split(",")]
+    while names and not names[-1]:
+        names.pop()
+    chans = names[1:]
+    if not chans or any(not c for c in chans):
+        raise ShotReadError(path, f"column header {lines[hdr]!r}, expected TIME and channel names", line=hdr + 1)
+    if len(set(chans)) != len(chans):
+        raise ShotReadError(path, f"column header {lines[hdr]!r} names a channel twice; expected distinct names "
+                                  "(a FastFrame or multi-record layout is not supported)", line=hdr + 1)
+
+    def one(key, default=None):
+        """The single value of a time key; per-channel copies must agree."""
+        vals = values.get(key)
+        if not vals:
+            return default
+        if len(set(vals)) > 1:
+            raise ShotReadError(path, f"{key} differs between channels ({', '.join(vals)}); expected one time axis "
+                                      "for every channel of the file", line=where[key])
+        return vals[0]
+
+    n_fields = max(lines[hdr + 1].count(",") + 1 if hdr + 1 < len(lines) else 0, len(names))
+    data = parse_block(path, lines[hdr + 1:], hdr + 2, n_fields, range(len(names)), names=names, named=len(names))
+    t = data[:, 0] * time_factor(one("Horizontal Units", "s"), path, where.get("Horizontal Units"))
+    vu = values.get("Vertical Units") or ["V"]
+    if len(vu) == 1:
+        vu = vu * len(chans)
+    if len(vu) != len(chans):
+        raise ShotReadError(path, f"Vertical Units lists {len(vu)} units for {len(chans)} channels",
+                            line=where.get("Vertical Units"))
+    channels, units = {}, {}
+    for j, c in enumerate(chans):
+        u, k = _volts(vu[j])
+        channels[c] = data[:, j + 1] * k
+        units[c] = u
+    return _tek_records(path, "tektronix-mso", t, channels, units, header, where, record_length=one("Record Length"),
+                        interval=one("Sample Interval"), frames=one("FastFrame Count"), first_line=hdr + 2)
+
+
+def detect_tds(lines) -> bool:
+    """TDS/TBS one-channel CSV: ``Record Length,...`` with data in columns 4-5 from line 1."""
+    first = lines[0].strip() if lines else ""
+    return first.lower().startswith("record length,") and first.count(",") >= 4 and \
+        any(x.strip() for x in first.split(",")[3:5])   # a padded key,value row has none
+
+
+def detect_mso(lines) -> bool:
+    """4/5/6-series / MSO CSV: a ``TIME`` column header row and Tektronix header keys."""
+    return any(ln.split(",")[0].strip().upper() == "TIME" for ln in lines) and \
+        any(ln.split(",")[0].strip() in ("Record Length", "Sample Interval", "Model", "Zero Index") for ln in lines)
+
+
+# ---------------------------------------------------------------------------------------- writers
+def format_tektronix(shot: Shot) -> str:
+    """Tektronix 4/5/6-series (MSO) CSV text of `shot`."""
+    names = ordered_channels(shot)
+    n = shot.n_samples
+    dt = shot.sample_interval if n >= 2 else 0.0
+    zero = -shot.t0 / dt if dt else 0.0
+    head = [("Model", "ldvkit"), ("Label", ""), ("Waveform Type", "ANALOG"), ("Horizontal Units", "s"),
+            ("Sample Interval", f"{dt!r}"), ("Record Length", str(n)), ("Zero Index", f"{zero!r}"),
+            ("Vertical Units", ",".join(shot.units[c] for c in names))]
+    out = "".join(f"{k},{v}\n" for k, v in head) + "\n"
+    out += "Labels," + "," * (len(names) - 1) + "\n"
+    out += "TIME," + ",".join(f"CH{i + 1}" for i in range(len(names))) + "\n"
+    cols = [_values(shot.time, "9.9E37")] + [_values(shot.channels[c], "9.9E37") for c in names]
+    return out + _rows(cols)
+
+
+def tds_paths(path, n: int) -> list[Path]:
+    """Per-channel file names of a TDS export: ``F0000.CSV`` -> ``F0000CH1.CSV``, ... (``.gz`` kept)."""
+    path = Path(path)
+    name = path.name
+    gz = name.lower().endswith(".gz")
+    base = name[:-3] if gz else name
+    stem, dot, ext = base.rpartition(".")
+    if not dot:
+        stem, ext = base, "CSV"
+    return [path.with_name(f"{stem}CH{i + 1}.{ext}" + (name[-3:] if gz else "")) for i in range(n)]
+
+
+def format_tektronix_tds(shot: Shot) -> list[str]:
+    """Tektronix TDS one-channel CSV texts of `shot`, one per channel (LDV first)."""
+    names = ordered_channels(shot)
+    n = shot.n_samples
+    dt = shot.sample_interval if n >= 2 else 0.0
+    trig = int(round(-shot.t0 / dt)) if dt else 0
+    times = _values(shot.time, "9.9E37")
+    out = []
+    for i, c in enumerate(names):
+        head = [("Record Length", f"{n:.6e}"), ("Sample Interval", repr(dt)), ("Trigger Point", str(trig)),
+                ("", ""), ("", ""), ("", ""), ("Source", f"CH{i + 1}"), ("Vertical Units", shot.units[c]),
+                ("Horizontal Units", "s"), ("Model Number", "ldvkit")]
+        if n < len(head):
+            raise ValueError(f"{shot.label}: a TDS file needs at least {len(head)} samples for its metadata rows")
+        vals = _values(shot.channels[c], "9.9E37")
+        rows = [f"{head[j][0]},{head[j][1]},,{times[j]},{vals[j]}," if j < len(head) else f",,,{times[j]},{vals[j]},"
+                for j in range(n)]
+        out.append("\n".join(rows) + "\n")
+    return out
