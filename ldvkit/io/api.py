@@ -17,10 +17,16 @@ __all__ = ["FORMATS", "WRITE_FORMATS", "detect_format", "read_records", "read_sh
 
 #: Reader formats, by name.
 FORMATS = ("native", "tektronix-tds", "tektronix-mso", "keysight", "rigol", "siglent", "picoscope", "lecroy",
-           "generic-csv", "labview-lvm", "tdms")
+           "generic-csv", "labview-lvm", "tdms",
+           "rigol-wfm", "rigol-bin", "tektronix-wfm", "tektronix-isf", "lecroy-trc", "keysight-bin", "uff58",
+           "picoscope-mat")
 #: Writer formats, by name.
 WRITE_FORMATS = ("native", "keysight", "tektronix", "tektronix-tds", "picoscope")
 
+_TEXT_BYTES = bytes(range(32, 256)) + b"\t\n\r"
+_BINARY_UNKNOWN = ("looks like a binary file of no format ldvkit reads (control bytes in the first 4 kB); binary "
+                   "formats read: Rigol .wfm/.bin, Tektronix .wfm/.isf, LeCroy .trc, Keysight .bin, UFF58 (.uff), "
+                   "PicoScope .mat, TDMS; otherwise export CSV")
 _NOT_RECOGNIZED = ("format not recognized (expected a native ldvkit shot, an instrument CSV export, "
                    "a LabVIEW .lvm or a TDMS file)")
 
@@ -29,7 +35,11 @@ def _detect(src: Source) -> str:
     """Walk :data:`~ldvkit.io.formats.REGISTRY`: raw-byte sniffers first, then the text detectors in order."""
     for f in REGISTRY:
         if f.sniff is not None and f.sniff(src.raw, src.path):
+            if f.refusal:
+                f.read(src)         # raises the reason and what to do instead
             return f.name
+    if src.raw.strip() and src.raw[:4096].translate(None, _TEXT_BYTES):
+        raise ShotReadError(src.path, _BINARY_UNKNOWN)
     lines = src.head_lines()
     for f in REGISTRY:
         if f.detect is not None and f.detect(lines):
@@ -84,7 +94,7 @@ def _read_one(path, fmt=None, columns=None, **options) -> list[Shot]:
     src = Source(path_s, open_bytes(path))
     if fmt is None:
         fmt = _detect(src)
-    if fmt not in FORMATS:
+    elif fmt not in FORMATS:
         raise ValueError(f"Unknown format: {fmt!r}; use one of {', '.join(FORMATS)}")
     entry = by_name(fmt)
     if fmt == "generic-csv":

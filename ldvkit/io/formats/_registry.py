@@ -53,6 +53,8 @@ class Format:
         ``detect(lines: list[str]) -> bool``: recognises a text file from its first lines.
     binary : bool
         Read from the raw bytes (no text decoding).
+    refusal : bool
+        Recognised only to be refused with its reason and what to do instead (not a reader format).
     """
 
     name: str
@@ -60,6 +62,7 @@ class Format:
     sniff: Callable | None = None
     detect: Callable | None = None
     binary: bool = False
+    refusal: bool = False
 
 
 def _text_reader(fn):
@@ -70,7 +73,7 @@ def _text_reader(fn):
 
 def _build():
     from ..native import read_native
-    from . import generic, keysight, labview, lecroy, picoscope, rigol, siglent, tdms, tektronix
+    from . import generic, keysight, labview, lecroy, picoscope, rigol, siglent, tdms, tektronix, uff
 
     def native_detect(lines):
         for ln in lines:
@@ -85,6 +88,18 @@ def _build():
         # recognised from the raw bytes
         Format("tdms", lambda src, **o: tdms.read_tdms(src.path, src.raw, **o), sniff=lambda raw, path: tdms.sniff(raw),
                binary=True),
+        Format("polytec-svd", uff.read_polytec, sniff=uff.sniff_polytec, binary=True, refusal=True),
+        Format("picoscope-psdata", picoscope.read_psdata, sniff=picoscope.sniff_psdata, binary=True, refusal=True),
+        Format("uff58", uff.read_uff58, sniff=uff.sniff, binary=True),
+        Format("lecroy-trc", lecroy.read_trc, sniff=lecroy.sniff_trc, binary=True),
+        Format("tektronix-wfm", tektronix.read_tek_wfm, sniff=tektronix.sniff_wfm, binary=True),
+        Format("tektronix-isf", tektronix.read_tek_isf, sniff=tektronix.sniff_isf, binary=True),
+        Format("keysight-bin", keysight.read_bin, sniff=keysight.sniff_bin, binary=True),
+        Format("rigol-bin", lambda src, **o: rigol.read_rigol_binary(src, "rigol-bin", **o), sniff=rigol.sniff_bin,
+               binary=True),
+        Format("rigol-wfm", lambda src, **o: rigol.read_rigol_binary(src, "rigol-wfm", **o), sniff=rigol.sniff_wfm,
+               binary=True),
+        Format("picoscope-mat", picoscope.read_mat, sniff=picoscope.sniff_mat, binary=True),
         # recognised from the text, in this order
         Format("native", lambda src, **o: read_native(src.path, src.text), detect=native_detect),
         Format("labview-lvm", _text_reader(labview.read_lvm), detect=labview.detect),

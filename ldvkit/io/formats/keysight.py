@@ -175,3 +175,101 @@ def format_keysight(shot: Shot) -> str:
     return out + _rows(cols)
 
 
+
+
+# ---------------------------------------------------------------------------------------- Keysight .bin (binary)
+def sniff_bin(raw: bytes, path) -> bool:
+    """Keysight/Agilent ``.bin``: cookie ``AG`` and version ``01``, ``03`` or ``10``."""
+    return raw[:2] == b"AG" and raw[2:4] in (b"01", b"03", b"10")
+
+
+_AG_UNITS = {0: "", 1: "V", 2: "s", 3: "", 4: "A", 5: "dB", 6: "Hz"}
+
+
+def read_bin(src, **options) -> list[Shot]:
+    """Keysight/Agilent binary waveform (``.bin``, AG01/AG03/AG10 headers), parsed by RigolWFM's AGxx parser.
+
+    Each waveform record of the file is one channel, named by its label (``1``..``4`` as in the CSV
+    exports; a math or memory label is kept as written); t = x_origin + k x_increment.  A segmented
+    capture (records with a segment index) is one record per segment, each holding the channels of that
+    segment, with the segment's time tag in ``meta.header["time_tag_s"]``.  Logic (digital) records are left
+    out (listed in ``meta.header["logic_records_not_read"]``); a file of only logic records, peak-detect
+    (min/max buffers) and histogram records are refused.
+    """
+    from RigolWFM import agilent_agxx_bin as _ag
+
+    from ._binary import make_shot, quiet, real_file, uniform_time
+
+    path = src.path
+    A = _ag.AgilentAgxxBin
+    with real_file(src) as fname, quiet(path, "reading the Keysight waveform (RigolWFM AGxx parser)") as notes:
+        f = A.from_file(fname)
+        n_declared = int(f.file_header.n_waveforms)
+        waves = []
+        for wv in f.waveforms:
+            h = wv.wfm_header
+            bufs = [(b.data_header.buffer_type, int(b.data_header.bytes_per_point), bytes(b.data_raw))
+                    for b in wv.buffers]
+            waves.append(dict(label=str(h.waveform_label).strip(), wtype=int(h.waveform_type), n_pts=int(h.n_pts),
+                              x_origin=float(h.x_origin), x_increment=float(h.x_increment),
+                              y_units=int(getattr(h.y_units, "value", h.y_units)),
+                              x_units=int(getattr(h.x_units, "value", h.x_units)),
+                              segment=int(h.segment_index), time_tag=float(h.time_tag),
+                              frame=str(h.frame_string).strip(), bufs=bufs))
+    if len(waves) != n_declared:
+        raise ShotReadError(path, f"file header declares {n_declared} waveform records, {len(waves)} found "
+                                  "(truncated file?)")
+    logic, groups = [], {}
+    for i, w in enumerate(waves, start=1):
+        where = f"waveform record {i} ({w['label'] or 'no label'})"
+        types = [b[0] for b in w["bufs"]]
+        if w["wtype"] == A.WaveformTypeEnum.logic or all(t in (A.BufferTypeEnum.logic_u8, A.BufferTypeEnum.digital_u8)
+                                                         for t in types):
+            logic.append(w["label"])
+            continue
+        if w["wtype"] == A.WaveformTypeEnum.peak_detect or A.BufferTypeEnum.maximum_float32 in types or \
+                A.BufferTypeEnum.minimum_float32 in types:
+            raise ShotReadError(path, f"{where} is a peak-detect record (min/max buffers), not sampled values; "
+                                      "save in normal, high-resolution or average acquisition mode")
+        if w["wtype"] in (A.WaveformTypeEnum.horizontal_histogram, A.WaveformTypeEnum.vertical_histogram) or \
+                A.BufferTypeEnum.counts_i32 in types:
+            raise ShotReadError(path, f"{where} is a histogram, not a waveform")
+        if len(w["bufs"]) != 1 or types[0] != A.BufferTypeEnum.normal_float32 or w["bufs"][0][1] != 4:
+            raise ShotReadError(path, f"{where}: buffers {[(int(t), b) for t, b, _ in w['bufs']]} (type, bytes per "
+                                      "point); expected one float32 buffer")
+        if w["x_units"] not in (0, 2):
+            raise ShotReadError(path, f"{where}: x unit code {w['x_units']}, expected seconds (a time record)")
+        data = np.frombuffer(w["bufs"][0][2], dtype="<f4").astype(np.float64)
+        if data.size != w["n_pts"]:
+            raise ShotReadError(path, f"{where}: header says {w['n_pts']} points, the buffer holds {data.size} "
+                                      "(truncated file?)")
+        groups.setdefault(w["segment"], []).append((w, data))
+    if not groups:
+        raise ShotReadError(path, f"file holds only logic (digital) records ({', '.join(logic) or 'unlabelled'}), "
+                                  "no analog channel")
+    keys = sorted(groups)
+    shots = []
+    for k, seg in enumerate(keys, start=1):
+        channels, units = {}, {}
+        w0 = groups[seg][0][0]
+        for w, data in groups[seg]:
+            name = w["label"] or str(len(channels) + 1)
+            if name in channels:
+                raise ShotReadError(path, f"segment {seg}: channel label {name!r} appears twice")
+            if (w["n_pts"], w["x_origin"], w["x_increment"]) != (w0["n_pts"], w0["x_origin"], w0["x_increment"]):
+                raise ShotReadError(path, f"channel {name!r}: {w['n_pts']} points from {w['x_origin']!r} s every "
+                                          f"{w['x_increment']!r} s, channel {w0['label']!r} {w0['n_pts']} from "
+                                          f"{w0['x_origin']!r} s every {w0['x_increment']!r} s; expected one time axis")
+            channels[name] = data
+            units[name] = _AG_UNITS.get(w["y_units"], "")
+        header = {"frame": w0["frame"], "x_origin": repr(w0["x_origin"]), "x_increment": repr(w0["x_increment"]),
+                  "labels": ",".join(channels)}
+        if len(keys) > 1 or seg:
+            header.update(segment=seg, time_tag_s=w0["time_tag"])
+        if logic:
+            header["logic_records_not_read"] = logic
+        if notes:
+            header["library_notes"] = list(notes)
+        t = uniform_time(path, w0["n_pts"], w0["x_origin"], w0["x_increment"], f"segment {seg}" if seg else "record")
+        shots.append(make_shot(path, "keysight-bin", t, channels, units, header, k, len(keys)))
+    return shots

@@ -70,3 +70,104 @@ def read_lecroy(path, text, **options) -> list[Shot]:
 def detect(lines) -> bool:
     """First line starts with ``LECROY``."""
     return bool(lines) and lines[0].strip().upper().startswith("LECROY")
+
+
+# ---------------------------------------------------------------------------------------- LeCroy .trc (binary)
+_TRC_REFUSED = {"histogram": "a histogram", "graph": "a graph", "filter_coefficient": "filter coefficients",
+                "complex": "a complex (FFT) record", "extrema": "an extrema (envelope, min/max) record",
+                "peak_detect": "a peak-detect (min/max pairs) record"}
+
+
+def sniff_trc(raw: bytes, path) -> bool:
+    """``WAVEDESC`` in the first 8 kB (at byte 0 or after a SCPI ``#9...`` prefix), whatever the extension."""
+    pos = raw.find(b"WAVEDESC", 0, 8192)
+    return pos >= 0 and len(raw) > pos + 34
+
+
+def _trc_wavedesc(data: bytes):
+    """The WAVEDESC block parsed by RigolWFM's Kaitai parser of the file's template and byte order."""
+    import io as _io
+
+    from kaitaistruct import KaitaiStream
+    from RigolWFM import lecroy as _lc
+
+    payload = data[_lc._find_wavedesc(data):]
+    is_le = payload[34] == 1
+    template = payload[16:32].split(b"\x00")[0].decode("ascii", errors="ignore").strip()
+    if template == "LECROY_1_0":
+        cls = _lc._Lecroy10Le if is_le else _lc._Lecroy10Be
+    else:
+        cls = _lc._Lecroy23Le if is_le else _lc._Lecroy23Be
+    raw = cls(KaitaiStream(_io.BytesIO(payload)))
+    return raw, raw.wavedesc, template
+
+
+def _text_field(v) -> str:
+    if isinstance(v, bytes):
+        v = v.split(b"\x00")[0].decode("latin-1", errors="replace")
+    return "" if v is None else str(v).strip()
+
+
+def read_trc(src, **options) -> list[Shot]:
+    """LeCroy binary waveform (``.trc``, also saved as ``.000``), LECROY_2_3 and LECROY_1_0 templates, via RigolWFM.
+
+    The channel is named ``C1``..``C4`` from the WAVEDESC wave source (as LeCroy's CSV and file names do);
+    its trace label, instrument name and template go to ``meta.header``.  t = HORIZ_OFFSET + k HORIZ_INTERVAL.
+    A sequence-mode file (SUBARRAY_COUNT N > 1) is N records, one per segment, each on its own trigger's
+    time axis (t0 = the segment's TRIGGER_OFFSET), with the segment's TRIGGER_TIME (s after the first
+    segment's trigger) in ``meta.header["trigger_time_s"]``.  Histograms, extrema/peak-detect records,
+    FFT (complex) records and a data block shorter than its header are refused.
+    """
+    from RigolWFM import lecroy as _lc
+
+    from ._binary import make_shot, quiet, real_file, uniform_time
+
+    path = src.path
+    with quiet(path, "reading the LeCroy WAVEDESC (RigolWFM)") as notes:
+        raw, wd, template = _trc_wavedesc(src.raw)
+        rtype = getattr(wd.record_type, "name", str(wd.record_type))
+        n_decl = int(wd.wave_array_count)
+        n_seg = int(getattr(wd, "subarray_count", 1) or 1)
+        trig = list(getattr(raw, "trigtime_array", None) or [])
+        trig = [(float(e.trigger_time), float(e.trigger_offset)) for e in trig]
+        t0, dt = float(wd.horiz_offset), float(wd.horiz_interval)
+        label = _text_field(getattr(wd, "trace_label", ""))
+        instrument = _text_field(getattr(wd, "instrument_name", ""))
+        vunit = _text_field(getattr(wd, "vertical_unit", "")) or "V"
+        hunit = _text_field(getattr(wd, "horiz_unit", "")) or "s"
+    if rtype in _TRC_REFUSED:
+        raise ShotReadError(path, f"LeCroy record type {rtype!r}: {_TRC_REFUSED[rtype]}, not a sampled waveform; "
+                                  "save the channel trace in normal (single sweep or sequence) mode")
+    if hunit not in ("s", "S"):
+        raise ShotReadError(path, f"LeCroy horizontal unit {hunit!r}, expected s (a time record)")
+    with real_file(src) as fname, quiet(path, "reading the LeCroy samples (RigolWFM)") as notes2:
+        w = _lc.from_file(fname)
+    slots = [i for i, c in enumerate(w.header.ch) if c.enabled and w.header.channel_data[i] is not None]
+    if len(slots) != 1:
+        raise ShotReadError(path, f"LeCroy file holds {len(slots)} channel traces, expected one")
+    volts = np.asarray(w.header.channel_data[slots[0]], dtype=np.float64)
+    name = f"C{slots[0] + 1}"
+    if volts.size != n_decl:
+        raise ShotReadError(path, f"LeCroy WAVE_ARRAY_COUNT {n_decl} but {volts.size} samples in the data block "
+                                  "(truncated file?)")
+    if n_seg < 1 or n_decl % n_seg:
+        raise ShotReadError(path, f"{n_decl} samples do not divide into SUBARRAY_COUNT {n_seg} segments")
+    size = n_decl // n_seg
+    if n_seg > 1 and len(trig) != n_seg:
+        raise ShotReadError(path, f"sequence of {n_seg} segments but {len(trig)} TRIGTIME entries "
+                                  "(truncated or damaged file?)")
+    header = {"instrument": instrument, "template": template, "trace_label": label, "record_type": rtype,
+              "wave_source": name, "horiz_offset": repr(t0), "horiz_interval": repr(dt), "vertical_unit": vunit}
+    if notes or notes2:
+        header["library_notes"] = list(notes) + list(notes2)
+    shots = []
+    for k in range(n_seg):
+        h = dict(header)
+        if n_seg > 1:
+            h.update(segment=k + 1, trigger_time_s=trig[k][0], trigger_offset_s=trig[k][1])
+            tk = uniform_time(path, size, trig[k][1], dt, f"segment {k + 1}")
+        else:
+            tk = uniform_time(path, size, t0, dt)
+        shots.append(make_shot(path, "lecroy-trc", tk, {name: volts[k * size:(k + 1) * size]}, {name: vunit}, h,
+                               k + 1, n_seg))
+    return shots

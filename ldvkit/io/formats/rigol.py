@@ -207,3 +207,67 @@ def detect(lines) -> bool:
     """One of the Rigol CSV layouts (:func:`rigol_layout`)."""
     first = lines[0].strip() if lines else ""
     return rigol_layout(first, lines[1] if len(lines) > 1 else None) is not None
+
+
+# ---------------------------------------------------------------------------------------- Rigol .wfm / .bin (binary)
+_RIGOL_WFM_MAGIC = (b"\xa5\xa5\xa4\x01", b"\xa1\xa5\x00\x00", b"\x01\xff\xff\xff", b"\xa5\xa5\x38\x00",
+                    b"\xa5\xa5\x00\x00")
+
+
+def sniff_wfm(raw: bytes, path) -> bool:
+    """Rigol ``.wfm`` signatures (DS1000B/C/D/E/Z, DS2000/4000/6000; DHO ``.wfm`` by its lead-in and name)."""
+    from ._binary import suffix
+    return raw[:4] in _RIGOL_WFM_MAGIC or (raw[:4] == b"\x02\x00\x00\x00" and suffix(path) == ".wfm")
+
+
+def sniff_bin(raw: bytes, path) -> bool:
+    """Rigol ``.bin`` signatures (``RG01`` MSO5000/7000/8000, ``RG03`` DHO800/1000)."""
+    return raw[:4] in (b"RG01", b"RG03")
+
+
+def read_rigol_binary(src, fmt: str, **options) -> list[Shot]:
+    """Rigol binary waveform (``.wfm`` or ``.bin``) through RigolWFM: one record, channels ``CH1``..``CH4``.
+
+    t = t0 + k dt with dt the header's seconds per point and t0 the header's first-sample time (RigolWFM's
+    time array is used for t0 only: its DS1000B/C/D/E arrays are spaced by a linspace, ~1e-4 off).  Every
+    enabled analog channel must share the sample count and t0.  A file whose analog channels are all off
+    (a logic-only capture, or RigolWFM's 'no channels' warning) is refused.
+    """
+    from RigolWFM import wfm as _wfm
+
+    from ._binary import make_shot, quiet, real_file, uniform_time, unit_name
+
+    path = src.path
+    with real_file(src) as fname, quiet(path, "reading the Rigol waveform (RigolWFM)") as notes:
+        w = _wfm.Wfm.from_file(fname)
+    chans = [c for c in w.channels if c.volts is not None and len(c.volts)]
+    if not chans:
+        if w.logic_channels:
+            raise ShotReadError(path, f"Rigol {w.header_name} file holds only logic (digital) channels "
+                                      f"({', '.join(sorted(w.logic_channels))}), no analog channel; save the analog "
+                                      "channels (CH1..CH4)")
+        said = "; ".join(notes) or "no channel enabled"
+        raise ShotReadError(path, f"Rigol {w.header_name} file holds no analog channel data (RigolWFM: {said})")
+    channels, units, axes = {}, {}, []
+    for c in chans:
+        name = f"CH{c.channel_number}"
+        dt = float(c.seconds_per_point)
+        t0 = float(c.times[0]) if c.times is not None and len(c.times) else float("nan")
+        axes.append((name, len(c.volts), t0, dt))
+        channels[name] = c.volts
+        units[name] = unit_name(c.unit) or "V"
+    n, t0, dt = axes[0][1:]
+    for a in axes[1:]:
+        if a[1] != n or not np.isclose(a[2], t0, rtol=0, atol=1e-6 * dt) or not np.isclose(a[3], dt, rtol=1e-9):
+            raise ShotReadError(path, f"channel {a[0]} has {a[1]} samples from {a[2]!r} s every {a[3]!r} s, "
+                                      f"{axes[0][0]} {n} from {t0!r} s every {dt!r} s; expected one time axis")
+    t = uniform_time(path, n, t0, dt)
+    header = {"model": str(w.header_name), "parser": str(w.parser_name), "firmware": str(w.firmware),
+              "serial_number": str(w.serial_number),
+              **{f"{f'CH{c.channel_number}'}_{k}": str(getattr(c, k)) for c in chans
+                 for k in ("coupling", "volt_per_division", "probe_value", "inverted")}}
+    if w.logic_channels:
+        header["logic_channels_not_read"] = sorted(w.logic_channels)
+    if notes:
+        header["library_notes"] = list(notes)
+    return [make_shot(path, fmt, t, channels, units, header, 1, 1)]

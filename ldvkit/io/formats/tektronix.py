@@ -1,6 +1,7 @@
 """Tektronix CSV exports (TDS/TBS one file per channel, 4/5/6-series MSO): detection, readers, writers."""
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -206,3 +207,121 @@ def format_tektronix_tds(shot: Shot) -> list[str]:
                 for j in range(n)]
         out.append("\n".join(rows) + "\n")
     return out
+
+
+# ---------------------------------------------------------------------------------------- Tektronix .wfm / .isf
+_TEK_NAME_RE = re.compile(r"^\s*(CH|MATH|REF|M|R)\s*(\d+)\s*$", re.IGNORECASE)
+
+
+def _tek_channel(label: str, default: str = "CH1") -> str:
+    """``CH1``, ``MATH1``, ``REF1`` from a label such as ``Ch1``/``Math 1``/``Ref1`` (its first comma field)."""
+    m = _TEK_NAME_RE.match((label or "").split(",")[0].strip().strip('"'))
+    if not m:
+        return default
+    kind = {"M": "MATH", "R": "REF"}.get(m.group(1).upper(), m.group(1).upper())
+    return f"{kind}{int(m.group(2))}"
+
+
+def sniff_wfm(raw: bytes, path) -> bool:
+    """Tektronix ``.wfm``: byte-order word 0x0F0F/0xF0F0 then ``:WFM#00n``, or a legacy ``LLWFM`` file."""
+    return (len(raw) > 8 and raw[0] in (0x0F, 0xF0) and raw[1] in (0x0F, 0xF0) and raw[3:7] == b"WFM#") or \
+        b"LLWFM" in raw[:8]
+
+
+def sniff_isf(raw: bytes, path) -> bool:
+    """Tektronix ``.isf``: an ASCII ``WFMP``/``WFMO`` preamble and a ``:CURV`` block in the first 8 kB."""
+    head = raw[:8192]
+    return b":CURV" in head and (b"WFMP" in head.upper() or b"NR_P" in head.upper())
+
+
+def read_tek_wfm(src, **options) -> list[Shot]:
+    """Tektronix binary waveform (WFM#001-003, legacy LLWFM) through RigolWFM.
+
+    One record per FastFrame frame (``frame_count`` > 1), each on its own trigger's time axis
+    (t = x_origin + k x_increment) with the frame's trigger time relative to frame 1 in
+    ``meta.header["trigger_time_s"]``.  A .wfm holds one channel: named ``CH1``, or the channel its
+    waveform label names (``CH2``, ``MATH1``, ``REF1``); the label is kept in ``meta.header["label"]``.
+    Digital (logic) and IQ records are refused.
+    """
+    from RigolWFM import tek as _tek
+
+    from ._binary import make_shot, quiet, real_file, uniform_time, unit_name
+
+    path = src.path
+    shots = []
+    with real_file(src) as fname:
+        k, n_frames = 0, 1
+        while k < n_frames:
+            with quiet(path, "reading the Tektronix waveform (RigolWFM)") as notes:
+                w = _tek.from_file(fname, frame=k)
+            h = w.header
+            if getattr(w, "logic_channels", None):
+                raise ShotReadError(path, "Tektronix digital (logic) waveform, not an analog record; save an analog "
+                                          "channel (CH1..CH4)")
+            if getattr(w, "tekmeta", None) and any(key.startswith("IQ_") for key in w.tekmeta):
+                raise ShotReadError(path, "Tektronix IQ (spectrum-view) record, not a time-domain voltage record")
+            n_frames = int(getattr(h, "frame_count", 1) or 1)
+            data = h.channel_data[0]
+            if data is None or not len(data):
+                raise ShotReadError(path, f"frame {k + 1}: no samples (truncated file?)")
+            label = str(getattr(h, "trace_label", "") or "")
+            name = _tek_channel(label)
+            header = {"label": label, "model": str(h.model), "frame_count": n_frames,
+                      "x_origin": repr(float(h.x_origin)), "x_increment": repr(float(h.x_increment))}
+            if n_frames > 1:
+                header.update(frame=k + 1, trigger_time_s=float(h.frame_trigger_offset))
+            if notes:
+                header["library_notes"] = list(notes)
+            t = uniform_time(path, len(data), h.x_origin, h.x_increment, f"frame {k + 1}")
+            shots.append((t, {name: data}, {name: unit_name(h.ch[0].unit) or "V"}, header))
+            k += 1
+    n = len(shots)
+    return [make_shot(path, "tektronix-wfm", t, c, u, hd, i + 1, n) for i, (t, c, u, hd) in enumerate(shots)]
+
+
+def read_tek_isf(src, **options) -> list[Shot]:
+    """Tektronix internal save format (``.isf``): ASCII preamble and binary curve, through RigolWFM.
+
+    t = XZERO + (k - PT_OFF) XINCR; the channel is named from the WFID's first field (``Ch1`` -> ``CH1``),
+    the WFID kept in ``meta.header["WFID"]``.  Envelope records (``PT_FMT ENV``: min/max pairs), ASCII-encoded
+    curves, a time unit other than s and a curve shorter than NR_PT (a truncated file) are refused.
+    """
+    from kaitaistruct import KaitaiStream
+    import io as _io
+
+    from RigolWFM import isf as _isf
+
+    from ._binary import make_shot, quiet, real_file, uniform_time
+
+    path = src.path
+    with quiet(path, "reading the ISF preamble (RigolWFM)"):
+        parsed = _isf._TektronixInternalIsf(KaitaiStream(_io.BytesIO(src.raw)))
+        fields = _isf._parse_header(parsed.header_text)
+    get = {k: str(v).strip().strip('"') for k, v in fields.items()}
+    if get.get("pt_fmt", "Y").upper() == "ENV":
+        raise ShotReadError(path, "ISF record has PT_FMT ENV (envelope: min/max pairs per interval), not sampled "
+                                  "values; save the waveform in sample or high-res acquisition mode")
+    enc = get.get("encdg", "BIN").upper()
+    if not enc.startswith("BIN"):
+        raise ShotReadError(path, f"ISF curve encoding ENCDG {enc}, only binary (BIN) curves are supported")
+    xunit = get.get("xunit", "s")
+    if xunit.lower() not in ("s", ""):
+        raise ShotReadError(path, f"ISF XUNIT {xunit!r}, expected s (a time record)")
+    try:
+        nr_pt = int(float(get.get("nr_pt", "nan")))
+    except ValueError:
+        raise ShotReadError(path, f"ISF NR_PT {get.get('nr_pt')!r}, expected a sample count") from None
+    with real_file(src) as fname, quiet(path, "reading the ISF curve (RigolWFM)") as notes:
+        w = _isf.from_file(fname)
+    data = w.header.channel_data[0]
+    if data is None or len(data) != nr_pt:
+        got = 0 if data is None else len(data)
+        raise ShotReadError(path, f"ISF NR_PT {nr_pt} but the curve holds {got} samples (truncated file?)")
+    wfid = get.get("wfid", "")
+    name = _tek_channel(wfid)
+    unit = get.get("yunit", "V") or "V"
+    header = {k.upper(): v for k, v in get.items()}
+    if notes:
+        header["library_notes"] = list(notes)
+    t = uniform_time(path, nr_pt, w.header.x_origin, w.header.x_increment)
+    return [make_shot(path, "tektronix-isf", t, {name: data}, {name: unit}, header, 1, 1)]
