@@ -4,7 +4,12 @@ Text output is one line per file (per record for multi-record files).  ``--json`
 Lines: one object per file, or per record for files holding several records (segments, LVM
 segments, TDMS groups; those objects add ``record``, 1-based, and ``file`` is ``FILE#k``), with
 keys ``file``, ``format``, ``n_samples``, ``sample_interval_s``, ``t0_s``, ``channels`` (names),
-``units`` (one per channel) and ``saturated``; an unreadable file gives ``{"file", "error"}``.
+``units`` (one per channel) and ``saturated`` (and ``notes`` when the reader noted something, e.g. an
+LVM ``Samples`` count that differs from the rows); an unreadable file gives ``{"file", "error"}``.
+``sample_interval_s`` is the interval the file states when its reader reports one (LVM ``Delta_X``), null
+for irregular sampling, else the mean step of the time axis.  Binary formats: ``rigol-wfm``,
+``rigol-bin``, ``tektronix-wfm``, ``tektronix-isf``, ``lecroy-trc``, ``keysight-bin``, ``uff58``,
+``picoscope-mat``.
 Per-channel files of one acquisition may be given joined with ``+`` (``F0000CH1.CSV+F0000CH2.CSV``).
 Exit status 0 when every file was read, 1 otherwise.
 """
@@ -49,12 +54,17 @@ def inspect_file(spec: str, fmt: str | None = None) -> list[dict]:
         return [{"file": spec, "error": str(e)}]
     out = []
     for s in shots:
+        hdr = s.meta.header if isinstance(s.meta.header, dict) else {}
+        # a reader that knows the interval better than the mean step states it (None: irregular sampling)
+        dt = hdr["sample_interval_s"] if "sample_interval_s" in hdr else s.sample_interval
         d = {"file": spec if len(shots) == 1 else f"{spec}#{s.meta.record}", "format": s.meta.format,
-             "n_samples": s.n_samples, "sample_interval_s": _float(s.sample_interval),
+             "n_samples": s.n_samples, "sample_interval_s": None if dt is None else _float(dt),
              "t0_s": _float(s.t0) if s.n_samples else None, "channels": list(s.channels),
              "units": [s.units[c] for c in s.channels], "saturated": s.saturated}
         if len(shots) > 1:
             d["record"] = s.meta.record
+        if hdr.get("notes"):
+            d["notes"] = list(hdr["notes"])
         out.append(d)
     return out
 
@@ -65,6 +75,7 @@ def _text(d: dict) -> str:
     chans = ", ".join(f"{c} [{u}]" for c, u in zip(d["channels"], d["units"]))
     dt = d["sample_interval_s"]
     sat = "; saturated (over-range samples)" if d["saturated"] else ""
+    sat += "".join(f"; note: {n}" for n in d.get("notes", ()))
     return (f"{d['file']}: {d['format']}, {d['n_samples']} samples, interval "
             f"{'n/a' if dt is None else f'{dt:.6g} s'}, t0 {d['t0_s']:.6g} s, channels {chans}{sat}")
 

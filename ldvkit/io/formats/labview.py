@@ -12,12 +12,42 @@ from ._util import _meta, _num, _volts, time_factor
 _EOH = "***End_of_Header***"
 
 
+def _lvm_interval(path, t, delta_x, ns, where, notes):
+    """The sample interval to report for an X_Value column: Delta_X when consistent, None when irregular.
+
+    Irregular: some sample lies more than 10 % of a mean step off the uniform grid through the first and
+    last samples (single-point writes timed by software); then no interval is made up (None, with a note).
+    A uniform column must agree with Delta_X (relative 1e-3) when a write held more than one sample
+    (``Samples`` > 1); with one-sample writes LabVIEW writes ``Delta_X 1``, and the column's step is used.
+    """
+    if t.size < 2:
+        return delta_x if delta_x > 0 else None
+    step = (t[-1] - t[0]) / (t.size - 1)
+    off = np.abs(t - (t[0] + np.arange(t.size) * step))
+    if not step > 0 or off.max() > 0.1 * step:
+        d = np.diff(t)
+        notes.append(f"X_Value column is not uniform (steps {d.min():.6g} .. {d.max():.6g} s, a sample up to "
+                     f"{off.max() / step if step > 0 else float('inf'):.3g} steps off a uniform grid): irregular "
+                     "sampling, no sample interval")
+        return None
+    if ns > 1:
+        check_interval(path, t, delta_x, what="Delta_X", line=where["Delta_X"])
+        return delta_x
+    if delta_x > 0 and abs(step - delta_x) <= 1e-3 * delta_x:
+        return delta_x
+    return float(step)
+
+
 def read_lvm(path, text, **options) -> list[Shot]:
     """NI LabVIEW measurement file (.lvm): file header, then one or more segments (one record each).
 
     ``X_Columns No``: there is no time column and t = X0 + n * Delta_X.  ``X_Columns One``: the
     first column is the time (checked against Delta_X only when a write held more than one sample,
-    ``Samples`` > 1; LabVIEW writes ``Delta_X 1`` for one-sample writes).  The trailing ``Comment``
+    ``Samples`` > 1; LabVIEW writes ``Delta_X 1`` for one-sample writes); an irregular column
+    (single-point writes) is kept as written, with ``meta.header["sample_interval_s"]`` None and a note
+    (otherwise it is the Delta_X, or the column's step for one-sample writes).  ``Samples`` is the count
+    of the first write, not of the rows (LabVIEW's "one header only" mode appends later writes): every row
+    present is read and a difference is a note in ``meta.header["notes"]``; a row cut mid-way is an error.  The trailing ``Comment``
     column is kept per row in ``meta.header["comments"]``.  ``Decimal_Separator`` and ``Separator``
     are honoured.
     """
@@ -138,9 +168,10 @@ def read_lvm(path, text, **options) -> list[Shot]:
         if len(set(dx)) > 1 or len(set(x0)) > 1:
             raise ShotReadError(path, f"channels have different X0 {x0} or Delta_X {dx}; expected one time axis",
                                 line=where["Delta_X"])
-        if data.shape[0] < ns:
-            raise ShotReadError(path, f"segment has {data.shape[0]} data rows, its header says Samples {ns} "
-                                      "(truncated file?)", line=where.get("Samples"))
+        notes = []
+        if ns and data.shape[0] != ns:
+            notes.append(f"segment header says Samples {ns} (the samples of the first write), the segment has "
+                         f"{data.shape[0]} rows: every row present is read")
         if xcols == "Multi":
             t = data[:, 0].copy()
             for m in range(1, len(keep)):
@@ -151,18 +182,17 @@ def read_lvm(path, text, **options) -> list[Shot]:
                     raise ShotReadError(path, f"X_Value of channel {kept[m]!r} is {other[r]!r}, that of "
                                               f"{kept[0]!r} {t[r]!r}; expected one time axis for every channel",
                                         line=first + 1 + r, column=2 * keep[m] + 1)
-            if ns > 1:
-                check_interval(path, t, dx[0], what="Delta_X", line=where["Delta_X"])
+            dt_hdr = _lvm_interval(path, t, dx[0], ns, where, notes)
             vals = data[:, 1::2]
         elif xcols == "One":
             t = data[:, 0].copy()
-            if ns > 1:
-                check_interval(path, t, dx[0], what="Delta_X", line=where["Delta_X"])
+            dt_hdr = _lvm_interval(path, t, dx[0], ns, where, notes)
             vals = data[:, 1:]
         else:
             if not dx[0] > 0:
                 raise ShotReadError(path, f"Delta_X {dx[0]!r}, expected a positive interval", line=where["Delta_X"])
             t = x0[0] + np.arange(data.shape[0]) * dx[0]
+            dt_hdr = dx[0]
             vals = data
         check_time(path, t, first + 1)
         units = per_channel("Y_Unit_Label", lambda key, v: v, required=False) or [""] * nch
@@ -173,6 +203,9 @@ def read_lvm(path, text, **options) -> list[Shot]:
             header["comments"] = comments
         if empty:
             header["empty_channels"] = empty
+        header["sample_interval_s"] = dt_hdr
+        if notes:
+            header["notes"] = notes
         shots.append(Shot(t, {c: vals[:, m].copy() for m, c in enumerate(kept)}, un,
                           _meta(path, "labview-lvm", header, k, n)))
     return shots

@@ -13,6 +13,7 @@ from ._util import _seconds
 
 # ---------------------------------------------------------------------------------------- Rigol
 _RIGOL_CHANNEL_RE = re.compile(r"^(CH\d+|MATH\d*|M\d+|D\d+|REF\d*|R\d+)\((?P<u>[^)]*)\)$")
+_RIGOL_KEY_RE = re.compile(r'^\s*"[^"]*=\s*"\s*,')
 _RIGOL_MEMORY_RE = re.compile(r"^\s*(?P<k>t0|tInc)\s*=\s*(?P<v>\S+?)\s*$", re.IGNORECASE)
 
 
@@ -21,8 +22,11 @@ def rigol_layout(first: str, second: str | None) -> str | None:
 
     ``"start-increment"`` (``X,CH1,..,Start,Increment``), ``"x-second"`` (DS1000E ``X,CH1`` / ``Second,Volt``),
     ``"alternate"`` (``X(CH1),CH1,X(CH2),CH2``), ``"time-column"`` (``Time(s),CH1(V)``), ``"memory"``
-    (``CH1(V),t0 = -25s, tInc = 2e-06s,``).
+    (``CH1(V),t0 = -25s, tInc = 2e-06s,``), ``"key-block"`` (DS1000E/D as the scope writes it:
+    ``"Number of Data points =",8192,`` rows, then ``"Time (s)","Voltage (V)",..``).
     """
+    if _RIGOL_KEY_RE.match(first):
+        return "key-block"
     f = [x.strip() for x in first.split(",")]
     while f and not f[-1]:
         f.pop()
@@ -33,8 +37,10 @@ def rigol_layout(first: str, second: str | None) -> str | None:
     sec = [x.strip().lower() for x in second.split(",")] if second is not None else []
     if f[0].startswith("X(") and f[0].endswith(")"):
         return "alternate"
-    if f[0] == "X" and len(f) >= 2 and sec and sec[0] in ("second", "seconds", "s"):
-        return "x-second"
+    if (f[0] == "X" or (f[0] == "" and all(re.match(r"^CH\d+$", c) for c in f[1:]))) and len(f) >= 2 and sec \
+            and sec[0] in ("second", "seconds", "s"):
+        return "x-second"           # DS1000E 'X,CH1' and DS1000B/C ',CH1,CH2,CH3,CH4' over 'Second,Volt,..'
+
     rest = [c for c in f[1:] if not _RIGOL_MEMORY_RE.match(c)]
     if f[0].lower() in ("time(s)", "time(ms)", "time(us)", "time(ns)") and rest and \
             all(_RIGOL_CHANNEL_RE.match(c) for c in rest):
@@ -100,6 +106,80 @@ def uniform_from_rounded(path, t: np.ndarray, first_line: int, *, column: int = 
     return fit, note
 
 
+def _unquote(cell: str) -> str:
+    c = cell.strip()
+    return c[1:-1].strip() if len(c) >= 2 and c[0] == c[-1] == '"' else c
+
+
+def _read_key_block(path, lines) -> list[Shot]:
+    """DS1000E/D CSV as the scope writes it (see :func:`read_rigol`)."""
+    header, where, chan_row = {}, {}, None
+    hdr = None
+    for i, ln in enumerate(lines):
+        f = [_unquote(x) for x in ln.split(",")]
+        key = f[0].rstrip("=").strip()
+        if f[0].lower().startswith("time") and not f[0].endswith("="):
+            hdr = i         # "Time (s)" (a "Time Scale (s/DIV) =" key row ends with '=')
+            break
+        if key == "Channel Data":
+            chan_row = [x for x in f[1:] if x]
+            where[key] = i + 1
+            continue
+        if key:
+            header[key] = ",".join(x for x in f[1:] if x)
+            where[key] = i + 1
+    if hdr is None:
+        raise ShotReadError(path, "no '\"Time (s)\",\"Voltage (V)\",..' column header after the key rows "
+                                  "(Rigol DS1000E/D CSV)", line=len(lines))
+    cols = [_unquote(x) for x in lines[hdr].split(",")]
+    while cols and not cols[-1]:
+        cols.pop()
+    n_ch = len(cols) - 1
+    if n_ch < 1:
+        raise ShotReadError(path, f"column header {lines[hdr]!r}, expected Time (s) and one Voltage (V) per channel",
+                            line=hdr + 1)
+    if chan_row is not None:
+        names = [c.replace(" ", "") for c in chan_row]
+        if len(names) != n_ch:
+            raise ShotReadError(path, f"'Channel Data' names {len(names)} channels, the column header has {n_ch} "
+                                      "value columns", line=where["Channel Data"])
+    else:
+        names = [f"CH{j}" for j in range(1, n_ch + 1)]
+    body = lines[hdr + 1:]
+    while body and not body[-1].replace(",", "").strip():
+        body = body[:-1]            # the trailing ',,' row the scope writes
+    if not body:
+        raise ShotReadError(path, "no data rows after the column header", line=hdr + 2)
+    n_fields = max(body[0].count(",") + 1, len(cols))
+    data = parse_block(path, body, hdr + 2, n_fields, range(len(cols)), names=["Time"] + names, named=len(cols))
+    tunit = re.search(r"\(([^)]*)\)", cols[0])
+    t = data[:, 0] * time_factor(tunit.group(1) if tunit else "s", path, hdr + 1)
+    t, note = uniform_from_rounded(path, t, hdr + 2)
+    out_header = dict(header, layout="key-block")
+    if note:
+        out_header["time_axis"] = note
+    check_time(path, t, hdr + 2)
+    key_n = "Number of Data points"
+    if key_n in header:
+        n_decl = _num(path, key_n, header[key_n].split(",")[0], where[key_n])
+        if n_decl != t.size:
+            raise ShotReadError(path, f"{key_n} {header[key_n]} but {t.size} data rows (truncated file?)",
+                                line=where[key_n])
+    key_f = "Sampling Frequency (Hz)"
+    if key_f in header:
+        fs = _num(path, key_f, header[key_f].split(",")[0], where[key_f])
+        if not fs > 0:
+            raise ShotReadError(path, f"{key_f} {fs!r}, expected a positive rate", line=where[key_f])
+        check_interval(path, t, 1.0 / fs, what="sampling interval (1 / Sampling Frequency)", line=where[key_f])
+    units = [(re.search(r"\(([^)]*)\)", c) or [None, "V"])[1] for c in cols[1:]]
+    ch, un = {}, {}
+    for j, c in enumerate(names):
+        u, k = _volts(units[j])
+        ch[c] = data[:, j + 1] * k
+        un[c] = u
+    return [Shot(t, ch, un, _meta(path, "rigol", out_header))]
+
+
 def read_rigol(path, text, **options) -> list[Shot]:
     """Rigol CSV exports (DS1000Z/DS2000/DS4000/MSO5000/DS1000E), five layouts.
 
@@ -121,6 +201,8 @@ def read_rigol(path, text, **options) -> list[Shot]:
     while names and not names[-1]:
         names.pop()
     header = {"layout": layout or "unknown"}
+    if layout == "key-block":
+        return _read_key_block(path, lines)
     if layout == "alternate":
         raise ShotReadError(path, f"header {lines[0][:60]!r} has a time column per channel (alternate-trigger "
                                   "export), not supported; expected one time axis shared by every channel "

@@ -248,6 +248,13 @@ def read_tek_wfm(src, **options) -> list[Shot]:
     from ._binary import make_shot, quiet, real_file, uniform_time, unit_name
 
     path = src.path
+    raw = src.raw
+    if raw[3:7] == b"WFM#" and len(raw) >= 15:
+        order = "<" if raw[:2] == b"\x0f\x0f" else ">"
+        to_eof = int(np.frombuffer(raw[11:15], dtype=f"{order}i4")[0])
+        if len(raw) < 15 + to_eof:
+            raise ShotReadError(path, f"Tektronix WFM header says {15 + to_eof} bytes, the file has {len(raw)} "
+                                      "(truncated file?)")
     shots = []
     with real_file(src) as fname:
         k, n_frames = 0, 1

@@ -32,6 +32,7 @@ FUNC_TYPES = {0: "general or unknown", 1: "time response", 2: "auto spectrum", 3
 #: SI unit of a UFF data characteristic (``ordinate_spec_data_type``), used when the file gives no unit label.
 _SPEC_UNITS = {8: "m", 11: "m/s", 12: "m/s^2", 15: "Pa", 17: "s", 21: "Pa", 9: "N", 13: "N"}
 
+_TAIL_RE = re.compile(rb"[ \t\n]-1[ \t\r\n]*$")
 _HEAD_RE = re.compile(rb"^\s*-1\s*\r?\n\s*(\d+)", re.MULTILINE)
 
 
@@ -67,6 +68,9 @@ def read_uff58(src, **options) -> list[Shot]:
     from ._binary import make_shot, quiet, real_file, uniform_time
 
     path = src.path
+    if not _TAIL_RE.search(src.raw[-64:]):
+        raise ShotReadError(path, "UFF file does not end with the '    -1' line that closes a dataset: the last "
+                                  "dataset is cut (truncated file?)")
     with real_file(src) as fname, quiet(path, "reading the UFF file (pyuff)") as notes:
         u = pyuff.UFF(fname)
         types = [int(t) for t in u.get_set_types()]
