@@ -73,6 +73,8 @@ def detect(lines) -> bool:
 
 
 # ---------------------------------------------------------------------------------------- LeCroy .trc (binary)
+_RECORD_TYPES = {0: "single_sweep", 1: "interleaved", 2: "histogram", 3: "graph", 4: "filter_coefficient",
+                 5: "complex", 6: "extrema", 7: "sequence_obsolete", 8: "centered_ris", 9: "peak_detect"}
 _TRC_REFUSED = {"histogram": "a histogram", "graph": "a graph", "filter_coefficient": "filter coefficients",
                 "complex": "a complex (FFT) record", "extrema": "an extrema (envelope, min/max) record",
                 "peak_detect": "a peak-detect (min/max pairs) record"}
@@ -125,7 +127,7 @@ def read_trc(src, **options) -> list[Shot]:
     path = src.path
     with quiet(path, "reading the LeCroy WAVEDESC (RigolWFM)") as notes:
         raw, wd, template = _trc_wavedesc(src.raw)
-        rtype = getattr(wd.record_type, "name", str(wd.record_type))
+        rtype = _RECORD_TYPES.get(int(wd.record_type), f"record type {int(wd.record_type)}")
         n_decl = int(wd.wave_array_count)
         n_seg = int(getattr(wd, "subarray_count", 1) or 1)
         trig = list(getattr(raw, "trigtime_array", None) or [])

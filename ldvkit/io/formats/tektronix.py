@@ -234,6 +234,33 @@ def sniff_isf(raw: bytes, path) -> bool:
     return b":CURV" in head and (b"WFMP" in head.upper() or b"NR_P" in head.upper())
 
 
+def _tek_tt_offsets(path, raw: bytes) -> list[float]:
+    """Each frame's trigger-to-sample fraction (update spec ``tt_offset``, in samples) from RigolWFM's WFM parser.
+
+    Tektronix's own CSV export puts sample k at ``dim_offset + (k + tt_offset) dim_scale``; the header's
+    ``dim_offset`` alone (what RigolWFM and ldvkit use for t0) is that axis less a fraction of a sample.
+    """
+    import io as _io
+
+    from kaitaistruct import KaitaiStream
+    from RigolWFM import tek as _tek
+
+    from ._binary import quiet
+
+    version = raw[3:10]
+    if version not in (b"WFM#001", b"WFM#002", b"WFM#003"):
+        return []
+    le = raw[:2] == b"\x0f\x0f"
+    if version == b"WFM#001":
+        cls = _tek._TekWfm001Le if le else _tek._TekWfm001Be
+    else:
+        cls = _tek._TekWfm002Le if le else _tek._TekWfm002Be
+    with quiet(path, "reading the Tektronix WFM header (RigolWFM)"):
+        k = cls(KaitaiStream(_io.BytesIO(raw)))
+        specs = [k.wfm_header.update_spec] + list(getattr(k, "frame_update_specs", None) or [])
+        return [float(sp.tt_offset) for sp in specs]
+
+
 def read_tek_wfm(src, **options) -> list[Shot]:
     """Tektronix binary waveform (WFM#001-003, legacy LLWFM) through RigolWFM.
 
@@ -241,7 +268,9 @@ def read_tek_wfm(src, **options) -> list[Shot]:
     (t = x_origin + k x_increment) with the frame's trigger time relative to frame 1 in
     ``meta.header["trigger_time_s"]``.  A .wfm holds one channel: named ``CH1``, or the channel its
     waveform label names (``CH2``, ``MATH1``, ``REF1``); the label is kept in ``meta.header["label"]``.
-    Digital (logic) and IQ records are refused.
+    t0 is the header's dim_offset (as RigolWFM reads it); the trigger's sub-sample position
+    (``tt_offset``, which Tektronix's CSV export adds to every time) is kept in
+    ``meta.header["tt_offset_samples"]``.  Digital (logic) and IQ records are refused.
     """
     from RigolWFM import tek as _tek
 
@@ -255,6 +284,7 @@ def read_tek_wfm(src, **options) -> list[Shot]:
         if len(raw) < 15 + to_eof:
             raise ShotReadError(path, f"Tektronix WFM header says {15 + to_eof} bytes, the file has {len(raw)} "
                                       "(truncated file?)")
+    tt = _tek_tt_offsets(path, raw)
     shots = []
     with real_file(src) as fname:
         k, n_frames = 0, 1
@@ -275,6 +305,8 @@ def read_tek_wfm(src, **options) -> list[Shot]:
             name = _tek_channel(label)
             header = {"label": label, "model": str(h.model), "frame_count": n_frames,
                       "x_origin": repr(float(h.x_origin)), "x_increment": repr(float(h.x_increment))}
+            if k < len(tt):
+                header["tt_offset_samples"] = tt[k]
             if n_frames > 1:
                 header.update(frame=k + 1, trigger_time_s=float(h.frame_trigger_offset))
             if notes:
