@@ -99,3 +99,46 @@ def picoscope_mat(path, channels, *, t0, dt, length=None):
     m.update(Tstart=np.array([[t0]]), Tinterval=np.array([[dt]]), Length=np.array([[n if length is None else length]]))
     scipy.io.savemat(str(path), m, format="4")
     return path
+
+
+# ------------------------------------------------------------------------------------ Tektronix FastFrame .wfm
+def tek_fastframe(path, single: bytes, n_frames: int, *, shift=100, frac_step=1e-3):
+    """A WFM#002/003 FastFrame file made from a single-frame little-endian file (``single``).
+
+    Frame k (0-based) holds frame 0's curve buffer with its data samples rolled by ``k * shift`` samples; its update
+    spec has tt_offset 0.1 k and frac_sec frac_step k (so it triggered frac_step k s after frame 0).  Layout (WFM
+    reference manual): static file info (N = n_frames - 1 at byte 72, curve-buffer offset at byte 16, bytes to EOF
+    at byte 11), the waveform header, then N update specs (24 bytes) and N curve objects (30 bytes) just before
+    the curve buffer, which holds the frames back to back.
+    """
+    assert single[:2] == b"\x0f\x0f" and single[3:7] == b"WFM#"
+    to_eof, = struct.unpack("<i", single[11:15])
+    bpp = single[15]
+    curve_off, = struct.unpack("<i", single[16:20])
+    # frame 0's curve object sits at the end of the waveform header; read its offsets from the parsed file
+    import io
+    from kaitaistruct import KaitaiStream
+    from RigolWFM import tek
+    raw = tek._TekWfm002Le(KaitaiStream(io.BytesIO(single)))
+    c = raw.wfm_header.curve
+    u = raw.wfm_header.update_spec
+    stride = int(c.end_of_curve_buffer_offset)
+    buf0 = single[curve_off:curve_off + stride]
+    start, stop = int(c.data_start_offset), int(c.postcharge_start_offset)
+    data0 = np.frombuffer(buf0[start:stop], dtype="<i2")
+    frames = []
+    for k in range(n_frames):
+        d = np.roll(data0, k * shift).astype("<i2").tobytes()
+        frames.append(buf0[:start] + d + buf0[stop:])
+    n = n_frames - 1
+    specs = b"".join(struct.pack("<Iddi", int(u.real_point_offset), 0.1 * k, float(u.frac_sec) + frac_step * k,
+                                 int(u.gmt_sec)) for k in range(1, n_frames))
+    curves = b"".join(struct.pack("<Iih5I", int(c.state_flags), 0, 0, int(c.precharge_start_offset), start, stop,
+                                  int(c.postcharge_stop_offset), stride) for _ in range(n))
+    head = bytearray(single[:curve_off])
+    head[72:76] = struct.pack("<I", n)
+    head[16:20] = struct.pack("<i", curve_off + 54 * n)
+    head[11:15] = struct.pack("<i", to_eof + 54 * n + stride * n)
+    out = bytes(head) + specs + curves + b"".join(frames) + single[curve_off + stride:]
+    path.write_bytes(out)
+    return path, data0

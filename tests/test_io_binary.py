@@ -264,3 +264,16 @@ def test_refuse_picoscope_mat_length_and_unknown_binary(tmp_path):
     (tmp_path / "blob.bin").write_bytes(bytes(range(256)) * 4)
     e = _refused(tmp_path / "blob.bin", "binary formats read")
     assert "LeCroy .trc" in str(e)
+
+
+def test_tek_fastframe_frames_are_records(samples, tmp_path):
+    p, data0 = B.tek_fastframe(tmp_path / "ff.wfm", (samples / "tek_mso64_analog_waveform.wfm").read_bytes(), 4)
+    recs = read_records(p)
+    assert [r.meta.source for r in recs] == [f"{p}#{k}" for k in range(1, 5)]
+    assert [r.meta.header["trigger_time_s"] for r in recs] == pytest.approx([0.0, 1e-3, 2e-3, 3e-3], abs=1e-12)
+    for k, r in enumerate(recs):
+        _uniform(r, -1e-6, 4e-11)            # each frame on its own trigger's axis
+        np.testing.assert_array_equal(r.channels["CH1"], np.roll(recs[0].channels["CH1"], 100 * k))
+    assert [r.meta.header["tt_offset_samples"] for r in recs][1:] == pytest.approx([0.1, 0.2, 0.3])
+    rows = inspect_file(str(p))
+    assert [r["record"] for r in rows] == [1, 2, 3, 4] and rows[2]["format"] == "tektronix-wfm"
