@@ -14,12 +14,15 @@ save_map / load_map, save_shotset / load_shotset: versioned HDF5 (:mod:`ldvkit.i
 CHANNEL_NAMES: per writer format, i (0-based, LDV first) -> the channel name its reader reports
 
 Reader formats: native, tektronix-tds, tektronix-mso, keysight, rigol, siglent, picoscope, lecroy,
-generic-csv, labview-lvm, tdms (npTDMS optional).  Over-range values (+-Infinity, |x| >= 9.9e37)
-load as +-inf, so ``Shot.saturated`` is True.
+generic-csv, labview-lvm, tdms (npTDMS optional); binary: rigol-wfm, rigol-bin, tektronix-wfm,
+tektronix-isf, lecroy-trc, keysight-bin (RigolWFM), uff58 (pyuff), picoscope-mat (scipy.io).
+PicoScope ``.psdata`` and Polytec ``.svd``/``.pvd`` are refused with what to export instead.
+Over-range values (+-Infinity, |x| >= 9.9e37) load as +-inf, so ``Shot.saturated`` is True.
 
-See :mod:`ldvkit.io.native` (native layout), :mod:`ldvkit.io.formats` (instrument readers and
-channel names), :mod:`ldvkit.io._writers` (instrument writers) and :mod:`ldvkit.io.folder`
-(folder and manifest rules).
+See :mod:`ldvkit.io.native` (native layout), :mod:`ldvkit.io.formats` (one module per instrument
+family: detection, reader, writer; the ordered registry detection walks, and the channel names),
+:mod:`ldvkit.io._writers` (the writers' historical names) and :mod:`ldvkit.io.folder` (folder and
+manifest rules).
 """
 from ._common import OVER_RANGE, ShotReadError
 from .api import FORMATS, WRITE_FORMATS, detect_format, read_records, read_shot, write_shot

@@ -8,8 +8,11 @@ channels (PicoScope, any reader) to V, so every volt channel is in V (other unit
 column (relative tolerance 1e-3); a stated record length against the number of rows.
 
 Modules (one per family): :mod:`.tektronix`, :mod:`.keysight`, :mod:`.rigol`, :mod:`.siglent`,
-:mod:`.picoscope`, :mod:`.lecroy`, :mod:`.generic`, :mod:`.labview`, :mod:`.tdms`; the order in which
-detection tries them is :data:`REGISTRY` (:mod:`._registry`).
+:mod:`.picoscope`, :mod:`.lecroy`, :mod:`.generic`, :mod:`.labview`, :mod:`.tdms`, :mod:`.uff`; the
+order in which detection tries them is :data:`REGISTRY` (:mod:`._registry`); :mod:`._binary` holds
+what the binary readers share (quiet library calls, t = t0 + k dt axes).  The binary readers wrap
+RigolWFM (Rigol, Tektronix, LeCroy, Keysight), pyuff (UFF58) and scipy.io (PicoScope MAT): their
+parsers, not copies of them.
 
 Channel names (those ``experiment.toml``'s ``[ldv] channel`` / ``[trigger] channel`` refer to):
 
@@ -28,6 +31,13 @@ generic-csv        the column header (see :func:`read_generic`)
 labview-lvm        the column names of the segment (unit from ``Y_Unit_Label``); channels with
                    ``Samples 0`` are left out and listed in ``meta.header["empty_channels"]``
 tdms               the TDMS channel names (one record per group)
+rigol-wfm/-bin     ``CH1``..``CH4`` (RigolWFM; logic channels are not read)
+tektronix-wfm      ``CH1``, or the channel the waveform label names; FastFrame: one record per frame
+tektronix-isf      the WFID's first field (``Ch2`` -> ``CH2``)
+lecroy-trc         ``C1``..``C4`` (wave source); sequence mode: one record per segment
+keysight-bin       the record labels (``1``..``4``); segmented: one record per segment
+uff58              the dataset's ``id1`` string, else its response entity name; one record per point
+picoscope-mat      ``Channel A``.. (the MAT variables ``A``..``H``)
 =================  ==========================================================================
 
 Not supported (a :class:`ShotReadError` names the file, line and what was expected): Rigol
