@@ -239,7 +239,11 @@ def read_bin(src, **options) -> list[Shot]:
                                       "point); expected one float32 buffer")
         if w["x_units"] not in (0, 2):
             raise ShotReadError(path, f"{where}: x unit code {w['x_units']}, expected seconds (a time record)")
-        data = np.frombuffer(w["bufs"][0][2], dtype="<f4").astype(np.float64)
+        buf = w["bufs"][0][2]
+        if len(buf) % 4:
+            raise ShotReadError(path, f"{where}: float32 buffer of {len(buf)} bytes, not a whole number of samples "
+                                      "(damaged file?)")
+        data = np.frombuffer(buf, dtype="<f4").astype(np.float64)
         if data.size != w["n_pts"]:
             raise ShotReadError(path, f"{where}: header says {w['n_pts']} points, the buffer holds {data.size} "
                                       "(truncated file?)")
