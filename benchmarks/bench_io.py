@@ -8,7 +8,12 @@ writes) to a temporary folder, then times, side by side and best of several runs
 
 Prints both times and their ratio (target: read_folder <= 2x bare pandas).
 
-Usage: ``python benchmarks/bench_io.py [--shots 200] [--samples 2000] [--repeat 5] [--gz]``
+``--binary``: on the real binary samples of ``../shared/instrument_samples`` (Rigol, Keysight, LeCroy,
+Tektronix .wfm, UFF58), times ``ldvkit.io.read_records`` (detection, the library parse, the checks, the
+t0 + k dt axis, one Shot per record) against the bare library call it wraps (``RigolWFM.wfm.Wfm.from_file``,
+``pyuff.UFF(p).read_sets()``), interleaved, and prints the ratio per file.
+
+Usage: ``python benchmarks/bench_io.py [--shots 200] [--samples 2000] [--repeat 5] [--gz] [--binary]``
 """
 from __future__ import annotations
 
@@ -60,13 +65,50 @@ def best_interleaved(fs, repeat):
     return [min(t) for t in times]
 
 
+SAMPLES = Path(__file__).resolve().parents[1] / ".." / "shared" / "instrument_samples"
+BINARY = ("rigol_DS1102E-D.wfm", "keysight_agilent_1.bin", "lecroy_4.trc", "lecroy_3_sequence.trc",
+          "tek_mso64_analog_waveform.wfm", "uff58_mic_ascii.uff", "uff58_binary8byte.uff")
+
+
+def bench_binary(repeat: int) -> None:
+    """ldvkit.io.read_records vs the bare library parse, per real binary sample."""
+    import contextlib
+    import io
+
+    import pyuff
+    import RigolWFM.wfm
+
+    from ldvkit.io import read_records
+
+    def bare(p):
+        if p.suffix == ".uff":
+            return pyuff.UFF(str(p)).read_sets()
+        with contextlib.redirect_stderr(io.StringIO()):
+            return RigolWFM.wfm.Wfm.from_file(str(p))
+
+    print(f"binary samples, best of {repeat} (interleaved): bare library parse vs ldvkit.io.read_records")
+    for name in BINARY:
+        p = (SAMPLES / name).resolve()
+        if not p.is_file():
+            print(f"{name}: not present, skipped")
+            continue
+        t_lib, t_ldv = best_interleaved([lambda: bare(p), lambda: read_records(p)], repeat)
+        n = len(read_records(p))
+        print(f"{name:32s} {p.stat().st_size / 1e3:8.1f} kB  {n:3d} record(s)  library {t_lib * 1e3:8.2f} ms  "
+              f"ldvkit {t_ldv * 1e3:8.2f} ms  ratio {t_ldv / t_lib:5.2f}x")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--shots", type=int, default=200)
     ap.add_argument("--samples", type=int, default=2000)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--gz", action="store_true", help="gzip the files (.csv.gz)")
+    ap.add_argument("--binary", action="store_true", help="time the binary readers on the real samples instead")
     args = ap.parse_args(argv)
+    if args.binary:
+        bench_binary(args.repeat)
+        return
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         paths = write_folder(folder, args.shots, args.samples, args.gz)

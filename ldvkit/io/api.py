@@ -6,8 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from ..shot import Shot
-from ._common import ShotReadError, load_text, open_bytes
-from . import formats as _f
+from ._common import ShotReadError, open_bytes
 from .formats._registry import REGISTRY, Source, by_name
 from .native import read_native, format_native
 from ._writers import (format_keysight, format_picoscope, format_tektronix, format_tektronix_tds, tds_paths,

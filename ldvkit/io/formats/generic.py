@@ -3,12 +3,9 @@ from __future__ import annotations
 
 import re
 
-import numpy as np
-
 from ...shot import Shot
-from .._common import ShotReadError, check_interval, check_time, parse_block, parse_number, split_lines
-from ._util import _meta, _num, _volts, time_factor
-from ._util import _sniff_sep
+from .._common import ShotReadError, check_time, parse_block, split_lines
+from ._util import _meta, _sniff_sep, time_factor, _volts
 
 
 # ---------------------------------------------------------------------------------------- generic CSV
@@ -88,7 +85,6 @@ def read_generic(path, text, *, columns=None, **options) -> list[Shot]:
         ch[name] = col[j] * k
         un[name] = u
     return [Shot(t, ch, un, _meta(path, "generic-csv", {"columns": sep.join(names)}))]
-
 
 
 def detect(lines) -> bool:

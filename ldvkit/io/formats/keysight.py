@@ -7,8 +7,7 @@ import numpy as np
 
 from ...shot import Shot
 from .._common import ShotReadError, check_interval, check_time, parse_block, parse_number, split_lines
-from ._util import _meta, _num, _volts, time_factor
-from ._util import _rows, _unit_word, _values, ordered_channels
+from ._util import _meta, _num, ordered_channels, _rows, time_factor, _unit_word, _values, _volts
 
 
 # ---------------------------------------------------------------------------------------- Keysight
@@ -173,8 +172,6 @@ def format_keysight(shot: Shot) -> str:
     out += "second," + ",".join(_unit_word(shot.units[n]) for n in names) + "\n"
     cols = [_values(shot.time, "9.9E37")] + [_values(shot.channels[n], "9.9E37") for n in names]
     return out + _rows(cols)
-
-
 
 
 # ---------------------------------------------------------------------------------------- Keysight .bin (binary)

@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 
 from ...shot import Shot
-from .._common import ShotReadError, check_interval, check_time, parse_block, parse_number, split_lines
-from ._util import _meta, _num, _volts, time_factor
+from .._common import ShotReadError, check_interval, check_time, parse_block
+from ._util import _meta, _num
 
 
 # ---------------------------------------------------------------------------------------- LabVIEW LVM
@@ -209,7 +209,6 @@ def read_lvm(path, text, **options) -> list[Shot]:
         shots.append(Shot(t, {c: vals[:, m].copy() for m, c in enumerate(kept)}, un,
                           _meta(path, "labview-lvm", header, k, n)))
     return shots
-
 
 
 def detect(lines) -> bool:

@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 
 from ...shot import Shot
-from .._common import ShotReadError, check_interval, check_time, parse_block, parse_number, split_lines
-from ._util import _meta, _num, _volts, time_factor
+from .._common import ShotReadError, check_time, parse_block, split_lines
+from ._util import _meta, _num
 
 
 # ---------------------------------------------------------------------------------------- LeCroy
@@ -64,7 +64,6 @@ def read_lecroy(path, text, **options) -> list[Shot]:
         chans = {c: seg[:, j].copy() for j, c in enumerate(names[1:], start=1)}
         shots.append(Shot(t, chans, {c: "V" for c in chans}, _meta(path, "lecroy", h, k + 1, n_seg)))
     return shots
-
 
 
 def detect(lines) -> bool:

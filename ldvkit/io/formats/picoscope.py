@@ -4,9 +4,8 @@ from __future__ import annotations
 import numpy as np
 
 from ...shot import Shot
-from .._common import ShotReadError, check_interval, check_time, parse_block, parse_number, split_lines
-from ._util import _meta, _num, _volts, time_factor
-from ._util import _rows, _sniff_sep, _units_row, _values, ordered_channels
+from .._common import ShotReadError, check_time, parse_block
+from ._util import _meta, ordered_channels, _rows, _sniff_sep, time_factor, _units_row, _values, _volts
 
 
 def read_picoscope(path, text, **options) -> list[Shot]:
@@ -66,8 +65,6 @@ def format_picoscope(shot: Shot) -> str:
     out += "(ms)," + ",".join(f"({shot.units[c]})" for c in names) + "\n\n"
     cols = [_values(shot.time * 1e3, "\u221e")] + [_values(shot.channels[c], "\u221e") for c in names]
     return out + _rows(cols)
-
-
 
 
 # ---------------------------------------------------------------------------------------- PicoScope .mat / .psdata

@@ -6,9 +6,8 @@ import re
 import numpy as np
 
 from ...shot import Shot
-from .._common import ShotReadError, check_interval, check_time, parse_block, parse_number, split_lines
-from ._util import _meta, _num, _volts, time_factor
-from ._util import _seconds
+from .._common import ShotReadError, check_interval, check_time, parse_block, split_lines
+from ._util import _meta, _num, _seconds, time_factor, _volts
 
 
 # ---------------------------------------------------------------------------------------- Rigol
@@ -72,7 +71,6 @@ def _rigol_fields(path, names, skip=0):
             raise ShotReadError(path, f"channels give different {label} values {vals}; expected one time axis", line=1)
         out.append(vals[0] if vals else None)
     return chans, units, out[0], out[1]
-
 
 
 def uniform_from_rounded(path, t: np.ndarray, first_line: int, *, column: int = 1):
@@ -282,7 +280,6 @@ def read_rigol(path, text, **options) -> list[Shot]:
         ch[c] = vals[:, j] * k
         un[c] = u
     return [Shot(t, ch, un, _meta(path, "rigol", header))]
-
 
 
 def detect(lines) -> bool:

@@ -1,11 +1,10 @@
 """Siglent SDS CSV exports: detection and reader."""
 from __future__ import annotations
 
-import numpy as np
 
 from ...shot import Shot
-from .._common import ShotReadError, check_interval, check_time, parse_block, parse_number, split_lines
-from ._util import _meta, _num, _volts, time_factor
+from .._common import ShotReadError, check_time, parse_block, split_lines
+from ._util import _meta, _volts
 
 
 # ---------------------------------------------------------------------------------------- Siglent
@@ -81,7 +80,6 @@ def read_siglent(path, text, **options) -> list[Shot]:
         ch[c] = data[:, j] * k
         un[c] = u
     return [Shot(t, ch, un, _meta(path, "siglent", header))]
-
 
 
 def detect(lines) -> bool:

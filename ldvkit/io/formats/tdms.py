@@ -6,9 +6,8 @@ import io
 import numpy as np
 
 from ...shot import Shot
-from .._common import ShotReadError, check_interval, check_time, parse_block, parse_number, split_lines
-from ._util import _meta, _num, _volts, time_factor
-from .._common import OVER_RANGE
+from .._common import OVER_RANGE, ShotReadError
+from ._util import _meta, time_factor
 
 
 # ---------------------------------------------------------------------------------------- TDMS
@@ -88,7 +87,6 @@ def read_tdms(path, raw: bytes, **options) -> list[Shot]:
         meta = _meta(path, "tdms", header, k, len(groups))
         shots.append(Shot(t, chans, units, meta))
     return shots
-
 
 
 def sniff(raw: bytes) -> bool:

@@ -7,9 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from ...shot import Shot
-from .._common import ShotReadError, check_interval, check_time, parse_block, parse_number, split_lines
-from ._util import _meta, _num, _volts, time_factor
-from ._util import _rows, _values, ordered_channels
+from .._common import ShotReadError, check_interval, check_time, parse_block, split_lines
+from ._util import _meta, _num, ordered_channels, _rows, time_factor, _values, _volts
 
 
 # ---------------------------------------------------------------------------------------- Tektronix TDS
