@@ -24,14 +24,14 @@ PicoScope time is written in ms, so it round-trips to about 1e-16 s relative, no
 """
 from __future__ import annotations
 
+from .formats._registry import WRITERS
 from .formats._util import ordered_channels, write_text
 from .formats.keysight import format_keysight
-from .formats.picoscope import _letter, format_picoscope
+from .formats.picoscope import format_picoscope
 from .formats.tektronix import format_tektronix, format_tektronix_tds, tds_paths
 
 __all__ = ["write_text", "ordered_channels", "CHANNEL_NAMES", "format_keysight", "format_tektronix",
            "format_picoscope", "format_tektronix_tds", "tds_paths"]
 
 #: Channel naming of each instrument writer: i (0-based, LDV first) -> name.
-CHANNEL_NAMES = {"keysight": lambda i: str(i + 1), "tektronix": lambda i: f"CH{i + 1}",
-                 "tektronix-tds": lambda i: f"CH{i + 1}", "picoscope": _letter}
+CHANNEL_NAMES = {w.name: w.channel_name for w in WRITERS if w.channel_name is not None}

@@ -7,7 +7,7 @@ import numpy as np
 
 from ..shot import Shot
 from ._common import ShotReadError, open_bytes
-from .formats._registry import REGISTRY, Source, by_name
+from .formats._registry import REGISTRY, WRITERS, Source, by_name, writer
 from .native import read_native, format_native
 from ._writers import (format_keysight, format_picoscope, format_tektronix, format_tektronix_tds, tds_paths,
                        write_text)
@@ -20,7 +20,7 @@ FORMATS = ("native", "tektronix-tds", "tektronix-mso", "keysight", "rigol", "sig
            "rigol-wfm", "rigol-bin", "tektronix-wfm", "tektronix-isf", "lecroy-trc", "keysight-bin", "uff58",
            "picoscope-mat")
 #: Writer formats, by name.
-WRITE_FORMATS = ("native", "keysight", "tektronix", "tektronix-tds", "picoscope")
+WRITE_FORMATS = tuple(w.name for w in WRITERS)
 
 _TEXT_BYTES = bytes(range(32, 256)) + b"\t\n\r"
 _BINARY_UNKNOWN = ("looks like a binary file of no format ldvkit reads (control bytes in the first 4 kB); binary "
@@ -237,14 +237,14 @@ def write_shot(shot: Shot, path, *, format="native", digits=None) -> list[Path]:
     """
     if format not in WRITE_FORMATS:
         raise ValueError(f"Unknown format: {format!r}; use one of {', '.join(WRITE_FORMATS)}")
+    w = writer(format)
     if format == "native":
-        text = format_native(shot, digits=digits)
+        text = w.format(shot, digits=digits)
     else:
         if digits is not None:
             raise ValueError("digits= applies to the native format only")
-        if format == "tektronix-tds":
-            texts = format_tektronix_tds(shot)
+        if w.per_channel:
+            texts = w.format(shot)
             return [write_text(p, x) for p, x in zip(tds_paths(path, len(texts)), texts)]
-        text = {"keysight": format_keysight, "tektronix": format_tektronix,
-                "picoscope": format_picoscope}[format](shot)
+        text = w.format(shot)
     return [write_text(path, text)]

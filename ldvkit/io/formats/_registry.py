@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-__all__ = ["Format", "Source", "REGISTRY", "by_name"]
+__all__ = ["Format", "Source", "REGISTRY", "by_name", "Writer", "WRITERS", "writer"]
 
 
 class Source:
@@ -123,4 +123,55 @@ def by_name(name: str) -> Format:
     for f in REGISTRY:
         if f.name == name:
             return f
+    raise KeyError(name)
+
+
+@dataclass(frozen=True)
+class Writer:
+    """One writer format: the text it writes and the channel names its reader then reports.
+
+    Attributes
+    ----------
+    name : str
+        The ``write_shot(format=...)`` name.
+    format : callable
+        ``format(shot) -> str`` (one file), or ``-> list[str]`` (one file per channel) when `per_channel`.
+    reader : str
+        The reader format that reads the file back.
+    channel_name : callable or None
+        i (0-based, LDV first) -> channel name; None for the native format (channels ``ldv``, ``trigger``).
+    per_channel : bool
+        One file per channel (Tektronix TDS).
+    """
+
+    name: str
+    format: Callable
+    reader: str
+    channel_name: Callable | None = None
+    per_channel: bool = False
+
+
+def _build_writers():
+    from ..native import format_native
+    from . import keysight, picoscope, tektronix
+
+    return [
+        Writer("native", format_native, "native"),
+        Writer("keysight", keysight.format_keysight, "keysight", lambda i: str(i + 1)),
+        Writer("tektronix", tektronix.format_tektronix, "tektronix-mso", lambda i: f"CH{i + 1}"),
+        Writer("tektronix-tds", tektronix.format_tektronix_tds, "tektronix-tds", lambda i: f"CH{i + 1}",
+               per_channel=True),
+        Writer("picoscope", picoscope.format_picoscope, "picoscope", picoscope._letter),
+    ]
+
+
+#: Every writer format.
+WRITERS: list[Writer] = _build_writers()
+
+
+def writer(name: str) -> Writer:
+    """The writer called `name` (KeyError when none)."""
+    for w in WRITERS:
+        if w.name == name:
+            return w
     raise KeyError(name)

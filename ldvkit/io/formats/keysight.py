@@ -255,6 +255,8 @@ def read_bin(src, **options) -> list[Shot]:
         w0 = groups[seg][0][0]
         for w, data in groups[seg]:
             name = w["label"] or str(len(channels) + 1)
+            if name.startswith("Channel "):
+                name = name[len("Channel "):].strip()       # as the Infiniium CSV reader names it
             if name in channels:
                 raise ShotReadError(path, f"segment {seg}: channel label {name!r} appears twice")
             if (w["n_pts"], w["x_origin"], w["x_increment"]) != (w0["n_pts"], w0["x_origin"], w0["x_increment"]):
