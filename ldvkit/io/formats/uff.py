@@ -91,6 +91,10 @@ def read_uff58(src, **options) -> list[Shot]:
             raise ShotReadError(path, f"{where} holds complex values, expected a real time signal")
         if int(d.get("abscissa_spacing", 1)) != 1:
             raise ShotReadError(path, f"{where} has an uneven abscissa, expected evenly spaced time samples")
+        xspec = int(d.get("abscissa_spec_data_type", 17))
+        if xspec in (18, 19, 20):
+            raise ShotReadError(path, f"{where} has a {'frequency' if xspec == 18 else 'rpm/order'} abscissa "
+                                      f"(abscissa_spec_data_type {xspec}), not time; export the time signals")
         xunit = _label(d.get("abscissa_axis_units_lab")) or "s"
         tf = time_factor(xunit, path)
         y = np.asarray(d.get("data"))
