@@ -11,6 +11,7 @@ import importlib
 import sys
 
 COMMANDS = ("simulate", "synth", "inspect", "report")
+COMMANDS += ("sweep",)                     # issue 10: ldvkit.commands.sweep
 
 
 def build_parser() -> argparse.ArgumentParser:

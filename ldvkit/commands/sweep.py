@@ -1,0 +1,88 @@
+"""``ldvkit sweep NAME=VALUES ... -o OUT``: a parameter sweep on a process pool or a Dask cluster."""
+from __future__ import annotations
+
+import shlex
+import sys
+
+__all__ = ["add_parser", "run"]
+
+
+def _positions(text):
+    import argparse
+    try:
+        out = [int(x) for x in str(text).split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected particle numbers like 40,80") from None
+    if not out:
+        raise argparse.ArgumentTypeError(f"{text!r}: no particle numbers")
+    return out
+
+
+def add_parser(subparsers):
+    """Register ``sweep`` and its options (imports nothing heavy)."""
+    p = subparsers.add_parser(
+        "sweep", help="run a parameter sweep of struck chains (process pool, or a Dask cluster)",
+        description="Simulate every point of the product grid of NAME=VALUES (VALUES: a:b:n for n points from a "
+                    "to b, both included, or a comma list) and write OUT/sweep.csv (one row per point: "
+                    "parameters, metrics, status, error, wall_s), OUT/sweep.json and OUT/runs.h5 (peak-force "
+                    "trains). Names: mass_ratio (m/M), light_diameter_mm, striker_mass_ratio (M0/M), v0 (m/s, "
+                    "served by the Hertz rescaling of one simulation), n_beads, damping (N s/m). Re-running "
+                    "the same command on OUT computes only the points not done yet. Exit 0: every point ok; "
+                    "1: some failed; 2: the grid was refused (nothing ran).")
+    p.add_argument("grid", nargs="+", metavar="NAME=VALUES", help="a sweep axis, e.g. mass_ratio=0.1:1:46")
+    p.add_argument("-o", "--out", required=True, metavar="OUT", help="output folder (resumed when it holds "
+                                                                     "the same sweep)")
+    p.add_argument("--case", default="R1", help="paper chain for the bead diameters: AR1, R1, AR2, R2 (default R1)")
+    p.add_argument("--beads", type=int, default=300, help="number of beads (default 300)")
+    p.add_argument("--t-end", type=float, default=None, metavar="S",
+                   help="record length, s (default: long enough for the pulse to cross the chain)")
+    p.add_argument("--v0", type=float, default=0.94, metavar="M_S", help="impact velocity, m/s (default 0.94)")
+    p.add_argument("--energy-at", type=_positions, default=[40, 80], metavar="P[,P...]",
+                   help="particles of the leading-pulse energy columns E_lead_pP (default 40,80)")
+    p.add_argument("--store-maps", action="store_true",
+                   help="also save each point's whole simulation as OUT/maps/NNNNNN.h5 (big)")
+    p.add_argument("-j", "--jobs", type=int, default=None, metavar="N",
+                   help="worker processes (default: the CPUs; 1 runs in this process); with --scheduler local "
+                        "the Dask workers")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS|local",
+                   help="run on Dask: 'local' starts a LocalCluster of --jobs workers, tcp://host:8786 uses a "
+                        "running scheduler (needs ldvkit[dask])")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary line")
+    p.add_argument("--debug", action="store_true", help="show tracebacks")
+    return p
+
+
+def run(args) -> int:
+    from ..sweep import GridError, dask_executor
+    from ..sweep import run as run_sweep
+
+    command = "ldvkit sweep " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if sys.argv[1:2] == ["sweep"] \
+        else None
+    try:
+        if args.jobs is not None and args.jobs < 1:
+            raise GridError(f"--jobs must be >= 1, got {args.jobs}")
+        if args.scheduler is not None and args.jobs is not None and args.scheduler != "local":
+            raise GridError("--jobs sets the workers of --scheduler local; a running scheduler has its own")
+        opts = dict(case=args.case, n_beads=args.beads, t_end=args.t_end, v0=args.v0, energy_at=args.energy_at,
+                    out=args.out, progress=not args.quiet, store_maps=args.store_maps, command=command)
+        if args.scheduler is None:
+            df = run_sweep(args.grid, jobs=args.jobs, **opts)
+        else:
+            from ..sweep import resolve_points
+            resolve_points(args.grid, case=args.case, n_beads=args.beads, v0=args.v0, t_end=args.t_end,
+                           energy_at=args.energy_at)          # refuse before a cluster is started
+            with dask_executor(args.scheduler, n_workers=args.jobs) as ex:
+                df = run_sweep(args.grid, executor=ex, **opts)
+    except GridError as e:
+        if getattr(args, "debug", False):
+            raise
+        print(f"ldvkit sweep: refused: {e}", file=sys.stderr)
+        return 2
+    n_failed = int((df["status"] != "ok").sum())
+    if not args.quiet:
+        print(f"ldvkit sweep: {len(df) - n_failed} of {len(df)} points ok, {n_failed} failed; "
+              f"wrote {args.out}/sweep.csv")
+    if n_failed and not args.quiet:
+        for _, r in df[df["status"] != "ok"].head(5).iterrows():
+            print(f"  failed: {r['error']}", file=sys.stderr)
+    return 1 if n_failed else 0

@@ -1,0 +1,296 @@
+"""Sweep metrics: named functions ``(result, point) -> dict`` computed in the worker from a ``sim.Result``.
+
+A metric returns a dict whose scalar values become columns of ``sweep.csv`` and whose array
+values are stored per point in ``runs.h5``. The built-in metrics (:data:`METRICS`):
+
+``energy_error``
+    ``max |E(t) - E(0)| / E(0)`` of the run (total energy, every contact's full potential).
+``E_lead``
+    ``E_lead_p{P}`` for each P of the point's ``energy_at``: the leading-pulse energy E/E0, the
+    energy of the 7 particles centred on particle P (contact potential split between partners,
+    ``sim.Result.particle_energy``), at the sample of P's first-passage velocity peak,
+    normalised by ``E0 = 1/2 M0 v0^2`` (the striker's kinetic energy).
+``speed_m_s``
+    Leading-pulse speed, m/s: straight-line fit of the first-passage peak times against bead
+    positions for the beads between 20 % and 80 % of the chain.
+``width_particles``
+    Solitary-wave width by the supplement's n + 1 rule at 0.1 % of the peak velocity
+    (:func:`ldvkit.analysis.solitary_wave_width`), mean over the frames in which the pulse is in the
+    middle half of the chain.
+``n_pulses``
+    Number of peaks of the solitary-wave train above 0.2 N at the contact at 3/4 of the chain,
+    counted until the leading pulse's wall reflection can return there; the peak forces themselves
+    go to ``runs.h5`` as ``peak_forces_N`` (supplement Fig. 7(a)).
+
+User metrics are module-level (picklable) functions of the same signature, passed to
+:func:`ldvkit.sweep.run` by object or registered by name with :func:`register_metric`.
+"""
+from __future__ import annotations
+
+import math
+import weakref
+
+import numpy as np
+
+__all__ = ["METRICS", "DEFAULT_METRICS", "register_metric", "resolve_metrics", "metric_name", "first_passage",
+           "default_t_end", "FORCE_THRESHOLD_N", "WIDTH_THRESHOLD"]
+
+#: Peak-force threshold of the solitary-wave train (supplement IV), N.
+FORCE_THRESHOLD_N = 0.2
+#: Velocity threshold of the n + 1 width rule, fraction of the peak velocity (supplement V).
+WIDTH_THRESHOLD = 1e-3
+
+_CACHE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def _cached(result, key, fn):
+    d = _CACHE.setdefault(result, {})
+    if key not in d:
+        d[key] = fn()
+    return d[key]
+
+
+def _parabola(y0, y1, y2):
+    """Offset (samples, in [-0.5, 0.5]) and value of the vertex through three samples around a maximum."""
+    den = y0 - 2.0 * y1 + y2
+    off = 0.5 * (y0 - y2) / den if den < 0 else 0.0
+    off = min(max(off, -0.5), 0.5)
+    return off, y1 - 0.25 * (y0 - y2) * off
+
+
+def first_passage(result):
+    """First-passage velocity peak of every bead: the leading pulse's maximum as it passes.
+
+    The leading (front-most) peak is tracked along the chain with
+    :func:`ldvkit.analysis.leading_peak`; bead j's first passage is the interval in which the tracked
+    peak is within two beads of it, and its peak is the largest velocity there (sample index, and
+    time and value refined by a parabola through the three samples around it).
+
+    Parameters
+    ----------
+    result : sim.Result
+
+    Returns
+    -------
+    index : ndarray of int, shape (n_beads,)
+        Sample of the peak (-1 where the pulse never passed).
+    t : ndarray, shape (n_beads,), s
+        Refined peak time (NaN where none).
+    v : ndarray, shape (n_beads,), m/s
+        Refined peak velocity (NaN where none).
+    """
+    def compute():
+        from ..analysis import leading_peak
+        v = np.asarray(result.v, dtype=float)
+        n, n_t = v.shape
+        idx = leading_peak(v, fraction=0.3)
+        dt = 1.0 / result.sample_rate
+        i_pk = np.full(n, -1)
+        t_pk = np.full(n, np.nan)
+        v_pk = np.full(n, np.nan)
+        lo = np.searchsorted(idx, np.arange(n) - 2, side="left")
+        hi = np.searchsorted(idx, np.arange(n) + 2, side="right")
+        for j in range(n):
+            a, b = int(lo[j]), int(hi[j])
+            if b <= a:
+                continue
+            i = a + int(np.argmax(v[j, a:b]))
+            i_pk[j] = i
+            if 0 < i < n_t - 1:
+                off, val = _parabola(v[j, i - 1], v[j, i], v[j, i + 1])
+            else:
+                off, val = 0.0, v[j, i]
+            t_pk[j] = result.t[i] + off * dt
+            v_pk[j] = val
+        return i_pk, t_pk, v_pk
+    return _cached(result, "first_passage", compute)
+
+
+def _e0(result):
+    return 0.5 * result.striker.mass * result.striker.velocity ** 2
+
+
+def energy_error(result, point):
+    """``{"energy_error": max |E - E0| / E0}`` of the run (``sim.Result.energy_error``)."""
+    return {"energy_error": float(result.energy_error())}
+
+
+def leading_energy(result, point):
+    """``{"E_lead_p{P}": E/E0}`` for each P of ``point.energy_at`` (DESIGN.md's 7-particle recipe)."""
+    i_pk, _, _ = first_passage(result)
+    out = {}
+    energy = None
+    e0 = _e0(result)
+    n = result.chain.n_beads
+    for p in point.energy_at:
+        i = i_pk[p - 1] if 1 <= p <= n else -1
+        if i < 0 or p - 4 < 0 or p + 3 > n:
+            out[f"E_lead_p{p}"] = float("nan")
+            continue
+        if energy is None:
+            energy = _cached(result, "particle_energy", result.particle_energy)
+        out[f"E_lead_p{p}"] = float(np.sum(energy[p - 4:p + 3, i]) / e0)
+    return out
+
+
+def pulse_speed(result, point=None):
+    """``{"speed_m_s": V}``: fit of first-passage peak times over the beads at 20-80 % of the chain."""
+    def compute():
+        _, t_pk, _ = first_passage(result)
+        n = result.chain.n_beads
+        a, b = int(math.ceil(0.2 * n)), int(math.floor(0.8 * n))
+        sel = slice(max(a - 1, 0), b)
+        x = result.chain.positions[sel]
+        t = t_pk[sel]
+        ok = np.isfinite(t)
+        if ok.sum() < 3 or np.ptp(t[ok]) <= 0:
+            return float("nan")
+        slope = np.polyfit(x[ok], t[ok], 1)[0]        # t = x / V + t0: the error is in time
+        return float(1.0 / slope) if slope > 0 else float("nan")
+    return {"speed_m_s": _cached(result, "speed", compute)}
+
+
+def wave_width(result, point=None):
+    """``{"width_particles": n + 1}`` at 0.1 % of the peak, pulse in the middle half of the chain."""
+    from ..analysis import solitary_wave_width
+    from ..surface import SurfaceMap
+    n = result.chain.n_beads
+    lo, hi = n // 4 + 1, (3 * n) // 4
+    if hi - lo < 2:
+        return {"width_particles": float("nan")}
+    smap = SurfaceMap.from_result(result)
+    step = max(1, result.n_t // 2000)
+    try:
+        w = solitary_wave_width(smap, threshold=WIDTH_THRESHOLD, particles=(lo, hi), step=step)
+    except ValueError:                      # no frame with the pulse clear of the chain's ends
+        return {"width_particles": float("nan")}
+    return {"width_particles": float(w.wavelength_particles)}
+
+
+def force_train(result, point=None):
+    """``{"n_pulses": k, "peak_forces_N": array}``: the solitary-wave train at the contact at 3/4 of the chain.
+
+    The contact is the one between bead ``k = round(3 n / 4)`` and bead ``k + 1``. A pulse is a maximal
+    interval in which its force exceeds 0.2 N (supplement IV); its peak force is the largest sample there,
+    refined by a parabola (a diatomic chain's wave has two humps at one contact: one pulse). Pulses are
+    counted while they start before ``t_k + 1.8 (x_wall - x_k) / V`` (``t_k``: bead k's first-passage peak
+    time, ``V``: the leading-pulse speed), so the leading pulse's reflection from the wall, due back at
+    about ``t_k + 2 (x_wall - x_k) / V``, is not counted (no cut when the speed is unknown).
+    """
+    chain = result.chain
+    n = chain.n_beads
+    k = min(max(int(round(0.75 * n)), 1), n - 1) if n > 1 else 0
+    if k < 1:
+        return {"n_pulses": 0, "peak_forces_N": np.zeros(0)}
+    row = int(chain.wall_left) + int(result.striker is not None) + (k - 1)
+    forces = _cached(result, "forces", result.forces)
+    F = forces[row]
+    _, t_pk, _ = first_passage(result)
+    V = pulse_speed(result)["speed_m_s"]
+    x_wall = chain.positions[-1] + chain.radii[-1]
+    t_cut = np.inf
+    if np.isfinite(V) and np.isfinite(t_pk[k - 1]):
+        t_cut = t_pk[k - 1] + 1.8 * (x_wall - chain.positions[k - 1]) / V
+    above = np.concatenate([[False], F > FORCE_THRESHOLD_N, [False]])
+    edges = np.flatnonzero(np.diff(above.astype(np.int8)))
+    peaks = []
+    for a, b in zip(edges[::2], edges[1::2]):          # F[a:b] > threshold
+        if result.t[a] >= t_cut:
+            break
+        i = a + int(np.argmax(F[a:b]))
+        peaks.append(_parabola(F[i - 1], F[i], F[i + 1])[1] if 0 < i < F.size - 1 else F[i])
+    arr = np.asarray(peaks, dtype=float)
+    return {"n_pulses": int(arr.size), "peak_forces_N": arr}
+
+
+#: Registry of named metrics: name -> function(result, point) -> dict.
+METRICS = {
+    "energy_error": energy_error,
+    "E_lead": leading_energy,
+    "speed_m_s": pulse_speed,
+    "width_particles": wave_width,
+    "n_pulses": force_train,
+}
+
+#: The metrics of a sweep when none are named (the columns of the issue's sweep.csv).
+DEFAULT_METRICS = ("energy_error", "E_lead", "speed_m_s", "width_particles", "n_pulses")
+
+
+def register_metric(name, func):
+    """Register a metric under ``name`` (so ``metrics=[name]`` and the sweep settings can name it).
+
+    Parameters
+    ----------
+    name : str
+    func : callable
+        ``func(result, point) -> dict``; module-level, so it pickles to worker processes.
+    """
+    if not callable(func):
+        raise ValueError(f"metric {name!r} must be callable, got {func!r}")
+    if name in METRICS and METRICS[name] is not func:
+        raise ValueError(f"a metric named {name!r} is already registered")
+    METRICS[str(name)] = func
+    return func
+
+
+def metric_name(m):
+    """The name a metric is recorded under: its registry name, or ``module:qualname`` for a callable."""
+    if isinstance(m, str):
+        return m
+    for k, f in METRICS.items():
+        if f is m:
+            return k
+    return f"{getattr(m, '__module__', '?')}:{getattr(m, '__qualname__', repr(m))}"
+
+
+def resolve_metrics(metrics):
+    """Names and/or callables -> list of ``(name, callable)``; unknown names raise ``ValueError``."""
+    if metrics is None:
+        metrics = DEFAULT_METRICS
+    if isinstance(metrics, str) or callable(metrics):
+        metrics = [metrics]
+    out = []
+    for m in metrics:
+        if isinstance(m, str):
+            if m not in METRICS:
+                raise ValueError(f"Unknown metric: {m!r}; use one of {', '.join(METRICS)} or a callable")
+            out.append((m, METRICS[m]))
+        elif callable(m):
+            if "<locals>" in getattr(m, "__qualname__", "") or getattr(m, "__name__", "") == "<lambda>":
+                raise ValueError(f"metric {metric_name(m)} is not a module-level function; it cannot be sent to "
+                                 "worker processes (define it at module level)")
+            out.append((metric_name(m), m))
+        else:
+            raise ValueError(f"metric {m!r} is neither a name nor a callable")
+    names = [n for n, _ in out]
+    if len(set(names)) != len(names):
+        raise ValueError(f"a metric is named twice in {names}")
+    return out
+
+
+def _hertz_peak_force(point):
+    """Peak force (N) of the striker's Hertz impact on bead 1 at ``point.v0`` (an estimate of F_m)."""
+    import sim
+    chain = point.chain()
+    st = point.striker().resolved(chain)
+    beta = float(sim.hertz_beta(chain.material, st.radius, chain.radii[0]))
+    m1 = float(chain.masses[0])
+    mstar = st.mass * m1 / (st.mass + m1)
+    dm = (5.0 * mstar * point.v0 ** 2 / (4.0 * beta)) ** 0.4
+    return beta * dm ** 1.5
+
+
+def default_t_end(point, margin=1.6):
+    """Record length (s) for the leading pulse to cross the chain: ``margin * L / V_est``.
+
+    ``L`` is the chain length, ``V_est`` Nesterenko's solitary-wave speed
+    (:func:`ldvkit.analysis.nesterenko_speed`) in a homogeneous chain of heavy beads at the peak force of
+    the striker's Hertz impact on bead 1. The margin covers diatomic chains, which are slower, and the
+    metrics' need to see the pulse at 80 % of the chain and the force train at 3/4 until the wall
+    reflection returns. It scales as ``v0^(-1/5)``, like the Hertz rescaling.
+    """
+    from ..analysis import nesterenko_speed
+    chain = point.chain()
+    L = float(2.0 * np.sum(chain.radii))
+    V = nesterenko_speed(_hertz_peak_force(point), 1e-3 * point.heavy_diameter_mm, chain.material)
+    return margin * L / V

@@ -1,0 +1,163 @@
+"""Sweep outputs in OUT: ``sweep.csv``, ``sweep.json`` and ``runs.h5``, written atomically; and reading them back.
+
+``sweep.csv``
+    One row per finished point: the parameters (:data:`ldvkit.sweep.grid.PARAMETERS`), the metric
+    columns, then ``status`` (``ok`` or ``failed``), ``error`` (empty when ok) and ``wall_s``. Floats are
+    written with full precision (they read back bit for bit).
+``sweep.json``
+    ``grid``, ``settings`` (everything else that defines the sweep), ``command``, ``versions``,
+    ``executor``, counts, ``complete``.
+``runs.h5``
+    ``/points/NNNNNN`` (the point's row index, 6 digits) with one dataset per array a metric returned
+    (at least ``peak_forces_N``, N); attributes: the parameters and ``status``. Root attributes
+    ``format_version``, ``ldvkit_version``.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .._files import atomic_path, atomic_write
+from .grid import PARAMETERS
+
+__all__ = ["CSV_NAME", "JSON_NAME", "H5_NAME", "FORMAT_VERSION", "write_csv", "write_json", "write_runs",
+           "read_runs", "read_csv", "load", "param_key"]
+
+CSV_NAME = "sweep.csv"
+JSON_NAME = "sweep.json"
+H5_NAME = "runs.h5"
+#: Version of the runs.h5 layout.
+FORMAT_VERSION = 1
+
+
+def write_csv(path, frame):
+    """Write a DataFrame to `path` atomically (no index, full float precision)."""
+    with atomic_path(path) as tmp:
+        frame.to_csv(tmp, index=False)
+    return Path(path)
+
+
+def _clean(obj):
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (np.floating, float)):
+        x = float(obj)
+        return x if math.isfinite(x) else None
+    return obj
+
+
+def read_csv(path):
+    """Read a ``sweep.csv`` (empty ``error`` cells stay empty strings; numbers read back bit for bit)."""
+    import pandas as pd
+
+    frame = pd.read_csv(path, float_precision="round_trip", dtype={"status": str, "error": str},
+                        keep_default_na=False, na_values=[""])
+    if "error" in frame:
+        frame["error"] = frame["error"].fillna("")
+    for c in PARAMETERS:
+        if c not in frame.columns:
+            raise ValueError(f"{path}: column {c!r} missing; not an ldvkit sweep.csv")
+    return frame
+
+
+def write_json(path, data):
+    """Write `data` as indented JSON atomically (NaN and inf become null)."""
+    return atomic_write(path, json.dumps(_clean(data), indent=2) + "\n")
+
+
+def write_runs(path, rows, arrays):
+    """Write the per-point arrays to `path` (HDF5) atomically.
+
+    Parameters
+    ----------
+    rows : dict of {int: dict}
+        Row index -> row (parameters and status).
+    arrays : dict of {int: dict of {str: ndarray}}
+        Row index -> arrays of that point.
+    """
+    import h5py
+
+    from .._version import __version__
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+        f.attrs["format_version"] = FORMAT_VERSION
+        f.attrs["ldvkit_version"] = __version__
+        g = f.create_group("points")
+        for i in sorted(rows):
+            p = g.create_group(f"{i:06d}")
+            for name in PARAMETERS:
+                p.attrs[name] = rows[i][name]
+            p.attrs["status"] = rows[i]["status"]
+            for name, arr in arrays.get(i, {}).items():
+                p.create_dataset(name, data=np.asarray(arr))
+    return Path(path)
+
+
+def read_runs(path):
+    """Read ``runs.h5``: ``{row index: {array name: ndarray}}``."""
+    import h5py
+
+    out = {}
+    with h5py.File(path, "r") as f:
+        ver = int(f.attrs.get("format_version", 1))
+        if ver > FORMAT_VERSION:
+            raise ValueError(f"{path}: format_version {ver} is newer than this reader ({FORMAT_VERSION})")
+        if "points" not in f:
+            raise ValueError(f"{path}: no /points group; not an ldvkit sweep runs.h5")
+        for name, g in f["points"].items():
+            out[int(name)] = {k: g[k][()] for k in g}
+    return out
+
+
+def load(out):
+    """Read a sweep folder back: ``(frame, arrays, info)``.
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        The folder written by :func:`ldvkit.sweep.run` (``out=``) or ``ldvkit sweep -o``.
+
+    Returns
+    -------
+    frame : pandas.DataFrame
+        ``sweep.csv`` (``error`` empty strings kept as "").
+    arrays : dict of {int: dict of {str: ndarray}}
+        Row index (0-based, the row of `frame`) -> arrays from ``runs.h5`` (empty when it is absent).
+    info : dict
+        ``sweep.json``.
+    """
+    import pandas as pd
+
+    out = Path(out)
+    csv = out / CSV_NAME
+    if not csv.is_file():
+        raise ValueError(f"{csv}: no sweep.csv (not a sweep folder, or nothing finished yet)")
+    frame = read_csv(csv)
+    info = json.loads((out / JSON_NAME).read_text(encoding="utf-8")) if (out / JSON_NAME).is_file() else {}
+    h5 = out / H5_NAME
+    arrays = read_runs(h5) if h5.is_file() else {}
+    return frame, _by_row(frame, arrays, h5), info
+
+
+def param_key(row):
+    """The identity of a point: its parameter values as a tuple of floats."""
+    return tuple(float(row[p]) for p in PARAMETERS)
+
+
+def _by_row(frame, arrays, h5):
+    if not arrays:
+        return {}
+    import h5py
+
+    keys = {}
+    with h5py.File(h5, "r") as f:
+        for name, g in f["points"].items():
+            keys[int(name)] = param_key(g.attrs)
+    row_of = {param_key(r): k for k, r in enumerate(frame[list(PARAMETERS)].to_dict("records"))}
+    return {row_of[keys[i]]: a for i, a in arrays.items() if keys[i] in row_of}
