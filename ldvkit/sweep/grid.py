@@ -175,11 +175,10 @@ class Point:
     def chain(self):
         """The :class:`sim.Chain`: alternating heavy/light chrome steel, heavy first, wall at the far end."""
         import sim
-        r_h = 0.5e-3 * self.heavy_diameter_mm
-        r_l = 0.5e-3 * self.light_diameter_mm
-        radii = np.full(int(self.n_beads), r_h)
-        radii[1::2] = r_l
-        return sim.Chain(radii, sim.CHROME_STEEL, wall_left=False, wall_right=True, name=self.case)
+        chain = sim.diatomic_chain(int(self.n_beads), 0.5e-3 * self.heavy_diameter_mm,
+                                   light_radius=0.5e-3 * self.light_diameter_mm, material=sim.CHROME_STEEL, wall=True)
+        chain.name = self.case
+        return chain
 
     def striker(self, v0=None):
         """The :class:`sim.Striker` (a chrome-steel sphere of mass ``striker_mass_ratio * M``)."""

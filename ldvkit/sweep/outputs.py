@@ -57,7 +57,7 @@ def read_csv(path):
     """Read a ``sweep.csv`` (empty ``error`` cells stay empty strings; numbers read back bit for bit)."""
     import pandas as pd
 
-    frame = pd.read_csv(path, float_precision="round_trip", dtype={"status": str, "error": str},
+    frame = pd.read_csv(path, dtype={"status": str, "error": str},
                         keep_default_na=False, na_values=[""])
     if "error" in frame:
         frame["error"] = frame["error"].fillna("")

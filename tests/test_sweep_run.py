@@ -1,0 +1,173 @@
+"""ldvkit.sweep.run on real executors: serial, the process pool and a Dask LocalCluster agree; outputs;
+resume after an interruption; a failing point; a killed worker; the CLI's exit codes."""
+import json
+import os
+
+import h5py
+import numpy as np
+import pandas as pd
+import pytest
+
+from ldvkit import cli, sweep
+from ldvkit.sweep import metrics as M
+from ldvkit.sweep.outputs import read_csv
+
+GRID = {"mass_ratio": [1.0, 0.5, 0.3], "v0": [0.5, 1.2]}
+OPTS = dict(n_beads=40, energy_at=[10, 30])
+
+
+def _same(a, b):
+    pd.testing.assert_frame_equal(a.drop(columns="wall_s"), b.drop(columns="wall_s"), check_exact=False, rtol=1e-12)
+    for i in range(len(a)):
+        for k, v in a.attrs["arrays"][i].items():
+            np.testing.assert_allclose(b.attrs["arrays"][i][k], v, rtol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def serial():
+    return sweep.run(GRID, jobs=1, **OPTS)
+
+
+def test_serial_rows_and_columns(serial):
+    assert len(serial) == 6
+    assert list(serial.columns) == ["mass_ratio", "light_diameter_mm", "striker_mass_ratio", "v0", "n_beads",
+                                    "damping", "energy_error", "E_lead_p10", "E_lead_p30", "speed_m_s",
+                                    "width_particles", "n_pulses", "status", "error", "wall_s"]
+    assert list(serial["status"]) == ["ok"] * 6 and list(serial["error"]) == [""] * 6
+    assert list(serial["v0"]) == [0.5, 1.2] * 3 and serial["n_beads"].dtype.kind == "i"
+    assert np.all(serial["wall_s"] > 0) and np.all(serial[["E_lead_p10", "speed_m_s"]].notna())
+
+
+def test_pool_equals_serial(serial):
+    _same(serial, sweep.run(GRID, jobs=2, **OPTS))
+
+
+def test_dask_local_cluster_equals_serial(serial):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        df = sweep.run(GRID, executor=client.get_executor(pure=False), **OPTS)
+        assert df.attrs["info"]["executor"]["kind"] == "dask"
+    _same(serial, df)
+
+
+def test_outputs_and_fast_resume(serial, tmp_path):
+    out = tmp_path / "sw"
+    df = sweep.run(GRID, jobs=1, out=out, command="test", **OPTS)
+    _same(serial, df)
+    assert sorted(p.name for p in out.iterdir()) == ["runs.h5", "sweep.csv", "sweep.json"]
+    frame = read_csv(out / "sweep.csv")
+    pd.testing.assert_frame_equal(frame, df, check_exact=True)            # full precision round trip
+    info = json.loads((out / "sweep.json").read_text())
+    assert info["grid"] == GRID and info["command"] == "test" and info["complete"] is True
+    assert info["n_ok"] == 6 and info["settings"]["energy_at"] == [10, 30] and "numpy" in info["versions"]
+    with h5py.File(out / "runs.h5") as f:
+        g = f["points/000003"]
+        assert g.attrs["mass_ratio"] == 0.5 and g.attrs["v0"] == 1.2 and g.attrs["status"] == "ok"
+        np.testing.assert_array_equal(g["peak_forces_N"][()], df.attrs["arrays"][3]["peak_forces_N"])
+    f2, arrays, info2 = sweep.load(out)
+    assert info2 == info and set(arrays) == set(range(6))
+    # the same sweep again: nothing is computed, the files are the same
+    before = (out / "sweep.csv").read_bytes()
+    again = sweep.run(GRID, jobs=1, out=out, command="test", metrics=None, **OPTS)
+    assert (out / "sweep.csv").read_bytes() == before
+    _same(df, again)
+    # a different sweep in the same folder is refused before anything runs
+    with pytest.raises(sweep.GridError, match="different sweep"):
+        sweep.run(GRID, jobs=1, out=out, n_beads=41, energy_at=[10, 30])
+
+
+# ------------------------------------------------------------------------------ test-only metrics
+def fails_at_half(result, point):
+    if point.mass_ratio == 0.5:
+        raise RuntimeError("metric broke on purpose")
+    return {"probe": 1.0}
+
+
+def interrupt_once(result, point):
+    """Ctrl-C (KeyboardInterrupt) at mass_ratio 0.3 while $SWEEP_INTERRUPT exists; logs every call."""
+    with open(os.environ["SWEEP_LOG"], "a") as f:
+        f.write(f"{point.index}\n")
+    flag = os.environ.get("SWEEP_INTERRUPT", "")
+    if point.mass_ratio == 0.3 and flag and os.path.exists(flag):
+        raise KeyboardInterrupt
+    return {}
+
+
+def die_always(result, point):
+    if point.mass_ratio == 0.5:
+        os._exit(3)                      # the worker process dies without a word
+    return {}
+
+
+def die_once(result, point):
+    marker = os.environ["SWEEP_MARKER"]
+    if point.mass_ratio == 0.5 and not os.path.exists(marker):
+        open(marker, "w").close()
+        os._exit(3)
+    return {}
+
+
+def test_failing_point_is_recorded_and_the_rest_goes_on(serial):
+    df = sweep.run(GRID, jobs=2, metrics=list(M.DEFAULT_METRICS) + [fails_at_half], **OPTS)
+    bad = df["mass_ratio"] == 0.5
+    assert list(df.loc[bad, "status"]) == ["failed"] * 2
+    assert all(e == "RuntimeError: metric broke on purpose" for e in df.loc[bad, "error"])
+    assert df.loc[bad, "E_lead_p10"].isna().all() and df.loc[bad, "probe"].isna().all()
+    assert list(df.loc[~bad, "status"]) == ["ok"] * 4 and (df.loc[~bad, "probe"] == 1.0).all()
+    cols = [c for c in serial.columns if c != "wall_s"]
+    pd.testing.assert_frame_equal(df.loc[~bad, cols], serial.loc[~bad, cols], rtol=1e-12, check_dtype=False)
+
+
+def test_resume_after_interruption(tmp_path, monkeypatch, serial):
+    out, log, flag = tmp_path / "sw", tmp_path / "calls.log", tmp_path / "interrupt"
+    flag.touch()
+    monkeypatch.setenv("SWEEP_LOG", str(log))
+    monkeypatch.setenv("SWEEP_INTERRUPT", str(flag))
+    metrics = list(M.DEFAULT_METRICS) + [interrupt_once]
+    with pytest.raises(KeyboardInterrupt):
+        sweep.run(GRID, jobs=1, out=out, metrics=metrics, **OPTS)
+    partial = read_csv(out / "sweep.csv")                      # valid, holds the points finished before
+    assert len(partial) == 4 and list(partial["status"]) == ["ok"] * 4
+    assert json.loads((out / "sweep.json").read_text())["complete"] is False
+    flag.unlink()
+    log.write_text("")
+    df = sweep.run(GRID, jobs=1, out=out, metrics=metrics, **OPTS)
+    assert sorted(int(x) for x in log.read_text().split()) == [4, 5]      # only the points not yet done
+    _same(serial, df)
+    assert json.loads((out / "sweep.json").read_text())["complete"] is True
+
+
+def test_killed_worker_costs_only_its_point(serial):
+    df = sweep.run(GRID, jobs=2, metrics=list(M.DEFAULT_METRICS) + [die_always], **OPTS)
+    bad = df["mass_ratio"] == 0.5
+    assert list(df.loc[bad, "status"]) == ["failed"] * 2          # one task: the v0 axis of that point
+    assert all("worker process died" in e for e in df.loc[bad, "error"])
+    assert list(df.loc[~bad, "status"]) == ["ok"] * 4
+    pd.testing.assert_frame_equal(df.loc[~bad].drop(columns="wall_s"), serial.loc[~bad].drop(columns="wall_s"),
+                                  rtol=1e-12, check_dtype=False)
+
+
+def test_killed_worker_is_retried_once(tmp_path, monkeypatch, serial):
+    monkeypatch.setenv("SWEEP_MARKER", str(tmp_path / "died"))
+    df = sweep.run(GRID, jobs=2, metrics=list(M.DEFAULT_METRICS) + [die_once], **OPTS)
+    assert (tmp_path / "died").exists()                           # it did die once
+    _same(serial, df)
+
+
+# ------------------------------------------------------------------------------------------ CLI
+def test_cli_exit_codes(tmp_path, monkeypatch, capsys):
+    args = ["sweep", "mass_ratio=1,0.5", "--beads", "30", "--energy-at", "10", "--jobs", "1", "-q"]
+    assert cli.main(args + ["-o", str(tmp_path / "a")]) == 0
+    df = read_csv(tmp_path / "a" / "sweep.csv")
+    assert list(df["mass_ratio"]) == [1.0, 0.5] and list(df["status"]) == ["ok", "ok"]
+    assert cli.main(args + ["-o", str(tmp_path / "a")]) == 0                 # resumed: nothing to do
+    for bad in (["mass_ratio=-1"], ["nope=1"], ["v0=1,2", "damping=3"], ["mass_ratio=1:2"]):
+        code = cli.main(["sweep", *bad, "--beads", "30", "--energy-at", "10", "-o", str(tmp_path / "b"), "-q"])
+        assert code == 2
+        assert "refused" in capsys.readouterr().err
+        assert not (tmp_path / "b").exists()                                  # nothing ran, nothing written
+    monkeypatch.setitem(M.METRICS, "energy_error", fails_at_half)
+    assert cli.main(args + ["-o", str(tmp_path / "c")]) == 1
+    df = read_csv(tmp_path / "c" / "sweep.csv")
+    assert list(df["status"]) == ["ok", "failed"]
