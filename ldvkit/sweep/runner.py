@@ -370,8 +370,10 @@ def _run_own_pool(tasks, mspec, store_maps, jobs, book):
                     for r in rows:
                         book.add(r)
                 book.checkpoint()
-        finally:
-            pool.shutdown(wait=not lost, cancel_futures=True)
+        except BaseException:                   # Ctrl-C: drop what is queued, do not wait for the workers
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown(wait=not lost, cancel_futures=True)
         if not lost:
             break
         # the pool hands tasks to its workers in submission order: the first jobs + 1 lost tasks are the
