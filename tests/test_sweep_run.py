@@ -62,9 +62,12 @@ def test_outputs_and_fast_resume(serial, tmp_path):
     assert info["grid"] == GRID and info["command"] == "test" and info["complete"] is True
     assert info["n_ok"] == 6 and info["settings"]["energy_at"] == [10, 30] and "numpy" in info["versions"]
     with h5py.File(out / "runs.h5") as f:
-        g = f["points/000003"]
-        assert g.attrs["mass_ratio"] == 0.5 and g.attrs["v0"] == 1.2 and g.attrs["status"] == "ok"
-        np.testing.assert_array_equal(g["peak_forces_N"][()], df.attrs["arrays"][3]["peak_forces_N"])
+        assert list(f["row"][()]) == list(range(6)) and f["params/mass_ratio"][3] == 0.5 and f["params/v0"][3] == 1.2
+        assert [s.decode() for s in f["status"][()]] == ["ok"] * 6
+        h = f["arrays/peak_forces_N"]
+        off = h["offsets"][()]
+        np.testing.assert_array_equal(h["values"][off[3]:off[4]], df.attrs["arrays"][3]["peak_forces_N"])
+        assert off[-1] == sum(a["peak_forces_N"].size for a in df.attrs["arrays"].values())
     f2, arrays, info2 = sweep.load(out)
     assert info2 == info and set(arrays) == set(range(6))
     # the same sweep again: nothing is computed, the files are the same

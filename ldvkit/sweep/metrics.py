@@ -118,19 +118,47 @@ def energy_error(result, point):
 def leading_energy(result, point):
     """``{"E_lead_p{P}": E/E0}`` for each P of ``point.energy_at`` (DESIGN.md's 7-particle recipe)."""
     i_pk, _, _ = first_passage(result)
-    out = {}
-    energy = None
-    e0 = _e0(result)
     n = result.chain.n_beads
-    for p in point.energy_at:
-        i = i_pk[p - 1] if 1 <= p <= n else -1
-        if i < 0 or p - 4 < 0 or p + 3 > n:
-            out[f"E_lead_p{p}"] = float("nan")
-            continue
-        if energy is None:
-            energy = _cached(result, "particle_energy", result.particle_energy)
-        out[f"E_lead_p{p}"] = float(np.sum(energy[p - 4:p + 3, i]) / e0)
+    want = {p: int(i_pk[p - 1]) for p in point.energy_at if 4 <= p <= n - 3 and i_pk[p - 1] >= 0}
+    out = {f"E_lead_p{p}": float("nan") for p in point.energy_at}
+    if not want:
+        return out
+    cols = sorted(set(want.values()))
+    energy = _at_samples(result, cols).particle_energy()          # sim's E_n, only at the samples needed
+    e0 = _e0(result)
+    for p, i in want.items():
+        out[f"E_lead_p{p}"] = float(np.sum(energy[p - 4:p + 3, cols.index(i)]) / e0)
     return out
+
+
+def _at_samples(result, cols):
+    """The same Result at a few samples only (for sim's energy formulas without the whole record)."""
+    import sim
+    r = result
+    su = None if r.striker_u is None else r.striker_u[cols]
+    sv = None if r.striker_v is None else r.striker_v[cols]
+    return sim.Result(r.t[cols], r.u[:, cols], r.v[:, cols], su, sv, r.chain, r.striker, dt=r.dt, method=r.method,
+                      sample_rate=r.sample_rate, damping=r.damping, initial_gap=r.initial_gap,
+                      precompression=r.precompression)
+
+
+def _contact_force(result, k):
+    """Force (N, over time) of the contact between bead k and k + 1 (1-based), by sim's own contact law.
+
+    ``Result.forces`` of a two-bead sub-chain (beads k, k + 1, no walls, no striker) holding their motion:
+    the same law, damping included, without computing every contact.
+    """
+    import sim
+    r = result
+    ch = r.chain
+    sub = sim.Chain(ch.radii[k - 1:k + 1], ch.material, wall_left=False, wall_right=False,
+                    masses=ch.masses[k - 1:k + 1])
+    damping = r.damping
+    if damping is not None and np.ndim(damping) > 0:
+        damping = float(np.asarray(damping)[int(ch.wall_left) + int(r.striker is not None) + k - 1])
+    two = sim.Result(r.t, r.u[k - 1:k + 1], r.v[k - 1:k + 1], None, None, sub, None, dt=r.dt, method=r.method,
+                     sample_rate=r.sample_rate, damping=damping)
+    return two.forces()[0]
 
 
 def pulse_speed(result, point=None):
@@ -158,8 +186,15 @@ def wave_width(result, point=None):
     lo, hi = n // 4 + 1, (3 * n) // 4
     if hi - lo < 2:
         return {"width_particles": float("nan")}
-    smap = SurfaceMap.from_result(result)
-    step = max(1, result.n_t // 2000)
+    # only the beads and samples that can matter: the middle half (+ a margin wider than any wave) while the
+    # leading pulse crosses it
+    _, t_pk, _ = first_passage(result)
+    margin = 15
+    a, b = max(1, lo - margin), min(n, hi + margin)
+    t_lo, t_hi = t_pk[lo - 1], t_pk[hi - 1]
+    t_window = (t_lo, t_hi) if np.isfinite(t_lo) and np.isfinite(t_hi) and t_hi > t_lo else None
+    smap = SurfaceMap.from_result(result, particles=range(a, b + 1), t_window=t_window)
+    step = max(1, smap.t.size // 200)           # ~200 frames: the mean is that of every frame to < 1 %
     try:
         w = solitary_wave_width(smap, threshold=WIDTH_THRESHOLD, particles=(lo, hi), step=step)
     except ValueError:                      # no frame with the pulse clear of the chain's ends
@@ -182,9 +217,7 @@ def force_train(result, point=None):
     k = min(max(int(round(0.75 * n)), 1), n - 1) if n > 1 else 0
     if k < 1:
         return {"n_pulses": 0, "peak_forces_N": np.zeros(0)}
-    row = int(chain.wall_left) + int(result.striker is not None) + (k - 1)
-    forces = _cached(result, "forces", result.forces)
-    F = forces[row]
+    F = _contact_force(result, k)
     _, t_pk, _ = first_passage(result)
     V = pulse_speed(result)["speed_m_s"]
     x_wall = chain.positions[-1] + chain.radii[-1]

@@ -8,8 +8,8 @@
     ``grid``, ``settings`` (everything else that defines the sweep), ``command``, ``versions``,
     ``executor``, counts, ``complete``.
 ``runs.h5``
-    ``/points/NNNNNN`` (the point's row index, 6 digits) with one dataset per array a metric returned
-    (at least ``peak_forces_N``, N); attributes: the parameters and ``status``. Root attributes
+    The arrays the metrics returned (at least ``peak_forces_N``, N), ragged: ``/row``, ``/params/<name>``,
+    ``/status``, ``/arrays/<name>/{values,offsets,shapes,present}`` (:func:`write_runs`). Root attributes
     ``format_version``, ``ldvkit_version``.
 """
 from __future__ import annotations
@@ -73,7 +73,13 @@ def write_json(path, data):
 
 
 def write_runs(path, rows, arrays):
-    """Write the per-point arrays to `path` (HDF5) atomically.
+    """Write the per-point arrays to `path` (HDF5) atomically, in a ragged (CSR-like) layout.
+
+    Layout: ``/row`` (n,) the points' grid rows; ``/params/<name>`` (n,) each parameter; ``/status`` (n,);
+    for each array name ``/arrays/<name>/values`` (the points' arrays raveled and concatenated),
+    ``/arrays/<name>/offsets`` (n + 1,) so point j's values are ``values[offsets[j]:offsets[j + 1]]``,
+    ``/arrays/<name>/shapes`` (n, ndim) and ``/arrays/<name>/present`` (n,) bool. A few datasets whatever
+    the number of points, so a checkpoint stays cheap.
 
     Parameters
     ----------
@@ -85,34 +91,65 @@ def write_runs(path, rows, arrays):
     import h5py
 
     from .._version import __version__
+    idx = sorted(rows)
+    names = []
+    for i in idx:
+        names.extend(k for k in arrays.get(i, {}) if k not in names)
     with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
         f.attrs["format_version"] = FORMAT_VERSION
         f.attrs["ldvkit_version"] = __version__
-        g = f.create_group("points")
-        for i in sorted(rows):
-            p = g.create_group(f"{i:06d}")
-            for name in PARAMETERS:
-                p.attrs[name] = rows[i][name]
-            p.attrs["status"] = rows[i]["status"]
-            for name, arr in arrays.get(i, {}).items():
-                p.create_dataset(name, data=np.asarray(arr))
+        f.create_dataset("row", data=np.asarray(idx, dtype=np.int64))
+        g = f.create_group("params")
+        for name in PARAMETERS:
+            g.create_dataset(name, data=np.asarray([rows[i][name] for i in idx]))
+        f.create_dataset("status", data=[str(rows[i]["status"]) for i in idx], dtype=h5py.string_dtype())
+        ga = f.create_group("arrays")
+        for name in names:
+            got = [arrays.get(i, {}).get(name) for i in idx]
+            ndim = max(np.ndim(a) for a in got if a is not None)
+            shapes = np.zeros((len(idx), ndim), dtype=np.int64)
+            parts, off = [], [0]
+            for j, a in enumerate(got):
+                if a is not None:
+                    a = np.asarray(a)
+                    if a.ndim != ndim:
+                        raise ValueError(f"array {name!r} has {a.ndim} dimensions at row {idx[j]}, {ndim} elsewhere")
+                    shapes[j] = a.shape
+                    parts.append(a.ravel())
+                off.append(off[-1] + (a.size if a is not None else 0))
+            h = ga.create_group(name)
+            h.create_dataset("values", data=np.concatenate(parts) if parts else np.zeros(0))
+            h.create_dataset("offsets", data=np.asarray(off, dtype=np.int64))
+            h.create_dataset("shapes", data=shapes)
+            h.create_dataset("present", data=np.array([a is not None for a in got], dtype=bool))
     return Path(path)
 
 
-def read_runs(path):
-    """Read ``runs.h5``: ``{row index: {array name: ndarray}}``."""
+def _read_h5(path):
+    """``(keys, arrays)``: parameter key per stored row and ``{row: {name: ndarray}}``."""
     import h5py
 
-    out = {}
     with h5py.File(path, "r") as f:
         ver = int(f.attrs.get("format_version", 1))
         if ver > FORMAT_VERSION:
             raise ValueError(f"{path}: format_version {ver} is newer than this reader ({FORMAT_VERSION})")
-        if "points" not in f:
-            raise ValueError(f"{path}: no /points group; not an ldvkit sweep runs.h5")
-        for name, g in f["points"].items():
-            out[int(name)] = {k: g[k][()] for k in g}
-    return out
+        if "row" not in f or "params" not in f:
+            raise ValueError(f"{path}: no /row or /params; not an ldvkit sweep runs.h5")
+        rows = f["row"][()]
+        params = {n: f["params"][n][()] for n in PARAMETERS}
+        keys = {int(r): tuple(float(params[n][j]) for n in PARAMETERS) for j, r in enumerate(rows)}
+        out = {int(r): {} for r in rows}
+        for name, h in f.get("arrays", {}).items():
+            vals, off, shp, pres = h["values"][()], h["offsets"][()], h["shapes"][()], h["present"][()]
+            for j, r in enumerate(rows):
+                if pres[j]:
+                    out[int(r)][name] = vals[off[j]:off[j + 1]].reshape(shp[j])
+    return keys, out
+
+
+def read_runs(path):
+    """Read ``runs.h5``: ``{grid row: {array name: ndarray}}`` (see :func:`write_runs` for the layout)."""
+    return _read_h5(path)[1]
 
 
 def load(out):
@@ -153,11 +190,6 @@ def param_key(row):
 def _by_row(frame, arrays, h5):
     if not arrays:
         return {}
-    import h5py
-
-    keys = {}
-    with h5py.File(h5, "r") as f:
-        for name, g in f["points"].items():
-            keys[int(name)] = param_key(g.attrs)
+    keys, _ = _read_h5(h5)
     row_of = {param_key(r): k for k, r in enumerate(frame[list(PARAMETERS)].to_dict("records"))}
     return {row_of[keys[i]]: a for i, a in arrays.items() if keys[i] in row_of}

@@ -10,8 +10,8 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import dataclasses
-import math
 import os
+import queue
 import sys
 import time
 from pathlib import Path
@@ -24,7 +24,8 @@ from .grid import PARAMETERS, GridError, resolve_points
 
 __all__ = ["run", "run_task", "warm_worker", "dask_executor", "describe_executor"]
 
-#: Seconds between checkpoints of OUT while a sweep runs (and at its end, interruption included).
+#: Least seconds between checkpoints of OUT while a sweep runs (more when writing takes long: at most ~10 % of
+#: the time); OUT is also written at the end, interruption included.
 CHECKPOINT_S = 2.0
 
 
@@ -224,6 +225,7 @@ class _Book:
         self.info = info
         self.n_failed = 0
         self._last = 0.0
+        self._interval = CHECKPOINT_S
         self.bar = None
         if progress:
             from tqdm import tqdm
@@ -263,17 +265,21 @@ class _Book:
         return df
 
     def checkpoint(self, force=False, complete=False):
-        if self.out is None or (not force and time.monotonic() - self._last < CHECKPOINT_S):
+        if self.out is None or (not force and time.monotonic() - self._last < self._interval):
             return
+        t0 = time.monotonic()
         self.out.mkdir(parents=True, exist_ok=True)
-        _out.write_csv(self.out / _out.CSV_NAME, self.frame())
+        # arrays first: a sweep.csv row (what resume trusts) never lacks its arrays in runs.h5
         _out.write_runs(self.out / _out.H5_NAME, self.rows, self.arrays)
+        _out.write_csv(self.out / _out.CSV_NAME, self.frame())
         n_ok = sum(1 for r in self.rows.values() if r["status"] == "ok")
         self.info.update(n_points=len(self.points), n_done=len(self.rows), n_ok=n_ok,
                          n_failed=len(self.rows) - n_ok, complete=bool(complete),
                          columns=list(PARAMETERS) + self.columns + ["status", "error", "wall_s"])
         _out.write_json(self.out / _out.JSON_NAME, self.info)
         self._last = time.monotonic()
+        # at most ~10 % of the time goes to checkpoints, however large the sweep grows
+        self._interval = max(CHECKPOINT_S, 10.0 * (self._last - t0))
 
     def close(self):
         if self.bar is not None:
@@ -304,10 +310,11 @@ def _resume(out, settings, points, book):
     arrays = {}
     h5 = out / _out.H5_NAME
     if h5.is_file():
-        import h5py
-        with h5py.File(h5, "r") as f:
-            for name, g in f["points"].items():
-                arrays[_out.param_key(g.attrs)] = {k: g[k][()] for k in g}
+        try:
+            keys, by_row = _out._read_h5(h5)
+        except (OSError, ValueError) as e:
+            raise GridError(f"{h5}: cannot be read ({e}); remove it or use another output folder") from e
+        arrays = {keys[r]: a for r, a in by_row.items()}
     index_of = {_out.param_key(p.params): p.index for p in points}
     for c in frame.columns:
         if c not in PARAMETERS and c not in ("status", "error", "wall_s") and c not in book.columns:
@@ -343,33 +350,45 @@ def _failed_rows(task, message):
             for p in task[0]]
 
 
+def _as_completed(futs, book):
+    """Yield futures as they complete (O(1) each, via done-callbacks), checkpointing at least every 2 s."""
+    done = queue.SimpleQueue()
+    for f in futs:
+        f.add_done_callback(done.put)
+    for _ in range(len(futs)):
+        while True:
+            try:
+                f = done.get(timeout=CHECKPOINT_S)
+                break
+            except queue.Empty:
+                book.checkpoint()
+        yield f
+        book.checkpoint()
+
+
 def _run_own_pool(tasks, mspec, store_maps, jobs, book):
     """Run tasks on local process pools; a pool broken by a dead worker is replaced, its lost tasks retried."""
     from concurrent.futures.process import BrokenProcessPool
     warm_worker()
-    queue = list(range(len(tasks)))
+    todo = list(range(len(tasks)))
     ctx = _pool_context()
-    while queue:
+    while todo:
         pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
         lost = []
         try:
-            futs = {pool.submit(run_task, tasks[t][0], mspec, tasks[t][1], store_maps): t for t in queue}
-            order = {t: k for k, t in enumerate(queue)}
-            pending = set(futs)
-            while pending:
-                done, pending = cf.wait(pending, timeout=CHECKPOINT_S, return_when=cf.FIRST_COMPLETED)
-                for f in done:
-                    t = futs[f]
-                    try:
-                        rows = f.result()
-                    except BrokenProcessPool:
-                        lost.append(t)
-                        continue
-                    except Exception as e:
-                        rows = _failed_rows(tasks[t], f"{type(e).__name__}: {e}")
-                    for r in rows:
-                        book.add(r)
-                book.checkpoint()
+            futs = {pool.submit(run_task, tasks[t][0], mspec, tasks[t][1], store_maps): t for t in todo}
+            order = {t: k for k, t in enumerate(todo)}
+            for f in _as_completed(futs, book):
+                t = futs[f]
+                try:
+                    rows = f.result()
+                except BrokenProcessPool:
+                    lost.append(t)
+                    continue
+                except Exception as e:
+                    rows = _failed_rows(tasks[t], f"{type(e).__name__}: {e}")
+                for r in rows:
+                    book.add(r)
         except BaseException:                   # Ctrl-C: drop what is queued, do not wait for the workers
             pool.shutdown(wait=False, cancel_futures=True)
             raise
@@ -380,7 +399,7 @@ def _run_own_pool(tasks, mspec, store_maps, jobs, book):
         # ones that were in a worker (or its call queue) when one died; run each alone once more, the rest
         # goes back to a fresh pool
         lost.sort(key=order.get)
-        suspects, queue = lost[:jobs + 1], lost[jobs + 1:]
+        suspects, todo = lost[:jobs + 1], lost[jobs + 1:]
         for t in suspects:
             with cf.ProcessPoolExecutor(max_workers=1, mp_context=ctx) as solo:
                 try:
@@ -397,25 +416,21 @@ def _run_own_pool(tasks, mspec, store_maps, jobs, book):
 
 def _run_executor(tasks, mspec, store_maps, executor, book):
     futs = {executor.submit(run_task, t[0], mspec, t[1], store_maps): k for k, t in enumerate(tasks)}
-    pending = set(futs)
     try:
-        while pending:
-            done, pending = cf.wait(pending, timeout=CHECKPOINT_S, return_when=cf.FIRST_COMPLETED)
-            for f in done:
-                k = futs[f]
-                try:
-                    rows = f.result()
-                except Exception as e:                   # dask's KilledWorker (retries spent) included
-                    name = type(e).__name__
-                    msg = f"{name}: {e}"
-                    if name == "KilledWorker":
-                        msg = f"worker process died while computing this point (retries spent): {msg}"
-                    rows = _failed_rows(tasks[k], msg)
-                for r in rows:
-                    book.add(r)
-            book.checkpoint()
+        for f in _as_completed(futs, book):
+            k = futs[f]
+            try:
+                rows = f.result()
+            except Exception as e:                   # dask's KilledWorker (retries spent) included
+                name = type(e).__name__
+                msg = f"{name}: {e}"
+                if name == "KilledWorker":
+                    msg = f"worker process died while computing this point (retries spent): {msg}"
+                rows = _failed_rows(tasks[k], msg)
+            for r in rows:
+                book.add(r)
     finally:
-        for f in pending:
+        for f in futs:
             f.cancel()
 
 

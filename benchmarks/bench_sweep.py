@@ -1,0 +1,146 @@
+"""Benchmark of ldvkit.sweep on its executors (prints what benchmarks/README.md records).
+
+Run:  python benchmarks/bench_sweep.py [--repeat 3] [--jobs 2] [--quick]
+
+1. 16 points (mass_ratio 0.2..1) of a 164-bead, 4 ms chain: serial (``jobs=1``), the process pool on
+   ``--jobs`` workers and a Dask ``LocalCluster`` of ``--jobs`` worker processes, interleaved, best of
+   ``--repeat`` each. The pool is started by every ``sweep.run`` (as a user gets it); the cluster is
+   started once before timing (its start-up is printed apart). Targets: pool >= 1.8x serial on 2 cores,
+   Dask within 15 % of the pool.
+2. Overhead per point: 400 trivial points (10 beads, 0.1 ms) on the pool: wall time per point, the
+   worker's own compute per point, with and without OUT (the checkpointed files). Target < 20 ms.
+3. A v0 axis of 20 values (R1, 300 beads, default t_end) against one v0 and against 20 separate
+   simulations. Target: about one simulation.
+4. Memory: the bytes a worker sends back for one 300-bead point (pickled), metrics only vs with the
+   whole result (``store_maps=True``).
+"""
+
+import argparse
+import os
+import pickle
+import platform
+import subprocess
+import tempfile
+import time
+
+import numpy as np
+
+from ldvkit import sweep
+from ldvkit.sweep import metrics as M
+from ldvkit.sweep.runner import run_task, warm_worker
+
+
+def machine():
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
+        model = next(line.split(":", 1)[1].strip() for line in out.splitlines() if "Model name" in line)
+    except Exception:  # noqa: BLE001 - informational only
+        model = platform.processor()
+    return f"{model}, {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}"
+
+
+def timed(fn):
+    t = time.perf_counter()
+    out = fn()
+    return time.perf_counter() - t, out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--quick", action="store_true", help="skip the Dask cluster")
+    a = ap.parse_args()
+    print("machine:", machine())
+    t, _ = timed(warm_worker)
+    print(f"warm_worker() (sim.warmup + analysis imports): {t:.2f} s")
+
+    # ---------------------------------------------------------------- 1. serial vs pool vs Dask
+    grid = {"mass_ratio": list(np.linspace(0.2, 1.0, 16))}
+    opts = dict(case="R1", n_beads=164, t_end=4e-3, energy_at=[40, 80])
+    print(f"\n== 16 points, 164 beads, 4 ms (R1 diameters, mass_ratio 0.2..1), best of {a.repeat} ==")
+    runners = {"serial (jobs 1)": lambda: sweep.run(grid, jobs=1, **opts),
+               f"pool (jobs {a.jobs})": lambda: sweep.run(grid, jobs=a.jobs, **opts)}
+    cluster = None
+    if not a.quick:
+        import contextlib
+        stack = contextlib.ExitStack()
+        t, ex = timed(lambda: stack.enter_context(sweep.dask_executor("local", n_workers=a.jobs)))
+        print(f"Dask LocalCluster({a.jobs} worker processes) start + warm-up: {t:.2f} s (not in the times below)")
+        runners[f"dask LocalCluster ({a.jobs})"] = lambda: sweep.run(grid, executor=ex, **opts)
+        cluster = stack
+    times = {k: [] for k in runners}
+    frames = {}
+    for _ in range(a.repeat):
+        for k, fn in runners.items():
+            t, df = timed(fn)
+            times[k].append(t)
+            frames[k] = df
+    ref = frames["serial (jobs 1)"]
+    compute = float(ref["wall_s"].sum())
+    for k in runners:
+        same = all(np.allclose(frames[k][c], ref[c], rtol=1e-12, equal_nan=True)
+                   for c in ("E_lead_p40", "E_lead_p80", "speed_m_s", "width_particles"))
+        print(f"{k:28s} {min(times[k]):7.2f} s  (median {np.median(times[k]):.2f} s)  "
+              f"metrics identical to serial: {same}")
+    b = {k: min(v) for k, v in times.items()}
+    ks = list(b)
+    print(f"worker compute (sum of wall_s, serial): {compute:.2f} s = {compute / 16 * 1e3:.0f} ms per point")
+    print(f"speed-up pool / serial: {b[ks[0]] / b[ks[1]]:.2f}x (target >= 1.8x)")
+    if len(ks) > 2:
+        print(f"Dask / pool time: {b[ks[2]] / b[ks[1]]:.2f} (target <= 1.15)")
+    if cluster is not None:
+        cluster.close()
+
+    # ---------------------------------------------------------------- 2. overhead per point
+    n = 400
+    tgrid = {"mass_ratio": list(np.linspace(0.2, 1.0, n))}
+    topts = dict(n_beads=10, t_end=1e-4, energy_at=[5])
+    print(f"\n== overhead: {n} trivial points (10 beads, 0.1 ms, every metric), best of {a.repeat} ==")
+    res = {"serial": [], "pool": [], "pool + OUT": []}
+    comp = None
+    for _ in range(a.repeat):
+        t, df = timed(lambda: sweep.run(tgrid, jobs=1, **topts))
+        res["serial"].append(t)
+        comp = float(df["wall_s"].mean())
+        t, _ = timed(lambda: sweep.run(tgrid, jobs=a.jobs, **topts))
+        res["pool"].append(t)
+        with tempfile.TemporaryDirectory() as d:
+            t, _ = timed(lambda: sweep.run(tgrid, jobs=a.jobs, out=os.path.join(d, "o"), **topts))
+        res["pool + OUT"].append(t)
+    for k, v in res.items():
+        print(f"{k:12s} {min(v):6.2f} s  -> {min(v) / n * 1e3:6.2f} ms per point (wall, pool start included)")
+    print(f"compute in the worker (simulation + metrics): {comp * 1e3:.2f} ms per point")
+    per = min(res["pool"]) / n
+    print(f"pool: {per * 1e3:.2f} ms wall per point (target < 20 ms); beyond the compute, per worker slot: "
+          f"{(per * a.jobs - comp) * 1e3:.2f} ms")
+
+    # ---------------------------------------------------------------- 3. a v0 axis
+    v0s = list(np.linspace(0.5, 2.0, 20))
+    print("\n== v0 axis of 20 values, R1, 300 beads, default t_end (serial) ==")
+    t1, _ = timed(lambda: sweep.run({"v0": [0.94]}, jobs=1))
+    t20, df20 = timed(lambda: sweep.run({"v0": v0s}, jobs=1))
+    t_sep = 0.0
+    for v in v0s[:5]:                         # 5 of the 20 separate simulations, scaled x4
+        t_sep += timed(lambda: sweep.run({"v0": [v]}, jobs=1))[0]
+    t_sep *= 4
+    print(f"one v0              : {t1:6.2f} s")
+    print(f"v0 axis of 20 values: {t20:6.2f} s  ({t20 / t1:.2f}x one v0)")
+    print(f"20 separate runs    : {t_sep:6.2f} s  ({t_sep / t1:.1f}x; 5 timed, x4)")
+    print(f"all ok: {set(df20['status']) == {'ok'}}; E_lead_p80 spread over v0: "
+          f"{np.ptp(df20['E_lead_p80']):.2e} (the Hertz scaling leaves E/E0 unchanged)")
+
+    # ---------------------------------------------------------------- 4. memory
+    p = sweep.resolve_points({"v0": [0.94]})[0]
+    spec = M.resolve_metrics(None)
+    small = len(pickle.dumps(run_task([p], spec, p.v0)))
+    big = len(pickle.dumps(run_task([p], spec, p.v0, store_maps=True)))
+    te = M.default_t_end(p)
+    print(f"\n== what a worker returns, R1, 300 beads, t_end {te * 1e3:.2f} ms at 250 kHz ==")
+    print(f"metrics and peak-force train: {small / 1e3:8.1f} kB;  with the whole result (--store-maps): "
+          f"{big / 1e6:6.1f} MB ({big / small:.0f}x)")
+    print("machine at end:", machine())
+
+
+if __name__ == "__main__":
+    main()
