@@ -120,3 +120,12 @@ def test_strings_are_parsed_like_the_cli():
     assert all(math.isclose(p.light_diameter_mm, 19.05 * p.mass_ratio ** (1 / 3)) for p in a)
     np.testing.assert_allclose(a[0].chain().radii, sim.diatomic_chain(50, 9.525e-3, mass_ratio=0.2).radii,
                                rtol=1e-15)
+
+
+@pytest.mark.parametrize("module", ["ldvkit.sweep.grid", "ldvkit.sweep.runner", "ldvkit.sweep.metrics",
+                                    "ldvkit.sweep.outputs"])
+def test_docstring_examples(module):
+    import doctest
+    import importlib
+    res = doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS)
+    assert res.failed == 0

@@ -121,3 +121,21 @@ def test_custom_metric_and_registry():
 def striker_rebound(result, point):
     """Test metric: the striker's velocity at impact (scalar column) and the beads' mean velocity (array)."""
     return {"striker_v_t0": float(result.striker_v[0]), "mean_v_trace": result.v.mean(axis=1)}
+
+
+@pytest.mark.parametrize("grid", [{"mass_ratio": [1.0, 0.59, 0.24, 0.05]}, {"striker_mass_ratio": [0.17, 4.0]}])
+def test_default_t_end_lets_the_pulse_cross_the_chain(grid):
+    """The default record holds the leading pulse's first passage of every bead up to the last but one, and the
+    force train's counting window at 3/4 of the chain (so the metrics never run out of record)."""
+    from ldvkit.sweep.runner import run_task
+    pts = sweep.resolve_points(grid, case="AR2", n_beads=80, energy_at=[10])
+    for p in pts:
+        row = run_task([p], [], p.v0, store_maps=True)[0]
+        res = row["result"]
+        _, t_pk, _ = M.first_passage(res)
+        assert np.all(np.isfinite(t_pk[:-1])), (p, np.flatnonzero(~np.isfinite(t_pk)))
+        k = 60
+        V = M.pulse_speed(res)["speed_m_s"]
+        x_wall = res.chain.positions[-1] + res.chain.radii[-1]
+        assert t_pk[k - 1] + 1.8 * (x_wall - res.chain.positions[k - 1]) / V < res.t[-1]
+        assert res.t[-1] == pytest.approx(M.default_t_end(p), abs=1.0 / p.sample_rate)

@@ -80,6 +80,18 @@ def test_outputs_and_fast_resume(serial, tmp_path):
         sweep.run(GRID, jobs=1, out=out, n_beads=41, energy_at=[10, 30])
 
 
+def test_store_maps_saves_each_whole_result(tmp_path):
+    import sim
+    out = tmp_path / "sw"
+    df = sweep.run({"v0": [0.5, 1.0]}, n_beads=30, energy_at=[10], jobs=1, out=out, store_maps=True,
+                   metrics=["energy_error"])
+    assert sorted(p.name for p in (out / "maps").iterdir()) == ["000000.h5", "000001.h5"]
+    r0, r1 = sim.load_result(out / "maps" / "000000.h5"), sim.load_result(out / "maps" / "000001.h5")
+    assert r0.v0 == 0.5 and r1.v0 == 1.0 and r0.v.shape[0] == 30
+    np.testing.assert_allclose(r0.v, r1.rescale(0.5).v, rtol=0, atol=1e-12)      # one simulation, rescaled
+    assert list(df["status"]) == ["ok", "ok"]
+
+
 # ------------------------------------------------------------------------------ test-only metrics
 def fails_at_half(result, point):
     if point.mass_ratio == 0.5:

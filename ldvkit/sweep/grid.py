@@ -64,8 +64,8 @@ def parse_values(text, name="values"):
 
     Examples
     --------
-    >>> parse_values("0.2:1:5")
-    [0.2, 0.4, 0.6, 0.8, 1.0]
+    >>> parse_values("0.25:1:4")
+    [0.25, 0.5, 0.75, 1.0]
     >>> parse_values("0.94, 1.5")
     [0.94, 1.5]
     """

@@ -515,7 +515,7 @@ def run(grid, *, case="R1", n_beads=300, t_end=None, v0=0.94, damping=0.0, energ
     >>> from ldvkit import sweep
     >>> df = sweep.run({"mass_ratio": [1.0, 0.59]}, n_beads=60, energy_at=[10, 40], jobs=1)
     >>> [round(x, 2) for x in df["E_lead_p40"] / df["E_lead_p10"]]
-    [1.0, 0.41]
+    [1.0, 0.46]
     >>> list(df["status"])
     ['ok', 'ok']
     """
