@@ -33,7 +33,7 @@ import weakref
 import numpy as np
 
 __all__ = ["METRICS", "DEFAULT_METRICS", "register_metric", "resolve_metrics", "metric_name", "first_passage",
-           "default_t_end", "FORCE_THRESHOLD_N", "WIDTH_THRESHOLD"]
+           "default_t_end", "share_rescaled", "FORCE_THRESHOLD_N", "WIDTH_THRESHOLD"]
 
 #: Peak-force threshold of the solitary-wave train (supplement IV), N.
 FORCE_THRESHOLD_N = 0.2
@@ -180,12 +180,16 @@ def pulse_speed(result, point=None):
 
 def wave_width(result, point=None):
     """``{"width_particles": n + 1}`` at 0.1 % of the peak, pulse in the middle half of the chain."""
+    return {"width_particles": _cached(result, "width", lambda: _width(result))}
+
+
+def _width(result):
     from ..analysis import solitary_wave_width
     from ..surface import SurfaceMap
     n = result.chain.n_beads
     lo, hi = n // 4 + 1, (3 * n) // 4
     if hi - lo < 2:
-        return {"width_particles": float("nan")}
+        return float("nan")
     # only the beads and samples that can matter: the middle half (+ a margin wider than any wave) while the
     # leading pulse crosses it
     _, t_pk, _ = first_passage(result)
@@ -198,8 +202,31 @@ def wave_width(result, point=None):
     try:
         w = solitary_wave_width(smap, threshold=WIDTH_THRESHOLD, particles=(lo, hi), step=step)
     except ValueError:                      # no frame with the pulse clear of the chain's ends
-        return {"width_particles": float("nan")}
-    return {"width_particles": float(w.wavelength_particles)}
+        return float("nan")
+    return float(w.wavelength_particles)
+
+
+def share_rescaled(source, target, factors):
+    """Give `target` (`source` Hertz-rescaled, whole record) what was computed on `source`, rescaled exactly.
+
+    The first-passage peaks (same samples; times x ``factors.t``, velocities x ``factors.v``), the pulse
+    speed (/ ``factors.t``: positions are fixed, times scale) and the width
+    (unchanged: the velocity field is the same up to one factor, and the threshold is relative) are
+    v0-covariant, so a ``v0`` axis computes them once. Metrics that depend on an absolute level (the
+    0.2 N of ``n_pulses``) still compute on `target`. Call it only when `target` covers the whole rescaled
+    record (not trimmed).
+    """
+    d = _CACHE.get(source)
+    if not d:
+        return
+    out = _CACHE.setdefault(target, {})
+    if "first_passage" in d:
+        i, t, v = d["first_passage"]
+        out.setdefault("first_passage", (i, t * factors.t, v * factors.v))
+    if "speed" in d:
+        out.setdefault("speed", d["speed"] / factors.t)
+    if "width" in d:
+        out.setdefault("width", d["width"])
 
 
 def force_train(result, point=None):

@@ -104,19 +104,26 @@ def run_task(points, metrics, ref_v0, store_maps=False):
                      wall_s=wall) for p in points]
     t_sim = (time.perf_counter() - t0) / len(points)
     rows = []
-    for p in points:
+    donor = None                                   # a whole-record result whose covariant metrics are known
+    for p in sorted(points, key=lambda q: q.v0 != ref.v0):       # the simulated v0 first
         t1 = time.perf_counter()
         row = dict(index=p.index, values={}, arrays={}, status="ok", error="")
         try:
             if p.v0 == ref.v0:
                 r = res
                 pe = dataclasses.replace(p, t_end=t_end, dt=res.dt)
+                donor = res
             else:
                 f = sim.hertz_factors(p.v0, ref.v0)
-                r = res.rescale(p.v0)
+                whole = res.rescale(p.v0)
                 te = (p.t_end if p.t_end is not None else t_end * f.t)
-                r = _trim(r, te)
+                r = _trim(whole, te)
                 pe = dataclasses.replace(p, t_end=te, dt=r.dt, sample_rate=r.sample_rate)
+                if r is whole:
+                    if donor is not None:
+                        _metrics.share_rescaled(donor, r, sim.hertz_factors(p.v0, donor.v0))
+                    else:
+                        donor = r
             for name, fn in metrics:
                 out = fn(r, pe)
                 if not isinstance(out, dict):
@@ -132,7 +139,7 @@ def run_task(points, metrics, ref_v0, store_maps=False):
             row.update(values={}, arrays={}, status="failed", error=f"{type(e).__name__}: {e}")
         row["wall_s"] = t_sim + time.perf_counter() - t1
         rows.append(row)
-    return rows
+    return sorted(rows, key=lambda q: q["index"])
 
 
 # --------------------------------------------------------------------------------------- executors
