@@ -93,6 +93,7 @@ def test_points_resolve_diameters_and_masses():
     ({"v0": [0.5, 1.0]}, {"damping": 2.0}, r"damped chain breaks"),
     ({"v0": [0.5, 1.0], "damping": [0.0, 2.0]}, {}, r"damped chain breaks"),
     ({"foo": [1.0]}, {}, r"unknown sweep parameter"),
+    ({"mass_ratio": [0.5, 1.0, 0.5]}, {}, r"mass_ratio=0.5 is given twice"),
     ({"mass_ratio": []}, {}, r"no values"),
     ({}, {"case": "X9"}, r"Unknown case"),
     ({}, {"method": "euler"}, r"Unknown method"),

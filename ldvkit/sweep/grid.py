@@ -249,6 +249,10 @@ def resolve_points(grid, *, case="R1", n_beads=300, v0=0.94, damping=0.0, t_end=
     if "mass_ratio" in grid and "light_diameter_mm" in grid:
         raise GridError("mass_ratio and light_diameter_mm both set the light bead; sweep one of them")
     vals = {n: [float(x) for x in grid[n]] for n in grid}
+    for n, v in vals.items():
+        if len(set(v)) != len(v):
+            dup = next(x for x in v if v.count(x) > 1)
+            raise GridError(f"{n}={dup:g} is given twice; every point of a sweep must be distinct")
     _positive("mass_ratio", vals.get("mass_ratio", []))
     _positive("light_diameter_mm", vals.get("light_diameter_mm", []))
     _positive("striker_mass_ratio", vals.get("striker_mass_ratio", []))
