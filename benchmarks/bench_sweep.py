@@ -19,6 +19,7 @@ import argparse
 import os
 import pickle
 import platform
+import resource
 import subprocess
 import tempfile
 import time
@@ -43,6 +44,12 @@ def timed(fn):
     t = time.perf_counter()
     out = fn()
     return time.perf_counter() - t, out
+
+
+def cpu_s():
+    """CPU seconds (user + system) of this process and of its finished children (the pool's workers)."""
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def main():
@@ -70,11 +77,14 @@ def main():
         runners[f"dask LocalCluster ({a.jobs})"] = lambda: sweep.run(grid, executor=ex, **opts)
         cluster = stack
     times = {k: [] for k in runners}
+    cpus = {k: [] for k in runners}
     frames = {}
     for _ in range(a.repeat):
         for k, fn in runners.items():
+            c = cpu_s()
             t, df = timed(fn)
             times[k].append(t)
+            cpus[k].append(cpu_s() - c)
             frames[k] = df
     ref = frames["serial (jobs 1)"]
     compute = float(ref["wall_s"].sum())
@@ -89,6 +99,12 @@ def main():
     print(f"speed-up pool / serial: {b[ks[0]] / b[ks[1]]:.2f}x (target >= 1.8x)")
     if len(ks) > 2:
         print(f"Dask / pool time: {b[ks[2]] / b[ks[1]]:.2f} (target <= 1.15)")
+    # on a shared machine the wall-clock speed-up is what the other users leave; the CPU time says what the
+    # pool costs: equal CPU time means no overhead, and wall = CPU / workers once each worker has a core
+    c_ser, c_pool = float(np.median(cpus[ks[0]])), float(np.median(cpus[ks[1]]))
+    print(f"CPU time (median, this process + pool workers): serial {c_ser:.2f} s, pool {c_pool:.2f} s "
+          f"({c_pool / c_ser:.2f}x); with a core per worker the pool would take ~{c_pool / a.jobs:.2f} s: "
+          f"{c_ser / (c_pool / a.jobs):.2f}x serial")
     if cluster is not None:
         cluster.close()
 
