@@ -38,6 +38,7 @@ def test_ctrl_c_leaves_a_valid_partial_sweep_that_resumes(tmp_path):
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
+    assert "the same command resumes" in err
     partial = read_csv(out / "sweep.csv")
     assert 2 <= len(partial) < 24 and set(partial["status"]) == {"ok"}
     again = _cli(out)

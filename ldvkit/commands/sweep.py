@@ -78,6 +78,10 @@ def run(args) -> int:
             raise
         print(f"ldvkit sweep: refused: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"ldvkit sweep: interrupted; the points finished so far are in {args.out}/sweep.csv, the same "
+              "command resumes", file=sys.stderr)
+        raise
     n_failed = int((df["status"] != "ok").sum())
     if not args.quiet:
         print(f"ldvkit sweep: {len(df) - n_failed} of {len(df)} points ok, {n_failed} failed; "
