@@ -165,7 +165,10 @@ def dask_executor(scheduler="local", *, n_workers=None, processes=True, warmup=T
     ------
     distributed.cfexecutor.ClientExecutor
         Tasks are submitted with ``pure=False``; a task whose worker dies is rescheduled by the scheduler
-        (``distributed.scheduler.allowed-failures``, set to 1 for the local cluster: retried once).
+        (``distributed.scheduler.allowed-failures``, set to 1 for the local cluster: retried once). The local
+        cluster also sets ``distributed.scheduler.worker-saturation`` to 1.0, so a worker holds one task at
+        a time and its death costs only that task; configure a running scheduler the same way for the same
+        behaviour (otherwise tasks queued on the dead worker count a failure too).
     """
     try:
         import dask
@@ -173,7 +176,10 @@ def dask_executor(scheduler="local", *, n_workers=None, processes=True, warmup=T
     except ImportError as e:                       # pragma: no cover - the [dask] extra is missing
         raise GridError('Dask is not installed; pip install "ldvkit[dask]"') from e
     if scheduler == "local":
-        with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        # one task in a worker at a time (worker-saturation 1.0): a worker that dies incriminates only its own
+        # task, which the scheduler then retries once (allowed-failures 1) before reporting KilledWorker
+        with dask.config.set({"distributed.scheduler.allowed-failures": 1,
+                              "distributed.scheduler.worker-saturation": 1.0}):
             n = n_workers or os.cpu_count() or 1
             with LocalCluster(n_workers=n, threads_per_worker=1, processes=processes, dashboard_address=None,
                               **cluster_options) as cluster, Client(cluster) as client:
