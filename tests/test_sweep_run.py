@@ -163,6 +163,15 @@ def test_killed_worker_costs_only_its_point(serial):
                                   rtol=1e-12, check_dtype=False)
 
 
+def test_killed_worker_among_many_tasks():
+    """Eight tasks on two workers: the pool is replaced, the tasks that were in a worker run alone once more,
+    the rest go back to a fresh pool; only the killer's point fails."""
+    grid = {"mass_ratio": [0.5, 1.0, 0.9, 0.8, 0.7, 0.6, 0.4, 0.3]}           # the killer is dispatched first
+    df = sweep.run(grid, jobs=2, metrics=["energy_error", die_always], n_beads=30, energy_at=[10])
+    assert list(df["status"]) == ["failed"] + ["ok"] * 7
+    assert df["energy_error"].notna().sum() == 7
+
+
 def test_killed_worker_is_retried_once(tmp_path, monkeypatch, serial):
     monkeypatch.setenv("SWEEP_MARKER", str(tmp_path / "died"))
     df = sweep.run(GRID, jobs=2, metrics=list(M.DEFAULT_METRICS) + [die_once], **OPTS)
