@@ -97,6 +97,7 @@ def test_points_resolve_diameters_and_masses():
     ({"mass_ratio": []}, {}, r"no values"),
     ({}, {"case": "X9"}, r"Unknown case"),
     ({}, {"method": "euler"}, r"Unknown method"),
+    ({"damping": [0.0, 1.0]}, {"method": "verlet"}, r"only implemented for method='rk4'"),
     ({}, {"t_end": -1e-3}, r"t_end"),
     ({}, {"energy_at": [2]}, r"E_lead_p2"),
     ({"n_beads": [300, 60]}, {"energy_at": [40, 80]}, r"E_lead_p80.*60 beads"),

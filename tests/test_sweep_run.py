@@ -134,6 +134,21 @@ def test_failing_point_is_recorded_and_the_rest_goes_on(serial):
     pd.testing.assert_frame_equal(df.loc[~bad, cols], serial.loc[~bad, cols], rtol=1e-12, check_dtype=False)
 
 
+def test_failing_simulation_fails_its_points_only(monkeypatch):
+    import sim
+    real = sim.simulate
+
+    def flaky(chain, *a, **k):
+        if abs(chain.masses[1] / chain.masses[0] - 0.5) < 1e-9:
+            raise RuntimeError("integrator blew up on purpose")
+        return real(chain, *a, **k)
+
+    monkeypatch.setattr(sim, "simulate", flaky)
+    df = sweep.run(GRID, jobs=1, **OPTS)                      # serial: the patch is seen in this process
+    assert list(df["status"]) == ["ok", "ok", "failed", "failed", "ok", "ok"]
+    assert set(df.loc[df["status"] == "failed", "error"]) == {"RuntimeError: integrator blew up on purpose"}
+
+
 def test_resume_after_interruption(tmp_path, monkeypatch, serial):
     out, log, flag = tmp_path / "sw", tmp_path / "calls.log", tmp_path / "interrupt"
     flag.touch()

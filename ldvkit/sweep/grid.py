@@ -275,6 +275,8 @@ def resolve_points(grid, *, case="R1", n_beads=300, v0=0.94, damping=0.0, t_end=
         raise GridError("v0 is served by the Hertz rescaling of one simulation, which a damped chain breaks "
                         "(a dashpot scales like v0, not v0^(6/5)); sweep v0 with damping=0, or run one sweep "
                         "per impact velocity")
+    if damped and method != "rk4":
+        raise GridError(f"damping is only implemented for method='rk4' (sim.simulate), not {method!r}")
     if t_end is not None and not (float(t_end) > 0 and math.isfinite(float(t_end))):
         raise GridError(f"t_end={t_end!r} s; need a finite value > 0")
     if not (float(sample_rate) > 0 and math.isfinite(float(sample_rate))):
