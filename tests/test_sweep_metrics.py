@@ -105,6 +105,10 @@ def test_v0_axis_costs_one_simulation(monkeypatch):
     df = sweep.run({"mass_ratio": [1.0, 0.5], "v0": list(np.linspace(0.5, 2.0, 7))}, n_beads=30, energy_at=[10],
                    jobs=1, metrics=["energy_error"])
     assert len(df) == 14 and len(calls) == 2
+    # without E_lead the energy_at particles are neither needed nor checked (P = 40 > 12 - 3 would be refused)
+    sweep.run({"mass_ratio": [1.0]}, n_beads=12, energy_at=[40], jobs=1, metrics=["energy_error"])
+    with pytest.raises(sweep.GridError, match="E_lead_p40"):
+        sweep.run({"mass_ratio": [1.0]}, n_beads=12, energy_at=[40], jobs=1, metrics=["E_lead"])
 
 
 def test_custom_metric_and_registry():

@@ -536,15 +536,18 @@ def run(grid, *, case="R1", n_beads=300, t_end=None, v0=0.94, damping=0.0, energ
         raise GridError(f"jobs={jobs!r}; need an integer >= 1")
     if isinstance(grid, dict):
         grid = {str(k): [float(x) for x in np.atleast_1d(v)] for k, v in grid.items()}
+    try:
+        mspec = _metrics.resolve_metrics(metrics)
+    except ValueError as e:
+        raise GridError(str(e)) from e
+    if all(isinstance(m, str) for m in ([metrics] if isinstance(metrics, str) else metrics or ["E_lead"])) \
+            and "E_lead" not in [n for n, _ in mspec]:
+        energy_at = ()                          # no E_lead column: the particles P are not needed (nor checked)
     points = resolve_points(grid, case=case, n_beads=n_beads, v0=v0, damping=damping, t_end=t_end,
                             energy_at=energy_at, sample_rate=sample_rate, dt=dt, method=method)
     if not isinstance(grid, dict):
         from .grid import parse_grid
         grid = parse_grid(grid)
-    try:
-        mspec = _metrics.resolve_metrics(metrics)
-    except ValueError as e:
-        raise GridError(str(e)) from e
     known = {"energy_error": ["energy_error"], "E_lead": [f"E_lead_p{p}" for p in points[0].energy_at],
              "speed_m_s": ["speed_m_s"], "width_particles": ["width_particles"], "n_pulses": ["n_pulses"]}
     columns = [c for name, fn in mspec if _metrics.METRICS.get(name) is fn for c in known.get(name, [])]
