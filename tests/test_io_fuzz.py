@@ -204,3 +204,14 @@ def test_real_exports_with_a_bad_cell(instrument_samples, tmp_path, name, token,
     with pytest.raises(ShotReadError) as e:
         read_records(p)
     assert (e.value.path, e.value.line, e.value.column) == (str(p), row + 1, col + 1)
+
+
+def test_localized_picoscope_first_row_without_decimal_mark(tmp_path):
+    """A ';' export whose first time value has no decimal mark ('1e-09') is still read with decimal commas."""
+    p = tmp_path / "pico.csv"
+    p.write_text("Time;Channel A;Channel B\n(ms);(V);(V)\n\n1e-09;0,5;-0,25\n0,001000001;0,75;0,125\n"
+                 "0,002000001;1,5;2\n")
+    s = read_records(p)[0]
+    assert s.meta.header["decimal"] == ","
+    np.testing.assert_allclose(s.time, [1e-12, 1.000001e-6, 2.000001e-6], rtol=1e-12)
+    np.testing.assert_allclose(s.channels["Channel A"], [0.5, 0.75, 1.5])

@@ -33,7 +33,9 @@ def read_picoscope(path, text, **options) -> list[Shot]:
         first += 1
     if first >= len(lines):
         raise ShotReadError(path, "no data lines after the units line", line=first + 1)
-    decimal = "," if sep != "," and "," in lines[first] else "."
+    # The decimal mark of a ';'-separated (localized) export: a comma in any of the first data rows (the first
+    # row alone can hold no mark at all, e.g. a time of 1e-09 ms).
+    decimal = "," if sep != "," and any("," in ln for ln in lines[first:first + 64]) else "."
     n_fields = max(lines[first].count(sep) + 1, len(names))
     data = parse_block(path, lines[first:], first + 1, n_fields, range(len(names)), sep=sep, decimal=decimal,
                        names=names, named=len(names))
