@@ -4,7 +4,11 @@ Read shots (native CSV and instrument exports), find each impact, align and stit
 particle-by-time surface maps, analyse spectra, pulse energy and speed, and compare with
 the bundled Hertzian chain simulator :mod:`sim`.
 
-Heavy sub-modules are imported on first use, so ``import ldvkit`` and the CLI start fast.
+Build a report from a folder with :func:`ldvkit.build_report` (``ldvkit.report`` is the package that
+does it; calling ``ldvkit.report(folder, out)`` still works, deprecated).
+
+Heavy sub-modules are imported on first use (the module ``__getattr__`` below), so ``import ldvkit``
+and the CLI start fast: the simulator's numba, matplotlib and h5py load only when needed.
 """
 from __future__ import annotations
 
@@ -15,7 +19,6 @@ from ._version import __version__
 from .experiment import Experiment, read_experiment
 from .shot import Shot, ShotMeta, ShotSet
 from .surface import SurfaceMap
-from . import report as _report_pkg  # noqa: F401  (bind the sub-package first: the function below wins)
 
 # name -> (module, attribute or None for the module itself)
 _LAZY = {
@@ -28,10 +31,11 @@ _LAZY = {
     "stitch": ("ldvkit.stitch", None),
     "analysis": ("ldvkit.analysis", None),
     "plot": ("ldvkit.plot", None),
+    "report": ("ldvkit.report", None),
+    "build_report": ("ldvkit.report.build", "build_report"),
 }
 
-__all__ = ["__version__", "Experiment", "read_experiment", "Shot", "ShotMeta", "ShotSet", "SurfaceMap",
-           "report", *_LAZY]
+__all__ = ["__version__", "Experiment", "read_experiment", "Shot", "ShotMeta", "ShotSet", "SurfaceMap", *_LAZY]
 
 
 def __getattr__(name):
@@ -43,14 +47,3 @@ def __getattr__(name):
         return value
     raise AttributeError(f"module 'ldvkit' has no attribute {name!r}")
 
-
-def report(folder, out, **options) -> dict:
-    """Build the report of a shot folder (see :func:`ldvkit.report.build.build_report`).
-
-    Returns
-    -------
-    dict
-        The summary (as written to ``OUT/summary.json``).
-    """
-    from .report.build import build_report
-    return build_report(folder, out, **options)

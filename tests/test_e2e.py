@@ -48,8 +48,9 @@ def _report(folder: Path, out: Path) -> tuple[int, dict | None]:
     for e in s["shots"]:
         assert SHOT_KEYS <= set(e)
         assert (e["reason"] is None) == (e["status"] == "ok")
-    assert s["bad_shots"] == [{"file": e["file"], "reason": e["reason"]} for e in s["shots"]
-                              if e["status"] == "rejected"]
+    # bad_shots: the rejected entries again, with their identity (issue 9: particle, repetition, v0)
+    keys = ("file", "reason", "particle", "repetition", "striker_velocity_m_s")
+    assert s["bad_shots"] == [{k: e[k] for k in keys} for e in s["shots"] if e["status"] == "rejected"]
     return rc, s
 
 

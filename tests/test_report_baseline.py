@@ -33,7 +33,7 @@ def _close(a, b, rtol=1e-7, atol=1e-12):
 
 def check_folder(name, tmp_path):
     base = BASE[name]
-    s = ldvkit.report(ROOT / "sample_data" / name, tmp_path / name, progress=False, compare_sim=False,
+    s = ldvkit.build_report(ROOT / "sample_data" / name, tmp_path / name, progress=False, compare_sim=False,
                             jobs=1)
     assert s["n_shots"] == base["n_shots"]
     assert s["particles"] == base["particles"]

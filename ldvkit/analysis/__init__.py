@@ -4,21 +4,24 @@ Every function works on a :class:`ldvkit.SurfaceMap` (experimental or simulated,
 ``SurfaceMap.from_result``) and, where natural, on plain arrays with time on ``axis=-1``.
 FFTs go through :mod:`scipy.fft` with pyFFTW as a scoped backend (:func:`fft_backend`).
 """
+from ._errors import AnalysisError
 from ._fft import fft_backend
 from ._tracking import leading_peak, noise_sigma
-from .energy import EnergyCurve, contact_forces, displacement, leading_pulse_energy, particle_energy
+from .energy import (N_PARTICLES, N_PARTICLES_R1, EnergyCurve, contact_forces, displacement, leading_pulse_energy,
+                     particle_energy, pulse_energy_particles)
 from .spectra import (MODES, SCALINGS, WavenumberReading, frequency_map, frequency_spectrum, true_wavenumbers,
                       wavenumber_map, wavenumber_spectrum)
 from .waves import (PulseSpeed, PulseTrack, SpeedForceFit, WidthResult, fit_speed_force, nesterenko_speed,
                     pulse_speed, solitary_wave_width, speed_force_relation, track_pulse)
 
 __all__ = [
-    "fft_backend",
+    "fft_backend", "AnalysisError",
     # spectra
     "frequency_spectrum", "frequency_map", "wavenumber_spectrum", "wavenumber_map", "true_wavenumbers",
     "WavenumberReading", "SCALINGS", "MODES",
     # energy
     "displacement", "contact_forces", "particle_energy", "leading_pulse_energy", "EnergyCurve",
+    "pulse_energy_particles", "N_PARTICLES", "N_PARTICLES_R1",
     # waves
     "leading_peak", "noise_sigma", "track_pulse", "PulseTrack", "pulse_speed", "PulseSpeed",
     "fit_speed_force", "speed_force_relation", "SpeedForceFit", "nesterenko_speed",

@@ -5,6 +5,8 @@ import warnings
 
 import numpy as np
 
+from ._errors import AnalysisError
+
 __all__ = ["noise_sigma", "leading_peak"]
 
 
@@ -65,7 +67,7 @@ def leading_peak(v, *, fraction=0.3, floor=None):
     w = np.where(np.isnan(v), -np.inf, v)
     n_p = w.shape[-2]
     if n_p < 2:
-        raise ValueError(f"need at least 2 particles to find a peak along the chain; got {n_p}")
+        raise AnalysisError(f"need at least 2 particles to find a peak along the chain; got {n_p}")
     left = np.concatenate([np.full_like(w[..., :1, :], -np.inf), w[..., :-1, :]], axis=-2)
     right = np.concatenate([w[..., 1:, :], np.full_like(w[..., :1, :], -np.inf)], axis=-2)
     vmax = np.max(w, axis=-2, keepdims=True)

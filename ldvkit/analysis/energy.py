@@ -14,10 +14,19 @@ import numpy as np
 import scipy.integrate
 import scipy.signal
 
+from ._errors import AnalysisError
 from ._result import KeyAccess
 from ._tracking import leading_peak, noise_sigma
 
-__all__ = ["displacement", "contact_forces", "particle_energy", "leading_pulse_energy", "EnergyCurve"]
+__all__ = ["displacement", "contact_forces", "particle_energy", "leading_pulse_energy", "EnergyCurve",
+           "pulse_energy_particles", "N_PARTICLES", "N_PARTICLES_R1"]
+
+#: Particles summed for the leading-pulse energy (paper supplement) ...
+N_PARTICLES = 7
+#: ... and for a first-resonance chain (mass ratio ~0.59, R1), whose beating packet is wider.
+N_PARTICLES_R1 = 9
+#: Mass ratios (light / heavy) taken as the first resonance for :func:`pulse_energy_particles`.
+R1_MASS_RATIOS = (0.5, 0.7)
 
 
 def displacement(surface_map):
@@ -249,8 +258,8 @@ class EnergyCurve(KeyAccess):
         reached the wall, or where a particle of the window is missing).
     centre : ndarray, shape (n_rep, n_t)
         Particle number at the window centre (the tracked leading peak); NaN where none.
-    window : int
-        Particles summed.
+    n_particles : int
+        Particles summed (``window`` is its deprecated name).
     E0_J : ndarray, shape (n_rep, n_p), J
         Impact energy each particle's energy was divided by.
     ci_low, ci_high : ndarray, shape (n_t,), or None
@@ -264,11 +273,18 @@ class EnergyCurve(KeyAccess):
     n: np.ndarray
     curves: np.ndarray
     centre: np.ndarray
-    window: int
+    n_particles: int
     E0_J: np.ndarray
     ci_low: np.ndarray | None = None
     ci_high: np.ndarray | None = None
     ci_level: float | None = None
+
+    @property
+    def window(self) -> int:
+        """Deprecated name of :attr:`n_particles`."""
+        warnings.warn("EnergyCurve.window is deprecated; use EnergyCurve.n_particles", DeprecationWarning,
+                      stacklevel=2)
+        return self.n_particles
 
     def to_dict(self):
         """``{t_s, mean, std, n}`` as JSON-ready lists (NaN -> None), the ``energy`` entry of summary.json."""
@@ -287,7 +303,7 @@ def _E0(surface_map, E0_J):
             raise ValueError(f"E0_J={E0_J!r} J; need a finite value > 0")
         return np.full(shape, e)
     if m.striker_mass_kg is None:
-        raise ValueError("the map has no striker_mass_kg, so E0 = 1/2 M0 v0^2 is unknown; pass E0_J")
+        raise AnalysisError("the map has no striker_mass_kg, so E0 = 1/2 M0 v0^2 is unknown; pass E0_J")
     nominal = m.E0_J
     if m.stitching == "raw":
         v0 = m.striker_velocity_m_s
@@ -298,7 +314,7 @@ def _E0(surface_map, E0_J):
                           f"normalized by the nominal E0 = {nominal:.4g} J", RuntimeWarning, stacklevel=3)
         return np.where(np.isfinite(e), e, nominal)
     if not (np.isfinite(nominal) and nominal > 0):
-        raise ValueError(f"nominal E0 = {nominal!r} J (v0_nominal={m.v0_nominal!r} m/s); pass E0_J")
+        raise AnalysisError(f"nominal E0 = {nominal!r} J (v0_nominal={m.v0_nominal!r} m/s); pass E0_J")
     return np.full(shape, nominal)
 
 
@@ -313,17 +329,54 @@ def _nanmean_std(x, axis=0):
     return mean, std, n
 
 
-def leading_pulse_energy(surface_map, *, window=7, fraction=0.3, noise_sigmas=5.0, kinetic_only=False,
-                         E0_J=None, ci=None, n_boot=2000, seed=None):
+def pulse_energy_particles(surface_map) -> int:
+    """Particles summed for the leading-pulse energy of this chain (the physics policy, written once).
+
+    9 (:data:`N_PARTICLES_R1`) for a first-resonance chain (light/heavy mass ratio in
+    :data:`R1_MASS_RATIOS`, R1: its beating packet is wider), else 7 (:data:`N_PARTICLES`), as in the
+    paper's supplement. The ratio is the median light mass over the median heavy mass, so a sensor
+    bead's different mass does not count.
+
+    Parameters
+    ----------
+    surface_map : ldvkit.SurfaceMap
+        Needs ``masses_kg`` (kg) and ``heavy``.
+
+    Returns
+    -------
+    int
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ldvkit import SurfaceMap
+    >>> def chain(ratio):
+    ...     m = np.where(np.arange(10) % 2 == 0, 0.028, 0.028 * ratio)
+    ...     return SurfaceMap(np.arange(3) * 1e-6, np.arange(1, 11), np.zeros((1, 10, 3)), np.arange(10) * 0.02,
+    ...                       m, np.arange(10) % 2 == 0, 0.94, 0.94)
+    >>> pulse_energy_particles(chain(0.59)), pulse_energy_particles(chain(0.34)), pulse_energy_particles(chain(1))
+    (9, 7, 7)
+    """
+    m = np.asarray(surface_map.masses_kg, dtype=float)
+    h = np.asarray(surface_map.heavy, dtype=bool)
+    if h.any() and (~h).any():
+        ratio = float(np.median(m[~h]) / np.median(m[h]))
+        if R1_MASS_RATIOS[0] <= ratio <= R1_MASS_RATIOS[1]:
+            return N_PARTICLES_R1
+    return N_PARTICLES
+
+
+def leading_pulse_energy(surface_map, *, n_particles=N_PARTICLES, fraction=0.3, noise_sigmas=5.0,
+                         kinetic_only=False, E0_J=None, ci=None, n_boot=2000, seed=None, window=None):
     """Energy carried by the leading pulse over time, normalized by the impact energy (paper Fig. 4).
 
     Parameters
     ----------
     surface_map : ldvkit.SurfaceMap
         Consecutive particles from the impact end.
-    window : int
+    n_particles : int
         Odd number of particles summed, centred on the leading peak: 7 (paper), 9 for the R1
-        beating packet.
+        beating packet (:func:`pulse_energy_particles` chooses for a chain).
     fraction : float
         Leading-peak threshold, a fraction of the largest velocity along the chain (see Notes).
     noise_sigmas : float
@@ -338,6 +391,8 @@ def leading_pulse_energy(surface_map, *, window=7, fraction=0.3, noise_sigmas=5.
     n_boot : int
         Bootstrap resamples.
     seed : int or numpy.random.Generator, optional
+    window : int, optional
+        Deprecated name of `n_particles` (a "window" is a taper elsewhere in ldvkit).
 
     Returns
     -------
@@ -346,8 +401,9 @@ def leading_pulse_energy(surface_map, *, window=7, fraction=0.3, noise_sigmas=5.
     Raises
     ------
     ValueError
-        Even or < 1 window, a window wider than the map, unknown E0, non-consecutive particles,
-        ``ci`` outside (0, 1).
+        Even or < 1 `n_particles`, ``ci`` outside (0, 1).
+    AnalysisError
+        (a ValueError) More particles summed than the map holds, non-consecutive particles, unknown E0.
 
     Notes
     -----
@@ -377,13 +433,20 @@ def leading_pulse_energy(surface_map, *, window=7, fraction=0.3, noise_sigmas=5.
     (0.5, 6.0, 16)
     """
     m = surface_map
+    if window is not None:
+        warnings.warn("leading_pulse_energy(window=...) is deprecated; use n_particles=...", DeprecationWarning,
+                      stacklevel=2)
+        n_particles = window
+    window = n_particles
     if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1 or window % 2 == 0:
-        raise ValueError(f"window={window!r}; need an odd number of particles >= 1 (7, or 9 for R1)")
+        raise ValueError(f"n_particles={window!r} (the energy window); need an odd number of particles >= 1 "
+                         "(7, or 9 for R1)")
     if window > m.n_p:
-        raise ValueError(f"window={window} particles is wider than the map ({m.n_p} particles)")
+        raise AnalysisError(f"n_particles={window} (the energy window) is more than the map holds "
+                            f"({m.n_p} particles)")
     if m.n_p > 1 and np.any(np.diff(m.particles) != 1):
         gap = int(np.flatnonzero(np.diff(m.particles) != 1)[0])
-        raise ValueError(f"leading_pulse_energy needs consecutive particles; the map jumps from particle "
+        raise AnalysisError(f"leading_pulse_energy needs consecutive particles; the map jumps from particle "
                          f"{m.particles[gap]} to {m.particles[gap + 1]}")
     if ci is not None and not (0.0 < ci < 1.0):
         raise ValueError(f"ci={ci!r}; need a confidence level in (0, 1), e.g. 0.95")

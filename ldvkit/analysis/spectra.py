@@ -19,6 +19,7 @@ import numpy as np
 import scipy.signal
 
 from ._fft import fft_backend
+from ._errors import AnalysisError
 
 __all__ = ["frequency_spectrum", "frequency_map", "wavenumber_spectrum", "wavenumber_map",
            "true_wavenumbers", "WavenumberReading", "SCALINGS", "MODES"]
@@ -45,7 +46,7 @@ def _periodogram(x, fs, window, nfft, detrend, scaling, axis, return_onesided):
     if not np.issubdtype(x.dtype, np.floating):
         x = x.astype(float)
     if x.ndim == 0 or x.shape[axis] < 2:
-        raise ValueError(f"need at least 2 samples along axis {axis}; got shape {x.shape}")
+        raise AnalysisError(f"need at least 2 samples along axis {axis}; got shape {x.shape}")
     if nfft is not None and (int(nfft) != nfft or nfft < x.shape[axis]):
         raise ValueError(f"nfft={nfft!r}; need an integer >= the {x.shape[axis]} samples along axis {axis}")
     if not (np.isfinite(fs) and fs > 0):
@@ -175,7 +176,7 @@ def _sublattice(x, mode, heavy, axis):
         heavy[0::2] = True
     heavy = np.asarray(heavy, dtype=bool)
     if heavy.shape != (n,):
-        raise ValueError(f"heavy has shape {heavy.shape}; need ({n},), one flag per particle along axis {axis}")
+        raise AnalysisError(f"heavy has shape {heavy.shape}; need ({n},), one flag per particle along axis {axis}")
     if mode == "mixed":
         return x, 1.0
     # the two sub-lattices are the particle parities; with a diatomic chain the heavy flags
@@ -188,12 +189,12 @@ def _sublattice(x, mode, heavy, axis):
         expect[first::2] = True
         if not np.array_equal(heavy, expect):
             bad = int(np.flatnonzero(heavy != expect)[0])
-            raise ValueError(f"heavy/light flags do not alternate (first mismatch at position {bad}); "
-                             "the sub-lattice modes need an alternating chain of consecutive particles")
+            raise AnalysisError(f"heavy/light flags do not alternate (first mismatch at position {bad}); "
+                                "the sub-lattice modes need an alternating chain of consecutive particles")
     start = first if mode == "heavy" else 1 - first
     y = x[..., start::2]
     if y.shape[-1] < 2:
-        raise ValueError(f"the {mode} sub-lattice has {y.shape[-1]} particle(s); need at least 2")
+        raise AnalysisError(f"the {mode} sub-lattice has {y.shape[-1]} particle(s); need at least 2")
     return y, 2.0
 
 
@@ -270,12 +271,12 @@ def _map_profiles(surface_map, particles):
     m = surface_map if particles is None else surface_map.select(particles=particles)
     if m.n_p > 1 and np.any(np.diff(m.particles) != 1):
         gap = int(np.flatnonzero(np.diff(m.particles) != 1)[0])
-        raise ValueError(f"wavenumber spectra need consecutive particles; the map jumps from particle "
-                         f"{m.particles[gap]} to {m.particles[gap + 1]} (pass particles=(first, last))")
+        raise AnalysisError(f"wavenumber spectra need consecutive particles; the map jumps from particle "
+                            f"{m.particles[gap]} to {m.particles[gap + 1]} (pass particles=(first, last))")
     none = m.count() == 0
     if none.any():
-        raise ValueError(f"particles {m.particles[none].tolist()} have no trace in any repetition; choose a "
-                         f"range without them with particles=(first, last)")
+        raise AnalysisError(f"particles {m.particles[none].tolist()} have no trace in any repetition; choose a "
+                            f"range without them with particles=(first, last)")
     v = m.v
     if np.isnan(v).any():
         v = np.where(np.isnan(v), m.mean()[None], v)
@@ -368,7 +369,7 @@ def _dominant(k, P, band, nyquist_bin):
         P[..., -1] *= 2
     sel = (k >= band[0]) & (k <= band[1])
     if not sel.any():
-        raise ValueError(f"band {band} rad/particle holds no wavenumber bin")
+        raise AnalysisError(f"band {band} rad/particle holds no wavenumber bin")
     cand = np.where(sel, np.where(np.isnan(P), -np.inf, P), -np.inf)
     i = np.argmax(cand, axis=-1)
     dk = k[1] - k[0]
@@ -431,7 +432,7 @@ def true_wavenumbers(profile, *, heavy=None, window="hann", nfft=None, band=(0.0
     n = x.shape[-1]
     n_sub = n // 2
     if n_sub < 4:
-        raise ValueError(f"true_wavenumbers needs at least 8 particles; got {n}")
+        raise AnalysisError(f"true_wavenumbers needs at least 8 particles; got {n}")
     lo, hi = float(band[0]), float(band[1])
     if not (0.0 <= lo < hi <= np.pi / 2 + 1e-12):
         raise ValueError(f"band={band!r}; need 0 <= low < high <= pi/2 rad/particle")

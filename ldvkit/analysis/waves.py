@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.stats
 
+from ._errors import AnalysisError
 from ._result import KeyAccess
 from ._tracking import leading_peak, noise_sigma
 from .energy import contact_forces
@@ -26,10 +27,10 @@ __all__ = ["PulseTrack", "track_pulse", "PulseSpeed", "pulse_speed", "SpeedForce
 def _consecutive(m, what):
     if m.n_p > 1 and np.any(np.diff(m.particles) != 1):
         gap = int(np.flatnonzero(np.diff(m.particles) != 1)[0])
-        raise ValueError(f"{what} needs consecutive particles; the map jumps from particle "
-                         f"{m.particles[gap]} to {m.particles[gap + 1]} (select a range first)")
+        raise AnalysisError(f"{what} needs consecutive particles; the map jumps from particle "
+                            f"{m.particles[gap]} to {m.particles[gap + 1]} (select a range first)")
     if m.n_p < 3:
-        raise ValueError(f"{what} needs at least 3 particles; the map has {m.n_p}")
+        raise AnalysisError(f"{what} needs at least 3 particles; the map has {m.n_p}")
 
 
 def _floor(m, noise_sigmas):
@@ -257,12 +258,12 @@ def pulse_speed(surface_map_or_track, *, particles=None, span=3, **track_options
     if particles is not None:
         use = (tr.particles >= particles[0]) & (tr.particles <= particles[1])
         if not use.any():
-            raise ValueError(f"particles={particles!r} selects none of the tracked particles "
-                             f"{tr.particles[0]}..{tr.particles[-1]}")
+            raise AnalysisError(f"particles={particles!r} selects none of the tracked particles "
+                                f"{tr.particles[0]}..{tr.particles[-1]}")
     V, se = _fit_speed(x[use], ta[use])
     if not np.isfinite(V):
-        raise ValueError("the leading pulse was found at fewer than 3 particles (or did not move forward); "
-                         "no speed can be fitted")
+        raise AnalysisError("the leading pulse was found at fewer than 3 particles (or did not move forward); "
+                            "no speed can be fitted")
     h = span // 2
     prof = np.full(x.size, np.nan)
     for j in range(h, x.size - h):
@@ -328,7 +329,7 @@ def fit_speed_force(F_m, V):
         raise ValueError(f"F_m has {F_m.size} values and V {V.size}; need one speed per force")
     ok = np.isfinite(F_m) & np.isfinite(V) & (F_m > 0) & (V > 0)
     if ok.sum() < 2 or np.ptp(np.log(F_m[ok])) == 0:
-        raise ValueError(f"need at least 2 distinct positive forces with positive speeds; got {int(ok.sum())}")
+        raise AnalysisError(f"need at least 2 distinct positive forces with positive speeds; got {int(ok.sum())}")
     res = scipy.stats.linregress(np.log(F_m[ok]), np.log(V[ok]))
     se = float(res.stderr) if ok.sum() > 2 else float("nan")
     return SpeedForceFit(float(res.slope), float(math.exp(res.intercept)), se, F_m[ok], V[ok])
@@ -539,8 +540,8 @@ def solitary_wave_width(surface_map, *, threshold=1e-3, noise_sigmas=3.0, fracti
     widths = counts + 1
     good = np.isfinite(widths)
     if not good.any():
-        raise ValueError("no frame to count: the leading pulse was never found clear of the map's ends "
-                         "(map too short, or t_window/particles exclude every frame)")
+        raise AnalysisError("no frame to count: the leading pulse was never found clear of the map's ends "
+                            "(map too short, or t_window/particles exclude every frame)")
     vals = widths[good]
     std = float(np.std(vals, ddof=1)) if vals.size > 1 else float("nan")
     return WidthResult(float(vals.mean()), std, int(vals.size), widths, counts, thr_all)

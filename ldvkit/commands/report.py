@@ -20,6 +20,9 @@ def add_parser(subparsers):
     p.add_argument("--raw", dest="rescale", action="store_false",
                    help="stitch raw shots instead of Hertz-rescaling each to the nominal impact velocity")
     p.add_argument("--method", default="hertz", help="impact-detection method (default: hertz)")
+    p.add_argument("--window", metavar="T0,T1", default=None,
+                   help="common time window, seconds after the impact (e.g. -1e-4,4e-3); default: the span every "
+                        "ok shot's record covers (the report states the window used and why)")
     p.add_argument("-j", "--jobs", type=int, default=None, metavar="N",
                    help="worker processes for alignment, simulation and figures (default: the CPUs, at most 4; "
                         "1 runs everything in this process)")
@@ -30,11 +33,13 @@ def add_parser(subparsers):
 
 
 def run(args) -> int:
-    from ..report.build import build_report
+    # imported here, not at the top: `ldvkit --help` and the other commands must not load numba/matplotlib
+    from ..report.build import build_report, parse_window
+    t_window = parse_window(args.window)
     if args.jobs is not None and args.jobs < 1:
         raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
     summary = build_report(args.folder, args.out, compare_sim=args.compare_sim, rescale=args.rescale,
-                           method=args.method, jobs=args.jobs, progress=not args.quiet, dpi=args.dpi)
+                           method=args.method, t_window=t_window, jobs=args.jobs, progress=not args.quiet, dpi=args.dpi)
     if not args.quiet:
         print(f"ldvkit report: {summary['n_ok']} of {summary['n_shots']} shots ok "
               f"({summary['n_rejected']} rejected); wrote {args.out}/report.html")

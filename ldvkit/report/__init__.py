@@ -1,4 +1,35 @@
 """Folder of shots -> HTML report, summary.json, figures and stitched HDF5.
 
-The entry point is :func:`ldvkit.report.build.build_report` (also ``ldvkit.report(folder, out)``).
+The one public entry point is :func:`ldvkit.build_report` (defined in :mod:`ldvkit.report.build`)::
+
+    summary = ldvkit.build_report("sample_data/R1", "out/R1")
+
+Modules: :mod:`~ldvkit.report.build` (sequences read -> align -> stitch -> analyse -> write),
+:mod:`~ldvkit.report.quantities` (the analysis the report runs, and its notes),
+:mod:`~ldvkit.report.tasks` (figure contents and captions), :mod:`~ldvkit.report.figures` (rendering),
+:mod:`~ldvkit.report.summary` (the summary.json contract), :mod:`~ldvkit.report.page` and
+:mod:`~ldvkit.report.html` (the page), :mod:`~ldvkit.report.outdir` (safe, atomic output folder).
+
+``ldvkit.report`` is this package. Calling it, ``ldvkit.report(folder, out)``, is the deprecated
+spelling of ``ldvkit.build_report(folder, out)`` and still works (with a DeprecationWarning); it no
+longer hides the package, so ``import ldvkit.report.build`` works.
 """
+from __future__ import annotations
+
+import sys
+import types
+import warnings
+
+
+class _CallablePackage(types.ModuleType):
+    """The package, callable for the old ``ldvkit.report(folder, out, ...)`` spelling."""
+
+    def __call__(self, folder, out, **options):
+        warnings.warn("ldvkit.report(folder, out) is deprecated; call ldvkit.build_report(folder, out) "
+                      "(ldvkit.report is the package)", DeprecationWarning, stacklevel=2)
+        # imported here: the package stays light to import (build pulls numba, matplotlib, h5py)
+        from .build import build_report
+        return build_report(folder, out, **options)
+
+
+sys.modules[__name__].__class__ = _CallablePackage

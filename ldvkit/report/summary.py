@@ -1,8 +1,30 @@
 """summary.json: the report's machine-readable contract (DESIGN.md, "ldvkit report FOLDER -o OUT").
 
-:func:`shot_entries` turns the alignment records (and the files that could not be read at all)
+:func:`build_summary` assembles the whole document; :func:`shot_entries` turns the alignment
+records (one per input shot, unreadable files included, made once by :func:`ldvkit.align.process`)
 into the ``shots`` list; :func:`json_safe` makes any nested result JSON-clean (numpy scalars and
 arrays to Python, NaN and infinities to null) so the file is strict JSON.
+
+Keys beyond DESIGN.md's contract
+--------------------------------
+``time_window_s``
+    ``{start, stop, step, reason}``: the common time grid the shots were aligned on (s after the
+    impact, the grid step in s) and why that window (the default rule, a fallback, or the user's
+    ``--window``), from ``Processed.options``.
+``energy``
+    Besides ``t_s, mean, std, n`` (DESIGN.md): ``window_particles`` (particles summed, 7 or 9) and
+    ``particles`` (first, last particle the energy was computed on). **Repetition rule**: ``mean`` is
+    defined where at least one repetition contributes (``n >= 1``); ``std`` (ddof=1) only where
+    ``n >= 2`` and is null elsewhere: a time with ``n == 1`` carries the one repetition's value with
+    ``std`` null, never a spread. The figure draws error bars only where ``n >= 2`` and the
+    one-repetition stretches as a separate dotted line without bars. When ``n == 0`` at every time
+    (a particle of the window missing in every repetition) a note says so.
+``stitching``
+    ``"rescaled"`` or ``"raw"``: the stitching actually done, from the stitched map's provenance
+    (``"raw"`` when no shot could be rescaled, e.g. no striker velocity known).
+``n_ok``, ``n_rejected``, ``missing``, ``v0_nominal_m_s``, ``E0_J``, ``options``, ``provenance``,
+``notes``, ``warnings``, ``timings_s``, ``simulation``
+    See :func:`build_summary`.
 """
 from __future__ import annotations
 
@@ -12,7 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SHOT_KEYS", "shot_entries", "json_safe", "write_json"]
+__all__ = ["SHOT_KEYS", "shot_entries", "build_summary", "time_window", "stitching_done", "json_safe",
+           "write_json"]
 
 #: Keys of each ``shots`` entry, in order.
 SHOT_KEYS = ("file", "particle", "repetition", "status", "reason", "impact_time_s", "striker_velocity_m_s")
@@ -38,16 +61,20 @@ def _int(x):
 
 
 def shot_entries(records, errors=()) -> list[dict]:
-    """The ``shots`` list: one entry per alignment record, then one per unreadable file.
+    """The ``shots`` list: one entry per alignment record, in record order.
 
     Parameters
     ----------
-    records : list of dict
-        ``ldvkit.align.process(...).records``: keys ``file, particle, repetition, status, reason,
-        impact_time_s, striker_velocity_m_s`` (extra keys such as ``flags`` are kept).
-    errors : list of (file, reason)
-        Files listed for reading that could not be read at all (``ShotSet.errors``); each becomes
-        a rejected entry with unknown particle/repetition unless the reason tuple carries them.
+    records : list of ShotRecord or dict
+        ``ldvkit.align.process(...).records``: one per input shot, unreadable files included (with
+        the manifest's particle, repetition and striker velocity when it names them). A record with
+        ``to_json()`` (:class:`ldvkit.records.ShotRecord`) is taken as it says; a dict needs keys
+        ``file, particle, repetition, status, reason, impact_time_s, striker_velocity_m_s`` (extra
+        keys such as ``flags`` are kept).
+    errors : list of (file, reason), optional
+        Only for records that do not include the unreadable files: each becomes a rejected entry of
+        unknown particle/repetition. :func:`ldvkit.align.process` already lists them, so the report
+        passes none.
 
     Returns
     -------
@@ -55,6 +82,8 @@ def shot_entries(records, errors=()) -> list[dict]:
     """
     out = []
     for r in records:
+        if hasattr(r, "to_json"):
+            r = r.to_json()
         status = str(r.get("status", "rejected"))
         if status not in ("ok", "rejected"):
             raise ValueError(f"record for {r.get('file')!r} has status {status!r}; expected 'ok' or 'rejected'")
@@ -68,11 +97,8 @@ def shot_entries(records, errors=()) -> list[dict]:
             if k not in e:
                 e[k] = json_safe(v)
         out.append(e)
-    seen = {e["file"] for e in out}
     for item in errors:
         file, reason = item[0], item[1]
-        if str(file) in seen:
-            continue
         out.append({"file": str(file), "particle": None, "repetition": None, "status": "rejected",
                     "reason": f"unreadable: {reason}", "impact_time_s": None, "striker_velocity_m_s": None})
     return out
@@ -102,3 +128,114 @@ def write_json(obj, path) -> None:
     """Write ``json_safe(obj)`` to ``path`` atomically (:func:`ldvkit._files.atomic_write`)."""
     from .._files import atomic_write
     atomic_write(path, json.dumps(json_safe(obj), indent=1, allow_nan=False) + "\n")
+
+
+def stitching_done(smap) -> str:
+    """``"rescaled"`` or ``"raw"``: the stitching the map's provenance says was done.
+
+    The stitched map records it (``provenance["stitching"]``, set by :func:`ldvkit.stitch.stitch`:
+    ``"raw"`` when no shot could be rescaled); a map without that entry falls back on
+    ``smap.stitching``.
+    """
+    done = (getattr(smap, "provenance", None) or {}).get("stitching")
+    return str(done) if done in ("rescaled", "raw") else str(smap.stitching)
+
+
+def time_window(processed, requested=None) -> dict:
+    """``{start, stop, step, reason}`` of the common time grid `processed` was aligned on.
+
+    Parameters
+    ----------
+    processed : ldvkit.align.Processed
+    requested : (float, float) or None, s
+        The window the user asked for (``--window``), if any.
+
+    Returns
+    -------
+    dict
+        ``start``, ``stop`` (s after the impact), ``step`` (s) and ``reason`` (a sentence: why this
+        window; from ``processed.options`` where :func:`ldvkit.align.process` states it).
+    """
+    t = np.asarray(processed.t, dtype=float)
+    opts = dict(getattr(processed, "options", {}) or {})
+    step = float(t[1] - t[0]) if t.size > 1 else None
+    reason = opts.get("window_reason")
+    if not reason:
+        if requested is not None:
+            reason = (f"chosen explicitly (--window {requested[0]:.6g},{requested[1]:.6g} s after the impact)")
+        elif opts.get("window_fallback"):
+            reason = ("no record covers the default window: the largest window every ok shot covers")
+        else:
+            reason = "the default window"
+    return {"start": float(t[0]) if t.size else None, "stop": float(t[-1]) if t.size else None, "step": step,
+            "reason": str(reason)}
+
+
+def build_summary(*, version, shotset, processed, entries, smap, meas, sim_map=None, sim_q=None, options,
+                  notes, provenance, window=None) -> dict:
+    """The summary.json document (before ``warnings`` and ``timings_s``, which the build adds).
+
+    Parameters
+    ----------
+    version : str
+        ldvkit version.
+    shotset : ShotSet
+        What was read (its ``ignored_files``).
+    processed : ldvkit.align.Processed
+        Alignment result: ``missing`` and the time window.
+    entries : list of dict
+        :func:`shot_entries` of the records.
+    smap : SurfaceMap
+        The stitched map.
+    meas, sim_q : ldvkit.report.quantities.Quantities
+        The analysis of the measured map and of the simulation (None without one).
+    sim_map : SurfaceMap, optional
+        The simulation on the measured grid.
+    options, provenance : dict
+    notes : list of str
+    window : dict, optional
+        :func:`time_window` (default: computed from `processed`).
+
+    Returns
+    -------
+    dict
+    """
+    ok_particles = sorted({e["particle"] for e in entries if e["status"] == "ok" and e["particle"] is not None})
+    reps = sorted({e["repetition"] for e in entries if e["repetition"] is not None})
+    missing = getattr(processed, "missing", {}) or {}
+    s = {
+        "ldvkit_version": version,
+        "n_shots": len(entries),
+        "shots": entries,
+        "bad_shots": [{k: e.get(k) for k in ("file", "reason", "particle", "repetition", "striker_velocity_m_s")}
+                      for e in entries if e["status"] == "rejected"],
+        "ignored_files": [str(f) for f in shotset.ignored_files],
+        "particles": ok_particles,
+        "repetitions": reps,
+        "stitching": stitching_done(smap),
+        "time_window_s": window if window is not None else time_window(processed),
+        "energy": {"t_s": smap.t, "mean": meas.energy["mean"], "std": meas.energy["std"],
+                   "n": meas.energy["n"], "window_particles": meas.energy.get("window"),
+                   "particles": meas.runs.get("energy")},
+        "pulse_speed_m_s": meas.pulse_speed_m_s,
+        "pulse_speed_profile": meas.pulse_speed_profile,
+        "wavelength_particles": meas.wavelength_particles,
+        "n_ok": sum(e["status"] == "ok" for e in entries),
+        "n_rejected": sum(e["status"] == "rejected" for e in entries),
+        "missing": [{"particle": int(p), "repetitions": [int(r) for r in rs]}
+                    for p, rs in sorted(dict(missing).items())],
+        "v0_nominal_m_s": smap.v0_nominal,
+        "E0_J": smap.E0_J,
+        "options": options,
+        "provenance": provenance,
+        "notes": list(notes),
+    }
+    if sim_q is not None:
+        s["simulation"] = {
+            "energy": {"t_s": sim_map.t, "value": sim_q.energy["mean"]},
+            "pulse_speed_m_s": sim_q.pulse_speed_m_s,
+            "pulse_speed_profile": sim_q.pulse_speed_profile,
+            "wavelength_particles": sim_q.wavelength_particles,
+            "n_beads": int(sim_map.chain.n_beads) if sim_map.chain is not None else int(sim_map.n_p),
+        }
+    return s

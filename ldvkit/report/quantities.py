@@ -1,0 +1,242 @@
+"""The report's analysis orchestration: which analyses run on a surface map, on which particles,
+and what is noted when one cannot be done.
+
+:func:`compute_quantities` runs :mod:`ldvkit.analysis` on a measured or simulated map and returns a
+:class:`Quantities`; an analysis that cannot be done on this map raises
+:class:`ldvkit.analysis.AnalysisError`, which becomes a note here (any other error is a bug or a bad
+argument and propagates). :func:`simulate_chain` runs the bundled simulator for the described chain.
+The physics policy (how many particles the leading-pulse energy sums) lives in
+:func:`ldvkit.analysis.pulse_energy_particles`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import sim
+
+from .. import analysis
+from ..analysis import AnalysisError, pulse_energy_particles
+from ..surface import SurfaceMap
+
+__all__ = ["Quantities", "compute_quantities", "choose_runs", "longest_run", "energy_window", "simulate_chain",
+           "sim_on_grid"]
+
+
+@dataclass
+class Quantities:
+    """The physics the report shows for one surface map (all SI; NaN where undefined).
+
+    Attributes
+    ----------
+    energy : dict
+        ``{t_s, mean, std, n}``: leading-pulse energy / nominal E0 over repetitions (ddof=1).
+    frequency : dict or None
+        ``{f_hz, particles, amplitude (n_f, n_p)}``.
+    wavenumber : dict
+        mode (``"mixed"``, ``"heavy"``, ``"light"``) -> ``{t_s, k, amplitude (n_k, n_t)}``.
+    pulse_speed_m_s : float, m/s
+    pulse_speed_profile : dict
+        ``{particle, speed_m_s}``.
+    wavelength_particles : float
+        Solitary-wave width (n + 1 rule), particles.
+    notes : list of str
+        What could not be computed, and why.
+    runs : dict
+        Particle range (first, last) each analysis used (:func:`choose_runs`).
+    """
+
+    energy: dict
+    frequency: dict | None = None
+    wavenumber: dict = field(default_factory=dict)
+    pulse_speed_m_s: float = float("nan")
+    pulse_speed_profile: dict = field(default_factory=lambda: {"particle": [], "speed_m_s": []})
+    wavelength_particles: float = float("nan")
+    notes: list = field(default_factory=list)
+    runs: dict = field(default_factory=dict)
+
+
+def _nan_energy(smap):
+    n = smap.t.size
+    return {"t_s": smap.t.copy(), "mean": np.full(n, np.nan), "std": np.full(n, np.nan), "n": np.zeros(n, int)}
+
+
+def choose_runs(smap) -> dict:
+    """Particle ranges (first, last) each analysis uses: the longest run of consecutive particles with
+    data long enough for it (None where there is none).  Keys ``energy``, ``spectra``, ``waves``."""
+    window = pulse_energy_particles(smap)
+    measured = [int(p) for p, n in zip(smap.particles, smap.count()) if n > 0]
+    span = (measured[0], measured[-1]) if len(measured) >= 3 else None
+    return {"energy": longest_run(smap, min_len=window + 2), "spectra": longest_run(smap, min_len=4),
+            "waves": longest_run(smap, min_len=3),
+            # the pulse speed is a fit of arrival time against position over every measured particle:
+            # a missing particle (a NaN row of the map) leaves a gap in the fit, not a shorter range
+            "speed": span}
+
+
+def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None) -> Quantities:
+    """Run the analysis the report shows on ``smap``.
+
+    Parameters
+    ----------
+    smap : SurfaceMap
+    what : str
+        Label used in the notes (``"measured"``, ``"simulation"``).
+    runs : dict, optional
+        Particle ranges to use (:func:`choose_runs`; default: chosen on ``smap``).  The simulation is
+        analysed on the measured map's ranges, so both sides of every comparison cover the same particles.
+
+    Notes
+    -----
+    A quantity that cannot be computed on this map (too few particles, no light particles for
+    the heavy/light separation, ...) is left NaN/None and explained in ``notes``: the
+    report still gets written and says so.
+    """
+    notes = []
+    own = runs is None
+    runs = choose_runs(smap) if own else runs
+    full = (int(smap.particles[0]), int(smap.particles[-1]))
+
+    def attempt(label, fn):
+        try:
+            return fn()
+        except (AnalysisError, np.linalg.LinAlgError) as e:
+            notes.append(f"{what} {label}: not computed ({e})")
+            return None
+
+    def view(key, label, need):
+        run = runs.get(key)
+        if run is None:
+            notes.append(f"{what} {label}: not computed (needs {need} consecutive particles with data)")
+            return None, None
+        if run != full and own:
+            notes.append(f"{what} {label}: computed on particles {run[0]}-{run[1]}, the longest run of "
+                         f"consecutive particles with data")
+        return run, (smap if run == full else smap.select(particles=run))
+
+    window = pulse_energy_particles(smap)
+    run, sel = view("energy", "leading-pulse energy", window + 2)
+    en = None if sel is None else attempt("leading-pulse energy",
+                                          lambda: analysis.leading_pulse_energy(sel, n_particles=window))
+    energy = _nan_energy(smap) if en is None else {"t_s": en.t_s, "mean": en.mean, "std": en.std, "n": en.n,
+                                                   "window": en.n_particles}
+    q = Quantities(energy=energy, notes=notes)
+    fr = attempt("frequency map", lambda: analysis.frequency_map(smap))
+    if fr is not None:
+        q.frequency = _frequency_dict(fr, smap)
+    homogeneous = bool(np.all(smap.heavy) or not np.any(smap.heavy))
+    modes = ("mixed",) if homogeneous else ("mixed", "heavy", "light")
+    if homogeneous and own:
+        notes.append("homogeneous chain (all particles alike): wavenumber maps of all particles only, no "
+                     "heavy/light separation")
+    run, sel = view("spectra", "wavenumber maps", 4)
+    if sel is not None:
+        for mode in modes:
+            wk = attempt(f"wavenumber map ({mode})",
+                         lambda: analysis.wavenumber_map(sel, mode=mode, nfft=_wavenumber_nfft(run, mode)))
+            if wk is not None:
+                q.wavenumber[mode] = _wavenumber_dict(wk)
+    speed_parts = runs.get("speed")
+    if speed_parts is None:
+        notes.append(f"{what} pulse speed: not computed (needs 3 particles with data)")
+    else:
+        sel = smap if speed_parts == full else smap.select(particles=speed_parts)
+        sp = attempt("pulse speed", lambda: analysis.pulse_speed(sel))
+        if sp is not None:
+            q.pulse_speed_m_s = float(sp["pulse_speed_m_s"])
+            prof = sp["pulse_speed_profile"]
+            q.pulse_speed_profile = {"particle": np.asarray(prof["particle"]),
+                                     "speed_m_s": np.asarray(prof["speed_m_s"])}
+    run, sel = view("waves", "solitary-wave width", 3)
+    if sel is not None:
+        w = attempt("solitary-wave width", lambda: analysis.solitary_wave_width(sel))
+        if w is not None:
+            q.wavelength_particles = float(w["wavelength_particles"])
+    q.runs = runs
+    return q
+
+
+def energy_window(smap) -> int:
+    """Deprecated alias of :func:`ldvkit.analysis.pulse_energy_particles` (the 7 / 9 particle rule)."""
+    return pulse_energy_particles(smap)
+
+
+def longest_run(smap, min_len: int = 4):
+    """(first, last) particle numbers of the longest run of consecutive particles that all have
+    data in some repetition, or None when shorter than ``min_len``."""
+    have = smap.count() > 0
+    parts = [int(p) for p in smap.particles]
+    best, i, n = None, 0, len(parts)
+    while i < n:
+        if not have[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < n and have[j + 1] and parts[j + 1] == parts[j] + 1:
+            j += 1
+        if best is None or j - i > best[1] - best[0]:
+            best = (i, j)
+        i = j + 1
+    if best is None or best[1] - best[0] + 1 < min_len:
+        return None
+    return parts[best[0]], parts[best[1]]
+
+
+def _wavenumber_nfft(run, mode) -> int:
+    """FFT length along the chain: the profile zero-padded 4x (a power of two, >= 64), so the few tens of
+    particles measured give a smooth spectrum (the resolution stays 2 pi / n_particles)."""
+    n = run[1] - run[0] + 1
+    if mode != "mixed":
+        n = (n + 1) // 2
+    return max(64, 1 << int(np.ceil(np.log2(4 * n))))
+
+
+def _frequency_dict(fr, smap):
+    f, P = np.asarray(fr[0]), np.asarray(fr[1])         # P: (n_p, n_f)
+    return {"f_hz": f, "particles": np.asarray(smap.particles), "amplitude": P.T}
+
+
+def _wavenumber_dict(wk):
+    t, k, P = wk[0], wk[1], wk[2]                        # P: (n_k, n_t)
+    return {"t_s": np.asarray(t), "k": np.asarray(k), "amplitude": np.asarray(P)}
+
+
+# ---------------------------------------------------------------------------------------------
+# the simulation of the described chain
+# ---------------------------------------------------------------------------------------------
+def simulate_chain(chain, striker_radius_m, v0, t_end, sample_rate):
+    """Simulate ``chain`` (a :class:`sim.Chain`) struck at ``v0`` and return a one-repetition map.
+
+    Parameters
+    ----------
+    chain : sim.Chain
+    striker_radius_m : float, m
+    v0 : float, m/s
+        Nominal impact velocity (the measured map is rescaled to it).
+    t_end : float, s
+    sample_rate : float, Hz
+
+    Returns
+    -------
+    SurfaceMap
+        Every bead, ``stitching == "simulation"``.
+    """
+    res = sim.simulate(chain, t_end=float(t_end), striker=sim.Striker(velocity=float(v0), radius=float(striker_radius_m)),
+                       sample_rate=float(sample_rate))
+    return SurfaceMap.from_result(res)
+
+
+def sim_on_grid(sim_map, t):
+    """``sim_map`` with its velocities linearly interpolated onto the time grid ``t`` (s)."""
+    if sim_map.t.size == t.size and np.allclose(sim_map.t, t, rtol=0, atol=1e-12):
+        return sim_map
+    v = np.empty((1, sim_map.n_p, t.size))
+    for i in range(sim_map.n_p):
+        # at rest before the impact; NaN past the end of the simulation
+        v[0, i] = np.interp(t, sim_map.t, sim_map.v[0, i], left=0.0, right=np.nan)
+    return SurfaceMap(t, sim_map.particles, v, sim_map.positions_m, sim_map.masses_kg, sim_map.heavy,
+                      sim_map.striker_velocity_m_s, sim_map.v0_nominal, sim_map.striker_mass_kg, sim_map.bead_beta,
+                      sim_map.stitching, sim_map.repetitions, sim_map.chain, dict(sim_map.provenance))
+
+

@@ -1,0 +1,199 @@
+"""The report's figures as tasks: what each figure shows (its data, picked from the map and the
+analysis) and its caption, in page order.
+
+:func:`early_tasks` need only the shot records and the map (inventory, alignment, overlay);
+:func:`late_tasks` the analysis and the simulation. Each is a :class:`~ldvkit.report.figures.FigureTask`
+that :func:`ldvkit.report.figures.render_all` turns into PNG bytes.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..plot import STATUS_CODES
+from .figures import FigureTask
+
+__all__ = ["early_tasks", "late_tasks", "pick_overlay_particles", "pick_triplet"]
+
+
+def pick_overlay_particles(smap, n: int = 3) -> list[int]:
+    """Up to ``n`` particles spread over the measured range, preferring those with most repetitions."""
+    counts = smap.count()
+    have = smap.particles[counts > 0]
+    if have.size <= n:
+        return [int(p) for p in have]
+    idx = np.unique(np.linspace(0, have.size - 1, n).round().astype(int))
+    return [int(have[i]) for i in idx]
+
+
+def pick_triplet(smap) -> int | None:
+    """First particle of three successive measured particles, heavy-light-heavy where the chain
+    has light particles, nearest the middle of the measured range; None if there is none."""
+    have = set(int(p) for p, c in zip(smap.particles, smap.count()) if c > 0)
+    heavy = {int(p): bool(h) for p, h in zip(smap.particles, smap.heavy)}
+    any_light = not all(heavy.values())
+    cands = []
+    for p in sorted(have):
+        if p + 1 in have and p + 2 in have:
+            if not any_light or (heavy[p] and not heavy[p + 1] and heavy[p + 2]):
+                cands.append(p)
+    if not cands:
+        return None
+    mid = 0.5 * (min(have) + max(have))
+    return min(cands, key=lambda p: (abs(p + 1 - mid), p))
+
+
+def _peak_time(t, v):
+    if not np.any(np.isfinite(v)):
+        return np.nan
+    return float(t[int(np.nanargmax(v))])
+
+
+def early_tasks(entries, smap):
+    """The figures that need only the shots and the map (inventory, alignment), in page order."""
+    F = FigureTask
+    tasks = []
+    # inventory grid
+    parts = sorted({e["particle"] for e in entries if e["particle"] is not None})
+    reps = sorted({e["repetition"] for e in entries if e["repetition"] is not None})
+    if parts and reps:
+        grid = np.zeros((len(reps), len(parts)), dtype=int)
+        for e in entries:
+            if e["particle"] is None or e["repetition"] is None:
+                continue
+            i, j = reps.index(e["repetition"]), parts.index(e["particle"])
+            code = STATUS_CODES[e["status"]]
+            grid[i, j] = max(grid[i, j], code) if grid[i, j] != STATUS_CODES["ok"] else grid[i, j]
+        tasks.append(F("inventory", "inventory", {"particles": parts, "repetitions": reps, "status": grid},
+                       "Shots read, by particle and repetition: ok (green), rejected (red, reasons in the table "
+                       "below), missing (grey).", "inventory"))
+    # alignment
+    rows = [e for e in entries if e["particle"] is not None]
+    nan = float("nan")
+    tasks.append(F("alignment", "alignment", {
+        "particle": np.array([e["particle"] for e in rows], float),
+        "repetition": np.array([e["repetition"] or 0 for e in rows], float),
+        "impact_time_s": np.array([nan if e["impact_time_s"] is None else e["impact_time_s"] for e in rows]),
+        "striker_velocity_m_s": np.array([nan if e["striker_velocity_m_s"] is None else e["striker_velocity_m_s"]
+                                          for e in rows]),
+        "ok": np.array([e["status"] == "ok" for e in rows], bool),
+        "nominal": smap.v0_nominal},
+        "Left: impact moment found on each shot's own time axis (the offset removed in alignment; the "
+        "trigger instant is t = 0). Right: striker velocity of each shot; the dotted line is the nominal "
+        "velocity the map is rescaled to.", "alignment"))
+    ov = pick_overlay_particles(smap)
+    if ov:
+        tws = [_pulse_window(smap, [p], before=0.1e-3, after=0.25e-3) for p in ov]
+        tasks.append(F("overlay", "overlay", {"smap": smap.select(particles=ov), "particles": ov, "t_windows": tws},
+                       "Aligned velocity traces of every repetition (t = 0 at impact) for particles "
+                       f"{', '.join(map(str, ov))} (top; dashed: their mean), and each repetition minus the mean "
+                       "(bottom). Good alignment puts the repetitions on top of each other at the leading pulse; "
+                       "a timing error leaves a residual shaped like the pulse's derivative.", "alignment"))
+    return tasks
+
+
+def late_tasks(smap, meas, sim_map, sim_q):
+    """The figures of the analysis and the simulation, in page order."""
+    F = FigureTask
+    tasks = []
+    tasks.append(F("surface_map", "surface", {"smap": smap, "sim_map": sim_map},
+                   "Surface map: particle velocity (colour) versus particle number and time after impact"
+                   + ("; measured (left) and simulated for the described chain (right), same colour scale."
+                      if sim_map is not None else ".") + " Grey: no data.", "surface"))
+    # frequency maps
+    panels = []
+    for label, q in (("measured", meas), ("simulation", sim_q)):
+        if q is not None and q.frequency is not None:
+            fr = q.frequency
+            panels.append({"x": fr["particles"], "y": fr["f_hz"] / 1e3, "z": fr["amplitude"],
+                           "xlabel": "particle number", "ylabel": "frequency (kHz)", "title": label,
+                           "ylim": (0.0, _f_top(meas.frequency if meas.frequency is not None else fr) / 1e3)})
+    if panels:
+        tasks.append(F("frequency_map", "spectra", {"panels": panels, "ncols": len(panels)},
+                       "Frequency spectrum of each particle's velocity (amplitude in dB relative to the maximum)"
+                       + (": measured (left), simulation (right)." if len(panels) > 1 else "."), "frequency"))
+    # wavenumber maps
+    panels = []
+    for label, q in (("measured", meas), ("simulation", sim_q)):
+        if q is None:
+            continue
+        for mode in ("mixed", "heavy", "light"):
+            wk = q.wavenumber.get(mode)
+            if wk is None:
+                continue
+            panels.append({"x": wk["t_s"] * 1e3, "y": wk["k"], "z": wk["amplitude"], "xlabel": "time (ms)",
+                           "ylabel": "wavenumber (rad/particle)", "title": f"{label}: {mode}", "yticks_pi": True,
+                           "dynamic_range_db": 40.0,
+                           "ylim": (0.0, np.pi)})
+    if panels:
+        per_row = len(meas.wavenumber) or 1
+        sep = per_row > 1
+        order = ((" Top: measured; bottom: simulation." if sep else " Left: measured; right: simulation.")
+                 if sim_q is not None and sim_q.wavenumber else "")
+        tasks.append(F("wavenumber_map", "spectra", {"panels": panels, "ncols": per_row if sep else len(panels)},
+                       "Spatial wavenumber spectrum of the particles' velocities at each time (dB relative to the "
+                       "maximum; wavenumber in rad per particle, 0 to pi; Hann window along the chain, zero-padded 4x): "
+                       + ("all particles mixed, then heavy and light particles separated (each sub-lattice has "
+                          "twice the spacing, so its spectrum is symmetric about pi/2)." if sep else
+                          "all particles.") + order, "wavenumber"))
+    # energy
+    e = meas.energy
+    kw = {"t": e["t_s"], "mean": e["mean"], "std": e["std"], "n": e["n"]}
+    if sim_q is not None:
+        kw.update(sim_t=sim_q.energy["t_s"], sim_energy=sim_q.energy["mean"])
+    tasks.append(F("energy", "energy", kw,
+                   "Energy carried by the leading pulse (sum over the "
+                   + (f"{e['window']} " if e.get("window") else "") +
+                   "particles centred on the front-most velocity peak; it stops when the window reaches the last "
+                   "particle) normalized by the nominal impact energy E0 = M0 v0^2 / 2; error bars: one standard "
+                   "deviation over repetitions" + ("; solid line: simulation." if sim_q is not None else "."),
+                   "energy"))
+    prof = meas.pulse_speed_profile
+    if len(prof["particle"]):
+        kw = {"particle": prof["particle"], "speed_m_s": prof["speed_m_s"], "fitted": meas.pulse_speed_m_s}
+        if sim_q is not None:
+            kw.update(sim_particle=sim_q.pulse_speed_profile["particle"],
+                      sim_speed_m_s=sim_q.pulse_speed_profile["speed_m_s"], sim_fitted=sim_q.pulse_speed_m_s)
+        tasks.append(F("pulse_speed", "speed", kw,
+                       "Leading-pulse speed between neighbouring measured particles, and the speed fitted over all "
+                       "of them.", "speed"))
+    first = pick_triplet(smap)
+    if first is not None:
+        trip = [first, first + 1, first + 2]
+        tw = _pulse_window(smap, trip)
+        kw = {"smap": smap.select(particles=trip), "first": first, "t_window": tw,
+              "sim_map": None if sim_map is None else sim_map.select(particles=trip)}
+        tasks.append(F("traces_hlh", "triplet", kw,
+                       f"Velocity of three successive particles {first}, {first + 1}, {first + 2}: measured (mean over "
+                       "repetitions, dashed red, band one standard deviation)"
+                       + (" and numerical (solid; blue heavy, green light)." if sim_map is not None else "."),
+                       "traces"))
+    return tasks
+
+
+def _f_top(fr, fraction=0.999, floor_hz=20e3):
+    """Frequency below which ``fraction`` of the power lies (at least ``floor_hz``), Hz."""
+    P = np.nansum(np.nan_to_num(fr["amplitude"]), axis=1)
+    c = np.cumsum(P)
+    if c[-1] <= 0:
+        return float(fr["f_hz"][-1])
+    f = float(fr["f_hz"][min(int(np.searchsorted(c, fraction * c[-1])), c.size - 1)])
+    return min(float(fr["f_hz"][-1]), max(floor_hz, 1.2 * f))
+
+
+def _pulse_window(smap, particles, before=0.15e-3, after=0.35e-3):
+    """A time window around the leading pulse passing ``particles``: ``before`` (s) the first
+    peak to ``after`` the last, within the map."""
+    m = smap.mean()
+    peaks = []
+    for p in particles:
+        i = np.flatnonzero(smap.particles == p)
+        if i.size:
+            peaks.append(_peak_time(smap.t, m[i[0]]))
+    peaks = [p for p in peaks if np.isfinite(p)]
+    if not peaks:
+        return None
+    lo = max(float(smap.t[0]), min(peaks) - before)
+    hi = min(float(smap.t[-1]), max(peaks) + after)
+    return (lo, hi) if hi > lo else None
+
+
