@@ -14,7 +14,7 @@ from typing import Iterator, Mapping
 
 import numpy as np
 
-__all__ = ["Shot", "ShotMeta", "ShotSet"]
+__all__ = ["Shot", "ShotMeta", "ShotSet", "UnreadableFile"]
 
 
 @dataclass
@@ -221,6 +221,61 @@ class Shot:
                 f"t0={self.t0 if self.n_samples else float('nan'):.4g} s, channels={list(self.channels)})")
 
 
+class UnreadableFile(tuple):
+    """A listed file that could not be read: ``(file, reason)``, keeping what the manifest said of it.
+
+    It is a 2-tuple (``file, reason = item`` and ``dict(shotset.errors)`` work) with the manifest's
+    identity of the shot as attributes, so the shot keeps its place in the inventory.
+
+    Parameters
+    ----------
+    file : str
+        The file as named in the manifest (or the relative path).
+    reason : str
+        Why it could not be read.
+    particle, repetition : int, optional
+        From the manifest row (None without a manifest).
+    striker_velocity_m_s : float, optional, m/s
+        From the manifest row (None when not given).
+
+    Examples
+    --------
+    >>> e = UnreadableFile("p03_r2.csv", "line 4: 'x' is not a number", particle=3, repetition=2)
+    >>> file, reason = e
+    >>> e == ("p03_r2.csv", "line 4: 'x' is not a number"), e.particle
+    (True, 3)
+    """
+
+    def __new__(cls, file, reason, particle=None, repetition=None, striker_velocity_m_s=None):
+        self = super().__new__(cls, (str(file), str(reason)))
+        self.particle = None if particle is None else int(particle)
+        self.repetition = None if repetition is None else int(repetition)
+        self.striker_velocity_m_s = None if striker_velocity_m_s is None else float(striker_velocity_m_s)
+        return self
+
+    @classmethod
+    def of(cls, item) -> "UnreadableFile":
+        """An UnreadableFile from one ``ShotSet.errors`` entry (an UnreadableFile or a (file, reason) pair)."""
+        if isinstance(item, cls):
+            return item
+        return cls(item[0], item[1])
+
+    @property
+    def file(self) -> str:
+        return self[0]
+
+    @property
+    def reason(self) -> str:
+        return self[1]
+
+    def __getnewargs__(self):
+        return (self[0], self[1], self.particle, self.repetition, self.striker_velocity_m_s)
+
+    def __repr__(self) -> str:
+        return (f"UnreadableFile({self[0]!r}, {self[1]!r}, particle={self.particle!r}, "
+                f"repetition={self.repetition!r}, striker_velocity_m_s={self.striker_velocity_m_s!r})")
+
+
 class ShotSet:
     """The shots of one experiment, with its description.
 
@@ -233,8 +288,9 @@ class ShotSet:
         Folder the shots were read from.
     ignored_files : list of str, optional
         Files in the folder that were not read (relative paths).
-    errors : list of (str, str), optional
-        ``(file, reason)`` for listed files that could not be read at all.
+    errors : list of UnreadableFile or (str, str), optional
+        ``(file, reason)`` for listed files that could not be read at all (each kept as an
+        :class:`UnreadableFile`, which also carries the manifest's particle, repetition and v0).
     """
 
     def __init__(self, shots=(), experiment=None, folder=None, ignored_files=None, errors=None):
@@ -242,7 +298,7 @@ class ShotSet:
         self.experiment = experiment
         self.folder = folder
         self.ignored_files = list(ignored_files or [])
-        self.errors = list(errors or [])
+        self.errors = [UnreadableFile.of(e) for e in (errors or [])]
 
     def __iter__(self) -> Iterator[Shot]:
         return iter(self.shots)
