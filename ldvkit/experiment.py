@@ -2,6 +2,9 @@
 
 Reading is strict: an unknown section or key, a wrong type or an impossible value is a
 ``ValueError`` that names the file, the key and what was expected.  Nothing is evaluated.
+
+Defaults (striker velocity, LDV angle and scale, channel names, material) come from
+:mod:`ldvkit.defaults`; named materials from the simulator's one table, :data:`sim.MATERIALS`.
 """
 from __future__ import annotations
 
@@ -10,11 +13,39 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["Experiment", "ChainSpec", "StrikerSpec", "LDVSpec", "TriggerSpec", "read_experiment", "parse_experiment",
-           "MATERIALS"]
+from . import defaults as _d
 
-#: Named materials: (E in Pa, Poisson's ratio, density in kg/m^3).
-MATERIALS = {"chrome_steel": (210e9, 0.29, 7810.0)}
+__all__ = ["Experiment", "ChainSpec", "StrikerSpec", "LDVSpec", "TriggerSpec", "read_experiment", "parse_experiment",
+           "MATERIALS", "material_properties"]
+
+
+def _sim_materials() -> dict:
+    # sim is imported here, not at the top: it loads numba (~1 s) and `import ldvkit` (hence every CLI
+    # command's start-up) imports this module
+    import sim
+    return sim.MATERIALS
+
+
+def material_properties(name: str) -> tuple[float, float, float]:
+    """(E in Pa, Poisson's ratio, density in kg/m^3) of a named material (:data:`sim.MATERIALS`).
+
+    Raises
+    ------
+    ValueError
+        For a name that is not in the table.
+    """
+    table = _sim_materials()
+    if name not in table:
+        raise ValueError(f"unknown material {name!r}; use one of {sorted(table)} or give E_Pa, nu, rho_kg_m3")
+    m = table[name]
+    return float(m.E), float(m.nu), float(m.rho)
+
+
+def __getattr__(name):
+    if name == "MATERIALS":
+        # the former table, now a view of sim's: name -> (E in Pa, Poisson's ratio, density in kg/m^3)
+        return {k: material_properties(k) for k in _sim_materials()}
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass
@@ -22,17 +53,28 @@ class ChainSpec:
     """The chain: bead diameters (mm, bead 1 first), material, walls.
 
     ``diameters_mm`` is always filled (expanded from heavy/light/n_beads when given that way).
+    ``E_Pa``, ``nu``, ``rho_kg_m3`` left None are those of the named ``material``
+    (default :data:`ldvkit.defaults.MATERIAL`, from :data:`sim.MATERIALS`).
     """
 
     diameters_mm: list
-    E_Pa: float = MATERIALS["chrome_steel"][0]
-    nu: float = MATERIALS["chrome_steel"][1]
-    rho_kg_m3: float = MATERIALS["chrome_steel"][2]
-    material: str | None = "chrome_steel"
-    wall: bool = True
+    E_Pa: float | None = None
+    nu: float | None = None
+    rho_kg_m3: float | None = None
+    material: str | None = _d.MATERIAL
+    wall: bool = _d.WALL
     sensor_mass_g: float | None = None
     heavy_diameter_mm: float | None = None
     light_diameter_mm: float | None = None
+
+    def __post_init__(self):
+        if None in (self.E_Pa, self.nu, self.rho_kg_m3):
+            if self.material is None:
+                raise ValueError("ChainSpec: give material or all of E_Pa, nu, rho_kg_m3")
+            E, nu, rho = material_properties(self.material)
+            self.E_Pa = E if self.E_Pa is None else self.E_Pa
+            self.nu = nu if self.nu is None else self.nu
+            self.rho_kg_m3 = rho if self.rho_kg_m3 is None else self.rho_kg_m3
 
     @property
     def n_beads(self) -> int:
@@ -59,7 +101,7 @@ class ChainSpec:
 @dataclass
 class StrikerSpec:
     diameter_mm: float
-    velocity_m_s: float = 0.94
+    velocity_m_s: float = _d.V0_M_S
 
     @property
     def radius_m(self) -> float:
@@ -68,16 +110,16 @@ class StrikerSpec:
 
 @dataclass
 class LDVSpec:
-    angle_deg: float = 45.0
-    scale_m_s_per_V: float = 0.125
-    channel: str = "CH1"
-    delay_s: float = 0.0
+    angle_deg: float = _d.ANGLE_DEG
+    scale_m_s_per_V: float = _d.SCALE_M_S_PER_V
+    channel: str = _d.LDV_CHANNEL
+    delay_s: float = _d.DELAY_S
 
 
 @dataclass
 class TriggerSpec:
-    channel: str = "CH2"
-    polarity: int = 1
+    channel: str = _d.TRIGGER_CHANNEL
+    polarity: int = _d.TRIGGER_POLARITY
 
 
 @dataclass
@@ -240,10 +282,11 @@ def parse_experiment(text: str, source="experiment.toml") -> Experiment:
         return float(v)
 
     if "material" in c:
-        if c["material"] not in MATERIALS:
-            raise err(f"chain.material = {c['material']!r}: unknown; use one of {sorted(MATERIALS)} "
+        known = _sim_materials()
+        if c["material"] not in known:
+            raise err(f"chain.material = {c['material']!r}: unknown; use one of {sorted(known)} "
                       f"or give E_Pa, nu, rho_kg_m3")
-        E, nu, rho = MATERIALS[c["material"]]
+        E, nu, rho = material_properties(c["material"])
         material = c["material"]
         if any(k in c for k in ("E_Pa", "nu", "rho_kg_m3")):
             raise err("give either chain.material or chain.E_Pa/nu/rho_kg_m3, not both")
@@ -276,22 +319,22 @@ def parse_experiment(text: str, source="experiment.toml") -> Experiment:
     if sensor is not None:
         sensor = positive("chain", "sensor_mass_g", sensor)
     chain = ChainSpec(diameters_mm=diam, E_Pa=float(E), nu=float(nu), rho_kg_m3=float(rho), material=material,
-                      wall=bool(c.get("wall", True)), sensor_mass_g=sensor,
+                      wall=bool(c.get("wall", _d.WALL)), sensor_mass_g=sensor,
                       heavy_diameter_mm=heavy, light_diameter_mm=light)
 
     s = data["striker"]
     if "diameter_mm" not in s:
         raise err("missing striker.diameter_mm")
     striker = StrikerSpec(positive("striker", "diameter_mm", s["diameter_mm"]),
-                          positive("striker", "velocity_m_s", s.get("velocity_m_s", 0.94)))
+                          positive("striker", "velocity_m_s", s.get("velocity_m_s", _d.V0_M_S)))
     l = data.get("ldv", {})
-    ldv = LDVSpec(angle_deg=float(l.get("angle_deg", 45.0)),
-                  scale_m_s_per_V=positive("ldv", "scale_m_s_per_V", l.get("scale_m_s_per_V", 0.125)),
-                  channel=l.get("channel", "CH1"), delay_s=float(l.get("delay_s", 0.0)))
+    ldv = LDVSpec(angle_deg=float(l.get("angle_deg", _d.ANGLE_DEG)),
+                  scale_m_s_per_V=positive("ldv", "scale_m_s_per_V", l.get("scale_m_s_per_V", _d.SCALE_M_S_PER_V)),
+                  channel=l.get("channel", _d.LDV_CHANNEL), delay_s=float(l.get("delay_s", _d.DELAY_S)))
     if not 0.0 <= ldv.angle_deg < 90.0:
         raise err(f"ldv.angle_deg = {ldv.angle_deg!r}: expected 0 <= angle < 90 degrees")
     tr = data.get("trigger", {})
-    trig = TriggerSpec(channel=tr.get("channel", "CH2"), polarity=tr.get("polarity", 1))
+    trig = TriggerSpec(channel=tr.get("channel", _d.TRIGGER_CHANNEL), polarity=tr.get("polarity", _d.TRIGGER_POLARITY))
     if trig.polarity not in (1, -1):
         raise err(f"trigger.polarity = {trig.polarity!r}: expected 1 or -1")
     return Experiment(chain, striker, ldv, trig, source=None if path is None else str(path), extra=extra)

@@ -28,7 +28,15 @@ from __future__ import annotations
 import contextlib
 import io
 
+import matplotlib as mpl
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import ListedColormap
+from matplotlib.figure import Figure
+from matplotlib.patches import Patch
+from matplotlib.ticker import MaxNLocator
+
+from .defaults import DPI
 
 __all__ = ["PAPER_STYLE", "paper_style", "new_figure", "figure_png", "surface_map", "spectrum_map",
            "energy", "traces", "repetition_overlay", "repetition_residuals", "impact_offsets", "striker_velocities", "inventory",
@@ -67,12 +75,11 @@ STATUS_CODES = {"missing": 0, "ok": 1, "rejected": 2}
 @contextlib.contextmanager
 def paper_style(**overrides):
     """Context in which new figures use :data:`PAPER_STYLE` (plus ``overrides``)."""
-    import matplotlib as mpl
     with mpl.rc_context({**PAPER_STYLE, **overrides}):
         yield
 
 
-def new_figure(width_in: float = 6.8, height_in: float = 3.0, dpi: float = 130, **gridspec):
+def new_figure(width_in: float = 6.8, height_in: float = 3.0, dpi: float = DPI, **gridspec):
     """A :class:`matplotlib.figure.Figure` on the Agg canvas (no pyplot), constrained layout.
 
     Parameters
@@ -80,8 +87,6 @@ def new_figure(width_in: float = 6.8, height_in: float = 3.0, dpi: float = 130, 
     width_in, height_in : float, inches
     dpi : float, dots per inch of the PNG
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
     fig = Figure(figsize=(width_in, height_in), dpi=dpi, layout="constrained")
     FigureCanvasAgg(fig)
     return fig
@@ -135,14 +140,12 @@ def _mesh(ax, x, y, z, **kw):
 
 def _cmap(name):
     """The named colour map with missing data (NaN) drawn light grey."""
-    import matplotlib as mpl
     base = mpl.colormaps[name] if isinstance(name, str) else name
     return base.with_extremes(bad="0.85")
 
 
 def _integer_axis(axis):
     """Ticks at whole numbers only (particle numbers, repetitions)."""
-    from matplotlib.ticker import MaxNLocator
     axis.set_major_locator(MaxNLocator(integer=True))
 
 
@@ -420,7 +423,6 @@ def impact_offsets(particle, impact_time_s, ok, ax=None, *, repetition=None):
     c = None if repetition is None else np.asarray(repetition, dtype=float)
     kw = {}
     if c is not None and ok.any():
-        import matplotlib as mpl
         lo, hi = int(np.nanmin(c[ok])), int(np.nanmax(c[ok]))
         kw = {"c": c[ok], "cmap": mpl.colormaps["tab10"].resampled(max(hi - lo + 1, 1)) if hi - lo < 10
               else "viridis", "vmin": lo - 0.5, "vmax": hi + 0.5}
@@ -464,8 +466,6 @@ def inventory(particles, repetitions, status, ax=None):
 
     ``status`` is an int array (n_rep, n_p) of :data:`STATUS_CODES`.
     """
-    from matplotlib.colors import ListedColormap
-    from matplotlib.patches import Patch
     ax = _ax(ax)
     status = np.asarray(status, dtype=int)
     cmap = ListedColormap(["#e6e6e6", "#3c8d4f", "#c0392b"])

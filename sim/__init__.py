@@ -10,7 +10,7 @@ Public API::
 ``sim`` never imports ``ldvkit``. Numba kernels live in the private module ``sim._kernels``.
 """
 
-from .chain import CHROME_STEEL, PAPER_CASES, Chain, Material, diatomic_chain, hertz_beta, paper_chain
+from .chain import CHROME_STEEL, MATERIALS, PAPER_CASES, Chain, Material, diatomic_chain, hertz_beta, paper_chain
 from .result import FORMAT_VERSION, Result, Striker, load_result
 from .scaling import HertzFactors, hertz_factors
 from .simulate import DT_FRACTION, METHODS, contact_time, simulate, warmup
@@ -18,6 +18,7 @@ from .simulate import DT_FRACTION, METHODS, contact_time, simulate, warmup
 __all__ = [
     "Material",
     "CHROME_STEEL",
+    "MATERIALS",
     "Chain",
     "PAPER_CASES",
     "paper_chain",

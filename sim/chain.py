@@ -10,6 +10,7 @@ import numpy as np
 __all__ = [
     "Material",
     "CHROME_STEEL",
+    "MATERIALS",
     "Chain",
     "PAPER_CASES",
     "paper_chain",
@@ -59,6 +60,8 @@ class Material:
 
 #: Chrome steel (paper, DESIGN.md): E = 210 GPa, nu = 0.29, rho = 7810 kg/m^3.
 CHROME_STEEL = Material(E=210e9, nu=0.29, rho=7810.0)
+#: Named materials (the one table: ldvkit's experiment.toml ``material = "..."`` reads it).
+MATERIALS = {"chrome_steel": CHROME_STEEL}
 
 
 def hertz_beta(material, r1, r2=None):

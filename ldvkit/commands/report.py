@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import argparse
 
+from ..defaults import DPI
+
 __all__ = ["add_parser", "run"]
 
 
@@ -26,7 +28,7 @@ def add_parser(subparsers):
     p.add_argument("-j", "--jobs", type=int, default=None, metavar="N",
                    help="worker processes for alignment, simulation and figures (default: the CPUs, at most 4; "
                         "1 runs everything in this process)")
-    p.add_argument("--dpi", type=float, default=130, help="PNG resolution, dots per inch (default 130)")
+    p.add_argument("--dpi", type=float, default=DPI, help=f"PNG resolution, dots per inch (default {DPI:g})")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bars, no summary line")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
     return p

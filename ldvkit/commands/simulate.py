@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import sys
 
+from ..defaults import V0_M_S
+
 
 def add_parser(subparsers):
     """Register ``simulate`` and its options (imports nothing heavy)."""
@@ -19,7 +21,7 @@ def add_parser(subparsers):
     p.add_argument("--dt", type=float, default=1e-7, help="time step, s (default 1e-7)")
     p.add_argument("--method", default="rk4", help="rk4 (default), rkn4 or verlet")
     p.add_argument("--sample-rate", type=float, default=1e6, help="output sampling rate, Hz (default 1e6)")
-    p.add_argument("--v0", type=float, default=0.94, help="striker velocity, m/s (default 0.94)")
+    p.add_argument("--v0", type=float, default=V0_M_S, help=f"striker velocity, m/s (default {V0_M_S:g})")
     p.add_argument("-o", "--out", required=True, help="output HDF5 file")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")
     return p
@@ -29,7 +31,7 @@ def run(args) -> int:
     """Run the simulation described by ``args``; returns the exit code."""
     import time
 
-    import sim
+    import sim       # here, not at the top: importing it loads numba (~1 s), and the CLI builds every parser
 
     chain = sim.paper_chain(args.case, n_beads=args.beads)
     quiet = bool(getattr(args, "quiet", False))

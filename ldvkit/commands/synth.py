@@ -3,6 +3,11 @@ from __future__ import annotations
 
 import sys
 
+from ..synth.config import FORMATS, SynthConfig     # light: numpy only (the acquisition model loads on run)
+
+#: SynthConfig's defaults, read once: the options below take them from here (written once, in SynthConfig)
+_D = SynthConfig()
+
 
 def _particles(text):
     """``"1-5,8,10-12"`` -> [1, 2, 3, 4, 5, 8, 10, 11, 12]."""
@@ -44,23 +49,32 @@ def add_parser(subparsers):
                    help="measured particles, e.g. '1-10,15' (default: every bead)")
     p.add_argument("--repetitions", type=int, default=5, help="shots per particle (default 5)")
     p.add_argument("-o", "--out", required=True, help="output folder (must not exist or be empty)")
-    p.add_argument("--format", default="native", choices=("native", "keysight", "tektronix", "picoscope"),
+    p.add_argument("--format", default="native", choices=FORMATS,
                    help="shot file format (default native)")
     p.add_argument("--gzip", action="store_true", help="gzip the shot files (.csv.gz, deterministic)")
     p.add_argument("--seed", type=int, default=None, help="random seed (same seed -> identical files)")
-    p.add_argument("--v0", type=float, default=0.94, help="nominal striker velocity, m/s (default 0.94)")
-    p.add_argument("--v0-std", type=float, default=0.017, help="striker velocity scatter, m/s (default 0.017)")
-    p.add_argument("--noise", type=float, default=0.003,
-                   help="LDV noise std as a fraction of the particle's peak velocity (default 0.003)")
-    p.add_argument("--trigger-noise", type=float, default=5e-3, help="trigger noise std, V (default 0.005)")
-    p.add_argument("--trigger-level", type=float, default=0.5, help="trigger level, V (default 0.5)")
-    p.add_argument("--angle", type=float, default=45.0, help="LDV angle to the chain axis, deg (default 45)")
-    p.add_argument("--scale", type=float, default=0.125, help="decoder scale, (m/s)/V (default 0.125)")
-    p.add_argument("--lowpass", type=float, default=200e3,
-                   help="decoder low-pass cut-off, Hz; 0 for none (default 2e5)")
-    p.add_argument("--sample-rate", type=float, default=1e6, help="recorder sample rate, Hz (default 1e6)")
-    p.add_argument("--pre-trigger", type=float, default=0.2e-3, help="pre-trigger record, s (default 2e-4)")
-    p.add_argument("--post-trigger", type=float, default=1.8e-3, help="post-trigger record, s (default 1.8e-3)")
+    p.add_argument("--v0", type=float, default=_D.v0_m_s,
+                   help=f"nominal striker velocity, m/s (default {_D.v0_m_s:g})")
+    p.add_argument("--v0-std", type=float, default=_D.v0_std_m_s,
+                   help=f"striker velocity scatter, m/s (default {_D.v0_std_m_s:g})")
+    p.add_argument("--noise", type=float, default=_D.ldv_noise,
+                   help=f"LDV noise std as a fraction of the particle's peak velocity (default {_D.ldv_noise:g})")
+    p.add_argument("--trigger-noise", type=float, default=_D.trigger_noise_V,
+                   help=f"trigger noise std, V (default {_D.trigger_noise_V:g})")
+    p.add_argument("--trigger-level", type=float, default=_D.trigger_level_V,
+                   help=f"trigger level, V (default {_D.trigger_level_V:g})")
+    p.add_argument("--angle", type=float, default=_D.angle_deg,
+                   help=f"LDV angle to the chain axis, deg (default {_D.angle_deg:g})")
+    p.add_argument("--scale", type=float, default=_D.scale_m_s_per_V,
+                   help=f"decoder scale, (m/s)/V (default {_D.scale_m_s_per_V:g})")
+    p.add_argument("--lowpass", type=float, default=_D.lowpass_hz,
+                   help=f"decoder low-pass cut-off, Hz; 0 for none (default {_D.lowpass_hz:g})")
+    p.add_argument("--sample-rate", type=float, default=_D.sample_rate_hz,
+                   help=f"recorder sample rate, Hz (default {_D.sample_rate_hz:g})")
+    p.add_argument("--pre-trigger", type=float, default=_D.pre_trigger_s,
+                   help=f"pre-trigger record, s (default {_D.pre_trigger_s:g})")
+    p.add_argument("--post-trigger", type=float, default=_D.post_trigger_s,
+                   help=f"post-trigger record, s (default {_D.post_trigger_s:g})")
     p.add_argument("--damping", type=float, default=None,
                    help="dashpot on every contact, N s/m (default off; one simulation per shot)")
     p.add_argument("--digits", type=int, default=None,
@@ -73,7 +87,7 @@ def add_parser(subparsers):
 
 def run(args) -> int:
     """Generate and write the folder described by ``args``; returns the exit code."""
-    from ..synth import SynthConfig, make_folder
+    from ..synth import make_folder      # here: loads the simulator (numba) only when synth runs
 
     quiet = bool(getattr(args, "quiet", False))
     cfg = SynthConfig(v0_m_s=args.v0, v0_std_m_s=args.v0_std, ldv_noise=args.noise,

@@ -13,11 +13,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import plot
+from ..defaults import DPI as _DEFAULT_DPI
 
 __all__ = ["FigureTask", "render_all", "render_one", "FIGURE_FUNCTIONS"]
 
-#: Default resolution of the report's PNGs, dots per inch (7 in wide -> ~900 px).
-DPI = 130
+#: Default resolution of the report's PNGs, dots per inch (:data:`ldvkit.defaults.DPI`).
+DPI = _DEFAULT_DPI
 
 
 @dataclass
