@@ -14,7 +14,7 @@ from typing import Iterator, Mapping
 
 import numpy as np
 
-__all__ = ["Shot", "ShotMeta", "ShotSet", "UnreadableFile"]
+__all__ = ["Shot", "ShotMeta", "ShotSet", "UnreadableFile", "inventory_gaps"]
 
 
 @dataclass
@@ -221,6 +221,37 @@ class Shot:
                 f"t0={self.t0 if self.n_samples else float('nan'):.4g} s, channels={list(self.channels)})")
 
 
+def inventory_gaps(particles, repetitions, have) -> dict[int, list[int]]:
+    """The gaps of a particle x repetition inventory: the one rule behind every ``missing``.
+
+    Parameters
+    ----------
+    particles : iterable of int
+        The particle range to look at (e.g. first to last listed).
+    repetitions : iterable of int
+        The repetitions expected of every particle.
+    have : set of (int, int)
+        The (particle, repetition) pairs present.
+
+    Returns
+    -------
+    dict of int to list of int
+        ``{particle: [repetitions not in have]}``, only for particles with a gap.
+
+    Examples
+    --------
+    >>> inventory_gaps(range(1, 4), [1, 2], {(1, 1), (1, 2), (3, 2)})
+    {2: [1, 2], 3: [1]}
+    """
+    reps = list(repetitions)
+    out = {}
+    for p in particles:
+        gap = [r for r in reps if (p, r) not in have]
+        if gap:
+            out[int(p)] = gap
+    return out
+
+
 class UnreadableFile(tuple):
     """A listed file that could not be read: ``(file, reason)``, keeping what the manifest said of it.
 
@@ -345,18 +376,9 @@ class ShotSet:
         dict of int to list of int
             ``{particle: [missing repetitions]}``, only for particles with gaps.
         """
-        reps = self.repetitions
         parts = self.particles
-        have: dict[int, set] = {}
-        for s in self.shots:
-            have.setdefault(s.meta.particle, set()).add(s.meta.repetition)
-        out = {}
-        if parts:
-            for p in range(parts[0], parts[-1] + 1):
-                gap = [r for r in reps if r not in have.get(p, set())]
-                if gap:
-                    out[p] = gap
-        return out
+        have = {(s.meta.particle, s.meta.repetition) for s in self.shots}
+        return inventory_gaps(range(parts[0], parts[-1] + 1) if parts else [], self.repetitions, have)
 
     def duplicates(self) -> dict[tuple[int, int], list[str]]:
         """(particle, repetition) pairs given by more than one shot, with their sources."""

@@ -17,7 +17,9 @@ import warnings
 
 import numpy as np
 
-from .align import Processed, resample
+from ._stats import grid_step
+from ._version import __version__
+from .align import Processed, aligned_trace, hertz_scales
 from .surface import SurfaceMap
 
 __all__ = ["SurfaceMap", "stitch", "chain_arrays"]
@@ -39,7 +41,10 @@ def chain_arrays(experiment, particles):
         Equilibrium centres from the left surface of bead 1 (touching beads).
     masses_kg : ndarray, kg
     heavy : ndarray of bool
-        ``mass >= (min + max) / 2`` over the whole chain (the rule of :class:`sim.Chain`).
+        ``mass >= (min + max) / 2`` over the whole chain.
+
+    All from :meth:`ldvkit.experiment.ChainSpec.to_sim` (:class:`sim.Chain`: one definition of the
+    chain's geometry, masses and contacts).
     bead_beta : ndarray, shape (n_p - 1,), N/m^1.5
         Between each listed particle and the next; NaN where they are not neighbours.
 
@@ -54,18 +59,14 @@ def chain_arrays(experiment, particles):
         bad = p[(p < 1) | (p > c.n_beads)]
         raise ValueError(f"particle {int(bad[0])} is not in the chain of {c.n_beads} beads "
                          f"({experiment.source or 'experiment.toml'})")
-    r = np.asarray(c.diameters_mm, dtype=float) * 0.5e-3
-    pos = np.cumsum(2.0 * r) - r
-    m = np.asarray(c.masses_kg(), dtype=float)
-    heavy = m >= 0.5 * (m.min() + m.max())
-    stiff = 2.0 * c.E_Pa / (3.0 * (1.0 - c.nu ** 2))
-    beta_all = stiff * np.sqrt(r[:-1] * r[1:] / (r[:-1] + r[1:])) if r.size > 1 else np.zeros(0)
+    chain = experiment.chain.to_sim()       # geometry, masses and contacts: sim.Chain only
     idx = p - 1
+    beta_all = chain.bead_beta
     bb = np.full(max(p.size - 1, 0), np.nan)
     for j in range(p.size - 1):
         if idx[j + 1] == idx[j] + 1:
             bb[j] = beta_all[idx[j]]
-    return pos[idx], m[idx], heavy[idx], bb
+    return chain.positions[idx], chain.masses[idx], chain.heavy[idx], bb
 
 
 def _sim_chain(experiment):
@@ -82,15 +83,18 @@ def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nomi
     Parameters
     ----------
     processed_or_shots : Processed or sequence of Shot
-        The output of :func:`ldvkit.align.process` (preferred: each trace is then interpolated once
-        from its own samples, Hertz rescaling included), or aligned shots (t = 0 at the impact,
+        The output of :func:`ldvkit.align.process` (preferred: the Hertz-rescaled traces it computed
+        are used as they are, each interpolated once from its own samples), or aligned shots (t = 0 at the impact,
         LDV in m/s) on one common grid (rescaled traces then get NaN where they need times beyond it).
     experiment : Experiment, optional
         Chain (positions, masses, heavy/light, Hertz coefficients), striker mass and nominal v0.
         Default: ``processed.experiment``.  Without one, positions and masses are NaN.
     rescale : bool
-        Hertz-rescale every shot of known v0 to `v0_nominal` (``stitching = "rescaled"``); False:
-        raw shots (``stitching = "raw"``).
+        Hertz-rescale every shot of known v0 to `v0_nominal`; False: raw shots.  The map's
+        ``stitching`` (and ``provenance["stitching"]``) states the stitching done: ``"rescaled"``
+        only when at least one shot was rescaled, ``"raw"`` when none could be (no v0 known) or
+        `rescale` is False (``provenance["stitching_requested"]`` keeps what was asked,
+        ``provenance["n_rescaled"]`` how many were).
     v0_nominal : float, optional, m/s
         Nominal striker velocity (default ``experiment.striker.velocity_m_s``; without an experiment,
         the mean of the shots' v0).
@@ -133,30 +137,32 @@ def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nomi
         proc = processed_or_shots
         exp = experiment if experiment is not None else proc.experiment
         t = np.asarray(proc.t, dtype=float)
-        sources = list(proc.sources)
-        impacts = list(proc.impact_times_s)
+        items = list(proc.items)
         delay = float(proc.delay_s)
-        records = proc.records
-        shots_meta = [s.meta for s in proc.shots]
+        shots_meta = [it.source.meta for it in items]
         # a shot numbered beyond the chain is rejected by align.process; it does not stretch the map
-        all_p = [r["particle"] for r in records if r["particle"] is not None
-                 and (exp is None or 1 <= r["particle"] <= exp.chain.n_beads)]
-        all_r = [r["repetition"] for r in records if r["repetition"] is not None]
+        all_p = list(proc.particle_range)
+        all_r = list(proc.repetitions)
         base_prov = {"folder": proc.folder, "method": proc.options.get("method"),
-                     "interpolation": proc.options.get("interpolation"), "n_records": len(records),
-                     "n_ok": len(proc.shots), "t_window": list(proc.options.get("t_window", ()))}
+                     "interpolation": proc.options.get("interpolation"), "n_records": len(proc.records),
+                     "n_ok": len(items), "t_window": list(proc.options.get("t_window", ()))}
+        if proc.window is not None:
+            base_prov["window"] = proc.window.to_json()
     else:
+        proc = None
         shots = list(getattr(processed_or_shots, "shots", processed_or_shots))
         exp = experiment if experiment is not None else getattr(processed_or_shots, "experiment", None)
         if not shots:
             raise ValueError("stitch needs at least one aligned shot; got none")
         t = np.asarray(shots[0].time, dtype=float)
+        step = grid_step(t)
+        atol = 1e-6 * step if math.isfinite(step) else 0.0
         for s in shots[1:]:
-            if s.time.shape != t.shape or not np.allclose(s.time, t, rtol=0, atol=1e-6 * _dt(t)):
+            if s.time.shape != t.shape or not np.allclose(s.time, t, rtol=0, atol=atol):
                 raise ValueError(f"{s.label}: its time grid ({s.n_samples} samples from {s.t0:.6g} s) differs from "
                                  f"the first shot's ({t.size} from {t[0]:.6g} s); align the shots onto one grid "
                                  f"(ldvkit.align.process)")
-        sources, impacts, delay = shots, [0.0] * len(shots), 0.0
+        items, delay = None, 0.0
         shots_meta = [s.meta for s in shots]
         all_p = [m.particle for m in shots_meta]
         all_r = [m.repetition for m in shots_meta]
@@ -194,24 +200,34 @@ def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nomi
     V0 = np.full((reps.size, particles.size), np.nan)
     filled = np.zeros((reps.size, particles.size), dtype=object)
     unrescaled = []
-    for src, t_imp, m in zip(sources, impacts, shots_meta):
+    n_rescaled = 0
+    same_target = proc is not None and proc.v0_nominal is not None and math.isclose(
+        float(proc.v0_nominal), v0_nominal, rel_tol=0, abs_tol=0)
+    for k, m in enumerate(shots_meta):
         ri, pi = r_index[int(m.repetition)], p_index[int(m.particle)]
         if filled[ri, pi]:
             raise ValueError(f"{m.source}: particle {m.particle} repetition {m.repetition} is also given by "
                              f"{filled[ri, pi]}")
         filled[ri, pi] = m.source or "<shot>"
         v0 = m.striker_velocity_m_s
-        known = v0 is not None and math.isfinite(v0) and v0 > 0
-        s_t, s_v = 1.0, 1.0
-        if known:
+        if v0 is not None and math.isfinite(v0) and v0 > 0:
             V0[ri, pi] = v0
-        if rescale:
-            if known:
-                s_t, s_v = (v0_nominal / v0) ** 0.2, v0_nominal / v0
-            else:
-                unrescaled.append(m.source)
-        ldv = src.channels[m.ldv_channel]
-        V[ri, pi] = s_v * resample(ldv, src.t0, src.sample_interval, t_imp + delay + t * s_t)
+        s_t, s_v, ok = hertz_scales(v0, v0_nominal) if rescale else (1.0, 1.0, False)
+        if rescale and not ok:
+            unrescaled.append(m.source)
+        n_rescaled += ok
+        if items is None:
+            src = shots[k]
+            V[ri, pi] = aligned_trace(src.channels[m.ldv_channel], src.t0, src.sample_interval, 0.0, t,
+                                      time_scale=s_t, amplitude_scale=s_v)
+            continue
+        it = items[k]
+        if (it.rescaled == ok) and (same_target or not ok):
+            V[ri, pi] = it.trace                # the trace align.process computed (the cross-check's)
+        else:
+            src = it.source
+            V[ri, pi] = aligned_trace(src.channels[m.ldv_channel], src.t0, src.sample_interval, it.impact_time_s, t,
+                                      delay_s=delay, time_scale=s_t, amplitude_scale=s_v)
     if unrescaled:
         warnings.warn(f"stitch: {len(unrescaled)} shot(s) of unknown striker velocity stitched without Hertz "
                       f"rescaling (first: {unrescaled[0]})", UserWarning, stacklevel=2)
@@ -224,16 +240,12 @@ def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nomi
         mass = np.full(particles.size, np.nan)
         heavy = np.zeros(particles.size, bool)
         bb, m0, chain = None, None, None
-    from ._version import __version__
-    prov = {"ldvkit_version": __version__, "stitching": "rescaled" if rescale else "raw",
-            "v0_nominal_m_s": v0_nominal, "unrescaled_shots": unrescaled, **base_prov}
+    # the stitching done, not the one asked for: "rescaled" only when some shot was rescaled
+    done = "rescaled" if n_rescaled else "raw"
+    prov = {"ldvkit_version": __version__, "stitching": done, "stitching_requested": "rescaled" if rescale else "raw",
+            "n_rescaled": int(n_rescaled), "v0_nominal_m_s": v0_nominal, "unrescaled_shots": unrescaled, **base_prov}
     if exp is not None and exp.source:
         prov["experiment"] = str(exp.source)
     if provenance:
         prov.update(provenance)
-    return SurfaceMap(t, particles, V, pos, mass, heavy, V0, v0_nominal, m0, bb,
-                      "rescaled" if rescale else "raw", reps, chain, prov)
-
-
-def _dt(t):
-    return float((t[-1] - t[0]) / (t.size - 1)) if t.size > 1 else 1.0
+    return SurfaceMap(t, particles, V, pos, mass, heavy, V0, v0_nominal, m0, bb, done, reps, chain, prov)

@@ -9,6 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._stats import grid_step, nan_stats
+
 __all__ = ["SurfaceMap"]
 
 
@@ -106,7 +108,7 @@ class SurfaceMap:
     @property
     def dt(self) -> float:
         """Time step of the grid, s."""
-        return float((self.t[-1] - self.t[0]) / (self.t.size - 1)) if self.t.size > 1 else float("nan")
+        return grid_step(self.t)
 
     @property
     def fs(self) -> float:
@@ -128,18 +130,11 @@ class SurfaceMap:
     # ---- statistics over repetitions ------------------------------------------------------------
     def mean(self) -> np.ndarray:
         """(n_p, n_t) mean over repetitions, ignoring missing traces (NaN where none)."""
-        with np.errstate(invalid="ignore"):
-            n = np.sum(~np.isnan(self.v), axis=0)
-            s = np.nansum(self.v, axis=0)
-            return np.where(n > 0, s / np.maximum(n, 1), np.nan)
+        return nan_stats(self.v, axis=0)[0]
 
     def std(self, ddof: int = 1) -> np.ndarray:
         """(n_p, n_t) standard deviation over repetitions (ddof=1), NaN where fewer than ddof+1 traces."""
-        n = np.sum(~np.isnan(self.v), axis=0)
-        m = self.mean()
-        with np.errstate(invalid="ignore"):
-            ss = np.nansum((self.v - m) ** 2, axis=0)
-            return np.where(n > ddof, np.sqrt(ss / np.maximum(n - ddof, 1)), np.nan)
+        return nan_stats(self.v, axis=0, ddof=ddof)[1]
 
     def count(self) -> np.ndarray:
         """(n_p,) number of repetitions with a trace, per particle."""
@@ -179,16 +174,16 @@ class SurfaceMap:
                           self.v0_nominal, self.striker_mass_kg, bb, self.stitching, self.repetitions[ri],
                           self.chain, dict(self.provenance))
 
-    # ---- storage (ldvkit.io.hdf5) -------------------------------------------------------------------
+    # ---- storage (ldvkit._h5map, re-exported by ldvkit.io.hdf5) -------------------------------------
     def save(self, path, *, provenance: dict | None = None):
         """Write the map to HDF5 (``/map``; :func:`ldvkit.io.hdf5.save_map`, atomic). Returns the path."""
-        from .io.hdf5 import save_map
+        from ._h5map import save_map       # lazy: _h5map imports this module
         return save_map(self, path, provenance=provenance)
 
     @classmethod
     def load(cls, path) -> "SurfaceMap":
         """Read a map written by :meth:`save` (:func:`ldvkit.io.hdf5.load_map`)."""
-        from .io.hdf5 import load_map
+        from ._h5map import load_map       # lazy: _h5map imports this module
         return load_map(path)
 
     # ---- from a simulation -------------------------------------------------------------------------

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
 from ..experiment import read_experiment
-from ..shot import Shot, ShotSet
+from ..shot import Shot, ShotSet, UnreadableFile
 from ._common import ShotReadError
 from .api import _merge, _read_one
 
@@ -226,7 +226,8 @@ def read_folder(folder, *, progress: bool = False, **options) -> ShotSet:
     -------
     ShotSet
         Shots with metadata filled; ``ignored_files`` (relative paths, sorted) and ``errors``
-        (``(file, reason)``) as described below.
+        (:class:`~ldvkit.shot.UnreadableFile`: ``(file, reason)`` pairs that also carry the
+        manifest's particle, repetition and striker velocity when there is a manifest).
 
     Notes
     -----
@@ -241,7 +242,8 @@ def read_folder(folder, *, progress: bool = False, **options) -> ShotSet:
       files by order (first file LDV, second trigger; a file with several channels picks the one
       experiment.toml names); other files by ``[ldv] channel`` / ``[trigger] channel``.
     * ``angle_deg`` / ``scale_m_s_per_V``: a value in the native header wins (it was recorded with
-      that shot); a difference from experiment.toml is warned.  Otherwise experiment.toml's.
+      that shot); a difference from experiment.toml is warned.  Otherwise experiment.toml's.  This
+      is the one place that decides: :func:`ldvkit.align.process` uses the shot's metadata as filled here.
     * ``striker_velocity_m_s``: the manifest, else the native header, else None (unknown; the
       nominal is *not* filled in).
 
@@ -311,7 +313,8 @@ def read_folder(folder, *, progress: bool = False, **options) -> ShotSet:
             shots.append(_fill(shot, experiment, particle=particle, repetition=rep, v0=v0, source=label,
                                names_per_file=names, disagree=disagree))
         except (ValueError, OSError, KeyError) as e:
-            errors.append((label, str(e)))
+            # the shot keeps its identity (the manifest's particle, repetition, v0) in the inventory
+            errors.append(UnreadableFile(label, str(e), particle, rep, v0))
     if disagree:
         more = f" (and {len(disagree) - 1} more)" if len(disagree) > 1 else ""
         warnings.warn(f"{folder}: {disagree[0]}{more}", stacklevel=2)

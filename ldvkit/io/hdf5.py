@@ -28,247 +28,19 @@ as ``provenance["loaded_from"]`` / ``ShotSet.loaded_from``) is refused, compared
 """
 from __future__ import annotations
 
-import datetime as _dt
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 
-from .._files import atomic_path
-from ..shot import Shot, ShotMeta, ShotSet
-from ..surface import SurfaceMap
+from .._h5map import (FORMAT_VERSION, _atomic_h5, _check_target, _check_version, _input_paths, _json,
+                      _resolve, _root_attrs, _version, load_map, save_map)
+from ..shot import Shot, ShotMeta, ShotSet, UnreadableFile
 
 __all__ = ["FORMAT_VERSION", "save_map", "load_map", "save_shotset", "load_shotset"]
 
-#: Version of the layout written here; readers refuse files of a newer version.
-FORMAT_VERSION = 1
-
 _META_SCALARS = ("particle", "repetition", "angle_deg", "scale_m_s_per_V", "striker_velocity_m_s", "ldv_channel",
                  "trigger_channel", "source", "format", "record", "case")
-
-
-def _version() -> str:
-    from .._version import __version__
-    return __version__
-
-
-def _json(obj) -> str:
-    def default(o):
-        if isinstance(o, np.generic):
-            return o.item()
-        if isinstance(o, np.ndarray):
-            return o.tolist()
-        if isinstance(o, Path):
-            return str(o)
-        if isinstance(o, (set, frozenset)):
-            return sorted(o)
-        return repr(o)
-    return json.dumps(obj, default=default, allow_nan=True)
-
-
-def _resolve(p) -> Path:
-    return Path(os.path.abspath(os.path.expanduser(str(p)))).resolve()
-
-
-def _input_paths(obj) -> set:
-    """Resolved paths that `obj` (ShotSet, Processed, SurfaceMap, shots) was read from."""
-    out = set()
-    folder = getattr(obj, "folder", None)
-    exp = getattr(obj, "experiment", None)
-    if exp is not None and getattr(exp, "source", None):
-        out.add(_resolve(exp.source))
-    if getattr(obj, "loaded_from", None):
-        out.add(_resolve(obj.loaded_from))
-    shots = getattr(obj, "shots", None)
-    if shots is None and isinstance(obj, (list, tuple)):
-        shots = obj
-    for s in shots or []:
-        src = getattr(getattr(s, "meta", None), "source", None)
-        if not src:
-            continue
-        for part in str(src).split("+"):
-            part = part.split("#")[0]
-            out.add(_resolve(Path(folder) / part if folder and not os.path.isabs(part) else part))
-    out |= _provenance_paths(getattr(obj, "provenance", None) or {})
-    return out
-
-
-def _provenance_paths(prov: dict) -> set:
-    """Existing files named by a provenance's ``source``/``experiment``/``input(s)`` entries."""
-    out = set()
-    for key in ("source", "experiment", "input", "inputs", "loaded_from"):
-        val = prov.get(key)
-        vals = val if isinstance(val, (list, tuple)) else [val]
-        for v in vals:
-            if isinstance(v, (str, Path)) and v and os.path.exists(str(v)) and os.path.isfile(str(v)):
-                out.add(_resolve(v))
-    return out
-
-
-def _check_target(path, inputs) -> Path:
-    target = _resolve(path)
-    protected = set(inputs)
-    if target in protected:
-        raise ValueError(f"refusing to write {path}: it was read as input ({target}); choose another output path")
-    if target.exists():
-        for p in protected:
-            try:
-                if p.exists() and os.path.samefile(p, target):
-                    raise ValueError(f"refusing to write {path}: it is the input file {p}")
-            except OSError:
-                continue
-        if target.is_dir():
-            raise ValueError(f"refusing to write {path}: it is a folder")
-        import h5py
-        if not h5py.is_hdf5(str(target)):
-            raise ValueError(f"refusing to overwrite {path}: it exists and is not an HDF5 file")
-    return target
-
-
-def _atomic_h5(target: Path, write):
-    import h5py
-    with atomic_path(target) as tmp, h5py.File(tmp, "w") as f:
-        write(f)
-    return target
-
-
-def _root_attrs(f, kind):
-    f.attrs["format_version"] = FORMAT_VERSION
-    f.attrs["ldvkit_version"] = _version()
-    f.attrs["kind"] = kind
-    f.attrs["created_utc"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-
-
-def _check_version(f, path, group):
-    ver = f.attrs.get("format_version", None)
-    if group in f:
-        ver = f[group].attrs.get("format_version", ver)
-    if ver is None:
-        raise ValueError(f"{path}: no format_version attribute; not an ldvkit HDF5 file")
-    if int(ver) > FORMAT_VERSION:
-        raise ValueError(f"{path}: format_version {int(ver)} is newer than this ldvkit reads ({FORMAT_VERSION}); "
-                         f"upgrade ldvkit")
-
-
-# ---------------------------------------------------------------------------------------------------
-# SurfaceMap
-# ---------------------------------------------------------------------------------------------------
-def save_map(surface_map: SurfaceMap, path, *, provenance: dict | None = None) -> Path:
-    """Write a SurfaceMap to ``path`` (group ``/map``), atomically.
-
-    Parameters
-    ----------
-    surface_map : SurfaceMap
-    path : str or Path
-        Output file (``stitched.h5``); an existing HDF5 file is replaced, anything else refused.
-    provenance : dict, optional
-        Entries added to the map's provenance in the file (the map itself is not modified).
-
-    Returns
-    -------
-    Path
-        The resolved path written.
-
-    Raises
-    ------
-    ValueError
-        When `path` was read as input, is a folder or an existing non-HDF5 file.
-    """
-    m = surface_map
-    prov = dict(m.provenance or {})
-    if provenance:
-        prov.update(provenance)
-    target = _check_target(path, _input_paths(m) | _provenance_paths(prov))
-
-    def write(f):
-        _root_attrs(f, "surface_map")
-        g = f.create_group("map")
-        g.attrs["format_version"] = FORMAT_VERSION
-        g.attrs["ldvkit_version"] = _version()
-        g.attrs["v0_nominal"] = float(m.v0_nominal)
-        if m.striker_mass_kg is not None:
-            g.attrs["striker_mass_kg"] = float(m.striker_mass_kg)
-        g.attrs["stitching"] = str(m.stitching)
-        g.attrs["provenance"] = _json(prov)
-        for key, val in prov.items():       # readable copies of simple entries
-            if isinstance(val, (str, int, float, bool, np.generic)) and not isinstance(val, np.ndarray):
-                g.attrs[f"provenance.{key}"] = val
-        for name, data, unit in (("t", m.t, "s"), ("particles", m.particles, ""), ("v", m.v, "m/s"),
-                                 ("positions_m", m.positions_m, "m"), ("masses_kg", m.masses_kg, "kg"),
-                                 ("heavy", np.asarray(m.heavy, dtype=bool), ""),
-                                 ("striker_velocity_m_s", m.striker_velocity_m_s, "m/s"),
-                                 ("repetitions", m.repetitions, "")):
-            ds = g.create_dataset(name, data=np.asarray(data),
-                                  compression="gzip" if np.asarray(data).size > 4096 else None)
-            if unit:
-                ds.attrs["units"] = unit
-        if m.bead_beta is not None:
-            g.create_dataset("bead_beta", data=np.asarray(m.bead_beta, dtype=float)).attrs["units"] = "N/m^1.5"
-        ch = m.chain
-        if ch is not None and hasattr(ch, "radii"):
-            c = g.create_group("chain")
-            c.create_dataset("radii", data=np.asarray(ch.radii, dtype=float)).attrs["units"] = "m"
-            c.create_dataset("masses", data=np.asarray(ch.masses, dtype=float)).attrs["units"] = "kg"
-            mat = ch.material
-            c.attrs["E"], c.attrs["nu"], c.attrs["rho"] = float(mat.E), float(mat.nu), float(mat.rho)
-            c.attrs["wall_left"], c.attrs["wall_right"] = bool(ch.wall_left), bool(ch.wall_right)
-            if getattr(ch, "name", None):
-                c.attrs["name"] = str(ch.name)
-
-    return _atomic_h5(target, write)
-
-
-def _req(g, name, path):
-    if name not in g:
-        raise KeyError(f"{path}: dataset {g.name.rstrip('/')}/{name} is missing")
-    return g[name][()]
-
-
-def load_map(path) -> SurfaceMap:
-    """Read a SurfaceMap written by :func:`save_map` (or the ``/map`` group of ``stitched.h5``).
-
-    Returns
-    -------
-    SurfaceMap
-        With ``chain`` rebuilt as a :class:`sim.Chain` when the file holds one.
-
-    Raises
-    ------
-    ValueError
-        For a file without ``/map``, without a format version, or of a newer format.
-    KeyError
-        Naming a missing dataset.
-    """
-    import h5py
-    path = Path(path)
-    with h5py.File(path, "r") as f:
-        if "map" not in f:
-            raise ValueError(f"{path}: no /map group (groups: {sorted(f.keys())}); not a stitched map file")
-        _check_version(f, path, "map")
-        g = f["map"]
-        a = g.attrs
-        prov = json.loads(a["provenance"]) if "provenance" in a else {}
-        prov["loaded_from"] = str(_resolve(path))
-        bb = g["bead_beta"][()] if "bead_beta" in g else None
-        chain = None
-        if "chain" in g:
-            try:
-                import sim
-                c = g["chain"]
-                chain = sim.Chain(c["radii"][()], material=sim.Material(float(c.attrs["E"]), float(c.attrs["nu"]),
-                                                                        float(c.attrs["rho"])),
-                                  wall_left=bool(c.attrs["wall_left"]), wall_right=bool(c.attrs["wall_right"]),
-                                  masses=c["masses"][()], name=c.attrs.get("name", None))
-            except ImportError:
-                chain = None
-        m = SurfaceMap(_req(g, "t", path), _req(g, "particles", path), _req(g, "v", path),
-                       _req(g, "positions_m", path), _req(g, "masses_kg", path), _req(g, "heavy", path),
-                       _req(g, "striker_velocity_m_s", path), float(a["v0_nominal"]),
-                       float(a["striker_mass_kg"]) if "striker_mass_kg" in a else None, bb,
-                       str(a.get("stitching", "rescaled")),
-                       g["repetitions"][()] if "repetitions" in g else None, chain, prov)
-    return m
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -300,7 +72,8 @@ def save_shotset(shotset_or_shots, path, *, provenance: dict | None = None) -> P
     elif hasattr(obj, "records") and hasattr(obj, "shots"):       # ldvkit.align.Processed
         shots, exp, folder = obj.shots, obj.experiment, obj.folder
         ignored = getattr(obj, "ignored_files", [])
-        errors = [(r["file"], r["reason"]) for r in obj.records if r["status"] != "ok"]
+        errors = [UnreadableFile(r.file, r.reason, r.particle, r.repetition, r.striker_velocity_m_s)
+                  for r in obj.records if r.status != "ok"]
     else:
         shots, exp, folder, ignored, errors = list(obj), None, None, [], []
     target = _check_target(path, _input_paths(obj if isinstance(obj, ShotSet) or hasattr(obj, "records")
@@ -320,7 +93,7 @@ def save_shotset(shotset_or_shots, path, *, provenance: dict | None = None) -> P
             if exp.source:
                 g.attrs["experiment_source"] = str(exp.source)
         g.attrs["ignored_files"] = _json(list(ignored))
-        g.attrs["errors"] = _json([list(e) for e in errors])
+        g.attrs["errors"] = _json([_error_json(e) for e in errors])
         g.attrs["provenance"] = _json(provenance or {})
         sg = g.create_group("shots")
         width = max(6, len(str(len(shots))))
@@ -398,10 +171,22 @@ def load_shotset(path) -> ShotSet:
             shots.append(Shot(h["time"][()], chans, units, meta))
         out = ShotSet(shots, exp, _str(g.attrs["folder"]) if "folder" in g.attrs else None,
                       json.loads(_str(g.attrs.get("ignored_files", "[]"))),
-                      [tuple(e) for e in json.loads(_str(g.attrs.get("errors", "[]")))])
+                      [_error_from_json(e) for e in json.loads(_str(g.attrs.get("errors", "[]")))])
     out.loaded_from = str(_resolve(path))     # save_shotset refuses to write back onto it
     return out
 
 
 def _str(v) -> str:
     return v.decode("utf-8") if isinstance(v, bytes) else str(v)
+
+
+def _error_json(e):
+    """An errors entry as JSON: [file, reason] or [file, reason, particle, repetition, v0] with identity."""
+    e = UnreadableFile.of(e)
+    if e.particle is None and e.repetition is None and e.striker_velocity_m_s is None:
+        return [e.file, e.reason]
+    return [e.file, e.reason, e.particle, e.repetition, e.striker_velocity_m_s]
+
+
+def _error_from_json(item):
+    return UnreadableFile(*item[:5])

@@ -1,0 +1,734 @@
+"""The quality-control pipeline: :func:`process` turns raw shots into :class:`Processed`.
+
+For every input shot: impact detection (:mod:`.impact`), conversion to velocity (:mod:`.convert`),
+checks with reasons (saturation, the record's edge, duplicates, short records), the common time
+window, the Hertz-rescaled trace of every ok shot on that window (computed once, here; the
+repetition cross-check and :func:`ldvkit.stitch.stitch` use it), and the cross-check of each
+particle's repetitions.  Every input ends as one :class:`~ldvkit.records.ShotRecord`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..records import FlagCode, ReasonCode, ShotRecord
+from ..shot import Shot, ShotSet, UnreadableFile, inventory_gaps
+from .bandlimited import HALF_WIDTH, INTERPOLATION, xcorr_lag
+from .convert import align_shot, aligned_trace, hertz_scales, remove_baseline, to_velocity
+from .impact import EDGE_REASON, METHODS, find_impact
+
+__all__ = ["AlignedShot", "Processed", "WindowChoice", "process", "DEFAULT_WINDOW", "LEGACY_WINDOW",
+           "WINDOW_RULES", "SHORT_RECORD_FRACTION", "SHORT_FLAG_FRACTION"]
+
+#: The former fixed default window from the impact, s (-0.1..1.5 ms: the leading pulse and its
+#: wall reflection in the paper's 31-bead chains).  No longer a default: pass it as ``t_window=``.
+LEGACY_WINDOW = (-0.1e-3, 1.5e-3)
+#: Former name of :data:`LEGACY_WINDOW` (kept for old imports).
+DEFAULT_WINDOW = LEGACY_WINDOW
+
+#: Named window rules of :func:`process`.
+WINDOW_RULES = ("records", "auto")
+
+#: A record covering less than this fraction of the median span of the ok shots is rejected.
+SHORT_RECORD_FRACTION = 0.5
+#: A record covering less than this fraction of the median span (but not rejected) is flagged.
+SHORT_FLAG_FRACTION = 0.9
+
+#: The repetition cross-check compares traces where their median exceeds this many noise sigmas
+#: (the span from the first to the last such sample, plus :data:`_SPAN_MARGIN` samples each side) ...
+_SPAN_SIGMAS = 5.0
+#: ... and only when the median's peak reaches this many noise sigmas (else: "no signal to cross-check").
+_SIGNAL_SIGMAS = 10.0
+_SPAN_MARGIN = 2 * HALF_WIDTH
+
+
+# ---------------------------------------------------------------------------------------------------
+# results
+# ---------------------------------------------------------------------------------------------------
+@dataclass
+class WindowChoice:
+    """The common time window and why it was chosen.
+
+    Attributes
+    ----------
+    t_window : (float, float), s
+        Requested range from the impact (the grid holds the samples of step ``dt`` inside it).
+    rule : str
+        ``"explicit"`` (passed as ``t_window=``), ``"records"`` (the span every ok shot's record covers),
+        ``"auto"`` (the legacy default -0.1..1.5 ms, or its fallback) or ``"records (fallback)"``.
+    note : str
+        One sentence for the report: which window and why.
+    median_span_s : float or None, s
+        Median span the ok shots' records cover (rule "records").
+    short_rejected, short_flagged : list of str
+        Files rejected / flagged as short records.
+    """
+
+    t_window: tuple
+    rule: str
+    note: str
+    median_span_s: float | None = None
+    short_rejected: list = field(default_factory=list)
+    short_flagged: list = field(default_factory=list)
+
+    def to_json(self) -> dict:
+        return {"t_window_s": [float(self.t_window[0]), float(self.t_window[1])], "rule": self.rule,
+                "note": self.note, "median_span_s": self.median_span_s,
+                "short_rejected": list(self.short_rejected), "short_flagged": list(self.short_flagged)}
+
+
+class AlignedShot:
+    """One ok shot after :func:`process`: its record, its converted source and its aligned trace.
+
+    Attributes
+    ----------
+    record : ShotRecord
+        The same object as in ``Processed.records``.
+    source : Shot
+        The shot on its own time axis, LDV channel in m/s, pre-impact baseline removed (time axis
+        and other channels shared with the raw shot, not copied).
+    trace : ndarray, shape (n_t,), m/s
+        The LDV trace on the common grid, Hertz-rescaled to ``Processed.v0_nominal`` when
+        `rescaled` (else raw); NaN where the record does not reach.
+    time_scale, amplitude_scale : float
+        The rescaling factors used for `trace` (1 when not rescaled).
+    rescaled : bool
+    aligned : Shot
+        Every channel on the common grid, not rescaled (built on first access, then kept).
+    """
+
+    __slots__ = ("record", "source", "trace", "time_scale", "amplitude_scale", "rescaled", "_t", "_delay",
+                 "_aligned")
+
+    def __init__(self, record, source, trace, t, delay_s, time_scale=1.0, amplitude_scale=1.0, rescaled=False):
+        self.record = record
+        self.source = source
+        self.trace = trace
+        self._t = t
+        self._delay = float(delay_s)
+        self.time_scale = float(time_scale)
+        self.amplitude_scale = float(amplitude_scale)
+        self.rescaled = bool(rescaled)
+        self._aligned = None
+
+    @property
+    def impact_time_s(self) -> float:
+        """Impact moment on the source's own axis, s."""
+        return self.record.impact_time_s
+
+    @property
+    def aligned(self) -> Shot:
+        if self._aligned is None:
+            a = self.source.copy()
+            align_shot(a, self.record.impact_time_s, self._t, delay_s=self._delay)
+            self._aligned = a
+        return self._aligned
+
+    def __iter__(self):
+        # (record, source, aligned), like a named tuple
+        return iter((self.record, self.source, self.aligned))
+
+    def __repr__(self) -> str:
+        return f"AlignedShot({self.source.label}, rescaled={self.rescaled})"
+
+
+@dataclass
+class Processed:
+    """Aligned, velocity-converted shots of one experiment, with a record of every input shot.
+
+    Attributes
+    ----------
+    items : list of AlignedShot
+        The ok shots, in input order.
+    records : list of ShotRecord
+        One per input shot, in input order, then one per unreadable file (``shotset.errors``).
+    t : ndarray, s
+        The common time grid (t = 0 at the impact).
+    experiment : Experiment or None
+    folder : str or None
+    options : dict
+        The options :func:`process` ran with (``options["window"]`` is ``window.to_json()``).
+    delay_s : float
+        Decoder delay removed from the LDV channel, s.
+    ignored_files : list of str
+    v0_nominal : float or None, m/s
+        The velocity the traces are Hertz-rescaled to (None: none rescaled).
+    window : WindowChoice or None
+        The common window and why.
+    n_beads : int or None
+        Chain length (particles beyond it are not counted in the particle range).
+
+    Notes
+    -----
+    Memory: per ok shot the converted LDV channel on its own axis (``source``; its time axis and
+    trigger channel are the raw shot's arrays, shared) and one float64 trace on the grid
+    (``trace``).  The aligned multi-channel shots (``shots``) are built only when asked for.
+    """
+
+    items: list
+    records: list
+    t: np.ndarray
+    experiment: object = None
+    folder: str | None = None
+    options: dict = field(default_factory=dict)
+    delay_s: float = 0.0
+    ignored_files: list = field(default_factory=list)
+    v0_nominal: float | None = None
+    window: WindowChoice | None = None
+    n_beads: int | None = None
+
+    # ---- the ok shots ---------------------------------------------------------------------------
+    @property
+    def shots(self) -> list:
+        """The ok shots aligned on `t` (every channel; LDV in m/s, not rescaled)."""
+        return [it.aligned for it in self.items]
+
+    @property
+    def sources(self) -> list:
+        """For each ok shot, the converted shot on its own time axis."""
+        return [it.source for it in self.items]
+
+    @property
+    def impact_times_s(self) -> list:
+        """Impact moment of each ok shot on its own axis, s."""
+        return [it.record.impact_time_s for it in self.items]
+
+    @property
+    def ok(self) -> list:
+        """Records of the ok shots."""
+        return [r for r in self.records if r.status == "ok"]
+
+    @property
+    def rejected(self) -> list:
+        """Records of the rejected shots (and unreadable files)."""
+        return [r for r in self.records if r.status != "ok"]
+
+    # ---- the inventory ----------------------------------------------------------------------------
+    def _in_chain(self, p) -> bool:
+        return p is not None and (self.n_beads is None or 1 <= p <= self.n_beads)
+
+    @property
+    def particle_range(self) -> list:
+        """Particles from the first to the last one any record names (inside the chain)."""
+        ps = [r.particle for r in self.records if self._in_chain(r.particle)]
+        return list(range(min(ps), max(ps) + 1)) if ps else []
+
+    @property
+    def particles(self) -> list:
+        """Sorted particle numbers with at least one ok shot."""
+        return sorted({r.particle for r in self.records if r.status == "ok"})
+
+    @property
+    def repetitions(self) -> list:
+        """Sorted repetition numbers any record names (unreadable files of known identity included)."""
+        return sorted({r.repetition for r in self.records if r.repetition is not None})
+
+    @property
+    def missing(self) -> dict:
+        """``{particle: [repetitions without an ok shot]}`` over :attr:`particle_range`."""
+        have = {(r.particle, r.repetition) for r in self.records if r.status == "ok"}
+        return inventory_gaps(self.particle_range, self.repetitions, have)
+
+    @property
+    def unrecorded(self) -> dict:
+        """``{particle: [repetitions with no record at all]}``: never recorded (a rejected or unreadable
+        shot of known identity is not counted here)."""
+        have = {(r.particle, r.repetition) for r in self.records if r.particle is not None}
+        return inventory_gaps(self.particle_range, self.repetitions, have)
+
+    @property
+    def stitching(self) -> str:
+        """``"rescaled"`` when at least one ok shot's trace is Hertz-rescaled, else ``"raw"``."""
+        return "rescaled" if any(it.rescaled for it in self.items) else "raw"
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    def __repr__(self) -> str:
+        return (f"Processed({len(self.items)} ok of {len(self.records)} records, {self.t.size} samples from "
+                f"{self.t[0] if self.t.size else float('nan'):.3g} s, missing {self.missing})")
+
+
+# ---------------------------------------------------------------------------------------------------
+# first stage: one shot
+# ---------------------------------------------------------------------------------------------------
+def _new_record(shot: Shot, method: str) -> ShotRecord:
+    m = shot.meta
+    return ShotRecord(m.source, m.particle, m.repetition, method=method,
+                      striker_velocity_m_s=None if m.striker_velocity_m_s is None else float(m.striker_velocity_m_s))
+
+
+def _converted(shot: Shot) -> Shot:
+    """A shot sharing `shot`'s arrays (time axis, channels) with its own metadata: conversion replaces
+    the LDV array instead of writing into it, so the raw shot is never touched."""
+    import copy
+    out = Shot.__new__(Shot)
+    out.time, out.channels, out.units, out.meta = shot.time, dict(shot.channels), dict(shot.units), \
+        copy.deepcopy(shot.meta)
+    return out
+
+
+def _first_stage(shot: Shot, opts: dict):
+    """Impact detection and conversion of one shot: (record, converted shot or None)."""
+    rec = _new_record(shot, opts["method"])
+    v0 = shot.meta.striker_velocity_m_s
+    if v0 is None:
+        rec.flag(FlagCode.V0_UNKNOWN)
+    elif not (math.isfinite(v0) and v0 > 0):
+        rec.flag(FlagCode.V0_UNKNOWN)
+        rec.striker_velocity_m_s = None
+    if shot.meta.particle is None or shot.meta.repetition is None:
+        rec.reject(ReasonCode.NO_NUMBER, "no particle/repetition number for this shot")
+        return rec, None
+    exp = opts["experiment"]
+    if exp is not None and not 1 <= shot.meta.particle <= exp.chain.n_beads:
+        rec.reject(ReasonCode.OUTSIDE_CHAIN, f"particle {shot.meta.particle} is not in the chain of "
+                                             f"{exp.chain.n_beads} beads ({exp.source or 'experiment.toml'})")
+        return rec, None
+    try:
+        est = find_impact(shot, method=opts["method"], polarity=opts["polarity"], threshold=opts["threshold"])
+    except KeyError as e:
+        rec.reject(ReasonCode.MISSING_CHANNEL, f"missing channel: {e.args[0] if e.args else e}")
+        return rec, None
+    rec.threshold_time_s = est.threshold_time_s
+    if not est.ok:
+        rec.reject(est.reason_code, est.reason)
+        return rec, None
+    rec.impact_time_s = float(est.time_s)
+    off = est.impact_offset_samples
+    rec.impact_offset_samples = None if off is None else float(off)
+    rec.fit_residual_V = est.fit_residual_V
+    q = est.fit_quality
+    if q is not None and q > 3.0:
+        rec.flag(FlagCode.POOR_FIT, f"Hertz fit residual {q:.1f} x the trigger noise")
+    try:
+        ldv = shot.ldv
+    except KeyError as e:
+        rec.reject(ReasonCode.MISSING_CHANNEL, f"missing channel: {e.args[0] if e.args else e}")
+        return rec, None
+    n_inf = int(np.count_nonzero(np.isinf(ldv)))
+    if n_inf:
+        first = float(shot.time[np.flatnonzero(np.isinf(ldv))[0]])
+        rec.reject(ReasonCode.SATURATED, f"saturated LDV: {n_inf} samples over range (first at t = {first:.6g} s)")
+        return rec, None
+    if np.isnan(ldv).any():
+        rec.reject(ReasonCode.BAD_LDV, "LDV channel holds NaN samples")
+        return rec, None
+    if ldv.size and np.min(ldv) == np.max(ldv):
+        rec.reject(ReasonCode.BAD_LDV, f"LDV channel is constant ({float(ldv[0]):.6g}): no signal")
+        return rec, None
+    n_pre = int(np.count_nonzero(shot.time < est.time_s - 2 * shot.sample_interval))
+    noise = float(np.std(ldv[:n_pre])) if n_pre > 2 else 0.0
+    run = _flat_extreme(ldv, noise)
+    unit = shot.units.get(shot.meta.ldv_channel, '')
+    if run is not None and not run[3]:
+        rec.flag(FlagCode.POSSIBLE_CLIPPING, f"possible LDV clipping: flat top of {run[0]} samples at {run[1]:.6g} "
+                                             f"{unit}, within 3 noise sigma of the pulse shape")
+    elif run is not None:
+        rec.reject(ReasonCode.SATURATED, f"saturated LDV: flat top of {run[0]} samples at {run[1]:.6g} {unit} "
+                                         f"(clipped at the recorder's range, first at t = "
+                                         f"{float(shot.time[run[2]]):.6g} s)")
+        return rec, None
+    # edges: an explicit window (with room for the Hertz time rescaling and the kernel) must lie in the record
+    t_imp = est.time_s
+    dt = shot.sample_interval
+    delay = opts["delay_s"]
+    tw = opts["t_window"]
+    if tw is not None:
+        s_max = opts["time_scale_max"]
+        need_lo = t_imp + delay + tw[0] * (s_max if tw[0] < 0 else 1.0)
+        need_hi = t_imp + delay + tw[1] * (s_max if tw[1] > 0 else 1.0)
+        if need_lo < shot.time[0] or need_hi > shot.time[-1]:
+            rec.reject(ReasonCode.RECORD_EDGE,
+                       f"{EDGE_REASON}: the window {tw[0]:.6g}..{tw[1]:.6g} s from the impact "
+                       f"needs own-axis times {need_lo:.6g}..{need_hi:.6g} s; the record spans "
+                       f"{shot.time[0]:.6g}..{shot.time[-1]:.6g} s")
+            return rec, None
+    conv = _converted(shot)
+    conv.log(f"impact at t = {t_imp:.9g} s on the own axis ({est.method}"
+             + (f" onset fit, residual {est.fit_residual_V:.3g} V" if est.fit_residual_V is not None else " crossing")
+             + (f", trigger crossing {off:.3f} samples later)" if off is not None else ")"))
+    # the folder reader decided between the file's header and experiment.toml (ldvkit.io.folder);
+    # experiment.toml only fills what a shot built elsewhere lacks
+    scale, angle = conv.meta.scale_m_s_per_V, conv.meta.angle_deg
+    if exp is not None:
+        scale = exp.ldv.scale_m_s_per_V if scale is None else scale
+        angle = exp.ldv.angle_deg if angle is None else angle
+    try:
+        to_velocity(conv, scale_m_s_per_V=scale, angle_deg=angle)
+        remove_baseline(conv, t_imp + min(delay, 0.0) - 2 * dt)
+    except ValueError as e:
+        rec.reject(ReasonCode.CONVERSION, str(e))
+        return rec, None
+    return rec, conv
+
+
+def _flat_extreme(x, noise: float, min_run: int = 4, flank: int = 6):
+    """(length, value, first index, clipped) of the longest flat top at the record's extreme, or None.
+
+    A candidate is a run of >= `min_run` consecutive samples equal to the record's maximum (or
+    minimum).  Such runs also happen by chance at a slow, quantized peak, so the run counts as clipped
+    only when a parabola fitted to the `flank` samples on each side rises above the run by more than
+    3 x `noise` (the pulse would have gone beyond the rail); otherwise ``clipped`` is False (a
+    possible, harmless clip: within the noise).
+    """
+    best = None
+    for sign in (1.0, -1.0):
+        y = sign * x
+        val = np.max(y)
+        hit = np.flatnonzero(y == val)
+        if hit.size < min_run:
+            continue
+        breaks = np.flatnonzero(np.diff(hit) != 1)
+        starts = np.concatenate([[0], breaks + 1])
+        ends = np.concatenate([breaks, [hit.size - 1]])
+        for a, b in zip(hit[starts], hit[ends]):
+            length = int(b - a + 1)
+            if length < min_run:
+                continue
+            lo, hi = max(0, a - flank), min(y.size, b + 1 + flank)
+            idx = np.r_[lo:a, b + 1:hi]
+            if idx.size < 4 or a - lo < 2 or hi - b - 1 < 2:
+                excess = np.inf          # at the record's edge: cannot tell, treat as clipped
+            else:
+                c = np.polyfit(idx - a, y[idx], 2)
+                excess = float(np.max(np.polyval(c, np.arange(length))) - val)
+            clipped = bool(excess > 3.0 * noise)
+            if best is None or (clipped, length) > (best[3], best[0]):
+                best = (length, float(sign * val), int(a), clipped)
+    return best
+
+
+def _chunk_first_stage(args):
+    shots, opts = args
+    return [_first_stage(s, opts) for s in shots]
+
+
+def _run_first_stage(shots, opts, *, progress, jobs):
+    jobs = int(jobs)
+    if jobs < 1:
+        raise ValueError(f"jobs = {jobs}: expected >= 1")
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=len(shots), desc="align", unit="shot")
+    out = []
+    try:
+        if jobs == 1 or len(shots) < 2 * jobs:
+            for s in shots:
+                out.append(_first_stage(s, opts))
+                if bar is not None:
+                    bar.update(1)
+        else:
+            from concurrent.futures import ProcessPoolExecutor
+            size = max(1, len(shots) // (4 * jobs))
+            chunks = [(shots[i:i + size], opts) for i in range(0, len(shots), size)]
+            with ProcessPoolExecutor(max_workers=jobs) as ex:
+                for res in ex.map(_chunk_first_stage, chunks):
+                    out.extend(res)
+                    if bar is not None:
+                        bar.update(len(res))
+    finally:
+        if bar is not None:
+            bar.close()
+    return out
+
+
+# ---------------------------------------------------------------------------------------------------
+# the common window
+# ---------------------------------------------------------------------------------------------------
+def _coverage(rec, conv, delay, v0_nominal):
+    """(start, end) from the impact, s, that the shot's record covers for its raw and its rescaled trace."""
+    ts, _, _ = hertz_scales(rec.striker_velocity_m_s, v0_nominal)
+    s = max(ts, 1.0)
+    return (conv.time[0] - rec.impact_time_s - delay) / s, (conv.time[-1] - rec.impact_time_s - delay) / s
+
+
+def _window_from_records(ok, delay, v0_nominal):
+    """The span every ok shot covers; short records rejected (< half the median span) or flagged."""
+    cov = [_coverage(rec, conv, delay, v0_nominal) for rec, conv in ok]
+    span = np.array([hi - lo for lo, hi in cov])
+    med = float(np.median(span))
+    rejected, flagged, keep = [], [], []
+    for (rec, _), (lo, hi), sp in zip(ok, cov, span):
+        if sp < SHORT_RECORD_FRACTION * med:
+            rec.reject(ReasonCode.SHORT_RECORD,
+                       f"short record: covers {lo * 1e3:.4g}..{hi * 1e3:.4g} ms from the impact "
+                       f"({sp * 1e3:.4g} ms), less than {SHORT_RECORD_FRACTION:g} of the median span "
+                       f"{med * 1e3:.4g} ms of the ok shots; it would shorten everyone's window")
+            rejected.append(rec.file)
+        else:
+            keep.append((lo, hi))
+            if sp < SHORT_FLAG_FRACTION * med:
+                rec.flag(FlagCode.SHORT_RECORD,
+                         f"short record: covers {lo * 1e3:.4g}..{hi * 1e3:.4g} ms from the impact "
+                         f"({sp * 1e3:.4g} ms, median {med * 1e3:.4g} ms); the common window is limited by it")
+                flagged.append(rec.file)
+    lo = max(k[0] for k in keep)
+    hi = min(k[1] for k in keep)
+    note = (f"common window {lo * 1e3:.4g}..{hi * 1e3:.4g} ms from the impact: the span every ok shot's "
+            f"record covers (latest start to earliest end; median record span {med * 1e3:.4g} ms)")
+    if rejected:
+        note += (f"; {len(rejected)} record(s) covering less than {SHORT_RECORD_FRACTION:g} of the median span "
+                 f"rejected as short (first: {rejected[0]})")
+    if flagged:
+        note += f"; {len(flagged)} shorter record(s) limit it (flagged; first: {flagged[0]})"
+    return (lo, hi), WindowChoice((lo, hi), "records", note, med, rejected, flagged)
+
+
+# ---------------------------------------------------------------------------------------------------
+# the pipeline
+# ---------------------------------------------------------------------------------------------------
+def process(shotset, *, method: str = "hertz", t_window="auto", dt: float | None = None,
+            tolerance_samples: float = 2.0, xcorr_check: bool = True, xcorr_span: str = "all",
+            progress: bool = False, jobs: int = 1, polarity: int | None = None, threshold: float | None = None,
+            v0_nominal: float | None = None) -> Processed:
+    """Find every shot's impact, convert the LDV channel to velocity and align the shots on one grid.
+
+    Parameters
+    ----------
+    shotset : ShotSet or sequence of Shot
+        The raw shots (own time axes, volts); ``shotset.experiment`` supplies the decoder scale, beam
+        angle, ``delay_s`` and trigger polarity where a shot's metadata lacks them.  Never modified.
+    method : {"hertz", "threshold"}
+        Impact detection (:func:`~ldvkit.align.find_impact`).
+    t_window : "records", (float, float), None or "auto", s
+        Common grid range from the impact.  ``"records"`` (default; None is the same): the span every
+        ok shot's record covers, from the latest start to the earliest end relative to each shot's
+        impact (with room for its Hertz time rescaling); a record covering less than half of the
+        median span is rejected (``ReasonCode.SHORT_RECORD``), one shorter than 0.9 of it is
+        flagged.  ``(t0, t1)``: that window, explicitly (shots whose record does not hold it are
+        rejected at the record's edge).  ``"auto"``: the former default, :data:`LEGACY_WINDOW`
+        (-0.1..1.5 ms) falling back to the records' span when no record holds it.
+        ``Processed.window`` says which window was used and why.
+    dt : float, optional, s
+        Grid step (default: the median sample interval of the ok shots: the recorder's).
+    tolerance_samples : float, samples
+        A shot whose cross-correlation lag against the median of its particle's other repetitions
+        exceeds this is rejected (needs 3 or more ok repetitions; with 2 the disagreement is flagged).
+        The traces are Hertz-rescaled to the nominal v0 before correlating, so v0 scatter does not
+        count; on the synthetic default the lags are ~0.03 sample RMS.  The default, 2 samples, leaves
+        room for what synthetic data lacks (a v0 known to ~0.5 %, i.e. ~1 sample of time scale at
+        1 ms, dissipation) while catching gross misalignments.
+    xcorr_check : bool
+        Run that check.
+    xcorr_span : {"signal", "all"}
+        ``"signal"`` (default): compare only where the particle's median trace exceeds 5 noise sigma
+        (from its first to its last such sample, 32 samples margin each side); a particle whose
+        median never reaches 10 sigma is flagged "no signal to cross-check" and not compared.
+        ``"all"``: the whole window (the former rule).
+    progress : bool
+        Show a tqdm bar over the shots.
+    jobs : int
+        Worker processes for impact detection and conversion (1: in this process).
+    polarity : {1, -1}, optional
+        Trigger polarity (default ``experiment.trigger.polarity``, else 1).
+    threshold : float, optional, V
+        Trigger level (see :func:`~ldvkit.align.find_impact`).
+    v0_nominal : float, optional, m/s
+        Nominal striker velocity the traces are Hertz-rescaled to (default
+        ``experiment.striker.velocity_m_s``, else the mean of the shots' known v0).
+
+    Returns
+    -------
+    Processed
+
+    Raises
+    ------
+    ValueError
+        For an unknown method or window rule, a bad window or grid step, or when no shot is ok and
+        the window comes from the records (no grid; the reasons are in the message).  With an
+        explicit window and no ok shot, a Processed without shots is returned (its records say why).
+
+    Notes
+    -----
+    The records' reason codes (:class:`~ldvkit.records.ReasonCode`): no particle number, outside
+    the chain, missing channel, no impact, record edge, saturated (over-range +-inf samples, or a
+    clipped flat top: 4 or more consecutive samples at the record's extreme value where the flanks'
+    parabola rises more than 3 noise sigma above it), bad LDV signal, conversion, short record,
+    duplicate, repetitions disagree (the reason names the compared span), and unreadable for
+    ``shotset.errors`` (with the manifest's particle, repetition and v0 when known).  Flags (kept,
+    not rejected; :class:`~ldvkit.records.FlagCode`): v0 unknown (stitched without Hertz rescaling),
+    a poor Hertz fit, possible clipping, a short record, two repetitions disagreeing, no signal to
+    cross-check.
+    """
+    if method not in METHODS:
+        raise ValueError(f"Unknown method: {method!r}; use one of {list(METHODS)}")
+    if t_window is None:
+        t_window = "records"
+    rule = "explicit"
+    if isinstance(t_window, str):
+        if t_window not in WINDOW_RULES:
+            raise ValueError(f"t_window = {t_window!r}: expected 'records', 'auto', None or (t_min, t_max) in s")
+        rule = t_window
+        t_window = LEGACY_WINDOW if rule == "auto" else None
+    if t_window is not None:
+        try:
+            t_window = (float(t_window[0]), float(t_window[1]))
+        except (TypeError, ValueError, IndexError):
+            raise ValueError(f"t_window = {t_window!r}: expected (t_min, t_max) in s") from None
+        if not (math.isfinite(t_window[0]) and math.isfinite(t_window[1]) and t_window[0] < t_window[1]):
+            raise ValueError(f"t_window = {t_window}: expected (t_min, t_max) with t_min < t_max")
+    if dt is not None and not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt = {dt!r}: expected a positive grid step in s")
+    if not tolerance_samples > 0:
+        raise ValueError(f"tolerance_samples = {tolerance_samples!r}: expected > 0")
+    if xcorr_span not in ("signal", "all"):
+        raise ValueError(f"xcorr_span = {xcorr_span!r}: expected 'signal' or 'all'")
+    if isinstance(shotset, ShotSet):
+        shots, exp, folder = list(shotset.shots), shotset.experiment, shotset.folder
+        errors, ignored = [UnreadableFile.of(e) for e in shotset.errors], list(shotset.ignored_files)
+    else:
+        shots, exp, folder, errors, ignored = list(shotset), None, None, [], []
+    if polarity is None:
+        polarity = exp.trigger.polarity if exp is not None else 1
+    delay = float(exp.ldv.delay_s) if exp is not None else 0.0
+    v0s = [s.meta.striker_velocity_m_s for s in shots if s.meta.striker_velocity_m_s]
+    v0s = [v for v in v0s if math.isfinite(v) and v > 0]
+    if v0_nominal is None:
+        if exp is not None:
+            v0_nominal = float(exp.striker.velocity_m_s)
+        elif v0s:
+            v0_nominal = float(np.mean(v0s))
+    s_max = max([1.0] + [hertz_scales(v, v0_nominal)[0] for v in v0s])
+    opts = dict(method=method, polarity=polarity, threshold=threshold, delay_s=delay, t_window=t_window,
+                time_scale_max=s_max, experiment=exp)
+
+    results = _run_first_stage(shots, opts, progress=progress, jobs=jobs)
+    window = None
+    if (rule == "auto" and not any(r.ok for r, _ in results)
+            and any(r.reason_code is ReasonCode.RECORD_EDGE for r, _ in results)):
+        # no record covers the legacy window: align on the largest window every shot covers
+        retry = _run_first_stage(shots, {**opts, "t_window": None}, progress=progress, jobs=jobs)
+        if any(r.ok for r, _ in retry):
+            results, t_window, rule = retry, None, "records (fallback)"
+    records = [r for r, _ in results]
+    # duplicates: the first ok shot of a (particle, repetition) wins
+    seen = {}
+    for rec, conv in results:
+        if not rec.ok:
+            continue
+        key = (rec.particle, rec.repetition)
+        if key in seen:
+            rec.reject(ReasonCode.DUPLICATE, f"duplicate of particle {key[0]} repetition {key[1]} "
+                                             f"(also given by {seen[key]})")
+        else:
+            seen[key] = rec.file
+    ok = [(rec, conv) for rec, conv in results if rec.ok]
+    if not ok and (t_window is None or not shots):
+        lines = "; ".join(f"{r.file}: {r.reason}" for r in records[:10])
+        raise ValueError(f"no shot could be aligned ({len(records)} shots) and t_window=None leaves no grid: {lines}")
+    # window and grid
+    if dt is None:
+        dt = float(np.median([c.sample_interval for _, c in ok] if ok else [s.sample_interval for s in shots]))
+    if t_window is None and rule == "records":
+        t_window, window = _window_from_records(ok, delay, v0_nominal)
+        ok = [(rec, conv) for rec, conv in ok if rec.ok]
+    elif t_window is None:          # the legacy fallback
+        lo = max(c.time[0] - r.impact_time_s - delay for r, c in ok)
+        hi = min((c.time[-1] - r.impact_time_s - delay) / s_max for r, c in ok)
+        t_window = (lo, hi)
+        window = WindowChoice(t_window, rule, f"no shot's record covers the default window "
+                                              f"{LEGACY_WINDOW[0] * 1e3:g}..{LEGACY_WINDOW[1] * 1e3:g} ms from the "
+                                              f"impact: aligned on the largest window every ok shot covers, "
+                                              f"{lo * 1e3:.4g}..{hi * 1e3:.4g} ms")
+    else:
+        what = "the legacy default" if rule == "auto" else "chosen explicitly"
+        window = WindowChoice(t_window, rule, f"common window {t_window[0] * 1e3:.4g}..{t_window[1] * 1e3:.4g} ms "
+                                              f"from the impact ({what})")
+    k0 = math.ceil(t_window[0] / dt - 1e-6)
+    k1 = math.floor(t_window[1] / dt + 1e-6)
+    if k1 <= k0:
+        raise ValueError(f"t_window {t_window} holds no sample of step {dt:g} s")
+    t = np.arange(k0, k1 + 1) * dt
+    # the Hertz-rescaled trace of every ok shot, once
+    items = []
+    for rec, conv in ok:
+        ts, amp, rescaled = hertz_scales(rec.striker_velocity_m_s, v0_nominal)
+        tr = aligned_trace(conv.ldv, conv.t0, conv.sample_interval, rec.impact_time_s, t, delay_s=delay,
+                           time_scale=ts, amplitude_scale=amp)
+        items.append(AlignedShot(rec, conv, tr, t, delay, ts, amp, rescaled))
+    if xcorr_check:
+        _xcorr_check(items, t, tolerance_samples, xcorr_span)
+    items = [it for it in items if it.record.ok]
+    for e in errors:
+        rec = ShotRecord(e.file, e.particle, e.repetition, striker_velocity_m_s=e.striker_velocity_m_s)
+        records.append(rec.reject(ReasonCode.UNREADABLE, f"unreadable: {e.reason}"))
+    options = dict(method=method, t_window=tuple(float(x) for x in t_window), dt=dt,
+                   tolerance_samples=tolerance_samples, xcorr_check=xcorr_check, xcorr_span=xcorr_span,
+                   polarity=polarity, threshold=threshold, delay_s=delay,
+                   window_fallback=rule == "records (fallback)", window=window.to_json(),
+                   v0_nominal=v0_nominal, interpolation=INTERPOLATION)
+    return Processed(items, records, t, exp, folder, options, delay, ignored, v0_nominal, window,
+                     exp.chain.n_beads if exp is not None else None)
+
+
+# ---------------------------------------------------------------------------------------------------
+# the repetition cross-check
+# ---------------------------------------------------------------------------------------------------
+def _noise_sigma(trace, t):
+    """Noise sigma of one trace: its pre-impact part (t < 0), else a robust estimate from differences."""
+    pre = trace[(t < 0) & np.isfinite(trace)]
+    if pre.size >= 20:
+        return float(np.std(pre))
+    d = np.diff(trace[np.isfinite(trace)])
+    return float(1.4826 * np.median(np.abs(d - np.median(d))) / math.sqrt(2.0)) if d.size else 0.0
+
+
+def _signal_span(traces, t):
+    """(slice, text) of the span where the median trace moves well above the noise, or (None, why)."""
+    med = np.median(traces, axis=0)
+    sigma = float(np.median([_noise_sigma(tr, t) for tr in traces]))
+    mag = np.abs(med)
+    peak = float(np.max(mag)) if mag.size else 0.0
+    if not (sigma > 0 and peak >= _SIGNAL_SIGMAS * sigma):
+        return None, (f"peak {peak:.3g} m/s of the median trace below {_SIGNAL_SIGMAS:g} noise sigma "
+                      f"({sigma:.3g} m/s)")
+    above = np.flatnonzero(mag > _SPAN_SIGMAS * sigma)
+    lo = max(int(above[0]) - _SPAN_MARGIN, 0)
+    hi = min(int(above[-1]) + _SPAN_MARGIN + 1, t.size)
+    return slice(lo, hi), f"t = {t[lo] * 1e3:.4g}..{t[hi - 1] * 1e3:.4g} ms"
+
+
+def _xcorr_check(items, t, tol, span_rule):
+    """Lag of each ok shot against the median of its particle's other repetitions (Hertz-rescaled traces)."""
+    by_particle: dict = {}
+    for i, it in enumerate(items):
+        by_particle.setdefault(it.record.particle, []).append(i)
+    max_lag = max(10.0, 4 * tol)
+    for p, idx in by_particle.items():
+        if len(idx) < 2:
+            continue
+        traces = np.asarray([np.nan_to_num(items[i].trace) for i in idx])
+        where = ""
+        if span_rule == "signal":
+            span, text = _signal_span(traces, t)
+            if span is None:
+                for i in idx:
+                    items[i].record.flag(FlagCode.NO_SIGNAL, f"no signal to cross-check the repetitions of "
+                                                             f"particle {p}: {text}")
+                continue
+            traces = traces[:, span]
+            where = f" over {text}"
+        if len(idx) == 2:
+            lag = xcorr_lag(traces[0], traces[1], max_lag=max_lag)
+            for j, i in enumerate(idx):
+                items[i].record.xcorr_lag_samples = float(lag if j == 1 else -lag) / 2.0 if np.isfinite(lag) else None
+            if np.isfinite(lag) and abs(lag) > tol:
+                for i in idx:
+                    items[i].record.flag(FlagCode.TWO_DISAGREE,
+                                         f"the two repetitions of particle {p} disagree by {lag:+.2f} samples"
+                                         f"{where} (tolerance {tol:g}); with two it is not known which is off")
+            continue
+        for j, i in enumerate(idx):
+            ref = np.median(np.delete(traces, j, axis=0), axis=0)
+            lag = xcorr_lag(ref, traces[j], max_lag=max_lag)
+            rec = items[i].record
+            rec.xcorr_lag_samples = float(lag) if np.isfinite(lag) else None
+            if np.isfinite(lag) and abs(lag) > tol:
+                rec.reject(ReasonCode.REPETITIONS_DISAGREE,
+                           f"alignment disagrees with its repetitions by {lag:+.2f} samples "
+                           f"(cross-correlation with the median of the other {len(idx) - 1}{where}; "
+                           f"tolerance {tol:g} samples)")
