@@ -245,7 +245,17 @@ def test_process_all_ok(small_run):
     assert all(KEYS <= set(r) for r in P.records)
     assert all(r["status"] == "ok" and r["reason"] is None for r in P.records)
     assert P.missing == {}
-    assert P.t[0] == pytest.approx(-0.1e-3) and P.t[-1] == pytest.approx(1.5e-3)
+    # the default window is the span every record covers (issue 9), at the recorder's sample interval
+    spans = [(s.time[0] - r["impact_time_s"], s.time[-1] - r["impact_time_s"]) for s, r in
+             zip(small_run.shots, P.records)]
+    dt = small_run.shots[0].sample_interval
+    assert P.window.rule == "records" and "every ok shot's record covers" in P.window.note
+    assert max(a for a, _ in spans) - dt <= P.t[0] <= max(a for a, _ in spans) + dt
+    assert min(b for _, b in spans) * 0.99 <= P.t[-1] <= min(b for _, b in spans) + 1e-9
+    assert P.t[-1] > 1.5e-3 and P.t[1] - P.t[0] == pytest.approx(dt)
+    fixed = align.process(small_run.shots, t_window=(-0.1e-3, 1.5e-3))
+    assert fixed.t[0] == pytest.approx(-0.1e-3) and fixed.t[-1] == pytest.approx(1.5e-3)
+    assert fixed.window.rule == "explicit"
     assert np.any(P.t == 0.0)
     truth = {(s["particle"], s["repetition"]): s["impact_time_s"] for s in small_run.truth["shots"]}
     for r in P.records:
@@ -280,7 +290,7 @@ def test_process_rejects_with_reasons(small_run):
     removed = [s for s in shots if s.meta.particle == 4 and s.meta.repetition == 4]
     ss.shots = [s for s in shots if s not in removed] + [dup]
     ss.errors = [("broken.csv", "line 3, column 2: 'abc' is not a number")]
-    P = align.process(ss)
+    P = align.process(ss, t_window=align.LEGACY_WINDOW)     # a fixed window: the short record is at its edge
     rec = {(r["file"], r["particle"], r["repetition"]): r for r in P.records}
     assert len(P.records) == len(ss.shots) + 1
     src = small_run.shots[0].meta.source
@@ -417,8 +427,10 @@ def test_auto_window_falls_back_when_no_record_covers_the_default():
     ("auto") aligns them on the window they all cover and says so; an explicit window rejects them."""
     cfg = synth.SynthConfig(pre_trigger_s=5e-5, post_trigger_s=1e-3)
     run = synth.generate("AR2", repetitions=2, n_beads=6, config=cfg, seed=4)
-    auto = align.process(run.shots)
+    auto = align.process(run.shots, t_window="auto")         # the former default
     assert auto.options["window_fallback"] is True
+    default = align.process(run.shots)                      # the records' span: the same window
+    assert np.array_equal(default.t, auto.t) and default.window.rule == "records"
     assert len(auto.shots) == 12 and all(r["status"] == "ok" for r in auto.records)
     assert -5e-5 < auto.t[0] < 0 < auto.t[-1] < 1e-3
     fixed = align.process(run.shots, t_window=align.DEFAULT_WINDOW)

@@ -481,8 +481,8 @@ def _window_from_records(ok, delay, v0_nominal):
 # ---------------------------------------------------------------------------------------------------
 # the pipeline
 # ---------------------------------------------------------------------------------------------------
-def process(shotset, *, method: str = "hertz", t_window="auto", dt: float | None = None,
-            tolerance_samples: float = 2.0, xcorr_check: bool = True, xcorr_span: str = "all",
+def process(shotset, *, method: str = "hertz", t_window="records", dt: float | None = None,
+            tolerance_samples: float = 2.0, xcorr_check: bool = True, xcorr_span: str = "signal",
             progress: bool = False, jobs: int = 1, polarity: int | None = None, threshold: float | None = None,
             v0_nominal: float | None = None) -> Processed:
     """Find every shot's impact, convert the LDV channel to velocity and align the shots on one grid.
@@ -495,7 +495,8 @@ def process(shotset, *, method: str = "hertz", t_window="auto", dt: float | None
     method : {"hertz", "threshold"}
         Impact detection (:func:`~ldvkit.align.find_impact`).
     t_window : "records", (float, float), None or "auto", s
-        Common grid range from the impact.  ``"records"`` (default; None is the same): the span every
+        Common grid range from the impact.  ``"records"`` (default; None is the same, except that
+        with no ok shot None raises while "records" returns a Processed with an empty grid): the span every
         ok shot's record covers, from the latest start to the earliest end relative to each shot's
         impact (with room for its Hertz time rescaling); a record covering less than half of the
         median span is rejected (``ReasonCode.SHORT_RECORD``), one shorter than 0.9 of it is
@@ -556,6 +557,7 @@ def process(shotset, *, method: str = "hertz", t_window="auto", dt: float | None
     """
     if method not in METHODS:
         raise ValueError(f"Unknown method: {method!r}; use one of {list(METHODS)}")
+    need_grid = t_window is None        # None: the records' span, and an error when there is none
     if t_window is None:
         t_window = "records"
     rule = "explicit"
@@ -617,13 +619,18 @@ def process(shotset, *, method: str = "hertz", t_window="auto", dt: float | None
         else:
             seen[key] = rec.file
     ok = [(rec, conv) for rec, conv in results if rec.ok]
-    if not ok and (t_window is None or not shots):
+    if not ok and (need_grid or rule == "records (fallback)" or not shots):
         lines = "; ".join(f"{r.file}: {r.reason}" for r in records[:10])
         raise ValueError(f"no shot could be aligned ({len(records)} shots) and t_window=None leaves no grid: {lines}")
     # window and grid
     if dt is None:
         dt = float(np.median([c.sample_interval for _, c in ok] if ok else [s.sample_interval for s in shots]))
-    if t_window is None and rule == "records":
+    empty = not ok and t_window is None
+    if empty:
+        # nothing to align ("records" rule): an empty grid; the records say why
+        window = WindowChoice((0.0, 0.0), rule, "no ok shot: no common window")
+        t_window, t = (0.0, 0.0), np.zeros(0)
+    elif t_window is None and rule == "records":
         t_window, window = _window_from_records(ok, delay, v0_nominal)
         ok = [(rec, conv) for rec, conv in ok if rec.ok]
     elif t_window is None:          # the legacy fallback
@@ -638,11 +645,12 @@ def process(shotset, *, method: str = "hertz", t_window="auto", dt: float | None
         what = "the legacy default" if rule == "auto" else "chosen explicitly"
         window = WindowChoice(t_window, rule, f"common window {t_window[0] * 1e3:.4g}..{t_window[1] * 1e3:.4g} ms "
                                               f"from the impact ({what})")
-    k0 = math.ceil(t_window[0] / dt - 1e-6)
-    k1 = math.floor(t_window[1] / dt + 1e-6)
-    if k1 <= k0:
-        raise ValueError(f"t_window {t_window} holds no sample of step {dt:g} s")
-    t = np.arange(k0, k1 + 1) * dt
+    if not empty:
+        k0 = math.ceil(t_window[0] / dt - 1e-6)
+        k1 = math.floor(t_window[1] / dt + 1e-6)
+        if k1 <= k0:
+            raise ValueError(f"t_window {t_window} holds no sample of step {dt:g} s")
+        t = np.arange(k0, k1 + 1) * dt
     # the Hertz-rescaled trace of every ok shot, once
     items = []
     for rec, conv in ok:
