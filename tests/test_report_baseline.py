@@ -4,14 +4,19 @@ issue 13 redesign (tests/data/sample_reports_baseline.json, made at commit ce600
 
 What is compared (10 significant digits stored):
 
+The redesign must not change a number: with the former default time window (``t_window="auto"``,
+-0.1..1.5 ms) every number below is compared. With today's default window (issue 9: the span every
+record covers, -0.2..1.8 ms here) the grid grows: shots, energy at the common times and pulse speed
+are compared; the solitary-wave width (a mean over every frame of the map) is not, since more frames
+enter it.
+
 * every shot's file, particle, repetition, status, impact moment (1e-12 s) and striker velocity;
 * the ok particles, repetitions, stitching;
 * the leading-pulse energy (every 8th grid sample): mean and std to 1e-7 relative (+1e-12), ``n``
-  exactly, at every stored time the new grid also holds (the time grid may grow: issue 9 makes the
-  default window cover the whole records; it must still hold >= 95 % of the stored times);
+  exactly, at every stored time the new grid also holds (>= 95 % of them);
 * pulse speed and its profile, solitary-wave width, E0, nominal v0.
 
-R1 runs in the default suite (about 10-20 s); all four under ``-m slow``.
+R1 with the former window runs in the default suite (about 10-20 s); the rest under ``-m slow``.
 """
 import json
 from pathlib import Path
@@ -31,10 +36,10 @@ def _close(a, b, rtol=1e-7, atol=1e-12):
     return abs(a - b) <= atol + rtol * abs(b)
 
 
-def check_folder(name, tmp_path):
+def check_folder(name, tmp_path, t_window="auto"):
     base = BASE[name]
     s = ldvkit.build_report(ROOT / "sample_data" / name, tmp_path / name, progress=False, compare_sim=False,
-                            jobs=1)
+                            jobs=1, t_window=t_window)
     assert s["n_shots"] == base["n_shots"]
     assert s["particles"] == base["particles"]
     assert s["repetitions"] == base["repetitions"]
@@ -61,7 +66,10 @@ def check_folder(name, tmp_path):
         assert _close(e["std"][i], sb), (tb, e["std"][i], sb)
     assert matched >= 0.95 * len(be["t_s"])
     assert _close(s["pulse_speed_m_s"], base["pulse_speed_m_s"])
-    assert _close(s["wavelength_particles"], base["wavelength_particles"])
+    if t_window == "auto":
+        assert _close(s["wavelength_particles"], base["wavelength_particles"])
+    else:
+        assert np.isfinite(s["wavelength_particles"])
     assert s["pulse_speed_profile"]["particle"] == base["pulse_speed_profile"]["particle"]
     for a, b in zip(s["pulse_speed_profile"]["speed_m_s"], base["pulse_speed_profile"]["speed_m_s"]):
         assert _close(a, b)
@@ -77,3 +85,9 @@ def test_r1_report_numbers_unchanged(tmp_path):
 @pytest.mark.parametrize("name", ["AR1", "AR2", "R2"])
 def test_sample_report_numbers_unchanged(name, tmp_path):
     check_folder(name, tmp_path)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["AR1", "R1", "AR2", "R2"])
+def test_sample_report_numbers_on_the_default_window(name, tmp_path):
+    check_folder(name, tmp_path, t_window=None)

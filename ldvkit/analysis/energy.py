@@ -14,6 +14,7 @@ import numpy as np
 import scipy.integrate
 import scipy.signal
 
+from .._stats import nan_stats
 from ._errors import AnalysisError
 from ._result import KeyAccess
 from ._tracking import leading_peak, noise_sigma
@@ -318,17 +319,6 @@ def _E0(surface_map, E0_J):
     return np.full(shape, nominal)
 
 
-def _nanmean_std(x, axis=0):
-    ok = np.isfinite(x)
-    n = ok.sum(axis=axis)
-    s = np.where(ok, x, 0.0).sum(axis=axis)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean = np.where(n > 0, s / np.maximum(n, 1), np.nan)
-        dev = np.where(ok, x - np.expand_dims(mean, axis), 0.0)
-        std = np.where(n > 1, np.sqrt((dev ** 2).sum(axis=axis) / np.maximum(n - 1, 1)), np.nan)
-    return mean, std, n
-
-
 def pulse_energy_particles(surface_map) -> int:
     """Particles summed for the leading-pulse energy of this chain (the physics policy, written once).
 
@@ -475,7 +465,7 @@ def leading_pulse_energy(surface_map, *, n_particles=N_PARTICLES, fraction=0.3, 
             s[r, ti] = np.sum(En[r, lo[r, ti]:hi[r, ti], ti])
     curves = np.where(valid, s, np.nan)
     centre = np.where(valid, m.particles[np.clip(idx, 0, m.n_p - 1)], np.nan).astype(float)
-    mean, std, n = _nanmean_std(curves, axis=0)
+    mean, std, n = nan_stats(curves, axis=0)          # the one rule: std only where n >= 2
     out = EnergyCurve(m.t.copy(), mean, std, n.astype(int), curves, centre, int(window), e0)
     if ci is not None:
         out.ci_low, out.ci_high = _bootstrap_mean(curves, ci, n_boot, seed)

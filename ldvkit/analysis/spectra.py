@@ -19,6 +19,7 @@ import numpy as np
 import scipy.signal
 
 from ._fft import fft_backend
+from .._stats import nan_stats
 from ._errors import AnalysisError
 
 __all__ = ["frequency_spectrum", "frequency_map", "wavenumber_spectrum", "wavenumber_map",
@@ -159,11 +160,8 @@ def frequency_map(surface_map, *, window="hann", nfft=None, scaling="density", d
 
 
 def _nanmean0(P):
-    ok = ~np.isnan(P)
-    n = ok.sum(axis=0)
-    s = np.where(ok, P, 0).sum(axis=0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(n > 0, s / np.maximum(n, 1), np.nan).astype(P.dtype, copy=False)
+    """Mean over repetitions (axis 0) of the traces present (:func:`ldvkit._stats.nan_stats`)."""
+    return nan_stats(P, axis=0)[0].astype(P.dtype, copy=False)
 
 
 # ---------------------------------------------------------------------------------- wavenumber

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.stats
 
+from .._stats import nan_stats
 from ._errors import AnalysisError
 from ._result import KeyAccess
 from ._tracking import leading_peak, noise_sigma
@@ -69,10 +70,8 @@ class PulseTrack(KeyAccess):
 
 
 def _nanmean(a, axis=0):
-    ok = np.isfinite(a)
-    n = ok.sum(axis=axis)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(n > 0, np.where(ok, a, 0).sum(axis=axis) / np.maximum(n, 1), np.nan)
+    """Mean over `axis` of the finite values (:func:`ldvkit._stats.nan_stats`)."""
+    return nan_stats(a, axis=axis)[0]
 
 
 def track_pulse(surface_map, *, arrival="half_max", fraction=0.3, noise_sigmas=5.0, reach=2):

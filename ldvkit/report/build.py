@@ -61,15 +61,16 @@ def default_jobs() -> int:
 
 
 def parse_window(text):
-    """``"T0,T1"`` (seconds after the impact) -> ``(T0, T1)``; None passes through.
+    """``"T0,T1"`` (seconds after the impact) -> ``(T0, T1)``; None, ``"records"`` and ``"auto"`` (the rules
+    of :func:`ldvkit.align.process`) pass through.
 
     Raises
     ------
     ValueError
         Not two numbers separated by a comma, not finite, or ``T0 >= T1``.
     """
-    if text is None:
-        return None
+    if text is None or text in ("records", "auto"):
+        return text                   # align.process's named rules
     if isinstance(text, (tuple, list)):
         parts = list(text)
     else:
@@ -105,8 +106,9 @@ def build_report(folder, out, *, compare_sim: bool | None = None, rescale: bool 
     method : str
         Impact-detection method passed to :func:`ldvkit.align.process`.
     t_window : (float, float) or str, optional, s
-        The common time window (seconds after the impact; ``"T0,T1"`` is accepted) passed to
-        :func:`ldvkit.align.process`; default (None) its own rule. The window used and why is stated in
+        The common time window (seconds after the impact; ``"T0,T1"`` is accepted), or a rule name
+        (``"records"``, ``"auto"``), passed to :func:`ldvkit.align.process`; default (None) its default
+        rule, the span every ok shot's record covers. The window used and why is stated in
         the page and in summary.json ``time_window_s``.
     jobs : int, optional
         Worker processes for alignment, the simulation and figures (1: all in this process; default
@@ -201,9 +203,9 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
         processed = align.process(shotset, method=method, progress=progress, jobs=jobs, **align_kw)
         entries = shot_entries(processed.records)
         window = time_window(processed, t_window)
-        if window["reason"] != "the default window":
-            notes.append(f"time window {window['start'] * 1e3:.4g}..{window['stop'] * 1e3:.4g} ms after the "
-                         f"impact: {window['reason']}")
+        # every report states the window it used and why (issue 9), first among the notes
+        how = "chosen with --window" if window["rule"] == "explicit" else f"default window rule ({window['rule']})"
+        notes.append(f"time window {how}: {window['reason']}")
         timings["align_s"] = time.perf_counter() - t0
         if not any(e["status"] == "ok" for e in entries):
             reasons = sorted({e["reason"] for e in entries})
@@ -244,11 +246,11 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
         for task in tasks:
             (staged / "figures" / f"{task.name}.png").write_bytes(pngs[task.name])
         options = {"compare_sim": sim_map is not None, "rescale": bool(rescale), "method": method, "jobs": jobs,
-                   "dpi": dpi, "t_window": None if t_window is None else list(t_window)}
+                   "dpi": dpi, "t_window": list(t_window) if isinstance(t_window, tuple) else t_window}
         command = " ".join(["ldvkit report", shlex.quote(str(folder)), "-o", shlex.quote(str(out))]
                            + ([] if sim_map is not None else ["--no-compare-sim"]) + ([] if rescale else ["--raw"])
                            + ([] if method == "hertz" else ["--method", shlex.quote(method)])
-                           + ([] if t_window is None else [f"--window={t_window[0]!r},{t_window[1]!r}"]))
+                           + ([] if not isinstance(t_window, tuple) else [f"--window={t_window[0]!r},{t_window[1]!r}"]))
         provenance = {"source_folder": str(folder.resolve()), "command": command, "ldvkit_version": __version__,
                       "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
                       "python": _machine(), "options": options}

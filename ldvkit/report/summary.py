@@ -8,9 +8,8 @@ arrays to Python, NaN and infinities to null) so the file is strict JSON.
 Keys beyond DESIGN.md's contract
 --------------------------------
 ``time_window_s``
-    ``{start, stop, step, reason}``: the common time grid the shots were aligned on (s after the
-    impact, the grid step in s) and why that window (the default rule, a fallback, or the user's
-    ``--window``), from ``Processed.options``.
+    The common time grid the shots were aligned on and why: see :func:`time_window` (from
+    ``Processed.window``: the span every ok shot's record covers by default, or the user's ``--window``).
 ``energy``
     Besides ``t_s, mean, std, n`` (DESIGN.md): ``window_particles`` (particles summed, 7 or 9) and
     ``particles`` (first, last particle the energy was computed on). **Repetition rule**: ``mean`` is
@@ -33,6 +32,8 @@ import math
 from pathlib import Path
 
 import numpy as np
+
+from .._stats import grid_step
 
 __all__ = ["SHOT_KEYS", "shot_entries", "build_summary", "time_window", "stitching_done", "json_safe",
            "write_json"]
@@ -142,7 +143,7 @@ def stitching_done(smap) -> str:
 
 
 def time_window(processed, requested=None) -> dict:
-    """``{start, stop, step, reason}`` of the common time grid `processed` was aligned on.
+    """The ``time_window_s`` entry: the common time grid `processed` was aligned on, and why.
 
     Parameters
     ----------
@@ -153,22 +154,27 @@ def time_window(processed, requested=None) -> dict:
     Returns
     -------
     dict
-        ``start``, ``stop`` (s after the impact), ``step`` (s) and ``reason`` (a sentence: why this
-        window; from ``processed.options`` where :func:`ldvkit.align.process` states it).
+        ``start``, ``stop`` (first and last grid time, s after the impact), ``step`` (s), ``rule``
+        (``"explicit"``, ``"records"``, ``"auto"`` or ``"records (fallback)"``), ``reason`` (one sentence:
+        which window and why, from ``Processed.window``), ``median_span_s``, ``short_rejected`` and
+        ``short_flagged`` (files whose record is much shorter than the others').
     """
     t = np.asarray(processed.t, dtype=float)
-    opts = dict(getattr(processed, "options", {}) or {})
-    step = float(t[1] - t[0]) if t.size > 1 else None
-    reason = opts.get("window_reason")
-    if not reason:
-        if requested is not None:
-            reason = (f"chosen explicitly (--window {requested[0]:.6g},{requested[1]:.6g} s after the impact)")
-        elif opts.get("window_fallback"):
-            reason = ("no record covers the default window: the largest window every ok shot covers")
-        else:
-            reason = "the default window"
-    return {"start": float(t[0]) if t.size else None, "stop": float(t[-1]) if t.size else None, "step": step,
-            "reason": str(reason)}
+    out = {"start": float(t[0]) if t.size else None, "stop": float(t[-1]) if t.size else None,
+           "step": grid_step(t), "rule": None, "reason": None, "median_span_s": None,
+           "short_rejected": [], "short_flagged": []}
+    w = getattr(processed, "window", None)
+    if w is not None:
+        out.update(rule=w.rule, reason=w.note, median_span_s=w.median_span_s,
+                   short_rejected=list(w.short_rejected), short_flagged=list(w.short_flagged))
+    elif isinstance(requested, tuple):
+        out.update(rule="explicit", reason=f"chosen explicitly ({requested[0]:.6g}..{requested[1]:.6g} s after "
+                                            f"the impact)")
+    else:
+        opts = dict(getattr(processed, "options", {}) or {})
+        out.update(rule="auto", reason=("no record covers the default window: the largest window every ok "
+                                        "shot covers") if opts.get("window_fallback") else "the default window")
+    return out
 
 
 def build_summary(*, version, shotset, processed, entries, smap, meas, sim_map=None, sim_q=None, options,
