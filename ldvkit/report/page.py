@@ -44,6 +44,16 @@ def _last_finite(t, y):
     return float(t[ok[-1]]), float(y[ok[-1]])
 
 
+def _window_text(w):
+    """The common time window and why (summary.json ``time_window_s``)."""
+    if not w or w.get("start") is None:
+        return "n/a"
+    step = w.get("step")
+    return (f"{w['start'] * 1e3:.4g} to {w['stop'] * 1e3:.4g} ms after the impact"
+            + (f", step {step * 1e6:.4g} us" if step is not None and math.isfinite(step) else "")
+            + (f": {w['reason']}" if w.get("reason") else ""))
+
+
 def _chain_text(experiment):
     c = experiment.chain
     d = np.asarray(c.diameters_mm, dtype=float)
@@ -80,6 +90,7 @@ def render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, pr
                   + (f"; {n_flagged} ok shots flagged (see the shot table)" if n_flagged else "")),
         ("particles measured", _ranges(summary["particles"])),
         ("repetitions", _ranges(summary["repetitions"])),
+        ("time window", _window_text(summary.get("time_window_s"))),
         ("leading-pulse energy E/E0", "n/a" if e_last is None else
          f"{e_last:.3f} at {t_last * 1e3:.3f} ms (last time the window fits the measured particles)"),
         ("pulse speed", _fmt(summary["pulse_speed_m_s"], ".1f", "m/s")),

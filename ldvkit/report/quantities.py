@@ -121,6 +121,8 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
                                           lambda: analysis.leading_pulse_energy(sel, n_particles=window))
     energy = _nan_energy(smap) if en is None else {"t_s": en.t_s, "mean": en.mean, "std": en.std, "n": en.n,
                                                    "window": en.n_particles}
+    if en is not None:
+        notes += _energy_repetition_notes(what, sel, en)
     q = Quantities(energy=energy, notes=notes)
     fr = attempt("frequency map", lambda: analysis.frequency_map(smap))
     if fr is not None:
@@ -155,6 +157,31 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
             q.wavelength_particles = float(w["wavelength_particles"])
     q.runs = runs
     return q
+
+
+def _energy_repetition_notes(what, sel, en) -> list[str]:
+    """Say where the energy curve has no error bar (n < 2) and why it is empty when n = 0 everywhere."""
+    n = np.asarray(en.n)
+    if n.size == 0:
+        return []
+    if n.max() == 0:
+        gaps = []
+        for i, rep in enumerate(sel.repetitions):
+            lack = [int(p) for p, m in zip(sel.particles, sel.missing[i]) if m]
+            if lack:
+                gaps.append(f"repetition {int(rep)} lacks particle{'s' if len(lack) > 1 else ''} "
+                            f"{', '.join(map(str, lack[:6]))}{', ...' if len(lack) > 6 else ''}")
+        why = ("; ".join(gaps[:4]) + ("; ..." if len(gaps) > 4 else "")) if gaps else \
+            "the leading pulse was never found clear of the map's last particle"
+        return [f"{what} leading-pulse energy: undefined at every time: it sums {en.n_particles} consecutive "
+                f"particles of one repetition around the leading pulse, and every such window holds a gap ({why})"]
+    one = (n == 1)
+    if one.any() and n.max() >= 2:
+        return [f"{what} leading-pulse energy: {int(one.sum())} time(s) rest on one repetition only: no error bar "
+                f"there (std null in summary.json, a dotted line in the figure)"]
+    if n.max() == 1:
+        return [f"{what} leading-pulse energy: one repetition only: no error bars (std null in summary.json)"]
+    return []
 
 
 def energy_window(smap) -> int:

@@ -21,7 +21,11 @@ Keys beyond DESIGN.md's contract
 ``stitching``
     ``"rescaled"`` or ``"raw"``: the stitching actually done, from the stitched map's provenance
     (``"raw"`` when no shot could be rescaled, e.g. no striker velocity known).
-``n_ok``, ``n_rejected``, ``missing``, ``v0_nominal_m_s``, ``E0_J``, ``options``, ``provenance``,
+``missing``, ``unrecorded``
+    ``[{particle, repetitions}]``: repetitions without an ok shot (rejected or unreadable ones
+    included), and those never recorded at all (no file; an unreadable file of known identity is
+    recorded), over the measured particle range (``Processed.missing`` / ``Processed.unrecorded``).
+``n_ok``, ``n_rejected``, ``v0_nominal_m_s``, ``E0_J``, ``options``, ``provenance``,
 ``notes``, ``warnings``, ``timings_s``, ``simulation``
     See :func:`build_summary`.
 """
@@ -230,6 +234,8 @@ def build_summary(*, version, shotset, processed, entries, smap, meas, sim_map=N
         "n_rejected": sum(e["status"] == "rejected" for e in entries),
         "missing": [{"particle": int(p), "repetitions": [int(r) for r in rs]}
                     for p, rs in sorted(dict(missing).items())],
+        "unrecorded": [{"particle": int(p), "repetitions": [int(r) for r in rs]}
+                       for p, rs in sorted(dict(getattr(processed, "unrecorded", missing) or {}).items())],
         "v0_nominal_m_s": smap.v0_nominal,
         "E0_J": smap.E0_J,
         "options": options,

@@ -145,7 +145,8 @@ def late_tasks(smap, meas, sim_map, sim_q):
                    + (f"{e['window']} " if e.get("window") else "") +
                    "particles centred on the front-most velocity peak; it stops when the window reaches the last "
                    "particle) normalized by the nominal impact energy E0 = M0 v0^2 / 2; error bars: one standard "
-                   "deviation over repetitions" + ("; solid line: simulation." if sim_q is not None else "."),
+                   "deviation over repetitions, drawn only where at least two repetitions contribute (a time "
+                   "resting on one repetition is a dotted line without a bar)" + ("; solid line: simulation." if sim_q is not None else "."),
                    "energy"))
     prof = meas.pulse_speed_profile
     if len(prof["particle"]):
