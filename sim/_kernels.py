@@ -131,6 +131,7 @@ def run_rk4(u, v, beta, off, fext, invm, h, n_sub, n_samples, out_u, out_v, col0
     for s in range(n_samples):
         for _ in range(n_sub):
             hi = min(k, front + _AHEAD)
+            # force loop repeated per stage on purpose: fused with the stage update it runs at sqrt speed (DESIGN.md)
             fl = _hertz(p[0] - p[1] + off[0], beta[0])
             for i in range(1, hi + 1):
                 fr = _hertz(p[i] - p[i + 1] + off[i], beta[i])
@@ -210,6 +211,7 @@ def run_rkn4(u, v, beta, off, fext, invm, h, n_sub, n_samples, out_u, out_v, col
     for s in range(n_samples):
         for _ in range(n_sub):
             hi = min(k, front + _AHEAD)
+            # force loop repeated per stage on purpose: fused with the stage update it runs at sqrt speed (DESIGN.md)
             fl = _hertz(p[0] - p[1] + off[0], beta[0])
             for i in range(1, hi + 1):
                 fr = _hertz(p[i] - p[i + 1] + off[i], beta[i])
@@ -252,6 +254,7 @@ def run_verlet(u, v, beta, off, fext, invm, h, n_sub, n_samples, out_u, out_v, c
     for s in range(n_samples):
         for _ in range(n_sub):
             hi = min(k, front + _AHEAD)
+            # force loop repeated per stage on purpose: fused with the stage update it runs at sqrt speed (DESIGN.md)
             for i in range(1, hi + 1):
                 v[i] += hh * a[i]
                 u[i] += h * v[i]
