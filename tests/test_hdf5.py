@@ -156,3 +156,34 @@ def test_bad_files(tmp_path, surface):
 def test_surfacemap_save_load_methods(surface, tmp_path):
     p = surface.save(tmp_path / "x.h5")
     _same_map(surface, SurfaceMap.load(p))
+
+
+def test_unreadable_files_keep_their_identity_through_hdf5(processed, tmp_path):
+    from ldvkit.shot import UnreadableFile
+    run, _ = processed
+    raw = run.shots.copy()
+    raw.errors = [UnreadableFile("p04_r2.csv", "line 2: bad", 4, 2, 0.95), ("y.csv", "gone")]
+    back = hdf5.load_shotset(hdf5.save_shotset(raw, tmp_path / "raw.h5"))
+    assert back.errors == [("p04_r2.csv", "line 2: bad"), ("y.csv", "gone")]
+    e, f = back.errors
+    assert (e.particle, e.repetition, e.striker_velocity_m_s) == (4, 2, 0.95) and f.particle is None
+    # a Processed writes its rejected records, identity included
+    P = align.process(raw)
+    back = hdf5.load_shotset(hdf5.save_shotset(P, tmp_path / "p.h5"))
+    assert [(x.file, x.particle) for x in back.errors] == [("p04_r2.csv", 4), ("y.csv", None)]
+
+
+def test_surface_layer_does_not_import_io():
+    """The map's HDF5 layout lives at the surface layer (ldvkit._h5map); io.hdf5 re-exports it."""
+    import ast
+    import pathlib
+
+    import ldvkit
+    root = pathlib.Path(ldvkit.__file__).parent
+    for name in ("surface.py", "_h5map.py", "shot.py", "_stats.py", "records.py"):
+        tree = ast.parse((root / name).read_text())
+        mods = [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
+        mods += [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
+        assert not [m for m in mods if m.startswith(("io", ".io", "ldvkit.io", "report", "ldvkit.report"))], name
+    assert hdf5.save_map.__module__ == "ldvkit._h5map" and hdf5.load_map is __import__(
+        "ldvkit._h5map", fromlist=["load_map"]).load_map
