@@ -106,7 +106,9 @@ def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nomi
     SurfaceMap
         Particles from the first to the last one listed (gaps included, NaN), repetitions the union
         of those listed; ``v`` NaN where no ok shot; ``striker_velocity_m_s`` each trace's own v0
-        (NaN where missing or unknown).
+        (NaN where missing or unknown).  Stitching a Processed to its own nominal v0 (the default),
+        ``v`` is ``processed.traces`` itself, not a copy (one map-sized array for both; copy it
+        before writing into it if the Processed must stay as it was).
 
     Raises
     ------
@@ -196,13 +198,18 @@ def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nomi
     p_index = {int(p): i for i, p in enumerate(particles)}
     r_index = {int(r): i for i, r in enumerate(reps)}
     n_t = t.size
-    V = np.full((reps.size, particles.size, n_t), np.nan)
     V0 = np.full((reps.size, particles.size), np.nan)
     filled = np.zeros((reps.size, particles.size), dtype=object)
     unrescaled = []
     n_rescaled = 0
     same_target = proc is not None and proc.v0_nominal is not None and math.isclose(
         float(proc.v0_nominal), v0_nominal, rel_tol=0, abs_tol=0)
+    # the traces align.process computed (the repetition cross-check's) are the map, as they are
+    shape = (reps.size, particles.size, n_t)
+    shared = (items is not None and rescale and same_target and proc.traces is not None
+              and proc.traces.shape == shape and list(proc.particle_range) == list(particles)
+              and list(proc.repetitions) == list(reps))
+    V = proc.traces if shared else np.full(shape, np.nan)
     for k, m in enumerate(shots_meta):
         ri, pi = r_index[int(m.repetition)], p_index[int(m.particle)]
         if filled[ri, pi]:
@@ -222,6 +229,8 @@ def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nomi
                                       time_scale=s_t, amplitude_scale=s_v)
             continue
         it = items[k]
+        if shared:
+            continue
         if (it.rescaled == ok) and (same_target or not ok):
             V[ri, pi] = it.trace                # the trace align.process computed (the cross-check's)
         else:

@@ -172,3 +172,11 @@ def test_stitch_uses_the_processed_trace_and_recomputes_for_another_v0(run):
     raw = stitch.stitch(P, rescale=False)
     assert np.allclose(raw.v[i_r, i_p], it.aligned.ldv, equal_nan=True)
     assert math.isclose(amp, 0.9 / it.record.striker_velocity_m_s)
+
+
+def test_the_map_is_the_processed_traces_without_a_copy(run):
+    P = align.process(run.shots)
+    m = stitch.stitch(P)
+    assert m.v is P.traces and P.items[0].trace.base is P.traces
+    assert P.traces.shape == (len(P.repetitions), len(P.particle_range), P.t.size)
+    assert stitch.stitch(P, v0_nominal=0.9).v is not P.traces

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 from scipy import fft as _fft
 from scipy import signal, special
 
@@ -105,18 +106,33 @@ def resample(y, t0: float, dt: float, t_out, *, half_width: int = _HALF_WIDTH, b
                 seg = np.concatenate([np.full(pad_lo, yy[0]), seg, np.full(pad_hi, yy[-1])])
             out = np.correlate(seg, h, mode="valid")[: x.size]
             return out.reshape(shape).astype(out_dtype, copy=False)
-        i0 = np.floor(xi).astype(np.int64)
-        pos = (xi - i0) * _PHASES
-        ip = np.minimum(pos.astype(np.int64), _PHASES - 1)
-        a = (pos - ip)[:, None]
-        h = table[ip]
-        h += a * (table[ip + 1] - h)
-        # windows of 2 hw samples (edge-padded), row j starting at sample i0[j] - hw + 1
-        ypad = np.concatenate([np.full(hw, yy[0]), yy, np.full(hw, yy[-1])])
-        win = np.lib.stride_tricks.sliding_window_view(ypad, 2 * hw)
-        vals = win[i0 + 1]
-        out[inside] = np.einsum("ij,ij->i", h, vals)
+        # a varying fractional offset (e.g. the Hertz time rescaling): one compiled loop over the
+        # outputs, 2 hw taps each (the numpy gather of (n, 2 hw) windows was ~20x slower)
+        out[inside] = _sinc_at(yy, np.ascontiguousarray(xi), table, hw, _PHASES)
     return out.reshape(shape).astype(out_dtype, copy=False)
+
+
+@njit(cache=True)
+def _sinc_at(y, x, table, hw, phases):
+    """Kernel sums at fractional sample positions `x` (inside the record); edge samples repeat."""
+    n = y.size
+    out = np.empty(x.size)
+    for j in range(x.size):
+        i0 = int(math.floor(x[j]))
+        pos = (x[j] - i0) * phases
+        ip = min(int(pos), phases - 1)
+        a = pos - ip
+        acc = 0.0
+        for k in range(2 * hw):
+            idx = i0 - hw + 1 + k
+            if idx < 0:
+                idx = 0
+            elif idx > n - 1:
+                idx = n - 1
+            w0 = table[ip, k]
+            acc += (w0 + a * (table[ip + 1, k] - w0)) * y[idx]
+        out[j] = acc
+    return out
 
 
 _PHASES = 1024

@@ -159,12 +159,17 @@ class Processed:
         The common window and why.
     n_beads : int or None
         Chain length (particles beyond it are not counted in the particle range).
+    traces : ndarray, shape (len(repetitions), len(particle_range), n_t), m/s
+        The ok shots' traces (``item.trace`` is a view of its cell), NaN where no ok shot:
+        :func:`ldvkit.stitch.stitch` hands this array on as the map's ``v`` (no copy) when it
+        stitches to the same nominal v0.
 
     Notes
     -----
     Memory: per ok shot the converted LDV channel on its own axis (``source``; its time axis and
-    trigger channel are the raw shot's arrays, shared) and one float64 trace on the grid
-    (``trace``).  The aligned multi-channel shots (``shots``) are built only when asked for.
+    trigger channel are the raw shot's arrays, shared, not copied) and its cell of `traces` (one
+    float64 array the size of the stitched map).  The aligned multi-channel shots (``shots``) are
+    built only when asked for.
     """
 
     items: list
@@ -178,6 +183,7 @@ class Processed:
     v0_nominal: float | None = None
     window: WindowChoice | None = None
     n_beads: int | None = None
+    traces: np.ndarray | None = None
 
     # ---- the ok shots ---------------------------------------------------------------------------
     @property
@@ -651,26 +657,36 @@ def process(shotset, *, method: str = "hertz", t_window="records", dt: float | N
         if k1 <= k0:
             raise ValueError(f"t_window {t_window} holds no sample of step {dt:g} s")
         t = np.arange(k0, k1 + 1) * dt
-    # the Hertz-rescaled trace of every ok shot, once
-    items = []
-    for rec, conv in ok:
-        ts, amp, rescaled = hertz_scales(rec.striker_velocity_m_s, v0_nominal)
-        tr = aligned_trace(conv.ldv, conv.t0, conv.sample_interval, rec.impact_time_s, t, delay_s=delay,
-                           time_scale=ts, amplitude_scale=amp)
-        items.append(AlignedShot(rec, conv, tr, t, delay, ts, amp, rescaled))
-    if xcorr_check:
-        _xcorr_check(items, t, tolerance_samples, xcorr_span)
-    items = [it for it in items if it.record.ok]
     for e in errors:
         rec = ShotRecord(e.file, e.particle, e.repetition, striker_velocity_m_s=e.striker_velocity_m_s)
         records.append(rec.reject(ReasonCode.UNREADABLE, f"unreadable: {e.reason}"))
-    options = dict(method=method, t_window=tuple(float(x) for x in t_window), dt=dt,
-                   tolerance_samples=tolerance_samples, xcorr_check=xcorr_check, xcorr_span=xcorr_span,
-                   polarity=polarity, threshold=threshold, delay_s=delay,
-                   window_fallback=rule == "records (fallback)", window=window.to_json(),
-                   v0_nominal=v0_nominal, interpolation=INTERPOLATION)
-    return Processed(items, records, t, exp, folder, options, delay, ignored, v0_nominal, window,
-                     exp.chain.n_beads if exp is not None else None)
+    out = Processed([], records, t, exp, folder, {}, delay, ignored, v0_nominal, window,
+                    exp.chain.n_beads if exp is not None else None)
+    # the Hertz-rescaled trace of every ok shot, once, written into one (repetition, particle, time)
+    # array over the inventory (stitch hands it on as the map's v without a copy)
+    p_index = {p: i for i, p in enumerate(out.particle_range)}
+    r_index = {r: i for i, r in enumerate(out.repetitions)}
+    cube = np.full((len(r_index), len(p_index), t.size), np.nan)
+    items = []
+    for rec, conv in ok:
+        ts, amp, rescaled = hertz_scales(rec.striker_velocity_m_s, v0_nominal)
+        row = cube[r_index[rec.repetition], p_index[rec.particle]]
+        row[:] = aligned_trace(conv.ldv, conv.t0, conv.sample_interval, rec.impact_time_s, t, delay_s=delay,
+                               time_scale=ts, amplitude_scale=amp)
+        items.append(AlignedShot(rec, conv, row, t, delay, ts, amp, rescaled))
+    if xcorr_check:
+        _xcorr_check(items, t, tolerance_samples, xcorr_span)
+    for it in items:
+        if not it.record.ok:
+            it.trace[:] = np.nan            # a rejected shot leaves its cell of the inventory empty
+    out.items = [it for it in items if it.record.ok]
+    out.traces = cube
+    out.options = dict(method=method, t_window=tuple(float(x) for x in t_window), dt=dt,
+                       tolerance_samples=tolerance_samples, xcorr_check=xcorr_check, xcorr_span=xcorr_span,
+                       polarity=polarity, threshold=threshold, delay_s=delay,
+                       window_fallback=rule == "records (fallback)", window=window.to_json(),
+                       v0_nominal=v0_nominal, interpolation=INTERPOLATION)
+    return out
 
 
 # ---------------------------------------------------------------------------------------------------
