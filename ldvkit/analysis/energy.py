@@ -450,30 +450,37 @@ def leading_pulse_energy(surface_map, *, n_particles=N_PARTICLES, fraction=0.3, 
     if ci is not None and not (0.0 < ci < 1.0):
         raise ValueError(f"ci={ci!r}; need a confidence level in (0, 1), e.g. 0.95")
     e0 = _E0(m, E0_J)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        E = particle_energy(m, kinetic_only=kinetic_only)
-    En = E / e0[..., None]
     sig = noise_sigma(m)
     floor = noise_sigmas * sig if np.any(sig > 0) else None
-    idx = leading_peak(m.v, fraction=fraction, floor=floor)          # (n_rep, n_t)
     h = window // 2
-    stopped = idx + h >= m.n_p - 1
-    valid = (idx >= 0) & ~stopped
-    # windowed sum via a cumulative sum along particles
-    cs = np.concatenate([np.zeros_like(En[:, :1]), np.cumsum(En, axis=1)], axis=1)   # NaN propagates
-    lo = np.clip(idx - h, 0, m.n_p)
-    hi = np.clip(idx + h + 1, 0, m.n_p)
-    take = lambda ii: np.take_along_axis(cs, ii[:, None, :], axis=1)[:, 0]  # noqa: E731
-    s = take(hi) - take(lo)
-    # a NaN anywhere before the window poisons the cumulative sum: recompute those directly
-    bad = valid & ~np.isfinite(s)
-    if bad.any():
-        r_i, t_i = np.nonzero(bad)
-        for r, ti in zip(r_i, t_i):
-            s[r, ti] = np.sum(En[r, lo[r, ti]:hi[r, ti], ti])
-    curves = np.where(valid, s, np.nan)
-    centre = np.where(valid, m.particles[np.clip(idx, 0, m.n_p - 1)], np.nan).astype(float)
+    curves = np.full((m.n_rep, m.n_t), np.nan)
+    centre = np.full((m.n_rep, m.n_t), np.nan)
+    # one repetition at a time: every step is per repetition, and the energy's temporaries (displacement,
+    # forces, E) then scale with one repetition's (n_p, n_t), not the whole map's (issue 9, scale)
+    for r in range(m.n_rep):
+        mr = m if m.n_rep == 1 else m.select(repetitions=[m.repetitions[r]])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            E = particle_energy(mr, kinetic_only=kinetic_only)
+        En = E / e0[r:r + 1, :, None]
+        idx = leading_peak(mr.v, fraction=fraction, floor=None if floor is None else floor[r:r + 1])  # (1, n_t)
+        stopped = idx + h >= m.n_p - 1
+        valid = (idx >= 0) & ~stopped
+        # windowed sum via a cumulative sum along particles
+        cs = np.concatenate([np.zeros_like(En[:, :1]), np.cumsum(En, axis=1)], axis=1)   # NaN propagates
+        del E
+        lo = np.clip(idx - h, 0, m.n_p)
+        hi = np.clip(idx + h + 1, 0, m.n_p)
+        take = lambda ii: np.take_along_axis(cs, ii[:, None, :], axis=1)[:, 0]  # noqa: E731
+        s = take(hi) - take(lo)
+        # a NaN anywhere before the window poisons the cumulative sum: recompute those directly
+        bad = valid & ~np.isfinite(s)
+        if bad.any():
+            for ti in np.flatnonzero(bad[0]):
+                s[0, ti] = np.sum(En[0, lo[0, ti]:hi[0, ti], ti])
+        curves[r] = np.where(valid, s, np.nan)[0]
+        centre[r] = np.where(valid, m.particles[np.clip(idx, 0, m.n_p - 1)], np.nan).astype(float)[0]
+        del En, cs
     mean, std, n = nan_stats(curves, axis=0)          # the one rule: std only where n >= 2
     out = EnergyCurve(m.t.copy(), mean, std, n.astype(int), curves, centre, int(window), e0)
     if ci is not None:

@@ -111,6 +111,11 @@ def frequency_spectrum(x, fs=1.0, *, window="hann", nfft=None, scaling="density"
     return _periodogram(x, float(fs), window, nfft, detrend, scaling, axis, True)
 
 
+#: Values (n_rep x particles x times) one spectral block holds at most: bounds the FFT temporaries
+#: of the map-wide spectra (~2**22 values: 32 MB of float64, 64 MB of complex).
+_BLOCK_VALUES = 1 << 22
+
+
 def _want_all(repetitions):
     """True for one spectrum per repetition, False for their mean; validates the option."""
     if repetitions not in ("mean", "all"):
@@ -153,10 +158,19 @@ def frequency_map(surface_map, *, window="hann", nfft=None, scaling="density", d
     """
     want_all = _want_all(repetitions)
     m = surface_map if t_window is None else surface_map.select(t_window=t_window)
-    f, P = frequency_spectrum(m.v, m.fs, window=window, nfft=nfft, scaling=scaling, axis=-1, detrend=detrend)
     if want_all:
-        return f, P
-    return f, _nanmean0(P)
+        return frequency_spectrum(m.v, m.fs, window=window, nfft=nfft, scaling=scaling, axis=-1, detrend=detrend)
+    # the mean over repetitions, a block of particles at a time: the FFT's complex temporaries then stay
+    # near _BLOCK_VALUES values instead of the whole map's (issue 9, scale); every particle is independent
+    per = max(1, _BLOCK_VALUES // max(1, m.n_rep * m.n_t))
+    f, out = None, None
+    for j in range(0, m.n_p, per):
+        f, P = frequency_spectrum(m.v[:, j:j + per], m.fs, window=window, nfft=nfft, scaling=scaling, axis=-1,
+                                  detrend=detrend)
+        if out is None:
+            out = np.empty((m.n_p, P.shape[-1]), dtype=P.dtype)
+        out[j:j + per] = _nanmean0(P)
+    return f, out
 
 
 def _nanmean0(P):
@@ -282,7 +296,7 @@ def _map_profiles(surface_map, particles):
 
 
 def wavenumber_map(surface_map, *, mode="mixed", window="hann", nfft=None, scaling="density",
-                   detrend=False, particles=None, return_onesided=False, repetitions="mean"):
+                   detrend=False, particles=None, return_onesided=False, repetitions="mean", frame_step=1):
     """Wavenumber spectrum along the chain at every time: the paper's wavenumber-vs-time map.
 
     Parameters
@@ -296,10 +310,14 @@ def wavenumber_map(surface_map, *, mode="mixed", window="hann", nfft=None, scali
         First and last particle number to use.
     repetitions : {"mean", "all"}
         Average the repetitions' power, or keep one map per repetition.
+    frame_step : int
+        Take every ``frame_step``-th time frame (each frame's spectrum is computed as with 1; a figure
+        of a long record needs no more frames than it has pixels).
 
     Returns
     -------
     t : ndarray, shape (n_t,), s
+        The map's times (every ``frame_step``-th).
     k : ndarray, shape (n_k,), rad/particle
     P : ndarray, shape (n_k, n_t) or (n_rep, n_k, n_t)
         Power per wavenumber and time (time last, DESIGN.md); units as in
@@ -317,12 +335,27 @@ def wavenumber_map(surface_map, *, mode="mixed", window="hann", nfft=None, scali
     ((51, 5), 0.48)
     """
     want_all = _want_all(repetitions)
+    if isinstance(frame_step, bool) or not isinstance(frame_step, (int, np.integer)) or frame_step < 1:
+        raise ValueError(f"frame_step={frame_step!r}; need an integer >= 1")
     m, v = _map_profiles(surface_map, particles)
-    k, P = wavenumber_spectrum(v, mode=mode, heavy=m.heavy, window=window, nfft=nfft, scaling=scaling,
-                               detrend=detrend, axis=1, return_onesided=return_onesided)
-    if not want_all:
-        P = _nanmean0(P)
-    return m.t.copy(), k, P
+    frames = np.arange(0, m.n_t, int(frame_step))
+
+    def spectrum(cols):
+        return wavenumber_spectrum(v[:, :, cols], mode=mode, heavy=m.heavy, window=window, nfft=nfft,
+                                   scaling=scaling, detrend=detrend, axis=1, return_onesided=return_onesided)
+    if want_all:
+        k, P = spectrum(frames)
+        return m.t[frames].copy(), k, P
+    # the mean over repetitions, a block of frames at a time (every frame is independent): the complex
+    # temporaries stay near _BLOCK_VALUES values instead of n_rep x nfft x n_t (issue 9, scale)
+    per = max(1, (_BLOCK_VALUES // 4) // max(1, m.n_rep * max(int(nfft or 0), m.n_p)))   # complex, two-sided
+    k, out = None, None
+    for j in range(0, frames.size, per):
+        k, P = spectrum(frames[j:j + per])
+        if out is None:
+            out = np.empty((P.shape[1], frames.size), dtype=P.dtype)
+        out[:, j:j + per] = _nanmean0(P)
+    return m.t[frames].copy(), k, out
 
 
 # ------------------------------------------------------------------------------ aliasing reading

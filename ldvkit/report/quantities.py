@@ -136,7 +136,8 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
     if sel is not None:
         for mode in modes:
             wk = attempt(f"wavenumber map ({mode})",
-                         lambda: analysis.wavenumber_map(sel, mode=mode, nfft=_wavenumber_nfft(run, mode)))
+                         lambda: analysis.wavenumber_map(sel, mode=mode, nfft=_wavenumber_nfft(run, mode),
+                                                         frame_step=_frame_step(sel)))
             if wk is not None:
                 q.wavenumber[mode] = _wavenumber_dict(wk)
     speed_parts = runs.get("speed")
@@ -217,6 +218,16 @@ def _wavenumber_nfft(run, mode) -> int:
     if mode != "mixed":
         n = (n + 1) // 2
     return max(64, 1 << int(np.ceil(np.log2(4 * n))))
+
+
+#: Time frames of a wavenumber map figure, at most (a figure ~900 px wide shows no more; a long record at a
+#: high sample rate would otherwise hold nfft x n_t values per sub-lattice).
+MAX_WAVENUMBER_FRAMES = 2500
+
+
+def _frame_step(smap) -> int:
+    """Every how many samples a wavenumber map frame is taken (1 up to :data:`MAX_WAVENUMBER_FRAMES`)."""
+    return max(1, int(np.ceil(smap.n_t / MAX_WAVENUMBER_FRAMES)))
 
 
 def _frequency_dict(fr, smap):
