@@ -217,7 +217,7 @@ def surface_map(smap, ax=None, *, statistic="mean", cmap="viridis", vmin=None, v
     return ax
 
 
-def spectrum_map(x, y, z, ax=None, *, xlabel, ylabel, clabel="amplitude (dB re max)", log=True,
+def spectrum_map(x, y, z, ax=None, *, xlabel, ylabel, clabel="power (dB re max)", log=True,
                  dynamic_range_db=60.0, cmap="magma", colorbar=True, title=None, ylim=None, yticks_pi=False):
     """A spectrum as a colour map: ``z[i, j]`` at ``x[j]`` (columns) and ``y[i]`` (rows).
 

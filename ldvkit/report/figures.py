@@ -98,7 +98,7 @@ def fig_spectra(panels, ncols=None):
         ax.set_visible(False)
     if shared:
         fig.colorbar(axes[0].images[0] if axes[0].images else axes[0].collections[0], ax=list(axes[:n]),
-                     label=panels[0].get("clabel", "amplitude (dB re max)"), pad=0.02, shrink=0.9)
+                     label=panels[0].get("clabel", "power (dB re max)"), pad=0.02, shrink=0.9)
     return fig
 
 

@@ -33,9 +33,9 @@ class Quantities:
     energy : dict
         ``{t_s, mean, std, n}``: leading-pulse energy / nominal E0 over repetitions (ddof=1).
     frequency : dict or None
-        ``{f_hz, particles, amplitude (n_f, n_p)}``.
+        ``{f_hz, particles, power (n_f, n_p)}``: power spectral density, (m/s)^2/Hz.
     wavenumber : dict
-        mode (``"mixed"``, ``"heavy"``, ``"light"``) -> ``{t_s, k, amplitude (n_k, n_t)}``.
+        mode (``"mixed"``, ``"heavy"``, ``"light"``) -> ``{t_s, k, power (n_k, n_t)}``: power spectral density, (m/s)^2 per rad/particle.
     pulse_speed_m_s : float, m/s
     pulse_speed_profile : dict
         ``{particle, speed_m_s}``.
@@ -232,12 +232,12 @@ def _frame_step(smap) -> int:
 
 def _frequency_dict(fr, smap):
     f, P = np.asarray(fr[0]), np.asarray(fr[1])         # P: (n_p, n_f)
-    return {"f_hz": f, "particles": np.asarray(smap.particles), "amplitude": P.T}
+    return {"f_hz": f, "particles": np.asarray(smap.particles), "power": P.T}
 
 
 def _wavenumber_dict(wk):
     t, k, P = wk[0], wk[1], wk[2]                        # P: (n_k, n_t)
-    return {"t_s": np.asarray(t), "k": np.asarray(k), "amplitude": np.asarray(P)}
+    return {"t_s": np.asarray(t), "k": np.asarray(k), "power": np.asarray(P)}
 
 
 # ---------------------------------------------------------------------------------------------

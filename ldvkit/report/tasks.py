@@ -104,12 +104,12 @@ def late_tasks(smap, meas, sim_map, sim_q):
     for label, q in (("measured", meas), ("simulation", sim_q)):
         if q is not None and q.frequency is not None:
             fr = q.frequency
-            panels.append({"x": fr["particles"], "y": fr["f_hz"] / 1e3, "z": fr["amplitude"],
+            panels.append({"x": fr["particles"], "y": fr["f_hz"] / 1e3, "z": fr["power"],
                            "xlabel": "particle number", "ylabel": "frequency (kHz)", "title": label,
                            "ylim": (0.0, _f_top(meas.frequency if meas.frequency is not None else fr) / 1e3)})
     if panels:
         tasks.append(F("frequency_map", "spectra", {"panels": panels, "ncols": len(panels)},
-                       "Frequency spectrum of each particle's velocity (amplitude in dB relative to the maximum)"
+                       "Frequency spectrum of each particle's velocity (power spectral density in dB relative to the maximum)"
                        + (": measured (left), simulation (right)." if len(panels) > 1 else "."), "frequency"))
     # wavenumber maps
     panels = []
@@ -120,7 +120,7 @@ def late_tasks(smap, meas, sim_map, sim_q):
             wk = q.wavenumber.get(mode)
             if wk is None:
                 continue
-            panels.append({"x": wk["t_s"] * 1e3, "y": wk["k"], "z": wk["amplitude"], "xlabel": "time (ms)",
+            panels.append({"x": wk["t_s"] * 1e3, "y": wk["k"], "z": wk["power"], "xlabel": "time (ms)",
                            "ylabel": "wavenumber (rad/particle)", "title": f"{label}: {mode}", "yticks_pi": True,
                            "dynamic_range_db": 40.0,
                            "ylim": (0.0, np.pi)})
@@ -130,7 +130,7 @@ def late_tasks(smap, meas, sim_map, sim_q):
         order = ((" Top: measured; bottom: simulation." if sep else " Left: measured; right: simulation.")
                  if sim_q is not None and sim_q.wavenumber else "")
         tasks.append(F("wavenumber_map", "spectra", {"panels": panels, "ncols": per_row if sep else len(panels)},
-                       "Spatial wavenumber spectrum of the particles' velocities at each time (dB relative to the "
+                       "Spatial wavenumber power spectrum of the particles' velocities at each time (dB relative to the "
                        "maximum; wavenumber in rad per particle, 0 to pi; Hann window along the chain, zero-padded 4x): "
                        + ("all particles mixed, then heavy and light particles separated (each sub-lattice has "
                           "twice the spacing, so its spectrum is symmetric about pi/2)." if sep else
@@ -173,7 +173,7 @@ def late_tasks(smap, meas, sim_map, sim_q):
 
 def _f_top(fr, fraction=0.999, floor_hz=20e3):
     """Frequency below which ``fraction`` of the power lies (at least ``floor_hz``), Hz."""
-    P = np.nansum(np.nan_to_num(fr["amplitude"]), axis=1)
+    P = np.nansum(np.nan_to_num(fr["power"]), axis=1)
     c = np.cumsum(P)
     if c[-1] <= 0:
         return float(fr["f_hz"][-1])

@@ -25,12 +25,12 @@ from ..experiment import ChainSpec, Experiment, LDVSpec, StrikerSpec, TriggerSpe
 from ..shot import Shot, ShotMeta, ShotSet
 from .config import TRUTH_VERSION, SynthConfig, SynthRun, decoder_delay, decoder_sos, quantize
 
-__all__ = ["generate", "rescaled_velocity", "NOISE_FLOOR_FRACTION"]
+__all__ = ["generate", "rescaled_velocity", "AT_REST_FRACTION"]
 
-#: The LDV noise is ``ldv_noise`` x the particle's peak |velocity|, but at least ``ldv_noise`` x this
-#: fraction of the nominal v0: a particle at rest throughout its record (the pulse has not reached it)
-#: records noise, as an LDV does, not an exactly constant zero.
-NOISE_FLOOR_FRACTION = 1e-3
+#: A particle whose peak |velocity| in its record stays below this fraction of the nominal v0 is at rest
+#: throughout it (the pulse has not reached it): its LDV channel gets the recorder's own noise, std half an
+#: ADC step, instead of ``ldv_noise`` x a peak of ~0 (which the ADC would turn into an exactly constant zero).
+AT_REST_FRACTION = 1e-3
 
 
 def rescaled_velocity(t_s, v_nominal, v0_nominal, v0):
@@ -298,8 +298,10 @@ def generate(case_or_chain, *, repetitions=5, particles=None, config=None, seed=
         if sos is not None:
             analog = scipy.signal.sosfilt(sos, analog)
         sampled = analog[(j_first - jf0) * N::N][:n]
-        # a particle the wave never reaches in the record still shows the LDV's noise floor (not a flat zero)
-        sigma_ldv = cfg.ldv_noise * max(peak, NOISE_FLOOR_FRACTION * cfg.v0_m_s) * cosa / cfg.scale_m_s_per_V
+        sigma_ldv = cfg.ldv_noise * peak * cosa / cfg.scale_m_s_per_V
+        if peak < AT_REST_FRACTION * cfg.v0_m_s:
+            # the pulse never reaches this particle in the record: the recorder still shows its own noise
+            sigma_ldv = max(sigma_ldv, 0.5 * lsb)
         ldv_V = adc(sampled + rng.normal(0.0, 1.0, size=n) * sigma_ldv)
 
         time = (np.arange(n) - n_pre) / fs

@@ -56,7 +56,7 @@ class SynthConfig:
         Butterworth order.
     ldv_noise : float
         White noise std on the LDV channel, as a fraction of the particle's peak |velocity| in the
-        record (0.003 = 0.3 %); at least that fraction of 0.1 % of ``v0_m_s`` (a particle at rest).
+        record (0.003 = 0.3 %); a particle at rest throughout its record gets half an ADC step instead.
     adc_bits : int
         ADC resolution (both channels).
     adc_range_V : float, V
