@@ -141,7 +141,7 @@ def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nomi
         t = np.asarray(proc.t, dtype=float)
         items = list(proc.items)
         delay = float(proc.delay_s)
-        shots_meta = [it.source.meta for it in items]
+        shots_meta = [it.raw.meta for it in items]
         # a shot numbered beyond the chain is rejected by align.process; it does not stretch the map
         all_p = list(proc.particle_range)
         all_r = list(proc.repetitions)

@@ -208,9 +208,11 @@ def test_generic_csv_on_an_absolute_time_axis(tmp_path):
     rc, s = _report(folder, tmp_path / "out")
     assert rc == 0 and not s["bad_shots"]
     assert _check_impacts(s, new_truth) == 12
-    # the -0.1..1.5 ms default window is kept whole (the rebuilt axis' step is 1e-6 s to ~1e-10 relative)
-    assert s["energy"]["t_s"][0] == pytest.approx(-1e-4, abs=1e-9)
-    assert s["energy"]["t_s"][-1] == pytest.approx(1.5e-3, abs=1e-9)
+    # the window the records cover (issue 9: no longer the fixed -0.1..1.5 ms) lies on the recorder's
+    # 1 us step (the rebuilt axis' step is 1e-6 s to ~1e-10 relative) and holds the former window whole
+    t_s = np.asarray(s["energy"]["t_s"])
+    assert t_s[0] < -1e-4 and t_s[-1] > 1.5e-3
+    assert np.allclose(t_s / 1e-6, np.round(t_s / 1e-6), rtol=0, atol=1e-3)
 
 
 def test_particle_beyond_the_chain_is_rejected_not_fatal(tmp_path):

@@ -88,7 +88,8 @@ class AlignedShot:
         The same object as in ``Processed.records``.
     source : Shot
         The shot on its own time axis, LDV channel in m/s, pre-impact baseline removed (time axis
-        and other channels shared with the raw shot, not copied).
+        and other channels shared with the raw shot, not copied); rebuilt from the raw shot at each
+        access (a scale and a mean: cheap), so no converted copy of every record is held.
     trace : ndarray, shape (n_t,), m/s
         The LDV trace on the common grid, Hertz-rescaled to ``Processed.v0_nominal`` when
         `rescaled` (else raw); NaN where the record does not reach.
@@ -99,12 +100,12 @@ class AlignedShot:
         Every channel on the common grid, not rescaled (built on first access, then kept).
     """
 
-    __slots__ = ("record", "source", "trace", "time_scale", "amplitude_scale", "rescaled", "_t", "_delay",
+    __slots__ = ("record", "_conversion", "trace", "time_scale", "amplitude_scale", "rescaled", "_t", "_delay",
                  "_aligned")
 
-    def __init__(self, record, source, trace, t, delay_s, time_scale=1.0, amplitude_scale=1.0, rescaled=False):
+    def __init__(self, record, conversion, trace, t, delay_s, time_scale=1.0, amplitude_scale=1.0, rescaled=False):
         self.record = record
-        self.source = source
+        self._conversion = conversion
         self.trace = trace
         self._t = t
         self._delay = float(delay_s)
@@ -119,6 +120,15 @@ class AlignedShot:
         return self.record.impact_time_s
 
     @property
+    def source(self) -> Shot:
+        return self._conversion.build()
+
+    @property
+    def raw(self) -> Shot:
+        """The input shot, as given to :func:`process` (never modified)."""
+        return self._conversion.raw
+
+    @property
     def aligned(self) -> Shot:
         if self._aligned is None:
             a = self.source.copy()
@@ -131,7 +141,7 @@ class AlignedShot:
         return iter((self.record, self.source, self.aligned))
 
     def __repr__(self) -> str:
-        return f"AlignedShot({self.source.label}, rescaled={self.rescaled})"
+        return f"AlignedShot({self.raw.label}, rescaled={self.rescaled})"
 
 
 @dataclass
@@ -166,10 +176,10 @@ class Processed:
 
     Notes
     -----
-    Memory: per ok shot the converted LDV channel on its own axis (``source``; its time axis and
-    trigger channel are the raw shot's arrays, shared, not copied) and its cell of `traces` (one
-    float64 array the size of the stitched map).  The aligned multi-channel shots (``shots``) are
-    built only when asked for.
+    Memory: a reference to each ok raw shot (no copy; ``source`` is rebuilt from it when asked for)
+    and `traces` (one float64 array the size of the stitched map, which the map then shares).
+    While processing, one converted record exists at a time.  The aligned multi-channel shots
+    (``shots``) are built only when asked for.
     """
 
     items: list
@@ -276,8 +286,37 @@ def _converted(shot: Shot) -> Shot:
     return out
 
 
+class _Conversion:
+    """How one ok shot converts to velocity: the raw shot and the recipe, not a converted copy.
+
+    ``build()`` returns the converted shot (own axis, LDV in m/s, baseline removed, logs included),
+    sharing the raw shot's time axis and other channels; it is rebuilt when needed (two array
+    operations) so a Processed never holds a second copy of every record.
+    """
+
+    __slots__ = ("raw", "log", "scale", "angle", "baseline_end")
+
+    def __init__(self, raw, log, scale, angle, baseline_end):
+        self.raw, self.log, self.scale, self.angle, self.baseline_end = raw, log, scale, angle, baseline_end
+
+    @property
+    def time(self):
+        return self.raw.time
+
+    @property
+    def sample_interval(self) -> float:
+        return self.raw.sample_interval
+
+    def build(self) -> Shot:
+        conv = _converted(self.raw)
+        conv.log(self.log)
+        to_velocity(conv, scale_m_s_per_V=self.scale, angle_deg=self.angle)
+        remove_baseline(conv, self.baseline_end)
+        return conv
+
+
 def _first_stage(shot: Shot, opts: dict):
-    """Impact detection and conversion of one shot: (record, converted shot or None)."""
+    """Impact detection and conversion of one shot: (record, _Conversion or None)."""
     rec = _new_record(shot, opts["method"])
     v0 = shot.meta.striker_velocity_m_s
     if v0 is None:
@@ -352,19 +391,18 @@ def _first_stage(shot: Shot, opts: dict):
                        f"needs own-axis times {need_lo:.6g}..{need_hi:.6g} s; the record spans "
                        f"{shot.time[0]:.6g}..{shot.time[-1]:.6g} s")
             return rec, None
-    conv = _converted(shot)
-    conv.log(f"impact at t = {t_imp:.9g} s on the own axis ({est.method}"
-             + (f" onset fit, residual {est.fit_residual_V:.3g} V" if est.fit_residual_V is not None else " crossing")
-             + (f", trigger crossing {off:.3f} samples later)" if off is not None else ")"))
+    log = (f"impact at t = {t_imp:.9g} s on the own axis ({est.method}"
+           + (f" onset fit, residual {est.fit_residual_V:.3g} V" if est.fit_residual_V is not None else " crossing")
+           + (f", trigger crossing {off:.3f} samples later)" if off is not None else ")"))
     # the folder reader decided between the file's header and experiment.toml (ldvkit.io.folder);
     # experiment.toml only fills what a shot built elsewhere lacks
-    scale, angle = conv.meta.scale_m_s_per_V, conv.meta.angle_deg
+    scale, angle = shot.meta.scale_m_s_per_V, shot.meta.angle_deg
     if exp is not None:
         scale = exp.ldv.scale_m_s_per_V if scale is None else scale
         angle = exp.ldv.angle_deg if angle is None else angle
+    conv = _Conversion(shot, log, scale, angle, t_imp + min(delay, 0.0) - 2 * dt)
     try:
-        to_velocity(conv, scale_m_s_per_V=scale, angle_deg=angle)
-        remove_baseline(conv, t_imp + min(delay, 0.0) - 2 * dt)
+        conv.build()                        # checked here, rebuilt when the trace is computed
     except ValueError as e:
         rec.reject(ReasonCode.CONVERSION, str(e))
         return rec, None
@@ -409,7 +447,13 @@ def _flat_extreme(x, noise: float, min_run: int = 4, flank: int = 6):
 
 def _chunk_first_stage(args):
     shots, opts = args
-    return [_first_stage(s, opts) for s in shots]
+    out = []
+    for s in shots:
+        rec, conv = _first_stage(s, opts)
+        if conv is not None:
+            conv.raw = None                 # not sent back: the parent holds the raw shot
+        out.append((rec, conv))
+    return out
 
 
 def _run_first_stage(shots, opts, *, progress, jobs):
@@ -433,7 +477,10 @@ def _run_first_stage(shots, opts, *, progress, jobs):
             chunks = [(shots[i:i + size], opts) for i in range(0, len(shots), size)]
             with ProcessPoolExecutor(max_workers=jobs) as ex:
                 for res in ex.map(_chunk_first_stage, chunks):
-                    out.extend(res)
+                    for rec, conv in res:
+                        if conv is not None:
+                            conv.raw = shots[len(out)]
+                        out.append((rec, conv))
                     if bar is not None:
                         bar.update(len(res))
     finally:
@@ -482,6 +529,14 @@ def _window_from_records(ok, delay, v0_nominal):
     if flagged:
         note += f"; {len(flagged)} shorter record(s) limit it (flagged; first: {flagged[0]})"
     return (lo, hi), WindowChoice((lo, hi), "records", note, med, rejected, flagged)
+
+
+def _short_of_legacy(rule, t_window) -> bool:
+    """``options["window_fallback"]`` (kept for the report's former note): the window comes from the
+    records and does not hold the former default -0.1..1.5 ms."""
+    if rule == "records (fallback)":
+        return True
+    return rule == "records" and not (t_window[0] <= LEGACY_WINDOW[0] + 1e-12 and t_window[1] >= LEGACY_WINDOW[1] - 1e-12)
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -671,8 +726,10 @@ def process(shotset, *, method: str = "hertz", t_window="records", dt: float | N
     for rec, conv in ok:
         ts, amp, rescaled = hertz_scales(rec.striker_velocity_m_s, v0_nominal)
         row = cube[r_index[rec.repetition], p_index[rec.particle]]
-        row[:] = aligned_trace(conv.ldv, conv.t0, conv.sample_interval, rec.impact_time_s, t, delay_s=delay,
+        src = conv.build()                  # transient: one converted record at a time
+        row[:] = aligned_trace(src.ldv, src.t0, src.sample_interval, rec.impact_time_s, t, delay_s=delay,
                                time_scale=ts, amplitude_scale=amp)
+        del src
         items.append(AlignedShot(rec, conv, row, t, delay, ts, amp, rescaled))
     if xcorr_check:
         _xcorr_check(items, t, tolerance_samples, xcorr_span)
@@ -684,7 +741,7 @@ def process(shotset, *, method: str = "hertz", t_window="records", dt: float | N
     out.options = dict(method=method, t_window=tuple(float(x) for x in t_window), dt=dt,
                        tolerance_samples=tolerance_samples, xcorr_check=xcorr_check, xcorr_span=xcorr_span,
                        polarity=polarity, threshold=threshold, delay_s=delay,
-                       window_fallback=rule == "records (fallback)", window=window.to_json(),
+                       window_fallback=not empty and _short_of_legacy(rule, t_window), window=window.to_json(),
                        v0_nominal=v0_nominal, interpolation=INTERPOLATION)
     return out
 
