@@ -36,7 +36,11 @@ def test_unreadable_manifest_file_keeps_its_identity(small, tmp_path):
     name = "p03_r2.csv"
     assert name in manifest
     (folder / name).write_text("this is not a shot file\n\x00\x01garbage\n")
-    s = ldvkit.build_report(folder, tmp_path / "out", progress=False, compare_sim=False, jobs=1)
+    out = tmp_path / "out"
+    # one report for two checks: the unreadable file, and --window reaching alignment (stated in the page)
+    rc = main(["report", str(folder), "-o", str(out), "-q", "--no-compare-sim", "--jobs", "1", "--window=-5e-5,8e-4"])
+    assert rc == 0
+    s = json.loads((out / "summary.json").read_text())
     entries = [e for e in s["shots"] if e["file"] == name]
     assert len(entries) == 1                                       # one record per shot, created once
     (e,) = entries
@@ -58,6 +62,20 @@ def test_unreadable_manifest_file_keeps_its_identity(small, tmp_path):
     assert grid[i, j] == STATUS_CODES["rejected"]
     assert np.sum(grid == STATUS_CODES["rejected"]) == 1 and np.sum(grid == STATUS_CODES["ok"]) == grid.size - 1
     assert s["stitching"] == "rescaled"
+    # the window chosen with --window
+    w = s["time_window_s"]
+    assert w["rule"] == "explicit" and "explicitly" in w["reason"]
+    assert w["start"] == pytest.approx(-5e-5, abs=1e-6) and w["stop"] == pytest.approx(8e-4, abs=1e-6)
+    assert s["energy"]["t_s"][0] == pytest.approx(w["start"]) and s["energy"]["t_s"][-1] == pytest.approx(w["stop"])
+    assert any("--window" in x for x in s["notes"])
+    assert "--window=" in s["provenance"]["command"]
+    assert "time window chosen with --window" in (out / "report.html").read_text()
+
+
+def test_window_errors(small, tmp_path):
+    with pytest.raises(ValueError, match="T0,T1"):
+        ldvkit.build_report(small, tmp_path / "o2", t_window="1,2,3")
+    assert main(["report", str(small), "-o", str(tmp_path / "o3"), "-q", "--window", "5e-4,1e-4"]) == 1
 
 
 def test_stitching_says_raw_when_no_striker_velocity_is_known(small, tmp_path):
@@ -115,22 +133,3 @@ def test_energy_note_when_every_window_holds_a_gap():
     (note,) = [x for x in q.notes if "undefined at every time" in x]
     assert "repetition 1 lacks particles 2, 8, 14" in note and "repetition 3 lacks particles 4, 10, 16" in note
     assert "7 consecutive particles" in note
-
-
-def test_window_option_reaches_alignment_and_is_stated(small, tmp_path):
-    out = tmp_path / "out"
-    rc = main(["report", str(small), "-o", str(out), "-q", "--no-compare-sim", "--jobs", "1",
-               "--window=-5e-5,8e-4"])
-    assert rc == 0
-    s = json.loads((out / "summary.json").read_text())
-    w = s["time_window_s"]
-    assert w["rule"] == "explicit" and "explicitly" in w["reason"]
-    assert w["start"] == pytest.approx(-5e-5, abs=1e-6) and w["stop"] == pytest.approx(8e-4, abs=1e-6)
-    assert s["energy"]["t_s"][0] == pytest.approx(w["start"]) and s["energy"]["t_s"][-1] == pytest.approx(w["stop"])
-    assert any("--window" in x for x in s["notes"])
-    assert "--window=" in s["provenance"]["command"]
-    html = (out / "report.html").read_text()
-    assert "time window chosen with --window" in html
-    with pytest.raises(ValueError, match="T0,T1"):
-        ldvkit.build_report(small, tmp_path / "o2", t_window="1,2,3")
-    assert main(["report", str(small), "-o", str(tmp_path / "o3"), "-q", "--window", "5e-4,1e-4"]) == 1
