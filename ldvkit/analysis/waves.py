@@ -128,15 +128,16 @@ def track_pulse(surface_map, *, arrival="half_max", fraction=0.3, noise_sigmas=5
     v = np.asarray(m.v, dtype=float)
     n_rep, n_p, n_t = v.shape
     idx = leading_peak(v, fraction=fraction, floor=_floor(m, noise_sigmas))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        FL, FR = contact_forces(m)
     arr = np.full((n_rep, n_p), np.nan)
     pv = np.full((n_rep, n_p), np.nan)
     pf = np.full((n_rep, n_p), np.nan)
     t = m.t
     dt = m.dt
     for r in range(n_rep):
+        # contact forces one repetition at a time: their temporaries scale with (n_p, n_t), not the map
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            FL, FR = contact_forces(m if n_rep == 1 else m.select(repetitions=[m.repetitions[r]]))
         tr = idx[r]
         for j in range(n_p):
             near = np.flatnonzero((tr >= j - reach) & (tr <= j + reach))
@@ -168,7 +169,7 @@ def track_pulse(surface_map, *, arrival="half_max", fraction=0.3, noise_sigmas=5
                     arr[r, j] = t[k - 1] + (0.5 * vpk - y_a) / (y_b - y_a) * dt
                 else:
                     arr[r, j] = t[k]
-            fseg = np.concatenate([FL[r, j, a:b], FR[r, j, a:b]])
+            fseg = np.concatenate([FL[0, j, a:b], FR[0, j, a:b]])
             if np.any(np.isfinite(fseg)):
                 pf[r, j] = np.nanmax(fseg)
     return PulseTrack(m.particles.copy(), m.positions_m.copy(), arr, pv, pf)
