@@ -127,6 +127,28 @@ def _uniform(c):
     return bool(np.all(d > 0) and np.allclose(d, d[0], rtol=1e-6, atol=0))
 
 
+#: Time columns a surface-map image keeps at most: longer maps are averaged in bins of whole samples before
+#: drawing (a ~900 px figure shows no more, and the renderer's resampling of a 300 x 40,000 image needs GBs).
+MAX_IMAGE_COLUMNS = 4000
+
+
+def _bin_columns(t, z, max_columns):
+    """``(t, z)`` with consecutive time columns averaged in bins of ``ceil(n_t / max_columns)`` samples
+    (NaN-aware; a trailing partial bin is averaged on its own); unchanged when short enough."""
+    n = t.size
+    k = int(np.ceil(n / max_columns))
+    if k <= 1:
+        return t, z
+    edges = np.arange(0, n, k)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(z)
+        s = np.add.reduceat(np.where(ok, z, 0.0), edges, axis=1)
+        c = np.add.reduceat(ok.astype(np.int32), edges, axis=1)
+        zb = np.where(c > 0, s / np.maximum(c, 1), np.nan)
+    tb = np.add.reduceat(t, edges) / np.diff(np.append(edges, n))
+    return tb, zb
+
+
 def _mesh(ax, x, y, z, **kw):
     """Colour map of ``z`` (n_y, n_x) at centres ``x``, ``y``: ``imshow`` on uniform grids (fast, one
     image), ``pcolormesh`` otherwise. Returns the mappable."""
@@ -202,6 +224,7 @@ def surface_map(smap, ax=None, *, statistic="mean", cmap="viridis", vmin=None, v
             vmax = 1.0
     if vmin is None:
         vmin = 0.0 if statistic != "std" else 0.0
+    t, z = _bin_columns(t, z, MAX_IMAGE_COLUMNS)
     mesh = _mesh(ax, _ms(t), smap.particles, z, cmap=_cmap(cmap), vmin=vmin, vmax=vmax)
     ax.set_xlabel("time (ms)")
     ax.set_ylabel("particle number")

@@ -135,3 +135,20 @@ def test_render_all_pool_equals_serial():
 def test_render_unknown_kind():
     with pytest.raises(ValueError, match="Unknown figure kind"):
         F.render_one(F.FigureTask("x", "nope"))
+
+
+def test_long_surface_map_is_binned_in_time_before_drawing():
+    """A 40,000-sample map is drawn from <= 4000 time columns, each the NaN-aware mean of its bin."""
+    import numpy as np
+    from ldvkit import plot
+    t = np.arange(40_001) * 2e-7
+    z = np.vstack([np.sin(2 * np.pi * 1e3 * t), np.where(t < 1e-3, np.nan, 1.0)])
+    tb, zb = plot._bin_columns(t, z, plot.MAX_IMAGE_COLUMNS)
+    assert zb.shape[1] <= plot.MAX_IMAGE_COLUMNS and tb.size == zb.shape[1]
+    k = int(np.ceil(t.size / plot.MAX_IMAGE_COLUMNS))
+    assert tb[0] == pytest.approx(t[:k].mean()) and zb[0, 1] == pytest.approx(z[0, k:2 * k].mean())
+    assert np.isnan(zb[1, 0]) and zb[1, -1] == 1.0                       # all-NaN bin stays NaN
+    assert np.all(np.diff(tb) > 0)
+    short = np.arange(100) * 1e-6
+    assert plot._bin_columns(short, z[:, :100], 4000)[1] is not None
+    assert plot._bin_columns(short, z[:, :100], 4000)[0] is short
