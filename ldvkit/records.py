@@ -66,6 +66,7 @@ class FlagCode(str, Enum):
     TWO_DISAGREE = "two repetitions disagree"   #: only two repetitions, and they disagree
     NO_SIGNAL = "no signal to cross-check"      #: the particle's traces hold no signal above the noise
     SHORT_RECORD = "short record"               #: the record is shorter than most and shortens the window
+    AT_REST = "at rest"                         #: constant LDV: no motion recorded (not reached, or signal lost)
 
     def __str__(self) -> str:
         return self.value

@@ -399,7 +399,10 @@ def test_no_false_saturation_and_negative_polarity():
     flat = run.shots[0].copy()
     flat.channels["ldv"][:] = 0.0
     rec = align.process(ShotSet([flat], run.experiment), xcorr_check=False).records[0]
-    assert rec["status"] == "rejected" and "constant" in rec["reason"]
+    # issue 9: a constant LDV record (a particle the pulse does not reach within the record, on a
+    # quantized recorder) is kept at rest and flagged, no longer rejected
+    assert rec["status"] == "ok" and any("constant" in f for f in rec["flags"])
+    assert rec.has_flag(align.FlagCode.AT_REST)
 
 
 def _ldv_late(shot, n):

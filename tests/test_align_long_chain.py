@@ -86,3 +86,14 @@ def test_r1_energy_plateau_follows_truth_beyond_particle_80(long_run, capsys):
               f"max {err.max():.3f} over {far.sum()} samples")
     assert np.median(err) < 0.1
     assert np.mean(meas.n[far] == 3) > 0.9          # every repetition contributes (the last samples excepted)
+
+
+@pytest.mark.parametrize("case", ["AR1", "R1", "AR2", "R2"])
+def test_no_good_shot_rejected_on_long_chains(case):
+    """Issue 9: on synthetic folders of any chain and record length, no good shot is rejected (the
+    pulse reaches only part of the chain within the record; the rest is at rest and flagged)."""
+    cfg = synth.SynthConfig(post_trigger_s=3e-3)
+    r = synth.generate(case, repetitions=3, n_beads=150, config=cfg, seed=150)
+    P = align.process(r.shots)
+    assert [x.reason for x in P.records if not x.ok] == []
+    assert P.t[-1] > 2.9e-3

@@ -180,3 +180,17 @@ def test_the_map_is_the_processed_traces_without_a_copy(run):
     assert m.v is P.traces and P.items[0].trace.base is P.traces
     assert P.traces.shape == (len(P.repetitions), len(P.particle_range), P.t.size)
     assert stitch.stitch(P, v0_nominal=0.9).v is not P.traces
+
+
+def test_pulse_not_reaching_the_far_particles_rejects_no_shot():
+    """A 1 ms record on a 60-bead chain: the far particles never move within it (quantized records at
+    their rest level, some exactly constant): every shot is kept, those flagged, none rejected."""
+    cfg = synth.SynthConfig(post_trigger_s=1e-3)
+    r = synth.generate("R2", repetitions=2, n_beads=60, config=cfg, seed=60)
+    P = align.process(r.shots)
+    assert [x.reason for x in P.records if not x.ok] == []
+    far = [x for x in P.records if x.particle > 55]
+    assert all(x.has_flag(FlagCode.AT_REST) or x.has_flag(FlagCode.NO_SIGNAL) for x in far)
+    assert not any(x.has_flag(FlagCode.AT_REST) for x in P.records if x.particle <= 10)
+    m = stitch.stitch(P)
+    assert not m.missing.any() and np.nanmax(np.abs(m.v[:, -1])) < 1e-3 * np.nanmax(np.abs(m.v[:, 0]))

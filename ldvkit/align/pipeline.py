@@ -8,6 +8,7 @@ particle's repetitions.  Every input ends as one :class:`~ldvkit.records.ShotRec
 """
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 
@@ -279,7 +280,6 @@ def _new_record(shot: Shot, method: str) -> ShotRecord:
 def _converted(shot: Shot) -> Shot:
     """A shot sharing `shot`'s arrays (time axis, channels) with its own metadata: conversion replaces
     the LDV array instead of writing into it, so the raw shot is never touched."""
-    import copy
     out = Shot.__new__(Shot)
     out.time, out.channels, out.units, out.meta = shot.time, dict(shot.channels), dict(shot.units), \
         copy.deepcopy(shot.meta)
@@ -362,11 +362,14 @@ def _first_stage(shot: Shot, opts: dict):
         rec.reject(ReasonCode.BAD_LDV, "LDV channel holds NaN samples")
         return rec, None
     if ldv.size and np.min(ldv) == np.max(ldv):
-        rec.reject(ReasonCode.BAD_LDV, f"LDV channel is constant ({float(ldv[0]):.6g}): no signal")
-        return rec, None
+        # a particle the pulse does not reach within the record reads as constant on a quantized
+        # recorder: kept (at rest, velocity 0 after the baseline), flagged, never rejected
+        rec.flag(FlagCode.AT_REST, f"LDV channel is constant ({float(ldv[0]):.6g}) over the whole record: no "
+                                   f"motion recorded (the pulse did not reach the particle, or the signal was lost)")
     n_pre = int(np.count_nonzero(shot.time < est.time_s - 2 * shot.sample_interval))
     noise = float(np.std(ldv[:n_pre])) if n_pre > 2 else 0.0
-    run = _flat_extreme(ldv, noise)
+    rest = float(np.mean(ldv[:n_pre])) if n_pre > 2 else float(np.median(ldv))
+    run = _flat_extreme(ldv, noise, rest)
     unit = shot.units.get(shot.meta.ldv_channel, '')
     if run is not None and not run[3]:
         rec.flag(FlagCode.POSSIBLE_CLIPPING, f"possible LDV clipping: flat top of {run[0]} samples at {run[1]:.6g} "
@@ -409,19 +412,27 @@ def _first_stage(shot: Shot, opts: dict):
     return rec, conv
 
 
-def _flat_extreme(x, noise: float, min_run: int = 4, flank: int = 6):
+def _flat_extreme(x, noise: float, rest: float = 0.0, min_run: int = 4, flank: int = 6):
     """(length, value, first index, clipped) of the longest flat top at the record's extreme, or None.
 
     A candidate is a run of >= `min_run` consecutive samples equal to the record's maximum (or
-    minimum).  Such runs also happen by chance at a slow, quantized peak, so the run counts as clipped
-    only when a parabola fitted to the `flank` samples on each side rises above the run by more than
-    3 x `noise` (the pulse would have gone beyond the rail); otherwise ``clipped`` is False (a
-    possible, harmless clip: within the noise).
+    minimum) and away from the level at rest: a particle the pulse has not reached (a quantized
+    record at its pre-impact level, possibly all of it) is at rest, not at a rail, so an extreme
+    within ``max(3 noise, 2 ADC steps)`` of `rest` is no candidate.  Runs at the rail also happen by
+    chance at a slow, quantized peak, so the run counts as clipped only when a parabola fitted to
+    the `flank` samples on each side rises above the run by more than 3 x `noise` (the pulse would
+    have gone beyond the rail); otherwise ``clipped`` is False (a possible, harmless clip: within
+    the noise).  A run at the record's start or end has no flank to tell by: possible, not clipped.
     """
+    levels = np.unique(x)
+    step = float(np.min(np.diff(levels))) if levels.size > 1 else 0.0
+    floor = max(3.0 * noise, 2.0 * step)
     best = None
     for sign in (1.0, -1.0):
         y = sign * x
         val = np.max(y)
+        if abs(sign * val - rest) <= floor:
+            continue
         hit = np.flatnonzero(y == val)
         if hit.size < min_run:
             continue
@@ -435,7 +446,7 @@ def _flat_extreme(x, noise: float, min_run: int = 4, flank: int = 6):
             lo, hi = max(0, a - flank), min(y.size, b + 1 + flank)
             idx = np.r_[lo:a, b + 1:hi]
             if idx.size < 4 or a - lo < 2 or hi - b - 1 < 2:
-                excess = np.inf          # at the record's edge: cannot tell, treat as clipped
+                excess = 0.0             # at the record's edge: cannot tell, a possible clip
             else:
                 c = np.polyfit(idx - a, y[idx], 2)
                 excess = float(np.max(np.polyval(c, np.arange(length))) - val)
@@ -609,12 +620,12 @@ def process(shotset, *, method: str = "hertz", t_window="records", dt: float | N
     The records' reason codes (:class:`~ldvkit.records.ReasonCode`): no particle number, outside
     the chain, missing channel, no impact, record edge, saturated (over-range +-inf samples, or a
     clipped flat top: 4 or more consecutive samples at the record's extreme value where the flanks'
-    parabola rises more than 3 noise sigma above it), bad LDV signal, conversion, short record,
+    parabola rises more than 3 noise sigma above it), bad LDV signal (NaN samples), conversion, short record,
     duplicate, repetitions disagree (the reason names the compared span), and unreadable for
     ``shotset.errors`` (with the manifest's particle, repetition and v0 when known).  Flags (kept,
     not rejected; :class:`~ldvkit.records.FlagCode`): v0 unknown (stitched without Hertz rescaling),
     a poor Hertz fit, possible clipping, a short record, two repetitions disagreeing, no signal to
-    cross-check.
+    cross-check, at rest (a constant LDV record: no motion recorded).
     """
     if method not in METHODS:
         raise ValueError(f"Unknown method: {method!r}; use one of {list(METHODS)}")
