@@ -4,8 +4,11 @@
 
 Times, interleaved (best of N each):
 
-* ``stitch``            ldvkit.stitch.stitch(processed): one Kaiser-windowed-sinc interpolation per trace
-                        (tabulated kernel), Hertz rescaling included;
+* ``stitch``            ldvkit.stitch.stitch(processed, v0_nominal=1.01 x nominal): one Kaiser-windowed-sinc
+                        interpolation per trace (tabulated kernel), Hertz rescaling included (another v0
+                        than the one align.process rescaled to, so every trace is interpolated here);
+* ``stitch (reuse)``    ldvkit.stitch.stitch(processed): the traces align.process computed become the map
+                        (no interpolation, no copy; their cost is inside ``process``);
 * ``naive sinc``        the same arithmetic written directly: the windowed-sinc weights (np.sinc times the
                         Kaiser window, scipy.special.i0) computed afresh for every output sample and tap,
                         vectorised per shot (no kernel table, no FIR fast path);
@@ -81,27 +84,31 @@ def main(argv=None):
     print(f"{len(shots)} synthetic shots (R1, {len(shots.particles)} particles x 10 repetitions, 2000 samples, 1 MHz)")
     P = align.process(shots)
     v_nom = run.experiment.striker.velocity_m_s
-    stitch.stitch(P)                           # warm (kernel table, sim import)
-    naive_sinc_stitch(P, v_nom)
-    best = {"process": np.inf, "stitch": np.inf, "naive sinc": np.inf, "naive cubic": np.inf}
+    v_alt = 1.01 * v_nom                       # not the v0 align.process rescaled to: stitch interpolates
+    stitch.stitch(P, v0_nominal=v_alt)         # warm (kernel table, compiled loop, sim import)
+    naive_sinc_stitch(P, v_alt)
+    best = {"process": np.inf, "stitch": np.inf, "stitch (reuse)": np.inf, "naive sinc": np.inf,
+            "naive cubic": np.inf}
     for _ in range(args.repeat):
         t0 = time.perf_counter(); P = align.process(shots); t1 = time.perf_counter()
         best["process"] = min(best["process"], t1 - t0)
-        t0 = time.perf_counter(); m = stitch.stitch(P); t1 = time.perf_counter()
+        t0 = time.perf_counter(); m_alt = stitch.stitch(P, v0_nominal=v_alt); t1 = time.perf_counter()
         best["stitch"] = min(best["stitch"], t1 - t0)
-        t0 = time.perf_counter(); ref = naive_sinc_stitch(P, v_nom); t1 = time.perf_counter()
+        t0 = time.perf_counter(); m = stitch.stitch(P); t1 = time.perf_counter()
+        best["stitch (reuse)"] = min(best["stitch (reuse)"], t1 - t0)
+        t0 = time.perf_counter(); ref = naive_sinc_stitch(P, v_alt); t1 = time.perf_counter()
         best["naive sinc"] = min(best["naive sinc"], t1 - t0)
-        t0 = time.perf_counter(); cub = naive_cubic_stitch(P, v_nom); t1 = time.perf_counter()
+        t0 = time.perf_counter(); cub = naive_cubic_stitch(P, v_alt); t1 = time.perf_counter()
         best["naive cubic"] = min(best["naive cubic"], t1 - t0)
     n = len(P.shots)
     print(f"best of {args.repeat} (interleaved), {n} ok shots, {P.t.size} grid samples")
     for k, v in best.items():
         print(f"  {k:12s}: {v * 1e3:9.1f} ms  ({v / n * 1e3:.3f} ms/shot)")
     print(f"  ratio naive sinc / stitch : {best['naive sinc'] / best['stitch']:.1f}x "
-          f"(max |difference| {np.nanmax(np.abs(ref - m.v)):.2e} m/s)")
+          f"(max |difference| {np.nanmax(np.abs(ref - m_alt.v)):.2e} m/s)")
     print(f"  ratio naive cubic / stitch: {best['naive cubic'] / best['stitch']:.1f}x "
-          f"(max |difference| {np.nanmax(np.abs(cub - m.v)):.2e} m/s, peak |v| {np.nanmax(np.abs(m.v)):.3f} m/s)")
-    print(f"  process + stitch: {(best['process'] + best['stitch']) * 1e3:.0f} ms")
+          f"(max |difference| {np.nanmax(np.abs(cub - m_alt.v)):.2e} m/s, peak |v| {np.nanmax(np.abs(m_alt.v)):.3f} m/s)")
+    print(f"  process + stitch: {(best['process'] + best['stitch (reuse)']) * 1e3:.0f} ms")
 
     # accuracy against the synthetic truth
     noisy = synth.generate("R1", repetitions=10, particles=list(range(1, 11)), seed=7,
