@@ -372,20 +372,3 @@ def test_custom_chain_with_sensor_bead_mass(tmp_path):
         masses[2] *= 2
         synth.generate(sim.Chain(base.radii, masses=masses), particles=[1], repetitions=1, seed=4)
 
-
-def test_the_ldv_noise_is_never_below_the_recorders_own():
-    """A long chain on a short record: the far particle never moves, yet its LDV channel is noise of half an
-    ADC step (the recorder's own), never an exactly constant zero; a moving particle's is 0.3 % of its peak."""
-    import numpy as np
-    from ldvkit import synth
-    cfg = synth.SynthConfig(post_trigger_s=0.3e-3)
-    run = synth.generate("R2", repetitions=1, particles=[1, 60], n_beads=60, config=cfg, seed=3)
-    near, far = run.shots[0], run.shots[1]
-    t_near, t_far = run.truth["shots"]
-    assert t_far["peak_velocity_m_s"] < 1e-3 * cfg.v0_m_s
-    lsb = cfg.adc_lsb_V
-    assert np.ptp(far.ldv) > 0 and 0.3 * lsb < np.std(far.ldv) < 1.0 * lsb
-    assert t_far["ldv_noise_V"] == pytest.approx(0.5 * lsb, rel=1e-6)
-    volts = np.cos(np.radians(cfg.angle_deg)) / cfg.scale_m_s_per_V
-    assert t_near["ldv_noise_V"] == pytest.approx(cfg.ldv_noise * t_near["peak_velocity_m_s"] * volts, rel=1e-5)
-    assert np.ptp(near.ldv) > 100 * lsb

@@ -31,9 +31,7 @@ simulator :mod:`sim`, and passes them through a model of the acquisition chain:
    ``lowpass_order`` Butterworth low-pass at ``lowpass_hz`` applied *causally* (``scipy.signal.sosfilt``
    from rest, the chain being at rest before the impact) on a grid ``oversample`` times finer than the
    recorder's and aligned with its clock, then sampled by the recorder; white noise of std
-   ``ldv_noise`` x the particle's peak |velocity| in the record (in volts: x cos/scale), but never below
-   the recorder's own noise, std half an ADC step (a particle the pulse never reaches still records
-   noise; ``ldv_noise = 0`` turns all LDV noise off); then the ADC.
+   ``ldv_noise`` x the particle's peak |velocity| in the record (in volts: x cos/scale); then the ADC.
    The filter delays the signal by its group delay (about 2.1 us for 4th order at 200 kHz); it is
    written to ``experiment.toml`` as ``[ldv] delay_s`` (DC group delay) so analyses can remove it.
 5. **ADC.** ``adc_bits`` over ``+-adc_range_V``: ``code = round(V / lsb)``, ``lsb = 2 range / 2^bits``,

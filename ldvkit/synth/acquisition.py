@@ -25,12 +25,8 @@ from ..experiment import ChainSpec, Experiment, LDVSpec, StrikerSpec, TriggerSpe
 from ..shot import Shot, ShotMeta, ShotSet
 from .config import TRUTH_VERSION, SynthConfig, SynthRun, decoder_delay, decoder_sos, quantize
 
-__all__ = ["generate", "rescaled_velocity", "RECORDER_NOISE_LSB"]
+__all__ = ["generate", "rescaled_velocity"]
 
-#: The recorder's own noise on the LDV channel, std in ADC steps: the LDV noise is ``ldv_noise`` x the
-#: particle's peak |velocity| but never below this, so a particle the pulse never reaches in its record
-#: records noise, as a recorder does, not an exactly constant zero (the sample_data noise is well above it).
-RECORDER_NOISE_LSB = 0.5
 
 
 def rescaled_velocity(t_s, v_nominal, v0_nominal, v0):
@@ -298,11 +294,7 @@ def generate(case_or_chain, *, repetitions=5, particles=None, config=None, seed=
         if sos is not None:
             analog = scipy.signal.sosfilt(sos, analog)
         sampled = analog[(j_first - jf0) * N::N][:n]
-        # never below the recorder's own noise (a particle the pulse does not reach still shows it);
-        # ldv_noise = 0 is a noise-free recording (for checks)
         sigma_ldv = cfg.ldv_noise * peak * cosa / cfg.scale_m_s_per_V
-        if cfg.ldv_noise > 0:
-            sigma_ldv = max(sigma_ldv, RECORDER_NOISE_LSB * lsb)
         ldv_V = adc(sampled + rng.normal(0.0, 1.0, size=n) * sigma_ldv)
 
         time = (np.arange(n) - n_pre) / fs

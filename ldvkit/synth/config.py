@@ -56,7 +56,7 @@ class SynthConfig:
         Butterworth order.
     ldv_noise : float
         White noise std on the LDV channel, as a fraction of the particle's peak |velocity| in the
-        record (0.003 = 0.3 %); never below half an ADC step (the recorder's own noise) unless 0 (noise-free).
+        record (0.003 = 0.3 %).
     adc_bits : int
         ADC resolution (both channels).
     adc_range_V : float, V
