@@ -28,7 +28,15 @@ from __future__ import annotations
 import contextlib
 import io
 
+import matplotlib as mpl
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import ListedColormap
+from matplotlib.figure import Figure
+from matplotlib.patches import Patch
+from matplotlib.ticker import MaxNLocator
+
+from .defaults import DPI
 
 __all__ = ["PAPER_STYLE", "paper_style", "new_figure", "figure_png", "surface_map", "spectrum_map",
            "energy", "traces", "repetition_overlay", "repetition_residuals", "impact_offsets", "striker_velocities", "inventory",
@@ -67,12 +75,11 @@ STATUS_CODES = {"missing": 0, "ok": 1, "rejected": 2}
 @contextlib.contextmanager
 def paper_style(**overrides):
     """Context in which new figures use :data:`PAPER_STYLE` (plus ``overrides``)."""
-    import matplotlib as mpl
     with mpl.rc_context({**PAPER_STYLE, **overrides}):
         yield
 
 
-def new_figure(width_in: float = 6.8, height_in: float = 3.0, dpi: float = 130, **gridspec):
+def new_figure(width_in: float = 6.8, height_in: float = 3.0, dpi: float = DPI, **gridspec):
     """A :class:`matplotlib.figure.Figure` on the Agg canvas (no pyplot), constrained layout.
 
     Parameters
@@ -80,8 +87,6 @@ def new_figure(width_in: float = 6.8, height_in: float = 3.0, dpi: float = 130, 
     width_in, height_in : float, inches
     dpi : float, dots per inch of the PNG
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
     fig = Figure(figsize=(width_in, height_in), dpi=dpi, layout="constrained")
     FigureCanvasAgg(fig)
     return fig
@@ -122,6 +127,28 @@ def _uniform(c):
     return bool(np.all(d > 0) and np.allclose(d, d[0], rtol=1e-6, atol=0))
 
 
+#: Time columns a surface-map image keeps at most: longer maps are averaged in bins of whole samples before
+#: drawing (a ~900 px figure shows no more, and the renderer's resampling of a 300 x 40,000 image needs GBs).
+MAX_IMAGE_COLUMNS = 4000
+
+
+def _bin_columns(t, z, max_columns):
+    """``(t, z)`` with consecutive time columns averaged in bins of ``ceil(n_t / max_columns)`` samples
+    (NaN-aware; a trailing partial bin is averaged on its own); unchanged when short enough."""
+    n = t.size
+    k = int(np.ceil(n / max_columns))
+    if k <= 1:
+        return t, z
+    edges = np.arange(0, n, k)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(z)
+        s = np.add.reduceat(np.where(ok, z, 0.0), edges, axis=1)
+        c = np.add.reduceat(ok.astype(np.int32), edges, axis=1)
+        zb = np.where(c > 0, s / np.maximum(c, 1), np.nan)
+    tb = np.add.reduceat(t, edges) / np.diff(np.append(edges, n))
+    return tb, zb
+
+
 def _mesh(ax, x, y, z, **kw):
     """Colour map of ``z`` (n_y, n_x) at centres ``x``, ``y``: ``imshow`` on uniform grids (fast, one
     image), ``pcolormesh`` otherwise. Returns the mappable."""
@@ -135,14 +162,12 @@ def _mesh(ax, x, y, z, **kw):
 
 def _cmap(name):
     """The named colour map with missing data (NaN) drawn light grey."""
-    import matplotlib as mpl
     base = mpl.colormaps[name] if isinstance(name, str) else name
     return base.with_extremes(bad="0.85")
 
 
 def _integer_axis(axis):
     """Ticks at whole numbers only (particle numbers, repetitions)."""
-    from matplotlib.ticker import MaxNLocator
     axis.set_major_locator(MaxNLocator(integer=True))
 
 
@@ -199,6 +224,7 @@ def surface_map(smap, ax=None, *, statistic="mean", cmap="viridis", vmin=None, v
             vmax = 1.0
     if vmin is None:
         vmin = 0.0 if statistic != "std" else 0.0
+    t, z = _bin_columns(t, z, MAX_IMAGE_COLUMNS)
     mesh = _mesh(ax, _ms(t), smap.particles, z, cmap=_cmap(cmap), vmin=vmin, vmax=vmax)
     ax.set_xlabel("time (ms)")
     ax.set_ylabel("particle number")
@@ -214,7 +240,7 @@ def surface_map(smap, ax=None, *, statistic="mean", cmap="viridis", vmin=None, v
     return ax
 
 
-def spectrum_map(x, y, z, ax=None, *, xlabel, ylabel, clabel="amplitude (dB re max)", log=True,
+def spectrum_map(x, y, z, ax=None, *, xlabel, ylabel, clabel="power (dB re max)", log=True,
                  dynamic_range_db=60.0, cmap="magma", colorbar=True, title=None, ylim=None, yticks_pi=False):
     """A spectrum as a colour map: ``z[i, j]`` at ``x[j]`` (columns) and ``y[i]`` (rows).
 
@@ -277,7 +303,8 @@ def energy(t, mean, std=None, n=None, ax=None, *, sim_t=None, sim_energy=None, n
     t : ndarray, shape (n_t,), s
     mean, std : ndarray, shape (n_t,), 1 (E / E0); NaN where undefined
     n : ndarray of int, shape (n_t,), optional
-        Contributing repetitions per time (shown in the legend as its range).
+        Contributing repetitions per time (shown in the legend as its range). Error bars only where
+        ``n >= 2``; times with ``n == 1`` are drawn as a separate dotted line, without a bar.
     sim_t, sim_energy : ndarray, optional
         The simulated curve (s, E / E0), drawn as a solid line.
     n_bars : int
@@ -293,14 +320,22 @@ def energy(t, mean, std=None, n=None, ax=None, *, sim_t=None, sim_energy=None, n
     mean = np.asarray(mean, dtype=float)
     ok = np.isfinite(mean)
     lab = label
+    single = np.zeros(mean.shape, dtype=bool)
     if n is not None:
-        nn = np.asarray(n)[ok]
+        nn_all = np.asarray(n)
+        # a time resting on one repetition has no spread: drawn apart, dotted, never with an error bar
+        single = ok & (nn_all < 2)
+        if single.any() and (ok & ~single).any():
+            ax.plot(t, np.where(single, mean, np.nan), color=MEASURED, ls=":", lw=0.9,
+                    label="one repetition (no error bar)")
+            ok = ok & ~single
+        nn = nn_all[ok]
         if nn.size:
             lab += f" (n = {int(nn.min())})" if nn.min() == nn.max() else f" (n = {int(nn.min())}-{int(nn.max())})"
-    ax.plot(t, mean, color=MEASURED, ls="--", label=lab)
+    ax.plot(t, np.where(ok, mean, np.nan), color=MEASURED, ls="--", label=lab)
     if std is not None and ok.any():
         std = np.asarray(std, dtype=float)
-        idx = np.flatnonzero(ok & np.isfinite(std))
+        idx = np.flatnonzero(ok & np.isfinite(std) & ~single)
         if idx.size:
             pick = idx[np.unique(np.linspace(0, idx.size - 1, min(n_bars, idx.size)).round().astype(int))]
             ax.errorbar(t[pick], mean[pick], yerr=std[pick], fmt="o", ms=2.5, color=MEASURED, capsize=2,
@@ -309,7 +344,7 @@ def energy(t, mean, std=None, n=None, ax=None, *, sim_t=None, sim_energy=None, n
         ax.plot(_ms(sim_t), sim_energy, color=SIM_HEAVY, label=sim_label)
     ax.set_xlabel("time (ms)")
     ax.set_ylabel(r"leading-pulse energy $E/E_0$")
-    vals = mean[ok]
+    vals = mean[np.isfinite(mean)]
     top = max(1.1, float(np.nanmax(vals)) * 1.1) if vals.size else 1.1
     ax.set_ylim(0, top)
     ax.axhline(1.0, color="0.6", lw=0.6, ls=":")
@@ -420,7 +455,6 @@ def impact_offsets(particle, impact_time_s, ok, ax=None, *, repetition=None):
     c = None if repetition is None else np.asarray(repetition, dtype=float)
     kw = {}
     if c is not None and ok.any():
-        import matplotlib as mpl
         lo, hi = int(np.nanmin(c[ok])), int(np.nanmax(c[ok]))
         kw = {"c": c[ok], "cmap": mpl.colormaps["tab10"].resampled(max(hi - lo + 1, 1)) if hi - lo < 10
               else "viridis", "vmin": lo - 0.5, "vmax": hi + 0.5}
@@ -464,8 +498,6 @@ def inventory(particles, repetitions, status, ax=None):
 
     ``status`` is an int array (n_rep, n_p) of :data:`STATUS_CODES`.
     """
-    from matplotlib.colors import ListedColormap
-    from matplotlib.patches import Patch
     ax = _ax(ax)
     status = np.asarray(status, dtype=int)
     cmap = ListedColormap(["#e6e6e6", "#3c8d4f", "#c0392b"])

@@ -371,3 +371,4 @@ def test_custom_chain_with_sensor_bead_mass(tmp_path):
     with pytest.raises(ValueError, match="bead 3"):
         masses[2] *= 2
         synth.generate(sim.Chain(base.radii, masses=masses), particles=[1], repetitions=1, seed=4)
+

@@ -19,6 +19,8 @@ import numpy as np
 import scipy.signal
 
 from ._fft import fft_backend
+from .._stats import nan_stats
+from ._errors import AnalysisError
 
 __all__ = ["frequency_spectrum", "frequency_map", "wavenumber_spectrum", "wavenumber_map",
            "true_wavenumbers", "WavenumberReading", "SCALINGS", "MODES"]
@@ -45,7 +47,7 @@ def _periodogram(x, fs, window, nfft, detrend, scaling, axis, return_onesided):
     if not np.issubdtype(x.dtype, np.floating):
         x = x.astype(float)
     if x.ndim == 0 or x.shape[axis] < 2:
-        raise ValueError(f"need at least 2 samples along axis {axis}; got shape {x.shape}")
+        raise AnalysisError(f"need at least 2 samples along axis {axis}; got shape {x.shape}")
     if nfft is not None and (int(nfft) != nfft or nfft < x.shape[axis]):
         raise ValueError(f"nfft={nfft!r}; need an integer >= the {x.shape[axis]} samples along axis {axis}")
     if not (np.isfinite(fs) and fs > 0):
@@ -109,6 +111,11 @@ def frequency_spectrum(x, fs=1.0, *, window="hann", nfft=None, scaling="density"
     return _periodogram(x, float(fs), window, nfft, detrend, scaling, axis, True)
 
 
+#: Values (n_rep x particles x times) one spectral block holds at most: bounds the FFT temporaries
+#: of the map-wide spectra (~2**22 values: 32 MB of float64, 64 MB of complex).
+_BLOCK_VALUES = 1 << 22
+
+
 def _want_all(repetitions):
     """True for one spectrum per repetition, False for their mean; validates the option."""
     if repetitions not in ("mean", "all"):
@@ -151,18 +158,24 @@ def frequency_map(surface_map, *, window="hann", nfft=None, scaling="density", d
     """
     want_all = _want_all(repetitions)
     m = surface_map if t_window is None else surface_map.select(t_window=t_window)
-    f, P = frequency_spectrum(m.v, m.fs, window=window, nfft=nfft, scaling=scaling, axis=-1, detrend=detrend)
     if want_all:
-        return f, P
-    return f, _nanmean0(P)
+        return frequency_spectrum(m.v, m.fs, window=window, nfft=nfft, scaling=scaling, axis=-1, detrend=detrend)
+    # the mean over repetitions, a block of particles at a time: the FFT's complex temporaries then stay
+    # near _BLOCK_VALUES values instead of the whole map's (issue 9, scale); every particle is independent
+    per = max(1, _BLOCK_VALUES // max(1, m.n_rep * m.n_t))
+    f, out = None, None
+    for j in range(0, m.n_p, per):
+        f, P = frequency_spectrum(m.v[:, j:j + per], m.fs, window=window, nfft=nfft, scaling=scaling, axis=-1,
+                                  detrend=detrend)
+        if out is None:
+            out = np.empty((m.n_p, P.shape[-1]), dtype=P.dtype)
+        out[j:j + per] = _nanmean0(P)
+    return f, out
 
 
 def _nanmean0(P):
-    ok = ~np.isnan(P)
-    n = ok.sum(axis=0)
-    s = np.where(ok, P, 0).sum(axis=0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(n > 0, s / np.maximum(n, 1), np.nan).astype(P.dtype, copy=False)
+    """Mean over repetitions (axis 0) of the traces present (:func:`ldvkit._stats.nan_stats`)."""
+    return nan_stats(P, axis=0)[0].astype(P.dtype, copy=False)
 
 
 # ---------------------------------------------------------------------------------- wavenumber
@@ -175,7 +188,7 @@ def _sublattice(x, mode, heavy, axis):
         heavy[0::2] = True
     heavy = np.asarray(heavy, dtype=bool)
     if heavy.shape != (n,):
-        raise ValueError(f"heavy has shape {heavy.shape}; need ({n},), one flag per particle along axis {axis}")
+        raise AnalysisError(f"heavy has shape {heavy.shape}; need ({n},), one flag per particle along axis {axis}")
     if mode == "mixed":
         return x, 1.0
     # the two sub-lattices are the particle parities; with a diatomic chain the heavy flags
@@ -188,12 +201,12 @@ def _sublattice(x, mode, heavy, axis):
         expect[first::2] = True
         if not np.array_equal(heavy, expect):
             bad = int(np.flatnonzero(heavy != expect)[0])
-            raise ValueError(f"heavy/light flags do not alternate (first mismatch at position {bad}); "
-                             "the sub-lattice modes need an alternating chain of consecutive particles")
+            raise AnalysisError(f"heavy/light flags do not alternate (first mismatch at position {bad}); "
+                                "the sub-lattice modes need an alternating chain of consecutive particles")
     start = first if mode == "heavy" else 1 - first
     y = x[..., start::2]
     if y.shape[-1] < 2:
-        raise ValueError(f"the {mode} sub-lattice has {y.shape[-1]} particle(s); need at least 2")
+        raise AnalysisError(f"the {mode} sub-lattice has {y.shape[-1]} particle(s); need at least 2")
     return y, 2.0
 
 
@@ -270,12 +283,12 @@ def _map_profiles(surface_map, particles):
     m = surface_map if particles is None else surface_map.select(particles=particles)
     if m.n_p > 1 and np.any(np.diff(m.particles) != 1):
         gap = int(np.flatnonzero(np.diff(m.particles) != 1)[0])
-        raise ValueError(f"wavenumber spectra need consecutive particles; the map jumps from particle "
-                         f"{m.particles[gap]} to {m.particles[gap + 1]} (pass particles=(first, last))")
+        raise AnalysisError(f"wavenumber spectra need consecutive particles; the map jumps from particle "
+                            f"{m.particles[gap]} to {m.particles[gap + 1]} (pass particles=(first, last))")
     none = m.count() == 0
     if none.any():
-        raise ValueError(f"particles {m.particles[none].tolist()} have no trace in any repetition; choose a "
-                         f"range without them with particles=(first, last)")
+        raise AnalysisError(f"particles {m.particles[none].tolist()} have no trace in any repetition; choose a "
+                            f"range without them with particles=(first, last)")
     v = m.v
     if np.isnan(v).any():
         v = np.where(np.isnan(v), m.mean()[None], v)
@@ -283,7 +296,7 @@ def _map_profiles(surface_map, particles):
 
 
 def wavenumber_map(surface_map, *, mode="mixed", window="hann", nfft=None, scaling="density",
-                   detrend=False, particles=None, return_onesided=False, repetitions="mean"):
+                   detrend=False, particles=None, return_onesided=False, repetitions="mean", frame_step=1):
     """Wavenumber spectrum along the chain at every time: the paper's wavenumber-vs-time map.
 
     Parameters
@@ -297,10 +310,14 @@ def wavenumber_map(surface_map, *, mode="mixed", window="hann", nfft=None, scali
         First and last particle number to use.
     repetitions : {"mean", "all"}
         Average the repetitions' power, or keep one map per repetition.
+    frame_step : int
+        Take every ``frame_step``-th time frame (each frame's spectrum is computed as with 1; a figure
+        of a long record needs no more frames than it has pixels).
 
     Returns
     -------
     t : ndarray, shape (n_t,), s
+        The map's times (every ``frame_step``-th).
     k : ndarray, shape (n_k,), rad/particle
     P : ndarray, shape (n_k, n_t) or (n_rep, n_k, n_t)
         Power per wavenumber and time (time last, DESIGN.md); units as in
@@ -318,12 +335,27 @@ def wavenumber_map(surface_map, *, mode="mixed", window="hann", nfft=None, scali
     ((51, 5), 0.48)
     """
     want_all = _want_all(repetitions)
+    if isinstance(frame_step, bool) or not isinstance(frame_step, (int, np.integer)) or frame_step < 1:
+        raise ValueError(f"frame_step={frame_step!r}; need an integer >= 1")
     m, v = _map_profiles(surface_map, particles)
-    k, P = wavenumber_spectrum(v, mode=mode, heavy=m.heavy, window=window, nfft=nfft, scaling=scaling,
-                               detrend=detrend, axis=1, return_onesided=return_onesided)
-    if not want_all:
-        P = _nanmean0(P)
-    return m.t.copy(), k, P
+    frames = np.arange(0, m.n_t, int(frame_step))
+
+    def spectrum(cols):
+        return wavenumber_spectrum(v[:, :, cols], mode=mode, heavy=m.heavy, window=window, nfft=nfft,
+                                   scaling=scaling, detrend=detrend, axis=1, return_onesided=return_onesided)
+    if want_all:
+        k, P = spectrum(frames)
+        return m.t[frames].copy(), k, P
+    # the mean over repetitions, a block of frames at a time (every frame is independent): the complex
+    # temporaries stay near _BLOCK_VALUES values instead of n_rep x nfft x n_t (issue 9, scale)
+    per = max(1, (_BLOCK_VALUES // 4) // max(1, m.n_rep * max(int(nfft or 0), m.n_p)))   # complex, two-sided
+    k, out = None, None
+    for j in range(0, frames.size, per):
+        k, P = spectrum(frames[j:j + per])
+        if out is None:
+            out = np.empty((P.shape[1], frames.size), dtype=P.dtype)
+        out[:, j:j + per] = _nanmean0(P)
+    return m.t[frames].copy(), k, out
 
 
 # ------------------------------------------------------------------------------ aliasing reading
@@ -368,7 +400,7 @@ def _dominant(k, P, band, nyquist_bin):
         P[..., -1] *= 2
     sel = (k >= band[0]) & (k <= band[1])
     if not sel.any():
-        raise ValueError(f"band {band} rad/particle holds no wavenumber bin")
+        raise AnalysisError(f"band {band} rad/particle holds no wavenumber bin")
     cand = np.where(sel, np.where(np.isnan(P), -np.inf, P), -np.inf)
     i = np.argmax(cand, axis=-1)
     dk = k[1] - k[0]
@@ -431,7 +463,7 @@ def true_wavenumbers(profile, *, heavy=None, window="hann", nfft=None, band=(0.0
     n = x.shape[-1]
     n_sub = n // 2
     if n_sub < 4:
-        raise ValueError(f"true_wavenumbers needs at least 8 particles; got {n}")
+        raise AnalysisError(f"true_wavenumbers needs at least 8 particles; got {n}")
     lo, hi = float(band[0]), float(band[1])
     if not (0.0 <= lo < hi <= np.pi / 2 + 1e-12):
         raise ValueError(f"band={band!r}; need 0 <= low < high <= pi/2 rad/particle")

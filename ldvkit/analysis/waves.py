@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.stats
 
+from .._stats import nan_stats
+from ._errors import AnalysisError
 from ._result import KeyAccess
 from ._tracking import leading_peak, noise_sigma
 from .energy import contact_forces
@@ -26,10 +28,10 @@ __all__ = ["PulseTrack", "track_pulse", "PulseSpeed", "pulse_speed", "SpeedForce
 def _consecutive(m, what):
     if m.n_p > 1 and np.any(np.diff(m.particles) != 1):
         gap = int(np.flatnonzero(np.diff(m.particles) != 1)[0])
-        raise ValueError(f"{what} needs consecutive particles; the map jumps from particle "
-                         f"{m.particles[gap]} to {m.particles[gap + 1]} (select a range first)")
+        raise AnalysisError(f"{what} needs consecutive particles; the map jumps from particle "
+                            f"{m.particles[gap]} to {m.particles[gap + 1]} (select a range first)")
     if m.n_p < 3:
-        raise ValueError(f"{what} needs at least 3 particles; the map has {m.n_p}")
+        raise AnalysisError(f"{what} needs at least 3 particles; the map has {m.n_p}")
 
 
 def _floor(m, noise_sigmas):
@@ -68,10 +70,8 @@ class PulseTrack(KeyAccess):
 
 
 def _nanmean(a, axis=0):
-    ok = np.isfinite(a)
-    n = ok.sum(axis=axis)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(n > 0, np.where(ok, a, 0).sum(axis=axis) / np.maximum(n, 1), np.nan)
+    """Mean over `axis` of the finite values (:func:`ldvkit._stats.nan_stats`)."""
+    return nan_stats(a, axis=axis)[0]
 
 
 def track_pulse(surface_map, *, arrival="half_max", fraction=0.3, noise_sigmas=5.0, reach=2):
@@ -128,15 +128,16 @@ def track_pulse(surface_map, *, arrival="half_max", fraction=0.3, noise_sigmas=5
     v = np.asarray(m.v, dtype=float)
     n_rep, n_p, n_t = v.shape
     idx = leading_peak(v, fraction=fraction, floor=_floor(m, noise_sigmas))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        FL, FR = contact_forces(m)
     arr = np.full((n_rep, n_p), np.nan)
     pv = np.full((n_rep, n_p), np.nan)
     pf = np.full((n_rep, n_p), np.nan)
     t = m.t
     dt = m.dt
     for r in range(n_rep):
+        # contact forces one repetition at a time: their temporaries scale with (n_p, n_t), not the map
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            FL, FR = contact_forces(m if n_rep == 1 else m.select(repetitions=[m.repetitions[r]]))
         tr = idx[r]
         for j in range(n_p):
             near = np.flatnonzero((tr >= j - reach) & (tr <= j + reach))
@@ -168,7 +169,7 @@ def track_pulse(surface_map, *, arrival="half_max", fraction=0.3, noise_sigmas=5
                     arr[r, j] = t[k - 1] + (0.5 * vpk - y_a) / (y_b - y_a) * dt
                 else:
                     arr[r, j] = t[k]
-            fseg = np.concatenate([FL[r, j, a:b], FR[r, j, a:b]])
+            fseg = np.concatenate([FL[0, j, a:b], FR[0, j, a:b]])
             if np.any(np.isfinite(fseg)):
                 pf[r, j] = np.nanmax(fseg)
     return PulseTrack(m.particles.copy(), m.positions_m.copy(), arr, pv, pf)
@@ -257,12 +258,12 @@ def pulse_speed(surface_map_or_track, *, particles=None, span=3, **track_options
     if particles is not None:
         use = (tr.particles >= particles[0]) & (tr.particles <= particles[1])
         if not use.any():
-            raise ValueError(f"particles={particles!r} selects none of the tracked particles "
-                             f"{tr.particles[0]}..{tr.particles[-1]}")
+            raise AnalysisError(f"particles={particles!r} selects none of the tracked particles "
+                                f"{tr.particles[0]}..{tr.particles[-1]}")
     V, se = _fit_speed(x[use], ta[use])
     if not np.isfinite(V):
-        raise ValueError("the leading pulse was found at fewer than 3 particles (or did not move forward); "
-                         "no speed can be fitted")
+        raise AnalysisError("the leading pulse was found at fewer than 3 particles (or did not move forward); "
+                            "no speed can be fitted")
     h = span // 2
     prof = np.full(x.size, np.nan)
     for j in range(h, x.size - h):
@@ -328,7 +329,7 @@ def fit_speed_force(F_m, V):
         raise ValueError(f"F_m has {F_m.size} values and V {V.size}; need one speed per force")
     ok = np.isfinite(F_m) & np.isfinite(V) & (F_m > 0) & (V > 0)
     if ok.sum() < 2 or np.ptp(np.log(F_m[ok])) == 0:
-        raise ValueError(f"need at least 2 distinct positive forces with positive speeds; got {int(ok.sum())}")
+        raise AnalysisError(f"need at least 2 distinct positive forces with positive speeds; got {int(ok.sum())}")
     res = scipy.stats.linregress(np.log(F_m[ok]), np.log(V[ok]))
     se = float(res.stderr) if ok.sum() > 2 else float("nan")
     return SpeedForceFit(float(res.slope), float(math.exp(res.intercept)), se, F_m[ok], V[ok])
@@ -539,8 +540,8 @@ def solitary_wave_width(surface_map, *, threshold=1e-3, noise_sigmas=3.0, fracti
     widths = counts + 1
     good = np.isfinite(widths)
     if not good.any():
-        raise ValueError("no frame to count: the leading pulse was never found clear of the map's ends "
-                         "(map too short, or t_window/particles exclude every frame)")
+        raise AnalysisError("no frame to count: the leading pulse was never found clear of the map's ends "
+                            "(map too short, or t_window/particles exclude every frame)")
     vals = widths[good]
     std = float(np.std(vals, ddof=1)) if vals.size > 1 else float("nan")
     return WidthResult(float(vals.mean()), std, int(vals.size), widths, counts, thr_all)

@@ -13,11 +13,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import plot
+from ..defaults import DPI as _DEFAULT_DPI
 
 __all__ = ["FigureTask", "render_all", "render_one", "FIGURE_FUNCTIONS"]
 
-#: Default resolution of the report's PNGs, dots per inch (7 in wide -> ~900 px).
-DPI = 130
+#: Default resolution of the report's PNGs, dots per inch (:data:`ldvkit.defaults.DPI`).
+DPI = _DEFAULT_DPI
 
 
 @dataclass
@@ -97,7 +98,7 @@ def fig_spectra(panels, ncols=None):
         ax.set_visible(False)
     if shared:
         fig.colorbar(axes[0].images[0] if axes[0].images else axes[0].collections[0], ax=list(axes[:n]),
-                     label=panels[0].get("clabel", "amplitude (dB re max)"), pad=0.02, shrink=0.9)
+                     label=panels[0].get("clabel", "power (dB re max)"), pad=0.02, shrink=0.9)
     return fig
 
 
