@@ -12,6 +12,7 @@ import sys
 
 COMMANDS = ("simulate", "synth", "inspect", "report")
 COMMANDS += ("sweep",)                     # issue 10: ldvkit.commands.sweep
+COMMANDS += ("paper",)                     # issue 11: ldvkit.commands.paper
 
 
 def build_parser() -> argparse.ArgumentParser:

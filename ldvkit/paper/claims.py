@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .settings import AR_LITERATURE, AR_REFERENCE, R_LITERATURE
+from .config import AR_LITERATURE, AR_REFERENCE, R_LITERATURE
 
 __all__ = ["CLAIM_IDS", "evaluate", "energy_at"]
 

@@ -112,20 +112,13 @@ def case_run(case, s):
         vv = m.v[0, :n_show][:, keep]
         out["surface"] = {"t_s": m.t[keep][::step].copy(), "particles": m.particles[:n_show].copy(),
                           "v": vv[:, ::step].astype(np.float32)}
-        # insets: R1's beating packet after ~80 particles, R2's tail (regular I behind the pulse, irregular II)
-        lo_p, hi_p = {"R1": (70, 130), "R2": (60, 150)}.get(case, (40, 100))
-        hi_p = min(hi_p, m.n_p)
-        lo_p = min(lo_p, hi_p - 10)
-        t0 = _first_time(ec.centre[0], m.t, lo_p)
-        t1 = _first_time(ec.centre[0], m.t, hi_p - 2)
-        t0 = 0.0 if not np.isfinite(t0) else max(0.0, t0 - 0.8e-3)
-        t1 = m.t[-1] if not np.isfinite(t1) else min(m.t[-1], t1 + 0.1e-3)
-        sel = (m.t >= t0) & (m.t <= t1)
-        step_i = max(1, int(math.ceil(sel.sum() / 800)))
-        out["inset"] = {"t_s": m.t[sel][::step_i].copy(), "particles": m.particles[lo_p - 1:hi_p].copy(),
-                        "v": m.v[0, lo_p - 1:hi_p][:, sel][:, ::step_i].astype(np.float32)}
+        # insets: AR2's train, R1's beating packet after ~80 particles, R2's tail behind the pulse
+        out["inset"] = _inset(m, ec.centre[0], case)
         # frequency spectra per particle (Fig. 3 a-c)
-        f, P = analysis.frequency_map(m.select(particles=(1, n_show)))
+        # over the time before the leading pulse reaches the wall (the reflection would mix in)
+        t_wall = _first_time(ec.centre[0], m.t, m.n_p - window // 2 - 2)
+        t_wall = m.t[-1] if not np.isfinite(t_wall) else t_wall
+        f, P = analysis.frequency_map(m.select(particles=(1, n_show)), t_window=(0.0, t_wall))
         fk = f <= 25e3
         out["freq"] = {"f_hz": f[fk].copy(), "P": P[:, fk].astype(np.float32), "particles": m.particles[:n_show].copy()}
         band = (f >= 3e3) & (f <= 30e3)
@@ -133,8 +126,6 @@ def case_run(case, s):
         mean_tail = np.mean(P[rows][:, band], axis=0)
         f_tail = float(f[band][np.argmax(mean_tail)])
         # wavenumber spectra over time (Fig. 3 d-f), mixed heavy and light particles, whole chain
-        t_wall = _first_time(ec.centre[0], m.t, m.n_p - window // 2 - 2)
-        t_wall = m.t[-1] if not np.isfinite(t_wall) else t_wall
         step_k = max(1, int(math.ceil(m.n_t / 1500)))
         tk = m.t[::step_k]
         k, Pk = analysis.wavenumber_spectrum(m.v[0][:, ::step_k], mode="mixed", heavy=m.heavy, axis=0,
@@ -156,6 +147,34 @@ def case_run(case, s):
         return out
     finally:
         ctx.__exit__(None, None, None)
+
+
+def _inset(m, centre, case):
+    """A zoom of the map: AR2's train (particles 40..100), R1's beating packet (70..130), R2's tail.
+
+    R2's zoom ends when the leading pulse reaches particle ``p1`` (140, or the chain's end) and
+    spans the 130 particles behind it: the regular tail (I) just behind the pulse, the irregular
+    one (II) further back.  Time decimated to <= 800 samples.
+    """
+    n = m.n_p
+    if case == "R2":
+        p1 = min(140, n - 6)
+        p0 = max(1, p1 - 130)
+        t1 = _first_time(centre, m.t, p1)
+        t1 = m.t[-1] if not np.isfinite(t1) else t1
+        t0 = max(0.0, t1 - 1.6e-3)
+    else:
+        p0, p1 = {"R1": (70, 130)}.get(case, (40, 100))
+        p1 = min(p1, n)
+        p0 = min(p0, p1 - 10)
+        t0 = _first_time(centre, m.t, p0)
+        t1 = _first_time(centre, m.t, p1 - 2)
+        t0 = 0.0 if not np.isfinite(t0) else max(0.0, t0 - 0.8e-3)
+        t1 = m.t[-1] if not np.isfinite(t1) else min(m.t[-1], t1 + 0.1e-3)
+    sel = (m.t >= t0) & (m.t <= t1)
+    step = max(1, int(math.ceil(sel.sum() / 800)))
+    return {"t_s": m.t[sel][::step].copy(), "particles": m.particles[p0 - 1:p1].copy(),
+            "v": m.v[0, p0 - 1:p1][:, sel][:, ::step].astype(np.float32), "lead_particle": int(p1)}
 
 
 # ------------------------------------------------------------------------------- mass-ratio scan
@@ -454,3 +473,16 @@ def measured_run(folder, case):
                 "triplet": trip, "folder": str(folder)}
     finally:
         ctx.__exit__(None, None, None)
+
+
+# ------------------------------------------------------------------------------- sweep metrics
+def scan_metric(result, point=None):
+    """Sweep metric of the mass-ratio scan: :func:`lead_ratio_metric` with P1 = 40, P2 = 120, 11 particles."""
+    return lead_ratio_metric(result, point, particles=(40, 120), window=11)
+
+
+def striker_train_metric(result, point=None):
+    """Sweep metric of the striker scan: :func:`train_metric` at contact ``n_beads // 3`` (300 beads: 100-101)."""
+    n = result.chain.n_beads
+    c = n // 3
+    return train_metric(result, point, contact=c, speed_span=min(100, n - c - 20))

@@ -55,7 +55,7 @@ def fig2_surface(numerical, insets, measured):
             ins = insets[case]
             ax = fig.add_subplot(gs[1, j])
             what = {"AR2": "solitary-wave train", "R1": "beating packet after ~80 particles",
-                    "R2": "tail: regular (I) behind the pulse, irregular (II) further back"}[case]
+                    "R2": "tail: regular (I), irregular (II)"}[case]
             _vel_map(ax, ins["t_s"], ins["particles"], ins["v"], f"inset {case}: {what}", vmax=None)
             if case == "R2":
                 _mark_tail_regions(ax, ins)
@@ -72,11 +72,10 @@ def _mark_tail_regions(ax, ins):
     """Label the regular tail (I, just behind the leading pulse) and the irregular one (II) on R2's inset."""
     t = np.asarray(ins["t_s"]) * 1e3
     p = np.asarray(ins["particles"])
-    v = np.asarray(ins["v"], dtype=float)
-    j = int(0.85 * (t.size - 1))
-    lead = p[int(np.argmax(v[:, j]))]
-    ax.annotate("I", (t[j], lead - 8), color="w", fontsize=11, fontweight="bold", ha="center")
-    ax.annotate("II", (t[j], max(p[0] + 3, lead - 45)), color="w", fontsize=11, fontweight="bold", ha="center")
+    lead = int(ins["lead_particle"])
+    tx = t[-1] - 0.06 * (t[-1] - t[0])
+    ax.annotate("I", (tx, lead - 12), color="w", fontsize=11, fontweight="bold", ha="center")
+    ax.annotate("II", (tx, max(p[0] + 4, lead - 110)), color="w", fontsize=11, fontweight="bold", ha="center")
 
 
 def _triplet(ax, tr, case):
@@ -110,12 +109,12 @@ def fig3_spectra(freq, wavenumber):
             d = freq[case]
             ax = fig.add_subplot(gs[0, j])
             plot.spectrum_map(d["particles"], np.asarray(d["f_hz"]) * 1e-3, np.asarray(d["P"], dtype=float).T, ax=ax,
-                              xlabel="particle number", ylabel="frequency (kHz)", dynamic_range_db=50,
+                              xlabel="particle number", ylabel="frequency (kHz)", dynamic_range_db=40,
                               title=f"({'abc'[j]}) {case}: frequency spectrum per particle", colorbar=j == 2)
             w = wavenumber[case]
             ax = fig.add_subplot(gs[1, j])
             plot.spectrum_map(np.asarray(w["t_s"]) * 1e3, w["k"], np.asarray(w["P"], dtype=float), ax=ax,
-                              xlabel="time (ms)", ylabel="wavenumber (rad/particle)", dynamic_range_db=50,
+                              xlabel="time (ms)", ylabel="wavenumber (rad/particle)", dynamic_range_db=30,
                               title=f"({'def'[j]}) {case}: wavenumber spectrum (mixed)", colorbar=j == 2)
             ax.set_yticks(*PI_TICKS)
             ax.axvline(w["t_wall_s"] * 1e3, color="w", lw=0.6, ls=":")
@@ -219,6 +218,10 @@ def figS7_striker(ratios, peaks, surface, contact, threshold_N=0.2):
             ax.plot(np.full(pk.size, r), pk, "o", ms=3, mfc="none", color=CASE_COLOURS["AR2"])
         ax.set_yscale("log")
         ax.set_xscale("log")
+        from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
+        ax.xaxis.set_major_locator(FixedLocator([0.2, 0.5, 1, 2, 4]))
+        ax.xaxis.set_major_formatter(ScalarFormatter())
+        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.axhline(threshold_N, color="0.5", lw=0.6, ls=":")
         ax.axvline(1.0, color="0.5", lw=0.6, ls=":")
         ax.set_xlabel(r"striker mass ratio $M_0/M$")

@@ -105,6 +105,8 @@ def refine_points(x, y, n_new, *, round_index=0, min_x=0.0, floor=NOISE_FLOOR):
         New mass ratios (not already in ``x``), ascending.
     """
     x = np.asarray(x, dtype=float)
+    if np.any(np.diff(x) <= 0):
+        raise ValueError("refine_points needs strictly ascending mass ratios x")
     maxima, minima = local_extrema(x, y, floor=floor)
     new = []
     lx = np.log(x)
@@ -141,13 +143,19 @@ def _vertex(lx, y, i):
     return lx[i] + xv, float(np.polyval(c, xv))
 
 
-def locate_extrema(x, y, *, floor=NOISE_FLOOR):
-    """Anti-resonances (maxima, descending mass ratio: AR1, AR2, ...) and resonances (minima: R1, R2, ...).
+def locate_extrema(x, y, *, floor=NOISE_FLOOR, reach=0.99):
+    """Anti-resonances (descending mass ratio: AR1, AR2, ...) and resonances (R1, R2, ...).
+
+    An anti-resonance is a local maximum where the kept fraction reaches 1 (>= ``reach``: the
+    pulse sheds nothing); a resonance is the deepest local minimum between two neighbouring
+    anti-resonances (they interlace).  Other local extrema (e.g. the bump the beating packet
+    makes near R1) are listed in ``other_extrema``, not dropped.
 
     Returns
     -------
     dict
-        ``anti_resonances``, ``resonances``: lists of ``{"mass_ratio", "kept_fraction"}``.
+        ``anti_resonances``, ``resonances``: lists of ``{"mass_ratio", "kept_fraction"}``;
+        ``other_extrema``: ``{"kind", "mass_ratio", "kept_fraction"}``.
     """
     order = np.argsort(x)
     x = np.asarray(x, dtype=float)[order]
@@ -156,12 +164,23 @@ def locate_extrema(x, y, *, floor=NOISE_FLOOR):
     x, y = x[ok], y[ok]
     lx = np.log(x)
     maxima, minima = local_extrema(x, y, floor=floor)
-    out = {"anti_resonances": [], "resonances": []}
-    for key, ids in (("anti_resonances", maxima), ("resonances", minima)):
-        for i in sorted(ids, key=lambda j: -x[j]):
-            if i == x.size - 1:
-                out[key].append({"mass_ratio": float(x[i]), "kept_fraction": float(y[i])})
-                continue
-            v, yy = _vertex(lx, y, i)
-            out[key].append({"mass_ratio": float(np.exp(v)), "kept_fraction": float(yy)})
-    return out
+
+    def point(i):
+        if i == x.size - 1:
+            return {"mass_ratio": float(x[i]), "kept_fraction": float(y[i])}
+        v, yy = _vertex(lx, y, i)
+        return {"mass_ratio": float(np.exp(v)), "kept_fraction": float(yy)}
+
+    ar_idx = sorted((i for i in maxima if y[i] >= reach), key=lambda j: -x[j])
+    other = [dict(kind="maximum", **point(i)) for i in maxima if y[i] < reach]
+    res_idx = []
+    for hi_i, lo_i in zip(ar_idx[:-1], ar_idx[1:]):
+        between = [i for i in minima if x[lo_i] < x[i] < x[hi_i]]
+        if between:
+            deepest = min(between, key=lambda j: y[j])
+            res_idx.append(deepest)
+            other += [dict(kind="minimum", **point(i)) for i in between if i != deepest]
+    below = [i for i in minima if ar_idx and x[i] < x[ar_idx[-1]]]
+    other += [dict(kind="minimum", **point(i)) for i in below]
+    return {"anti_resonances": [point(i) for i in ar_idx], "resonances": [point(i) for i in res_idx],
+            "other_extrema": sorted(other, key=lambda d: -d["mass_ratio"])}

@@ -51,7 +51,9 @@ class PaperSettings:
     striker_ratios : tuple of float
         M0/M of the striker scan (supplement Fig. 7).
     striker_beads, striker_t_end_s, striker_contact : int, float, int
-        Its chain, duration and measuring contact (between beads ``c`` and ``c + 1``).
+        Its chain, duration and measuring contact (between beads ``c`` and ``c + 1``; ``n_beads // 3``).
+    striker_sample_rate_hz : float, Hz
+        Stored samples of those runs (peaks refined by a parabola).
     width_beads, width_particles : int, (int, int)
         Chains of the solitary-wave widths at AR1..AR8 and the particles whose frames are counted.
     width_n_ar : int
@@ -81,6 +83,7 @@ class PaperSettings:
     striker_beads: int = 300
     striker_t_end_s: float = 16e-3
     striker_contact: int = 100
+    striker_sample_rate_hz: float = 500e3
     width_beads: int = 200
     width_particles: tuple = (80, 170)
     width_n_ar: int = 8

@@ -1,0 +1,301 @@
+"""``run_paper``: every computation, figure and claim of the reproduction, on one executor.
+
+Stages (a progress bar counts them): the four numerical chains, the measured folders and the
+first width tasks are queued on the executor; the mass-ratio scan (coarse grid, then refinement
+rounds) and the striker scan run through the sweep engine (:func:`ldvkit.sweep.run`) on the same
+executor; the widths at the located anti-resonances and their synthetic experiments follow; the
+figures are rendered in the pool; ``claims.json``, ``data.h5``, ``figures/*.png`` and
+``paper.html`` are written last, each atomically.
+"""
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import claims as _claims
+from . import compute as C
+from . import figures as F
+from . import scan as S
+from .aliasing import demonstration
+from .config import AR_LITERATURE, AR_REFERENCE, CASES, R_LITERATURE, settings
+
+__all__ = ["run_paper", "default_measured", "OUTPUTS"]
+
+#: Files ``run_paper`` writes in OUT (besides ``figures/NAME.png``).
+OUTPUTS = ("paper.html", "claims.json", "data.h5")
+
+_MARKERS = ("claims.json", "paper.html")
+
+
+def default_measured() -> Path | None:
+    """The bundled ``sample_data`` folder (AR1, R1, AR2, R2 shot folders) of a source checkout, if present."""
+    here = Path(__file__).resolve().parents[2] / "sample_data"
+    return here if (here / "R1" / "experiment.toml").is_file() else None
+
+
+def _check_out(out) -> Path:
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"-o {out}: exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not any((out / m).exists() for m in _MARKERS):
+        raise ValueError(f"-o {out}: the folder is not empty and holds no earlier 'ldvkit paper' output "
+                         f"({' or '.join(_MARKERS)}); refusing to write into it")
+    return out
+
+
+def _measured_folders(measured, cases):
+    """``{case: folder or None}`` for the measured data; raises for a named folder without any case."""
+    root = Path(measured) if measured is not None else default_measured()
+    if root is None:
+        return {c: None for c in cases}, None
+    if not root.is_dir():
+        raise OSError(f"--measured {root}: no such folder")
+    found = {c: (root / c if (root / c / "experiment.toml").is_file() else None) for c in cases}
+    if measured is not None and not any(found.values()):
+        raise ValueError(f"--measured {root}: holds none of the shot folders {', '.join(cases)} "
+                         "(each with an experiment.toml)")
+    return found, root
+
+
+@contextlib.contextmanager
+def _executor(jobs, scheduler):
+    """A process pool of ``jobs`` workers (fork: they inherit the warmed numba cache and matplotlib), or Dask."""
+    if scheduler:
+        from ..sweep import dask_executor
+        with dask_executor(scheduler, n_workers=jobs) as ex:
+            yield ex, f"dask {scheduler}"
+        return
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() and os.name == "posix" else None
+    ex = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
+    try:
+        yield ex, f"process pool, {jobs} workers"
+    finally:
+        ex.shutdown(wait=True, cancel_futures=True)
+
+
+def _warm():
+    import sim
+    sim.warmup()
+    from .. import analysis  # noqa: F401  (imports scipy.signal & co. once, before forking)
+    from .. import plot
+    with plot.paper_style():
+        fig = plot.new_figure(1, 1, dpi=20)
+        fig.add_subplot().set_title(r"$\pi/2$")
+        plot.figure_png(fig)
+
+
+def _sweep(grid, ex, **kw):
+    from .. import sweep
+    df = sweep.run(grid, executor=ex, progress=False, **kw)
+    bad = df[df["status"] != "ok"]
+    return df, [f"{r.error}" for r in bad.itertuples()]
+
+
+def run_paper(out, *, quick=False, jobs=None, scheduler=None, measured=None, progress=True) -> dict:
+    """Reproduce the paper's figures and claims into ``out``.
+
+    Parameters
+    ----------
+    out : path
+        Output folder: ``paper.html``, ``claims.json``, ``data.h5``, ``figures/*.png``.  Created if
+        missing; an earlier output there is replaced file by file; a non-empty folder without
+        one is refused.
+    quick : bool
+        The small run of :func:`ldvkit.paper.config.settings` (tests, a first look).
+    jobs : int, optional
+        Workers (default: the CPUs, at most 4).
+    scheduler : str, optional
+        ``"local"`` (a Dask LocalCluster of ``jobs`` workers) or a Dask scheduler address; default a
+        local process pool.
+    measured : path, optional
+        Folder holding the measured shot folders ``AR1``, ``R1``, ``AR2``, ``R2`` (any subset);
+        default the bundled ``sample_data``.
+    progress : bool
+        A progress bar over the stages.
+
+    Returns
+    -------
+    dict
+        ``{"claims": [...], "outputs": {...}, "timings_s": {...}, "settings": {...}}``.
+
+    Raises
+    ------
+    ValueError, OSError
+        A bad OUT or --measured folder (before anything runs).
+    """
+    from tqdm.auto import tqdm
+
+    from .._files import atomic_write
+    from .._version import __version__
+    t_start = time.perf_counter()
+    s = settings(quick)
+    out = _check_out(out)
+    folders, measured_root = _measured_folders(measured, s.measured_cases)
+    if jobs is None:
+        try:
+            jobs = max(1, min(4, len(os.sched_getaffinity(0))))
+        except AttributeError:
+            jobs = max(1, min(4, os.cpu_count() or 1))
+    if isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs < 1:
+        raise ValueError(f"jobs={jobs!r}; need an integer >= 1")
+    stages = ["warm-up", "chains, measured data", "mass-ratio scan", "scan refinement", "striker scan",
+              "widths", "figures", "writing"]
+    bar = tqdm(total=len(stages), desc="ldvkit paper", unit="stage", disable=not progress)
+    timings = {}
+    notes = []
+
+    def stage(name):
+        bar.set_postfix_str(name)
+        timings[name] = time.perf_counter()
+
+    def done(name):
+        timings[name] = round(time.perf_counter() - timings[name], 2)
+        bar.update()
+
+    stage("warm-up")
+    _warm()
+    done("warm-up")
+    results = {"settings": s.as_dict()}
+    with _executor(jobs, scheduler) as (ex, engine):
+        stage("chains, measured data")
+        f_cases = {c: ex.submit(C.case_run, c, s) for c in CASES}
+        f_meas = {c: ex.submit(C.measured_run, str(folders[c]), c) for c in CASES if folders.get(c)}
+        f_w1 = ex.submit(C.width_run, 1.0, "AR1", s)
+        f_y1 = ex.submit(C.synth_width, 1.0, "AR1", s, 1001)
+        f_smap = ex.submit(C.striker_map, min(s.striker_ratios), s)
+        results["aliasing"] = {"pi_half": demonstration(0.5), "048pi": demonstration(0.48)}
+        done("chains, measured data")
+
+        # --- mass-ratio scan through the sweep engine
+        stage("mass-ratio scan")
+        scan_kw = dict(case="AR1", n_beads=s.scan_beads, energy_at=(s.scan_particles[0],), t_end=s.scan_t_end_s, metrics=[C.scan_metric],
+                       sample_rate=s.scan_sample_rate_hz, dt=1.25e-7, method="rkn4")
+        x = S.coarse_points(s.scan_points, *s.scan_range)
+        df, errs = _sweep({"mass_ratio": x}, ex, **scan_kw)
+        xs = df["mass_ratio"].to_numpy(float)
+        ys = df["lead_ratio"].to_numpy(float) if "lead_ratio" in df else np.full(len(df), np.nan)
+        o = np.argsort(xs)
+        xs, ys = xs[o], ys[o]
+        failed = list(errs)
+        done("mass-ratio scan")
+        stage("scan refinement")
+        for r, n_new in enumerate(s.scan_refine):
+            new = S.refine_points(xs, ys, n_new, round_index=r, min_x=s.scan_min_refined)
+            if new.size == 0:
+                break
+            dfn, errs = _sweep({"mass_ratio": new}, ex, **scan_kw)
+            failed += errs
+            xs = np.concatenate([xs, dfn["mass_ratio"].to_numpy(float)])
+            ys = np.concatenate([ys, dfn["lead_ratio"].to_numpy(float)])
+            o = np.argsort(xs)
+            xs, ys = xs[o], ys[o]
+        located = S.locate_extrema(xs, ys)
+        results["scan"] = {"mass_ratio": xs, "kept_fraction": ys, "located": located, "failed": failed,
+                           "particles": list(s.scan_particles), "window": s.scan_window, "n_beads": s.scan_beads,
+                           "engine": f"ldvkit.sweep.run on a {engine}"}
+        if failed:
+            notes.append(f"mass-ratio scan: {len(failed)} point(s) failed, e.g. {failed[0]}")
+        done("scan refinement")
+
+        # --- striker scan (AR2)
+        stage("striker scan")
+        dfs, errs = _sweep({"striker_mass_ratio": list(s.striker_ratios)}, ex, case="AR2", n_beads=s.striker_beads,
+                           energy_at=(40,),
+                           t_end=s.striker_t_end_s, metrics=[C.striker_train_metric],
+                           sample_rate=s.striker_sample_rate_hz, dt=s.dt_s, method=s.method)
+        arrays = dfs.attrs.get("arrays", {})
+        points = []
+        for i, row in enumerate(dfs.itertuples()):
+            pk = arrays.get(i, {}).get("peak_forces_N") if isinstance(arrays, dict) else None
+            if pk is None and isinstance(arrays, (list, tuple)) and i < len(arrays):
+                pk = arrays[i].get("peak_forces_N")
+            points.append({"striker_mass_ratio": float(row.striker_mass_ratio),
+                           "n_pulses": int(getattr(row, "n_pulses", 0) or 0),
+                           "lead_force_N": float(getattr(row, "lead_force_N", np.nan)),
+                           "lead_speed_m_s": float(getattr(row, "lead_speed_m_s", np.nan)),
+                           "t_cut_s": float(getattr(row, "t_cut_s", np.nan)),
+                           "peak_forces_N": np.asarray(pk if pk is not None else [], dtype=float)})
+        if errs:
+            notes.append(f"striker scan: {len(errs)} point(s) failed, e.g. {errs[0]}")
+        results["striker"] = {"points": points, "contact": s.striker_beads // 3, "n_beads": s.striker_beads,
+                              "engine": f"ldvkit.sweep.run on a {engine}"}
+        done("striker scan")
+
+        # --- widths at the located anti-resonances
+        stage("widths")
+        ars = [d["mass_ratio"] for d in located["anti_resonances"]]
+        f_w = [ex.submit(C.width_run, e, f"AR{i + 1}", s) for i, e in enumerate(ars[1:s.width_n_ar], start=1)]
+        f_y = [ex.submit(C.synth_width, e, f"AR{i + 1}", s, 1001 + i) for i, e in enumerate(ars[1:s.synth_n_ar], start=1)]
+        results["cases"] = {c: f.result() for c, f in f_cases.items()}
+        results["measured"] = {}
+        for c, f in f_meas.items():
+            try:
+                results["measured"][c] = f.result()
+            except (ValueError, OSError) as e:
+                notes.append(f"measured {c} ({folders[c]}): not usable: {e}")
+        results["measured_source"] = str(measured_root) if measured_root else None
+        results["striker"]["surface"] = f_smap.result()
+        e_an = np.geomspace(0.01, 1.0, 200)
+        results["width"] = {"analytic": {"mass_ratio": e_an, "width": C.analytic_width(e_an),
+                                         "formula": "long-wavelength: 4.97 sqrt(D), D = 4(1-e+e²)/(1+e)²"},
+                            "simulated": [f_w1.result()] + [f.result() for f in f_w],
+                            "synthetic": [f_y1.result()] + [f.result() for f in f_y]}
+        done("widths")
+
+        # --- figures, rendered in the pool
+        stage("figures")
+        cs = results["cases"]
+        meas = results["measured"]
+        fig_args = {
+            "fig2_surface": (F.fig2_surface, ({c: cs[c]["surface"] for c in ("AR2", "R1", "R2")},
+                                              {c: cs[c]["inset"] for c in ("AR2", "R1", "R2")},
+                                              {c: meas.get(c) for c in ("AR2", "R1", "R2")})),
+            "fig3_spectra": (F.fig3_spectra, ({c: cs[c]["freq"] for c in ("AR2", "R1", "R2")},
+                                              {c: cs[c]["wavenumber"] for c in ("AR2", "R1", "R2")})),
+            "fig4_energy": (F.fig4_energy, ({c: {**cs[c]["energy"]} for c in CASES}, meas, s.n_beads)),
+            "figS5_aliasing": (F.fig_aliasing, (results["aliasing"]["pi_half"], "π/2")),
+            "figS6_aliasing": (F.fig_aliasing, (results["aliasing"]["048pi"], "0.48π")),
+            "figS7_striker": (F.figS7_striker, ([p["striker_mass_ratio"] for p in points],
+                                                [p["peak_forces_N"] for p in points], results["striker"]["surface"],
+                                                results["striker"]["contact"])),
+            "figS8_width": (F.figS8_width, (results["width"]["analytic"], results["width"]["simulated"],
+                                            results["width"]["synthetic"])),
+            "fig_massratio_scan": (F.fig_massratio_scan, (xs, ys, located, AR_LITERATURE, R_LITERATURE, AR_REFERENCE,
+                                                          s.scan_particles)),
+        }
+        futs = {name: ex.submit(fn, *args) for name, (fn, args) in fig_args.items()}
+        pngs = {name: futs[name].result() for name in F.FIGURES}
+        done("figures")
+
+    stage("writing")
+    claim_list = _claims.evaluate(results)
+    meta = {"ldvkit_version": __version__, "quick": bool(quick), "jobs": int(jobs), "engine": engine,
+            "scheduler": scheduler, "measured_source": results["measured_source"], "notes": notes,
+            "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
+            "settings": s.as_dict()}
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "figures").mkdir(exist_ok=True)
+    from .datafile import write_data
+    from .page import render_page
+    for name, png in pngs.items():
+        atomic_write(out / "figures" / f"{name}.png", png)
+    write_data(out / "data.h5", results, meta)
+    atomic_write(out / "claims.json", json.dumps(claim_list, indent=1, allow_nan=False) + "\n")
+    timings["writing"] = round(time.perf_counter() - timings["writing"], 2)   # all but the page itself
+    timings["total_s"] = round(time.perf_counter() - t_start, 2)
+    meta["timings_s"] = dict(timings)
+    atomic_write(out / "paper.html", render_page(results, claim_list, pngs, meta))
+    bar.update()
+    bar.close()
+    return {"claims": claim_list, "outputs": {"paper.html": str(out / "paper.html"), "claims.json": str(out / "claims.json"),
+                                              "data.h5": str(out / "data.h5"),
+                                              "figures": [str(out / "figures" / f"{n}.png") for n in F.FIGURES]},
+            "timings_s": meta["timings_s"], "settings": s.as_dict(), "notes": notes}
