@@ -196,3 +196,16 @@ def test_quick_page_in_chromium(quick, tmp_path):
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr[-2000:]
     assert f'data-figures-ready="{len(FIGURES)}"' in r.stdout
+
+
+@pytest.mark.slow
+def test_full_run_reproduces_the_located_anti_resonances_and_widths(tmp_path):
+    """The full reproduction (~2-4 min on two cores): AR2..AR8 to 3 digits of the reference, widths 5 -> 10."""
+    out = tmp_path / "full"
+    assert cli.main(["paper", "-o", str(out), "-q", "-j", "2"]) == 0
+    by = {c["id"]: c for c in json.loads((out / "claims.json").read_text())}
+    for cid in ("massratio_extrema", "massratio_reference_ar2_ar8", "width_grows_as_ratio_falls",
+                "ar1_width_about_5", "speed_force_one_sixth", "r2_continuous_decay", "ar2_train_grows_with_striker"):
+        assert by[cid]["pass"], by[cid]
+    ws = by["width_grows_as_ratio_falls"]["value"]["widths"]
+    assert ws[1] / ws[0] == pytest.approx(1.31, abs=0.03)          # AR2/AR1, as 4.97 sqrt(D) predicts

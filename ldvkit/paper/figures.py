@@ -226,10 +226,8 @@ def figS7_striker(ratios, peaks, surface, contact, threshold_N=0.2):
         ax.axvline(1.0, color="0.5", lw=0.6, ls=":")
         ax.set_xlabel(r"striker mass ratio $M_0/M$")
         ax.set_ylabel("peak contact force (N)")
-        counts = ", ".join(f"{r:g}: {np.asarray(p).size}" for r, p in zip(ratios, peaks))
         ax.set_title(f"(a) AR2, contact {contact}-{contact + 1}, pulses > {threshold_N} N before the wall "
                      "reflection", fontsize=8, loc="left")
-        ax.text(0.02, 0.02, "pulses: " + counts, transform=ax.transAxes, fontsize=6, wrap=True)
         ax = fig.add_subplot(gs[0, 1])
         _vel_map(ax, surface["t_s"], surface["particles"], surface["v"],
                  f"(b) AR2 struck with M0/M = {surface['striker_mass_ratio']:g}")
