@@ -242,6 +242,12 @@ def run_paper(out, *, quick=False, jobs=None, scheduler=None, measured=None, pro
             except (ValueError, OSError) as e:
                 notes.append(f"measured {c} ({folders[c]}): not usable: {e}")
         results["measured_source"] = str(measured_root) if measured_root else None
+        results["measured_bundled"] = measured is None and measured_root is not None
+        if results["measured_bundled"]:
+            notes.append("The 'measured' data are the bundled sample_data folders: synthetic experiments made by "
+                         "ldvkit synth from this simulator (noise, decoder filter, ADC, jitter, v0 scatter). Their "
+                         "agreement with the simulation checks the measurement pipeline, not the paper's experiment; "
+                         "pass --measured DIR with laboratory data for that.")
         results["striker"]["surface"] = f_smap.result()
         e_an = np.geomspace(0.01, 1.0, 200)
         results["width"] = {"analytic": {"mass_ratio": e_an, "width": C.analytic_width(e_an),

@@ -182,7 +182,7 @@ def evaluate(results) -> list:
         out.append(_claim(cid, text, f"peaks in [0, pi] at {target} pi (+-0.01 pi) and no others, in each FFT",
                           {f"{m}_peaks_over_pi": v for m, v in got.items()}, ok))
 
-    out.append(_measured_claim(results.get("measured") or {}))
+    out.append(_measured_claim(results.get("measured") or {}, bool(results.get("measured_bundled"))))
     out.extend(_scan_claims(results["scan"]))
     return out
 
@@ -211,7 +211,7 @@ def _r2_lines(r2, n_beads):
                   f"bin (2 pi/{n_beads}) of pi/2, separated by at least two bins", value, ok)
 
 
-def _measured_claim(measured):
+def _measured_claim(measured, bundled=False):
     per = {}
     ok_all = bool(measured)
     for case, m in measured.items():
@@ -233,6 +233,9 @@ def _measured_claim(measured):
         ok_all &= bool(within.all())
     if not per:
         per = {"why": "no measured data (sample_data folders or --measured DIR) could be processed"}
+    elif bundled:
+        per["source"] = ("bundled sample_data: synthetic experiments made from this simulator, so this checks the "
+                         "measurement pipeline, not the paper's experiment")
     return _claim("measured_matches_numerical",
                   "The measured leading-pulse energies agree with the simulation of the experimental chains (Fig. 4 inset).",
                   "|measured mean - numerical| <= measured s.d. + 0.03 at every time with >= 2 repetitions, every case",

@@ -8,6 +8,7 @@ signature ``(result, point) -> dict`` are defined here too (:func:`lead_ratio_me
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import tempfile
 import warnings
@@ -23,11 +24,18 @@ __all__ = ["HEAVY_RADIUS_M", "energy_by_particle", "case_run", "lead_ratio_metri
 HEAVY_RADIUS_M = 9.525e-3
 
 
+@contextlib.contextmanager
+def _silenced():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        yield
+
+
 def _quiet():
-    """A context that silences RuntimeWarnings of NaN statistics (empty frames) inside a task."""
-    ctx = warnings.catch_warnings()
+    """A context (entered here, closed by the caller's ``__exit__``) that silences the RuntimeWarnings of
+    NaN statistics (frames without a pulse, empty means) inside a task."""
+    ctx = _silenced()
     ctx.__enter__()
-    warnings.simplefilter("ignore", RuntimeWarning)
     return ctx
 
 
@@ -272,12 +280,11 @@ def train_metric(result, point=None, *, contact=100, threshold_N=0.2, speed_span
     not counted.
     """
     from scipy.signal import find_peaks
-    F = result.forces()
+    F = result.forces()                 # (n_contacts, n_t): striker-bead 1, bead 1-2, ..., bead N-wall
     t = result.t
     n_b = result.chain.n_beads
-    fc = F[:, contact] if F.shape[0] == t.size else F[contact]
-    fw = F[:, -1] if F.shape[0] == t.size else F[-1]
-    Fm = F if F.shape[0] == t.size else F.T
+    fc = F[contact]
+    fw = F[-1]
     above_c = np.flatnonzero(fc > threshold_N)
     above_w = np.flatnonzero(fw > threshold_N)
     if above_c.size == 0:
@@ -293,7 +300,7 @@ def train_metric(result, point=None, *, contact=100, threshold_N=0.2, speed_span
     pos = np.concatenate([[0.0], result.chain.positions])       # x of contact c ~ between beads c and c+1
     tp, fp, xp = [], [], []
     for c in range(contact, hi + 1):
-        fcc = Fm[:, c]
+        fcc = F[c]
         j = np.flatnonzero(fcc > 0.5 * np.max(fcc[keep]) if keep.any() else fcc > threshold_N)
         if j.size == 0:
             continue

@@ -2,7 +2,8 @@
 
 Layout (SI units; time is the last axis; particles are 1-based numbers)::
 
-    /                       attrs: format_version, ldvkit_version, quick, engine, settings (JSON), notes (JSON)
+    /                       attrs: format_version, ldvkit_version, quick, engine, settings (JSON), notes (JSON),
+                            measured_source, measured_bundled (True: the synthetic sample_data)
     /cases/{AR1,R1,AR2,R2}  one numerical chain each (settings: n_beads, t_end_s, method, dt_s); attrs mass_ratio,
                             energy_error, speed_m_s
         energy/             window (attr), t_s, mean (E/E0), centre (particle), particle, E_particle   -> Fig. 4
@@ -94,6 +95,7 @@ def write_data(path, results, meta):
         f.attrs["settings"] = json.dumps(_jsonable(meta["settings"]))
         f.attrs["notes"] = json.dumps(meta["notes"])
         f.attrs["measured_source"] = meta["measured_source"] or ""
+        f.attrs["measured_bundled"] = bool(results.get("measured_bundled"))
         for key in ("cases", "measured", "aliasing", "striker", "width"):
             _put(f, key, results.get(key) or {})
         sc = results["scan"]
