@@ -209,3 +209,16 @@ def test_full_run_reproduces_the_located_anti_resonances_and_widths(tmp_path):
         assert by[cid]["pass"], by[cid]
     ws = by["width_grows_as_ratio_falls"]["value"]["widths"]
     assert ws[1] / ws[0] == pytest.approx(1.31, abs=0.03)          # AR2/AR1, as 4.97 sqrt(D) predicts
+
+
+def test_dask_executor_runs_the_scan_metric_through_the_sweep_engine():
+    """--scheduler local: the paper's own tasks and the sweep engine's points on one Dask executor."""
+    pytest.importorskip("distributed")
+    from ldvkit.paper import build
+    with build._executor(1, "local") as (ex, engine):
+        assert engine.startswith("dask")
+        assert ex.submit(compute.analytic_width, 1.0).result() == pytest.approx(4.967, abs=1e-3)
+        df, errors = build._sweep({"mass_ratio": [1.0]}, ex, case="AR1", n_beads=136, energy_at=(40,), t_end=4e-3,
+                                  metrics=[compute.scan_metric], sample_rate=250e3, dt=1.25e-7, method="rkn4")
+    assert errors == []
+    assert float(df["lead_ratio"].iloc[0]) == pytest.approx(1.0, abs=1e-5)

@@ -246,7 +246,7 @@ def figS8_width(analytic, simulated, synthetic):
         fig = plot.new_figure(7.0, 4.4, dpi=DPI)
         ax = fig.add_subplot()
         ax.plot(analytic["mass_ratio"], analytic["width"], color=plot.SIM_HEAVY, lw=1.4,
-                label=analytic["formula"])
+                label=analytic["formula"] + " (derived in ldvkit.paper.compute.analytic_width)")
         if simulated:
             ax.plot([d["mass_ratio"] for d in simulated], [d["width"] for d in simulated], "s", color=plot.SIM_LIGHT,
                     ms=6, label="simulation (n + 1 at 0.1 % of the peak, mean over frames)")
