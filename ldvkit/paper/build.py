@@ -139,6 +139,11 @@ def run_paper(out, *, quick=False, jobs=None, scheduler=None, measured=None, pro
     s = settings(quick)
     out = _check_out(out)
     folders, measured_root = _measured_folders(measured, s.measured_cases)
+    if measured_root is not None:
+        o, r = out.resolve(), measured_root.resolve()
+        if o == r or r in o.parents or o in r.parents:
+            raise ValueError(f"-o {out}: inside (or containing) the measured data folder {measured_root}; "
+                             "choose an output folder elsewhere (input folders are never written to)")
     if jobs is None:
         try:
             jobs = max(1, min(4, len(os.sched_getaffinity(0))))
