@@ -14,13 +14,15 @@ def add_parser(subparsers):
     p.add_argument("-o", "--out", required=True, metavar="OUT", help="output folder (created; an earlier "
                    "'ldvkit paper' output there is replaced, any other non-empty folder refused)")
     p.add_argument("--quick", action="store_true",
-                   help="shorter chains (150 beads, 8 ms) and coarser sweeps: a first look in well under a minute")
+                   help="shorter chains (150 beads, 8 ms) and coarser sweeps, for tests and a first look; the claims "
+                        "about AR5..AR8 are then reported as not reproduced")
     p.add_argument("-j", "--jobs", type=int, default=None, metavar="N",
                    help="worker processes (default: the CPUs, at most 4)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS|local",
                    help="run on Dask: 'local' (a LocalCluster of --jobs workers) or a scheduler address")
     p.add_argument("--measured", default=None, metavar="DIR",
-                   help="folder holding the measured shot folders AR1, R1, AR2, R2 (default: the bundled sample_data)")
+                   help="folder holding the measured shot folders AR1, R1, AR2, R2 (default: the bundled sample_data, "
+                        "synthetic experiments made from the simulator)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
     return p
