@@ -92,6 +92,18 @@ def _warm():
         plot.figure_png(fig)
 
 
+def _collect(futures, what, notes):
+    """Results of the futures that succeeded; a failure (bad chain for the synthetic trigger, no frame to
+    count...) becomes a note on the page and leaves that point out, never the whole run."""
+    out = []
+    for f in futures:
+        try:
+            out.append(f.result())
+        except (ValueError, RuntimeError, OSError) as e:
+            notes.append(f"{what} failed: {type(e).__name__}: {e}")
+    return out
+
+
 def _sweep(grid, ex, **kw):
     from .. import sweep
     df = sweep.run(grid, executor=ex, progress=False, **kw)
@@ -222,8 +234,10 @@ def run_paper(out, *, quick=False, jobs=None, scheduler=None, measured=None, pro
             pk = arrays.get(i, {}).get("peak_forces_N") if isinstance(arrays, dict) else None
             if pk is None and isinstance(arrays, (list, tuple)) and i < len(arrays):
                 pk = arrays[i].get("peak_forces_N")
+            if getattr(row, "status", "ok") != "ok":
+                continue                          # failed points are listed in the notes below
             points.append({"striker_mass_ratio": float(row.striker_mass_ratio),
-                           "n_pulses": int(getattr(row, "n_pulses", 0) or 0),
+                           "n_pulses": int(getattr(row, "n_pulses", 0)),
                            "lead_force_N": float(getattr(row, "lead_force_N", np.nan)),
                            "lead_speed_m_s": float(getattr(row, "lead_speed_m_s", np.nan)),
                            "t_cut_s": float(getattr(row, "t_cut_s", np.nan)),
@@ -257,8 +271,8 @@ def run_paper(out, *, quick=False, jobs=None, scheduler=None, measured=None, pro
         e_an = np.geomspace(0.01, 1.0, 200)
         results["width"] = {"analytic": {"mass_ratio": e_an, "width": C.analytic_width(e_an),
                                          "formula": "long-wavelength: 4.97 sqrt(D), D = 4(1-e+e²)/(1+e)²"},
-                            "simulated": [f_w1.result()] + [f.result() for f in f_w],
-                            "synthetic": [f_y1.result()] + [f.result() for f in f_y]}
+                            "simulated": _collect([f_w1] + f_w, "width simulation", notes),
+                            "synthetic": _collect([f_y1] + f_y, "synthetic width experiment", notes)}
         done("widths")
 
         # --- figures, rendered in the pool

@@ -138,14 +138,14 @@ def evaluate(results) -> list:
     # --- widths
     w = results["width"]
     sim_w = w["simulated"]
-    w1 = sim_w[0]["width"] if sim_w else float("nan")
-    syn1 = w["synthetic"][0]["width"] if w["synthetic"] else float("nan")
+    w1 = next((d["width"] for d in sim_w if d["label"] == "AR1"), float("nan"))
+    syn1 = next((d["width"] for d in w["synthetic"] if d["label"] == "AR1"), float("nan"))
     out.append(_claim("ar1_width_about_5", "AR1's solitary wave is slightly wider than 5 particle diameters.",
                       "simulated width (n + 1 at 0.1 % of the peak, mean over frames) in (5, 6)",
                       {"simulated": _r(w1, 3), "synthetic_experiment": _r(syn1, 3)}, 5.0 < w1 < 6.0))
     ws = [d["width"] for d in sim_w]
     labels = [d["label"] for d in sim_w]
-    full = len(ws) >= 8
+    full = labels[:8] == [f"AR{i}" for i in range(1, 9)]
     grows = full and bool(np.all(np.diff(ws) > 0)) and ws[-1] >= 9.0
     out.append(_claim("width_grows_as_ratio_falls",
                       "The width grows from AR1 to AR8 as the mass ratio falls, toward ~10 diameters.",
