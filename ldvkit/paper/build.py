@@ -193,8 +193,8 @@ def run_paper(out, *, quick=False, jobs=None, scheduler=None, measured=None, pro
 
         # --- mass-ratio scan through the sweep engine
         stage("mass-ratio scan")
-        scan_kw = dict(case="AR1", n_beads=s.scan_beads, energy_at=(s.scan_particles[0],), t_end=s.scan_t_end_s, metrics=[C.scan_metric],
-                       sample_rate=s.scan_sample_rate_hz, dt=1.25e-7, method="rkn4")
+        scan_kw = dict(case="AR1", n_beads=s.scan_beads, energy_at=(s.scan_particles[0],), t_end=s.scan_t_end_s,
+                       metrics=[C.scan_metric], sample_rate=s.scan_sample_rate_hz, dt=1.25e-7, method="rkn4")
         x = S.coarse_points(s.scan_points, *s.scan_range)
         df, errs = _sweep({"mass_ratio": x}, ex, **scan_kw)
         xs = df["mass_ratio"].to_numpy(float)
@@ -203,6 +203,34 @@ def run_paper(out, *, quick=False, jobs=None, scheduler=None, measured=None, pro
         xs, ys = xs[o], ys[o]
         failed = list(errs)
         done("mass-ratio scan")
+        results["cases"] = {c: f.result() for c, f in f_cases.items()}
+        results["measured"] = {}
+        for c, f in f_meas.items():
+            try:
+                results["measured"][c] = f.result()
+            except (ValueError, OSError) as e:
+                notes.append(f"measured {c} ({folders[c]}): not usable: {e}")
+        results["measured_source"] = str(measured_root) if measured_root else None
+        results["measured_bundled"] = measured is None and measured_root is not None
+        if results["measured_bundled"]:
+            notes.append("The 'measured' data are the bundled sample_data folders: synthetic experiments made by "
+                         "ldvkit synth from this simulator (noise, decoder filter, ADC, jitter, v0 scatter). Their "
+                         "agreement with the simulation checks the measurement pipeline, not the paper's experiment; "
+                         "pass --measured DIR with laboratory data for that.")
+        # the figures that need only these go to the pool now, ahead of the refinement and striker sweeps
+        cs = results["cases"]
+        meas = results["measured"]
+        early_args = {
+            "fig2_surface": (F.fig2_surface, ({c: cs[c]["surface"] for c in ("AR2", "R1", "R2")},
+                                              {c: cs[c]["inset"] for c in ("AR2", "R1", "R2")},
+                                              {c: meas.get(c) for c in ("AR2", "R1", "R2")})),
+            "fig3_spectra": (F.fig3_spectra, ({c: cs[c]["freq"] for c in ("AR2", "R1", "R2")},
+                                              {c: cs[c]["wavenumber"] for c in ("AR2", "R1", "R2")})),
+            "fig4_energy": (F.fig4_energy, ({c: {**cs[c]["energy"]} for c in CASES}, meas, s.n_beads)),
+            "figS5_aliasing": (F.fig_aliasing, (results["aliasing"]["pi_half"], "π/2")),
+            "figS6_aliasing": (F.fig_aliasing, (results["aliasing"]["048pi"], "0.48π")),
+        }
+        futs = {name: ex.submit(fn, *args) for name, (fn, args) in early_args.items()}
         stage("scan refinement")
         for r, n_new in enumerate(s.scan_refine):
             new = S.refine_points(xs, ys, n_new, round_index=r, min_x=s.scan_min_refined)
@@ -253,20 +281,6 @@ def run_paper(out, *, quick=False, jobs=None, scheduler=None, measured=None, pro
         ars = [d["mass_ratio"] for d in located["anti_resonances"]]
         f_w = [ex.submit(C.width_run, e, f"AR{i + 1}", s) for i, e in enumerate(ars[1:s.width_n_ar], start=1)]
         f_y = [ex.submit(C.synth_width, e, f"AR{i + 1}", s, 1001 + i) for i, e in enumerate(ars[1:s.synth_n_ar], start=1)]
-        results["cases"] = {c: f.result() for c, f in f_cases.items()}
-        results["measured"] = {}
-        for c, f in f_meas.items():
-            try:
-                results["measured"][c] = f.result()
-            except (ValueError, OSError) as e:
-                notes.append(f"measured {c} ({folders[c]}): not usable: {e}")
-        results["measured_source"] = str(measured_root) if measured_root else None
-        results["measured_bundled"] = measured is None and measured_root is not None
-        if results["measured_bundled"]:
-            notes.append("The 'measured' data are the bundled sample_data folders: synthetic experiments made by "
-                         "ldvkit synth from this simulator (noise, decoder filter, ADC, jitter, v0 scatter). Their "
-                         "agreement with the simulation checks the measurement pipeline, not the paper's experiment; "
-                         "pass --measured DIR with laboratory data for that.")
         results["striker"]["surface"] = f_smap.result()
         e_an = np.geomspace(0.01, 1.0, 200)
         results["width"] = {"analytic": {"mass_ratio": e_an, "width": C.analytic_width(e_an),
@@ -277,17 +291,7 @@ def run_paper(out, *, quick=False, jobs=None, scheduler=None, measured=None, pro
 
         # --- figures, rendered in the pool
         stage("figures")
-        cs = results["cases"]
-        meas = results["measured"]
         fig_args = {
-            "fig2_surface": (F.fig2_surface, ({c: cs[c]["surface"] for c in ("AR2", "R1", "R2")},
-                                              {c: cs[c]["inset"] for c in ("AR2", "R1", "R2")},
-                                              {c: meas.get(c) for c in ("AR2", "R1", "R2")})),
-            "fig3_spectra": (F.fig3_spectra, ({c: cs[c]["freq"] for c in ("AR2", "R1", "R2")},
-                                              {c: cs[c]["wavenumber"] for c in ("AR2", "R1", "R2")})),
-            "fig4_energy": (F.fig4_energy, ({c: {**cs[c]["energy"]} for c in CASES}, meas, s.n_beads)),
-            "figS5_aliasing": (F.fig_aliasing, (results["aliasing"]["pi_half"], "π/2")),
-            "figS6_aliasing": (F.fig_aliasing, (results["aliasing"]["048pi"], "0.48π")),
             "figS7_striker": (F.figS7_striker, ([p["striker_mass_ratio"] for p in points],
                                                 [p["peak_forces_N"] for p in points], results["striker"]["surface"],
                                                 results["striker"]["contact"])),
@@ -296,7 +300,7 @@ def run_paper(out, *, quick=False, jobs=None, scheduler=None, measured=None, pro
             "fig_massratio_scan": (F.fig_massratio_scan, (xs, ys, located, AR_LITERATURE, R_LITERATURE, AR_REFERENCE,
                                                           s.scan_particles)),
         }
-        futs = {name: ex.submit(fn, *args) for name, (fn, args) in fig_args.items()}
+        futs.update({name: ex.submit(fn, *args) for name, (fn, args) in fig_args.items()})
         pngs = {name: futs[name].result() for name in F.FIGURES}
         done("figures")
 
