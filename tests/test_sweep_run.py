@@ -134,6 +134,21 @@ def test_failing_point_is_recorded_and_the_rest_goes_on(serial):
     pd.testing.assert_frame_equal(df.loc[~bad, cols], serial.loc[~bad, cols], rtol=1e-12, check_dtype=False)
 
 
+def test_failing_simulation_fails_its_points_only(monkeypatch):
+    import sim
+    real = sim.simulate
+
+    def flaky(chain, *a, **k):
+        if abs(chain.masses[1] / chain.masses[0] - 0.5) < 1e-9:
+            raise RuntimeError("integrator blew up on purpose")
+        return real(chain, *a, **k)
+
+    monkeypatch.setattr(sim, "simulate", flaky)
+    df = sweep.run(GRID, jobs=1, **OPTS)                      # serial: the patch is seen in this process
+    assert list(df["status"]) == ["ok", "ok", "failed", "failed", "ok", "ok"]
+    assert set(df.loc[df["status"] == "failed", "error"]) == {"RuntimeError: integrator blew up on purpose"}
+
+
 def test_resume_after_interruption(tmp_path, monkeypatch, serial):
     out, log, flag = tmp_path / "sw", tmp_path / "calls.log", tmp_path / "interrupt"
     flag.touch()
@@ -161,6 +176,15 @@ def test_killed_worker_costs_only_its_point(serial):
     assert list(df.loc[~bad, "status"]) == ["ok"] * 4
     pd.testing.assert_frame_equal(df.loc[~bad].drop(columns="wall_s"), serial.loc[~bad].drop(columns="wall_s"),
                                   rtol=1e-12, check_dtype=False)
+
+
+def test_killed_worker_among_many_tasks():
+    """Eight tasks on two workers: the pool is replaced, the tasks that were in a worker run alone once more,
+    the rest go back to a fresh pool; only the killer's point fails."""
+    grid = {"mass_ratio": [0.5, 1.0, 0.9, 0.8, 0.7, 0.6, 0.4, 0.3]}           # the killer is dispatched first
+    df = sweep.run(grid, jobs=2, metrics=["energy_error", die_always], n_beads=30, energy_at=[10])
+    assert list(df["status"]) == ["failed"] + ["ok"] * 7
+    assert df["energy_error"].notna().sum() == 7
 
 
 def test_killed_worker_is_retried_once(tmp_path, monkeypatch, serial):

@@ -165,7 +165,10 @@ def dask_executor(scheduler="local", *, n_workers=None, processes=True, warmup=T
     ------
     distributed.cfexecutor.ClientExecutor
         Tasks are submitted with ``pure=False``; a task whose worker dies is rescheduled by the scheduler
-        (``distributed.scheduler.allowed-failures``, set to 1 for the local cluster: retried once).
+        (``distributed.scheduler.allowed-failures``, set to 1 for the local cluster: retried once). The local
+        cluster also sets ``distributed.scheduler.worker-saturation`` to 1.0, so a worker holds one task at
+        a time and its death costs only that task; configure a running scheduler the same way for the same
+        behaviour (otherwise tasks queued on the dead worker count a failure too).
     """
     try:
         import dask
@@ -173,7 +176,10 @@ def dask_executor(scheduler="local", *, n_workers=None, processes=True, warmup=T
     except ImportError as e:                       # pragma: no cover - the [dask] extra is missing
         raise GridError('Dask is not installed; pip install "ldvkit[dask]"') from e
     if scheduler == "local":
-        with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        # one task in a worker at a time (worker-saturation 1.0): a worker that dies incriminates only its own
+        # task, which the scheduler then retries once (allowed-failures 1) before reporting KilledWorker
+        with dask.config.set({"distributed.scheduler.allowed-failures": 1,
+                              "distributed.scheduler.worker-saturation": 1.0}):
             n = n_workers or os.cpu_count() or 1
             with LocalCluster(n_workers=n, threads_per_worker=1, processes=processes, dashboard_address=None,
                               **cluster_options) as cluster, Client(cluster) as client:
@@ -530,15 +536,18 @@ def run(grid, *, case="R1", n_beads=300, t_end=None, v0=0.94, damping=0.0, energ
         raise GridError(f"jobs={jobs!r}; need an integer >= 1")
     if isinstance(grid, dict):
         grid = {str(k): [float(x) for x in np.atleast_1d(v)] for k, v in grid.items()}
+    try:
+        mspec = _metrics.resolve_metrics(metrics)
+    except ValueError as e:
+        raise GridError(str(e)) from e
+    if all(isinstance(m, str) for m in ([metrics] if isinstance(metrics, str) else metrics or ["E_lead"])) \
+            and "E_lead" not in [n for n, _ in mspec]:
+        energy_at = ()                          # no E_lead column: the particles P are not needed (nor checked)
     points = resolve_points(grid, case=case, n_beads=n_beads, v0=v0, damping=damping, t_end=t_end,
                             energy_at=energy_at, sample_rate=sample_rate, dt=dt, method=method)
     if not isinstance(grid, dict):
         from .grid import parse_grid
         grid = parse_grid(grid)
-    try:
-        mspec = _metrics.resolve_metrics(metrics)
-    except ValueError as e:
-        raise GridError(str(e)) from e
     known = {"energy_error": ["energy_error"], "E_lead": [f"E_lead_p{p}" for p in points[0].energy_at],
              "speed_m_s": ["speed_m_s"], "width_particles": ["width_particles"], "n_pulses": ["n_pulses"]}
     columns = [c for name, fn in mspec if _metrics.METRICS.get(name) is fn for c in known.get(name, [])]
