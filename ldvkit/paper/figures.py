@@ -74,7 +74,7 @@ def _mark_tail_regions(ax, ins):
     p = np.asarray(ins["particles"])
     lead = int(ins["lead_particle"])
     tx = t[-1] - 0.06 * (t[-1] - t[0])
-    ax.annotate("I", (tx, lead - 12), color="w", fontsize=11, fontweight="bold", ha="center")
+    ax.annotate("I", (tx, lead - 25), color="w", fontsize=11, fontweight="bold", ha="center")
     ax.annotate("II", (tx, max(p[0] + 4, lead - 110)), color="w", fontsize=11, fontweight="bold", ha="center")
 
 
