@@ -280,7 +280,8 @@ def run_paper(out, *, quick=False, jobs=None, scheduler=None, measured=None, pro
         stage("widths")
         ars = [d["mass_ratio"] for d in located["anti_resonances"]]
         f_w = [ex.submit(C.width_run, e, f"AR{i + 1}", s) for i, e in enumerate(ars[1:s.width_n_ar], start=1)]
-        f_y = [ex.submit(C.synth_width, e, f"AR{i + 1}", s, 1001 + i) for i, e in enumerate(ars[1:s.synth_n_ar], start=1)]
+        f_y = [ex.submit(C.synth_width, e, f"AR{i + 1}", s, 1001 + i)
+               for i, e in enumerate(ars[1:s.synth_n_ar], start=1)]
         results["striker"]["surface"] = f_smap.result()
         e_an = np.geomspace(0.01, 1.0, 200)
         results["width"] = {"analytic": {"mass_ratio": e_an, "width": C.analytic_width(e_an),
@@ -324,7 +325,8 @@ def run_paper(out, *, quick=False, jobs=None, scheduler=None, measured=None, pro
     atomic_write(out / "paper.html", render_page(results, claim_list, pngs, meta))
     bar.update()
     bar.close()
-    return {"claims": claim_list, "outputs": {"paper.html": str(out / "paper.html"), "claims.json": str(out / "claims.json"),
+    return {"claims": claim_list, "outputs": {"paper.html": str(out / "paper.html"),
+                                              "claims.json": str(out / "claims.json"),
                                               "data.h5": str(out / "data.h5"),
                                               "figures": [str(out / "figures" / f"{n}.png") for n in F.FIGURES]},
             "timings_s": meta["timings_s"], "settings": s.as_dict(), "notes": notes}

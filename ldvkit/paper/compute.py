@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["HEAVY_RADIUS_M", "energy_by_particle", "case_run", "lead_ratio_metric", "scan_point",
-           "train_metric", "striker_point", "width_run", "synth_width", "measured_run",
+__all__ = ["HEAVY_RADIUS_M", "energy_by_particle", "case_run", "lead_ratio_metric", "scan_metric",
+           "train_metric", "striker_train_metric", "striker_map", "width_run", "synth_width", "measured_run",
            "analytic_width", "dimer_dispersion_factor"]
 
 #: Heavy bead radius of every chain of the paper, m.
@@ -236,16 +236,6 @@ def lead_ratio_metric(result, point=None, *, particles=(40, 120), window=11):
     return {"E_lead_a": a, "E_lead_b": b, "lead_ratio": b / a if a > 0 else float("nan")}
 
 
-def scan_point(mass_ratio, s):
-    """One point of the mass-ratio scan (without the sweep engine): simulate and apply :func:`lead_ratio_metric`."""
-    import sim
-    ch = sim.diatomic_chain(s.scan_beads, HEAVY_RADIUS_M, mass_ratio=float(mass_ratio))
-    res = sim.simulate(ch, t_end=s.scan_t_end_s, dt=1.25e-7, method="rkn4", sample_rate=s.scan_sample_rate_hz)
-    out = lead_ratio_metric(res, None, particles=s.scan_particles, window=s.scan_window)
-    out["mass_ratio"] = float(mass_ratio)
-    return out
-
-
 # ------------------------------------------------------------------------------- striker scan
 def train_metric(result, point=None, *, contact=100, threshold_N=0.2, speed_span=100):
     """Sweep metric: the solitary-wave train at one contact, before the wall reflection returns.
@@ -323,17 +313,6 @@ def train_metric(result, point=None, *, contact=100, threshold_N=0.2, speed_span
         V = float(1.0 / np.polyfit(np.asarray(xp), np.asarray(tp), 1)[0])
     return {"peak_forces_N": np.asarray(peaks, dtype=float), "n_pulses": int(peaks.size), "t_cut_s": float(t_cut),
             "lead_force_N": float(np.mean(fp)) if fp else float("nan"), "lead_speed_m_s": V}
-
-
-def striker_point(ratio, s):
-    """One point of the striker scan on AR2 (without the sweep engine)."""
-    import sim
-    ch = sim.paper_chain("AR2", s.striker_beads)
-    rs = HEAVY_RADIUS_M * float(ratio) ** (1.0 / 3.0)
-    res = sim.simulate(ch, t_end=s.striker_t_end_s, striker=sim.Striker(0.94, radius=rs), dt=s.dt_s, method=s.method)
-    out = train_metric(res, None, contact=s.striker_contact, speed_span=min(100, s.striker_beads - s.striker_contact - 20))
-    out["striker_mass_ratio"] = float(ratio)
-    return out
 
 
 def striker_map(ratio, s):

@@ -50,8 +50,9 @@ class PaperSettings:
         Stored samples of the scan's runs (RKN4 at 1.25e-7 s).
     striker_ratios : tuple of float
         M0/M of the striker scan (supplement Fig. 7).
-    striker_beads, striker_t_end_s, striker_contact : int, float, int
-        Its chain, duration and measuring contact (between beads ``c`` and ``c + 1``; ``n_beads // 3``).
+    striker_beads, striker_t_end_s : int, float
+        Its chain and duration; the measuring contact is between beads ``c = striker_beads // 3`` and
+        ``c + 1`` (:func:`ldvkit.paper.compute.striker_train_metric`).
     striker_sample_rate_hz : float, Hz
         Stored samples of those runs (peaks refined by a parabola).
     width_beads, width_particles : int, (int, int)
@@ -82,7 +83,6 @@ class PaperSettings:
     striker_ratios: tuple = (0.17, 0.25, 0.34, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
     striker_beads: int = 300
     striker_t_end_s: float = 16e-3
-    striker_contact: int = 100
     striker_sample_rate_hz: float = 500e3
     width_beads: int = 200
     width_particles: tuple = (80, 170)
@@ -112,5 +112,5 @@ def settings(quick: bool = False) -> PaperSettings:
         quick=True, n_beads=150, t_end_s=8e-3, shown_particles=150, energy_range=(20, 140),
         scan_points=28, scan_range=(0.08, 1.0), scan_refine=(4,), scan_min_refined=0.08,
         striker_ratios=(0.17, 0.5, 1.0, 2.0, 4.0), striker_beads=150, striker_t_end_s=8e-3,
-        striker_contact=50, width_beads=120, width_particles=(50, 100), width_n_ar=4,
+        width_beads=120, width_particles=(50, 100), width_n_ar=4,
         synth_beads=30, synth_repetitions=2, synth_n_ar=2, synth_particles=(8, 24))
