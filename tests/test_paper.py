@@ -168,7 +168,7 @@ def test_quick_claims_json(quick):
         assert isinstance(c["pass"], bool)
     by = {c["id"]: c for c in claims}
     # what even the quick run reproduces (the physics it computes in full)
-    for cid in ("ar1_energy_constant", "ar2_energy_constant", "r1_loss_by_80", "aliasing_single_at_pi_half",
+    for cid in ("energy_conservation", "ar1_energy_constant", "ar2_energy_constant", "r1_loss_by_80", "aliasing_single_at_pi_half",
                 "aliasing_pair_at_048pi", "speed_force_one_sixth", "ar2_train_any_striker", "massratio_extrema",
                 "measured_matches_numerical"):
         assert by[cid]["pass"], by[cid]

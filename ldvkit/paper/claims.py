@@ -17,7 +17,7 @@ from .config import AR_LITERATURE, AR_REFERENCE, R_LITERATURE
 __all__ = ["CLAIM_IDS", "evaluate", "energy_at"]
 
 #: Claim ids, in the order of claims.json.
-CLAIM_IDS = ("ar1_energy_constant", "ar2_energy_constant", "r1_loss_by_80", "r1_beating_plateau",
+CLAIM_IDS = ("energy_conservation", "ar1_energy_constant", "ar2_energy_constant", "r1_loss_by_80", "r1_beating_plateau",
              "r2_continuous_decay", "r1_tail_frequency", "tail_wavenumber_pi_half", "r2_two_wavenumber_lines",
              "speed_force_one_sixth", "ar1_width_about_5", "width_grows_as_ratio_falls", "ar2_train_any_striker",
              "ar2_train_grows_with_striker", "aliasing_single_at_pi_half", "aliasing_pair_at_048pi",
@@ -65,6 +65,15 @@ def evaluate(results) -> list:
     out = []
     a, b = _range(s, 20, 280)
     note = "" if (a, b) == (20, 280) else f" (quick run: particles {a}..{b})"
+
+    # --- the integration itself (supplement I)
+    errs = {c: cases[c]["energy_error"] for c in ("AR1", "R1", "AR2", "R2")}
+    out.append(_claim("energy_conservation",
+                      "RK4 at a 1e-7 s step conserves the total energy to about 0.004 % over the 20 ms runs "
+                      "(supplement I).",
+                      f"max |E(t) - E(0)| / E(0) <= 4e-5 in each of the four {s['n_beads']}-bead, "
+                      f"{s['t_end_s'] * 1e3:g} ms runs ({s['method']}, dt = {s['dt_s']:g} s)",
+                      {c: float(f"{v:.3g}") for c, v in errs.items()}, all(v <= 4e-5 for v in errs.values())))
 
     # --- Fig. 4 energies
     ps = np.arange(a, b + 1, 2)

@@ -40,8 +40,8 @@ SECTIONS = (
      "Energy of 7 particles (9 for R1) centred on the tracked leading velocity peak, normalized by E0 = 1/2 M0 v0^2 "
      "(supplement eq. S4), plotted against the particle the window is centred on; inset against time on the "
      "experimental chains.",
-     ("ar1_energy_constant", "ar2_energy_constant", "r1_loss_by_80", "r1_beating_plateau", "r2_continuous_decay",
-      "measured_matches_numerical")),
+     ("energy_conservation", "ar1_energy_constant", "ar2_energy_constant", "r1_loss_by_80", "r1_beating_plateau",
+      "r2_continuous_decay", "measured_matches_numerical")),
     ("figS5_aliasing", "Fig. S5: aliasing, two profiles at pi/2",
      "Two different profiles of identical wavenumber pi/2 mixed alternately: a single peak at pi/2 in the heavy, "
      "light and mixed FFTs.",
