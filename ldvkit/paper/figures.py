@@ -131,8 +131,9 @@ def fig4_energy(numerical, measured, n_beads):
     n_beads : int
     """
     with plot.paper_style():
-        fig = plot.new_figure(7.0, 4.6, dpi=DPI)
-        ax = fig.add_subplot()
+        fig = plot.new_figure(10.0, 4.4, dpi=DPI)
+        gs = fig.add_gridspec(1, 2, width_ratios=[2.1, 1])
+        ax = fig.add_subplot(gs[0, 0])
         for case in ("AR1", "AR2", "R1", "R2"):
             d = numerical[case]
             ax.plot(d["particle"], d["E_particle"], color=CASE_COLOURS[case], lw=1.3,
@@ -145,7 +146,7 @@ def fig4_energy(numerical, measured, n_beads):
         ax.legend(loc="lower left", fontsize=7)
         ax.set_title(f"numerical, {n_beads} beads, v0 = 0.94 m/s", fontsize=8)
         if measured:
-            ins = ax.inset_axes([0.55, 0.45, 0.42, 0.45])
+            ins = fig.add_subplot(gs[0, 1])      # the paper's inset, drawn beside the main panel
             for case, m in measured.items():
                 if not m:
                     continue
@@ -159,11 +160,10 @@ def fig4_energy(numerical, measured, n_beads):
                              color=CASE_COLOURS[case], capsize=1.5, elinewidth=0.7, lw=0)
                 se = m["sim_energy"]
                 ins.plot(np.asarray(se["t_s"]) * 1e3, se["E"], color=CASE_COLOURS[case], lw=0.9)
-            ins.set_xlabel("time (ms)", fontsize=7)
-            ins.set_ylabel(r"$E/E_0$", fontsize=7)
-            ins.tick_params(labelsize=6)
+            ins.set_xlabel("time (ms)")
+            ins.set_ylabel(r"$E/E_0$")
             ins.set_ylim(0, 1.1)
-            ins.set_title("experimental chains: measured (dots, ±1 s.d.) vs numerical (lines)", fontsize=6)
+            ins.set_title("inset: experimental chains, measured (dots, ±1 s.d.)\nvs numerical (lines)", fontsize=8)
         return plot.figure_png(fig)
 
 
