@@ -82,8 +82,13 @@ def _executor(jobs, scheduler):
 
 
 def _warm():
+    """Compile (or load from the numba cache) the two integrators the run uses, import the analysis and
+    draw one small figure, in the parent: forked workers inherit all of it.  (``sim.warmup()`` would also
+    compile the Verlet and damped kernels, which the reproduction never runs: ~5 s more on a cold cache.)"""
     import sim
-    sim.warmup()
+    ch = sim.paper_chain("R1", 4)
+    for method in ("rk4", "rkn4"):
+        sim.simulate(ch, t_end=2e-6, dt=1e-7, method=method).total_energy()
     from .. import analysis  # noqa: F401  (imports scipy.signal & co. once, before forking)
     from .. import plot
     with plot.paper_style():
