@@ -38,31 +38,13 @@ from pathlib import Path
 import numpy as np
 
 from .._stats import grid_step
+from ..records import _int, _num
 
 __all__ = ["SHOT_KEYS", "shot_entries", "build_summary", "time_window", "stitching_done", "json_safe",
            "write_json"]
 
 #: Keys of each ``shots`` entry, in order.
 SHOT_KEYS = ("file", "particle", "repetition", "status", "reason", "impact_time_s", "striker_velocity_m_s")
-
-
-def _num(x):
-    if x is None:
-        return None
-    try:
-        f = float(x)
-    except (TypeError, ValueError):
-        return None
-    return f if math.isfinite(f) else None
-
-
-def _int(x):
-    if x is None:
-        return None
-    try:
-        return int(x)
-    except (TypeError, ValueError):
-        return None
 
 
 def shot_entries(records, errors=()) -> list[dict]:
