@@ -1,5 +1,6 @@
 """Property tests of the binary readers: a truncated or corrupted file is a ShotReadError naming the file, never
-another exception, and never a silently shorter record (a read that succeeds returns the full file's records)."""
+another exception, and never a silently shorter record (a read that succeeds returns the full file's records; a UFF file cut exactly on a
+dataset boundary is a valid UFF file of its first datasets, which is all a reader can tell)."""
 from pathlib import Path
 
 import numpy as np
@@ -51,6 +52,22 @@ def _same(a, b):
                                     for x, y in zip(a, b))
 
 
+def _leading_datasets(a, b):
+    """`a` holds the first datasets of `b`: its points in order, all complete but the last, which holds a leading
+    subset of that point's channels; every value equal."""
+    if not a or len(a) > len(b):
+        return False
+    for k, (x, y) in enumerate(zip(a, b)):
+        names, full_names = list(x.channels), list(y.channels)
+        if x.n_samples != y.n_samples or names != full_names[:len(names)]:
+            return False
+        if k < len(a) - 1 and names != full_names:
+            return False
+        if not all(np.array_equal(x.channels[c], y.channels[c]) for c in names):
+            return False
+    return True
+
+
 @settings(**SETTINGS)
 @given(data=st.data())
 def test_truncation_is_a_shot_read_error(files, tmp_path, data):
@@ -63,6 +80,11 @@ def test_truncation_is_a_shot_read_error(files, tmp_path, data):
         recs = read_records(p)
     except ShotReadError as e:
         assert str(p) in str(e)
+        return
+    if name.endswith(".uff") and raw[name][:cut].rstrip().endswith(b"-1"):
+        # UFF has no dataset count: a cut on a dataset boundary is a valid file of the first datasets.
+        assert _same(recs, full[name]) or _leading_datasets(recs, full[name]), \
+            f"{name} cut at a dataset boundary ({cut}/{len(raw[name])}) is not its leading datasets"
         return
     assert _same(recs, full[name]), f"{name} cut at {cut}/{len(raw[name])} read as a different record"
 
