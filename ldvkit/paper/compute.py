@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..sweep.metrics import parabolic_vertex
+
 __all__ = ["HEAVY_RADIUS_M", "energy_by_particle", "case_run", "lead_ratio_metric", "scan_metric",
            "train_metric", "striker_train_metric", "striker_map", "width_run", "synth_width", "measured_run",
            "analytic_width", "dimer_dispersion_factor"]
@@ -298,13 +300,8 @@ def train_metric(result, point=None, *, contact=100, threshold_N=0.2, speed_span
         j1 = j0
         while j1 + 1 < fcc.size and fcc[j1 + 1] >= fcc[j1]:
             j1 += 1
-        # parabolic peak time
-        if 0 < j1 < fcc.size - 1:
-            y0, y1, y2 = fcc[j1 - 1], fcc[j1], fcc[j1 + 1]
-            den = y0 - 2 * y1 + y2
-            off = 0.5 * (y0 - y2) / den if den < 0 else 0.0
-        else:
-            off = 0.0
+        # parabolic peak time (j1 is a local maximum, so the vertex lies within half a sample)
+        off = parabolic_vertex(fcc[j1 - 1], fcc[j1], fcc[j1 + 1])[0] if 0 < j1 < fcc.size - 1 else 0.0
         tp.append(t[j1] + off * (t[1] - t[0]))
         fp.append(fcc[j1])
         xp.append(0.5 * (pos[c] + pos[c + 1]) if c + 1 < pos.size else pos[c])

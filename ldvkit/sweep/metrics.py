@@ -32,7 +32,7 @@ import weakref
 
 import numpy as np
 
-__all__ = ["METRICS", "DEFAULT_METRICS", "register_metric", "resolve_metrics", "metric_name", "first_passage",
+__all__ = ["METRICS", "parabolic_vertex", "DEFAULT_METRICS", "register_metric", "resolve_metrics", "metric_name", "first_passage",
            "default_t_end", "share_rescaled", "FORCE_THRESHOLD_N", "WIDTH_THRESHOLD"]
 
 #: Peak-force threshold of the solitary-wave train (supplement IV), N.
@@ -50,7 +50,7 @@ def _cached(result, key, fn):
     return d[key]
 
 
-def _parabola(y0, y1, y2):
+def parabolic_vertex(y0, y1, y2):
     """Offset (samples, in [-0.5, 0.5]) and value of the vertex through three samples around a maximum."""
     den = y0 - 2.0 * y1 + y2
     off = 0.5 * (y0 - y2) / den if den < 0 else 0.0
@@ -97,7 +97,7 @@ def first_passage(result):
             i = a + int(np.argmax(v[j, a:b]))
             i_pk[j] = i
             if 0 < i < n_t - 1:
-                off, val = _parabola(v[j, i - 1], v[j, i], v[j, i + 1])
+                off, val = parabolic_vertex(v[j, i - 1], v[j, i], v[j, i + 1])
             else:
                 off, val = 0.0, v[j, i]
             t_pk[j] = result.t[i] + off * dt
@@ -258,7 +258,7 @@ def force_train(result, point=None):
         if result.t[a] >= t_cut:
             break
         i = a + int(np.argmax(F[a:b]))
-        peaks.append(_parabola(F[i - 1], F[i], F[i + 1])[1] if 0 < i < F.size - 1 else F[i])
+        peaks.append(parabolic_vertex(F[i - 1], F[i], F[i + 1])[1] if 0 < i < F.size - 1 else F[i])
     arr = np.asarray(peaks, dtype=float)
     return {"n_pulses": int(arr.size), "peak_forces_N": arr}
 
