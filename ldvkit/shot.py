@@ -83,7 +83,22 @@ class Shot:
     ValueError
         If the time axis is not 1-D, not strictly increasing, or a channel's
         length differs from it.
+
+    Notes
+    -----
+    A shot read from a file (:func:`ldvkit.io.read_folder`) knows how to read its samples again
+    (its *loader*): :meth:`release` drops ``time`` and ``channels`` from memory, and the next
+    access to either reads the file again (the file is only read, never written).  While released,
+    ``n_samples``, ``t0``, ``duration``, ``sample_interval`` and ``sample_rate`` are answered
+    without reading, and pickling sends the loader instead of the samples (a worker process reads
+    the file itself).  A shot built in memory has no loader and always holds its samples.
     """
+
+    # samples (None while released), how to read them again, and (n, t0, t_last) while released
+    _time = None
+    _channels = None
+    _loader = None
+    _span = None
 
     def __init__(self, time, channels: Mapping[str, np.ndarray], units: Mapping[str, str] | None = None,
                  meta: ShotMeta | dict | None = None):
@@ -118,18 +133,104 @@ class Shot:
             meta = ShotMeta(**meta)
         self.meta = meta
 
+    # ---- samples: held, or read again from the file ------------------------------------------
+    @property
+    def time(self) -> np.ndarray:
+        """Sample times on the recorder's own axis, s (read again from the file after :meth:`release`)."""
+        if self._time is None and self._loader is not None:
+            self._load()
+        return self._time
+
+    @time.setter
+    def time(self, value):
+        self._time = value
+
+    @property
+    def channels(self) -> dict:
+        """``{name: samples}`` (read again from the file after :meth:`release`)."""
+        if self._channels is None and self._loader is not None:
+            self._load()
+        return self._channels
+
+    @channels.setter
+    def channels(self, value):
+        self._channels = value
+
+    @property
+    def held(self) -> bool:
+        """True while the samples are in memory (always, for a shot without a loader)."""
+        return self._time is not None
+
+    @property
+    def releasable(self) -> bool:
+        """True when the shot can read its samples again (:meth:`release` frees memory)."""
+        return self._loader is not None
+
+    def attach_loader(self, loader) -> "Shot":
+        """Give the shot a way to read its samples again: ``loader() -> (time, channels, units)``.
+
+        The loader must return the samples the shot holds now (a picklable callable, so that a
+        worker process can call it).  Returns ``self``.
+        """
+        self._loader = loader
+        return self
+
+    def release(self) -> "Shot":
+        """Drop the samples from memory; the next access to ``time`` or ``channels`` reads them again.
+
+        Only a shot with a loader (read from a file) releases; for any other shot this does nothing.
+        Metadata (``meta``, ``units``) is kept.  Returns ``self``.
+        """
+        if self._loader is not None and self._time is not None:
+            t = self._time
+            self._span = (int(t.size), float(t[0]) if t.size else float("nan"),
+                          float(t[-1]) if t.size else float("nan"))
+            self._time = self._channels = None
+        return self
+
+    def _load(self):
+        time, channels, units = self._loader()
+        new = Shot(time, channels, units)
+        n, t0, t1 = self._span if self._span is not None else (None, None, None)
+        if n is not None and (new.n_samples != n or (n and (float(new._time[0]) != t0 or float(new._time[-1]) != t1))):
+            raise ValueError(f"{self.meta.source or 'shot'}: the file changed since it was first read "
+                             f"({n} samples from {t0!r} to {t1!r} s then, {new.n_samples} samples from "
+                             f"{float(new._time[0]) if new.n_samples else float('nan')!r} s now)")
+        self._time, self._channels = new._time, new._channels
+        self.units = {**new.units, **self.units}
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        if self._loader is not None and self._time is None:
+            state.pop("_time", None)
+            state.pop("_channels", None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+
     # ---- derived quantities (never stored) ---------------------------------------------------
     @property
     def n_samples(self) -> int:
         """Number of samples."""
+        if self._time is None and self._span is not None:
+            return self._span[0]
         return int(self.time.size)
+
+    def _ends(self):
+        """(n, first time, last time) without reading a released shot again."""
+        if self._time is None and self._span is not None:
+            return self._span
+        t = self.time
+        return int(t.size), (float(t[0]) if t.size else float("nan")), (float(t[-1]) if t.size else float("nan"))
 
     @property
     def sample_interval(self) -> float:
         """Mean sample interval, s (from the time axis)."""
-        if self.time.size < 2:
+        n, t0, t1 = self._ends()
+        if n < 2:
             return float("nan")
-        return float((self.time[-1] - self.time[0]) / (self.time.size - 1))
+        return float((t1 - t0) / (n - 1))
 
     @property
     def sample_rate(self) -> float:
@@ -139,12 +240,24 @@ class Shot:
     @property
     def t0(self) -> float:
         """Time of the first sample, s."""
-        return float(self.time[0])
+        n, t0, _ = self._ends()
+        if n == 0:
+            raise IndexError("t0 of a shot without samples")
+        return t0
+
+    @property
+    def t_last(self) -> float:
+        """Time of the last sample, s."""
+        n, _, t1 = self._ends()
+        if n == 0:
+            raise IndexError("t_last of a shot without samples")
+        return t1
 
     @property
     def duration(self) -> float:
         """Time spanned by the record, s (last minus first sample time)."""
-        return float(self.time[-1] - self.time[0]) if self.time.size else 0.0
+        n, t0, t1 = self._ends()
+        return float(t1 - t0) if n else 0.0
 
     @property
     def saturated(self) -> bool:
@@ -198,9 +311,14 @@ class Shot:
         return self
 
     def copy(self) -> "Shot":
-        """Deep copy (arrays and metadata)."""
-        return Shot(self.time.copy(), {k: v.copy() for k, v in self.channels.items()}, dict(self.units),
-                    _copy.deepcopy(self.meta))
+        """Deep copy (arrays and metadata), held in memory (a released shot is read, copied and
+        released again; the copy has no loader: it is no longer the file's)."""
+        held = self.held
+        out = Shot(self.time.copy(), {k: v.copy() for k, v in self.channels.items()}, dict(self.units),
+                   _copy.deepcopy(self.meta))
+        if not held:
+            self.release()
+        return out
 
     def replace_data(self, time, channels: Mapping[str, np.ndarray] | None = None,
                      units: Mapping[str, str] | None = None) -> "Shot":
@@ -214,6 +332,7 @@ class Shot:
         new = Shot(time, self.channels if channels is None else channels,
                    {**self.units, **(units or {})} if channels is None else units, self.meta)
         self.time, self.channels, self.units = new.time, new.channels, new.units
+        self._loader = self._span = None     # the samples no longer are the file's
         return self
 
     def __repr__(self) -> str:

@@ -291,32 +291,65 @@ class _Conversion:
 
     ``build()`` returns the converted shot (own axis, LDV in m/s, baseline removed, logs included),
     sharing the raw shot's time axis and other channels; it is rebuilt when needed (two array
-    operations) so a Processed never holds a second copy of every record.
+    operations) so a Processed never holds a second copy of every record.  A raw shot that can read
+    its samples again (a lazily read folder, :meth:`ldvkit.shot.Shot.release`) is released after its
+    first stage: only its converted LDV samples (``velocity``) are kept, until its trace on the common
+    grid is computed; later ``build()`` calls read the file again.
     """
 
-    __slots__ = ("raw", "log", "scale", "angle", "baseline_end")
+    __slots__ = ("raw", "log", "scale", "angle", "baseline_end", "t_first", "t_last", "sample_interval",
+                 "velocity")
 
     def __init__(self, raw, log, scale, angle, baseline_end):
         self.raw, self.log, self.scale, self.angle, self.baseline_end = raw, log, scale, angle, baseline_end
+        self.t_first, self.t_last, self.sample_interval = raw.t0, raw.t_last, raw.sample_interval
+        self.velocity = None
 
     @property
     def time(self):
         return self.raw.time
 
-    @property
-    def sample_interval(self) -> float:
-        return self.raw.sample_interval
-
     def build(self) -> Shot:
+        held = self.raw.held
         conv = _converted(self.raw)
+        if not held:
+            self.raw.release()              # the converted shot keeps the arrays it shares
         conv.log(self.log)
         to_velocity(conv, scale_m_s_per_V=self.scale, angle_deg=self.angle)
         remove_baseline(conv, self.baseline_end)
         return conv
 
+    def samples(self):
+        """(LDV in m/s on the own axis, t0, sample interval) for the trace: the kept velocity, else built."""
+        if self.velocity is not None:
+            return self.velocity, self.t_first, self.sample_interval
+        src = self.build()
+        return src.ldv, src.t0, src.sample_interval
+
 
 def _first_stage(shot: Shot, opts: dict):
-    """Impact detection and conversion of one shot: (record, _Conversion or None)."""
+    """Impact detection and conversion of one shot: (record, _Conversion or None).
+
+    A released shot (:meth:`ldvkit.shot.Shot.release`) is read here, and released again after: an ok
+    one keeps only its converted LDV samples (``_Conversion.velocity``) until its trace is computed.
+    A shot whose file can no longer be read is rejected as unreadable.
+    """
+    held = shot.held
+    try:
+        rec, conv = _first_stage_held(shot, opts)
+    except (OSError, ValueError) as e:
+        if held:
+            raise
+        rec = _new_record(shot, opts["method"])
+        return rec.reject(ReasonCode.UNREADABLE, f"unreadable: {e}"), None
+    if not held:
+        if conv is not None:
+            conv.velocity = conv.build().ldv
+        shot.release()
+    return rec, conv
+
+
+def _first_stage_held(shot: Shot, opts: dict):
     rec = _new_record(shot, opts["method"])
     v0 = shot.meta.striker_velocity_m_s
     if v0 is None:
@@ -507,7 +540,7 @@ def _coverage(rec, conv, delay, v0_nominal):
     """(start, end) from the impact, s, that the shot's record covers for its raw and its rescaled trace."""
     ts, _, _ = hertz_scales(rec.striker_velocity_m_s, v0_nominal)
     s = max(ts, 1.0)
-    return (conv.time[0] - rec.impact_time_s - delay) / s, (conv.time[-1] - rec.impact_time_s - delay) / s
+    return (conv.t_first - rec.impact_time_s - delay) / s, (conv.t_last - rec.impact_time_s - delay) / s
 
 
 def _window_from_records(ok, delay, v0_nominal):
@@ -706,8 +739,8 @@ def process(shotset, *, method: str = "hertz", t_window="records", dt: float | N
         t_window, window = _window_from_records(ok, delay, v0_nominal)
         ok = [(rec, conv) for rec, conv in ok if rec.ok]
     elif t_window is None:          # the legacy fallback
-        lo = max(c.time[0] - r.impact_time_s - delay for r, c in ok)
-        hi = min((c.time[-1] - r.impact_time_s - delay) / s_max for r, c in ok)
+        lo = max(c.t_first - r.impact_time_s - delay for r, c in ok)
+        hi = min((c.t_last - r.impact_time_s - delay) / s_max for r, c in ok)
         t_window = (lo, hi)
         window = WindowChoice(t_window, rule, f"no shot's record covers the default window "
                                               f"{LEGACY_WINDOW[0] * 1e3:g}..{LEGACY_WINDOW[1] * 1e3:g} ms from the "
@@ -732,16 +765,23 @@ def process(shotset, *, method: str = "hertz", t_window="records", dt: float | N
     # array over the inventory (stitch hands it on as the map's v without a copy)
     p_index = {p: i for i, p in enumerate(out.particle_range)}
     r_index = {r: i for i, r in enumerate(out.repetitions)}
-    cube = np.full((len(r_index), len(p_index), t.size), np.nan)
+    # (np.empty: a cell's pages are first touched when its trace is written, while the kept velocity
+    # samples of a lazily read folder are dropped one by one: the two are not both held whole)
+    cube = np.empty((len(r_index), len(p_index), t.size))
+    filled = np.zeros(cube.shape[:2], dtype=bool)
     items = []
     for rec, conv in ok:
         ts, amp, rescaled = hertz_scales(rec.striker_velocity_m_s, v0_nominal)
-        row = cube[r_index[rec.repetition], p_index[rec.particle]]
-        src = conv.build()                  # transient: one converted record at a time
-        row[:] = aligned_trace(src.ldv, src.t0, src.sample_interval, rec.impact_time_s, t, delay_s=delay,
-                               time_scale=ts, amplitude_scale=amp)
-        del src
+        cell = (r_index[rec.repetition], p_index[rec.particle])
+        row = cube[cell]
+        ldv, t0, step = conv.samples()      # transient: one converted record at a time
+        row[:] = aligned_trace(ldv, t0, step, rec.impact_time_s, t, delay_s=delay, time_scale=ts,
+                               amplitude_scale=amp)
+        del ldv
+        conv.velocity = None
+        filled[cell] = True
         items.append(AlignedShot(rec, conv, row, t, delay, ts, amp, rescaled))
+    cube[~filled] = np.nan
     if xcorr_check:
         _xcorr_check(items, t, tolerance_samples, xcorr_span)
     for it in items:

@@ -210,7 +210,52 @@ def _fill(shot: Shot, experiment, *, particle, repetition, v0, source, names_per
     return shot
 
 
-def read_folder(folder, *, progress: bool = False, **options) -> ShotSet:
+class _LastFile:
+    """The records of the multi-record file read last, shared by the loaders of one folder read: reading
+    record k of a FastFrame/sequence file again does not parse the whole file once per record.  At most
+    one file is held; it is not pickled (a worker process keeps its own)."""
+
+    def __init__(self):
+        self.key = self.records = None
+
+    def read(self, path: Path, options: dict) -> list:
+        st = path.stat()
+        key = (str(path), st.st_mtime_ns, st.st_size, repr(sorted(options.items())))
+        if key == self.key:
+            return self.records
+        recs = _read_one(path, **options)
+        self.key, self.records = (key, recs) if len(recs) > 1 else (None, None)
+        return recs
+
+    def __getstate__(self):
+        return {}
+
+    def __setstate__(self, state):
+        self.key = self.records = None
+
+
+class _ShotLoader:
+    """Reads one folder shot's samples again (:meth:`ldvkit.shot.Shot.release`): its file(s), its record,
+    the per-channel merge, exactly as :func:`read_folder` did.  Module-level and small, so it pickles."""
+
+    __slots__ = ("folder", "parts", "record", "options", "last")
+
+    def __init__(self, folder, parts, record, options, last):
+        self.folder, self.parts, self.record, self.options, self.last = folder, list(parts), record, options, last
+
+    def __call__(self):
+        per = []
+        for p in self.parts:
+            recs = self.last.read(self.folder / p, self.options)
+            k = 0 if self.record is None else self.record - 1
+            if k >= len(recs):
+                raise ShotReadError(self.folder / p, f"record #{k + 1} no longer in the file ({len(recs)} records)")
+            per.append(recs[k])
+        shot = _merge_named(self.parts, per)[0] if len(per) > 1 else per[0]
+        return shot.time, shot.channels, shot.units
+
+
+def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options) -> ShotSet:
     """Read a shot folder into a :class:`~ldvkit.shot.ShotSet`.
 
     Parameters
@@ -219,6 +264,13 @@ def read_folder(folder, *, progress: bool = False, **options) -> ShotSet:
         Holds ``experiment.toml`` (required), optionally ``shots.csv``, and the shot files.
     progress : bool
         Show a tqdm progress bar.
+    lazy : bool
+        Every file is read and checked now either way (``errors`` is complete), but with ``lazy=True``
+        each shot's samples are dropped as soon as it has been read (:meth:`~ldvkit.shot.Shot.release`)
+        and read again from its file when next needed, so the ShotSet holds only metadata: a folder
+        larger than memory can be processed one shot at a time (``ldvkit report`` does this;
+        :func:`ldvkit.align.process` reads, converts and drops each shot in turn).  The files must not
+        change meanwhile (a changed length or time span raises when the shot is read again).
     **options
         Passed to the readers (e.g. ``format=``, ``columns=``).
 
@@ -280,7 +332,9 @@ def read_folder(folder, *, progress: bool = False, **options) -> ShotSet:
     for job in jobs:
         for p in job[1]:
             uses[p] = uses.get(p, 0) + 1
+    left = dict(uses)                    # rows still to read per file: a file's records are dropped after its last
     manifest = man_path.is_file()
+    last = _LastFile()
     for label, parts, record, particle, rep, v0 in it:
         used.update(parts)
         try:
@@ -310,11 +364,18 @@ def read_folder(folder, *, progress: bool = False, **options) -> ShotSet:
                 shot, names = _merge_named(parts, per)
             else:
                 shot = per[0]
-            shots.append(_fill(shot, experiment, particle=particle, repetition=rep, v0=v0, source=label,
-                               names_per_file=names, disagree=disagree))
+            shot = _fill(shot, experiment, particle=particle, repetition=rep, v0=v0, source=label,
+                         names_per_file=names, disagree=disagree)
+            shot.attach_loader(_ShotLoader(folder, parts, record, options, last))
+            shots.append(shot.release() if lazy else shot)
         except (ValueError, OSError, KeyError) as e:
             # the shot keeps its identity (the manifest's particle, repetition, v0) in the inventory
             errors.append(UnreadableFile(label, str(e), particle, rep, v0))
+        finally:
+            for p in parts:
+                left[p] -= 1
+                if left[p] == 0:
+                    cache.pop(p, None)
     if disagree:
         more = f" (and {len(disagree) - 1} more)" if len(disagree) > 1 else ""
         warnings.warn(f"{folder}: {disagree[0]}{more}", stacklevel=2)

@@ -162,7 +162,7 @@ def _sim_args(experiment, shotset, compare_sim, folder, notes):
         return None
     # long enough for every record after its impact, at the shots' sample rate
     fs = float(np.median([s.sample_rate for s in shotset.shots]))
-    t_end = max(float(s.time[-1] - s.time[0]) for s in shotset.shots)
+    t_end = max(s.duration for s in shotset.shots)          # (a released shot answers without reading)
     return sim_chain, experiment.striker.radius_m, experiment.striker.velocity_m_s, t_end, fs
 
 
@@ -179,7 +179,10 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
 
     # read
     t0 = time.perf_counter()
-    shotset = io.read_folder(folder, progress=progress)
+    # lazy: every file is read and checked now, its samples dropped and read again by align.process,
+    # which keeps only each ok shot's converted LDV samples until its trace is on the common grid:
+    # no more than one raw record is held at a time (issue 9)
+    shotset = io.read_folder(folder, progress=progress, lazy=True)
     timings["read_s"] = time.perf_counter() - t0
     experiment = shotset.experiment
     if len(shotset.shots) == 0:
@@ -228,6 +231,8 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
             # the same particles as measured (the chain may be longer than the measured stretch)
             sim_map = sim_on_grid(sim_full, smap.t).select(particles=(int(smap.particles[0]),
                                                                       int(smap.particles[-1])))
+            del sim_full                      # (and the future's reference) only the map on the grid is kept
+            sim_future = None
             timings["simulate_wait_s"] = time.perf_counter() - t0
             t0 = time.perf_counter()
             sim_q = compute_quantities(sim_map, what="simulation", runs=meas.runs)

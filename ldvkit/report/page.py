@@ -136,7 +136,8 @@ def render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, pr
     page.section("setup", "Setup and provenance")
     page.h3("experiment.toml (as read)")
     page.pre(experiment.to_toml())
-    first_ok = next(iter(getattr(processed, "shots", None) or []), None)
+    items = getattr(processed, "items", None) or []
+    first_ok = items[0].aligned if items else None          # one shot (``processed.shots`` builds them all)
     if first_ok is not None:
         page.h3(f"Processing log of the first ok shot ({first_ok.meta.source})")
         page.items(first_ok.meta.processing or ["(none logged)"])
