@@ -210,3 +210,20 @@ def test_cli_exit_codes(tmp_path, monkeypatch, capsys):
     assert cli.main(args + ["-o", str(tmp_path / "c")]) == 1
     df = read_csv(tmp_path / "c" / "sweep.csv")
     assert list(df["status"]) == ["ok", "failed"]
+
+
+def test_pool_submits_the_longest_tasks_first():
+    from ldvkit.sweep.runner import _cost, _longest_first, _tasks
+    pts = sweep.resolve_points({"n_beads": [20, 200, 60], "mass_ratio": [1.0, 0.2]}, t_end=1e-3, energy_at=[10])
+    tasks = _tasks(pts, {p.index for p in pts})
+    order = _longest_first(tasks)
+    costs = [_cost(t) for t in order]
+    assert costs == sorted(costs, reverse=True) and sorted(map(id, order)) == sorted(map(id, tasks))
+    first = order[0][0][0]
+    assert first.n_beads == 200 and order[-1][0][0].n_beads == 20
+    # steps x bodies: ten times the beads is about ten times the work at the same step and record length
+    c = {(t[0][0].n_beads, t[0][0].mass_ratio): _cost(t) for t in tasks}
+    assert c[(200, 1.0)] / c[(20, 1.0)] == pytest.approx(201 / 21)
+    # the default record length grows with the chain: the cost grows faster than the beads
+    dflt = _tasks(sweep.resolve_points({"n_beads": [20, 200]}, energy_at=[10]), {0, 1})
+    assert _cost(dflt[1]) / _cost(dflt[0]) > 5 * 201 / 21

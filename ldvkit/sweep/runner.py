@@ -358,6 +358,32 @@ def _tasks(points, todo):
     return tasks
 
 
+def _cost(task):
+    """Estimated work of a task, for the submission order: integration steps x bodies (the RK4 kernel's
+    work), the same step and record-length rules as :func:`run_task`; 0 where the point cannot be built
+    (it fails fast in the worker)."""
+    import sim
+    points, ref_v0 = task
+    ref = dataclasses.replace(points[0], v0=float(ref_v0))
+    try:
+        chain = ref.chain()
+        t_end = ref.t_end if ref.t_end is not None else _metrics.default_t_end(ref)
+        dt = min(ref.dt, 0.9 * sim.DT_FRACTION * sim.contact_time(chain, ref.striker().resolved(chain)))
+        return float(t_end / dt * (chain.n_beads + 1))
+    except Exception:                               # noqa: BLE001 - only an ordering hint
+        return 0.0
+
+
+def _longest_first(tasks):
+    """Tasks sorted by decreasing estimated cost (stable): on a pool, the classic longest-processing-time
+    rule, so one long point does not start last and leave the other workers idle at the end.  Rows are
+    keyed by point index, so the order of submission changes nothing in the results."""
+    if len(tasks) < 2:
+        return list(tasks)
+    cost = [_cost(t) for t in tasks]
+    return [tasks[i] for i in sorted(range(len(tasks)), key=lambda i: -cost[i])]
+
+
 def _failed_rows(task, message):
     return [dict(index=p.index, values={}, arrays={}, status="failed", error=message, wall_s=float("nan"))
             for p in task[0]]
@@ -565,6 +591,8 @@ def run(grid, *, case="R1", n_beads=300, t_end=None, v0=0.94, damping=0.0, energ
             _resume(out, settings, points, book)
         todo = {p.index for p in points} - set(book.rows)
         tasks = _tasks(points, todo)
+        if executor is not None or (jobs > 1 and len(tasks) > 1):
+            tasks = _longest_first(tasks)
         completed = False
         try:
             if executor is not None:
