@@ -3,8 +3,9 @@
 Run:  python benchmarks/bench_sweep.py [--repeat 3] [--jobs 2] [--quick]
 
 1. 16 points (mass_ratio 0.2..1) of a 164-bead, 4 ms chain: serial (``jobs=1``), the process pool on
-   ``--jobs`` workers and a Dask ``LocalCluster`` of ``--jobs`` worker processes, interleaved, best of
-   ``--repeat`` each. The pool is started by every ``sweep.run`` (as a user gets it); the cluster is
+   ``--jobs`` workers, ``--jobs`` plain forked processes each looping over its share (no executor: the
+   machine's ceiling for that many workers) and a Dask ``LocalCluster`` of ``--jobs`` worker processes,
+   interleaved, best of ``--repeat`` each. The pool is started by every ``sweep.run`` (as a user gets it); the cluster is
    started once before timing (its start-up is printed apart). Targets: pool >= 1.8x serial on 2 cores,
    Dask within 15 % of the pool.
 2. Overhead per point: 400 trivial points (10 beads, 0.1 ms) on the pool: wall time per point, the
@@ -52,6 +53,29 @@ def cpu_s():
     return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
+def _share(tasks, mspec):
+    for points, ref_v0 in tasks:
+        run_task(points, mspec, ref_v0)
+
+
+def plain_processes(grid, opts, jobs):
+    """What the machine gives: `jobs` forked processes, each computing its share of the tasks in a loop, no
+    executor (no task queue, no results sent back), timed from the first fork to the last join."""
+    import multiprocessing as mp
+    from ldvkit.sweep.runner import _tasks
+    pts = sweep.resolve_points(grid, **opts)
+    tasks = _tasks(pts, {p.index for p in pts})
+    mspec = M.resolve_metrics(None)
+    ctx = mp.get_context("fork")
+    t = time.perf_counter()
+    procs = [ctx.Process(target=_share, args=(tasks[i::jobs], mspec)) for i in range(jobs)]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join()
+    return time.perf_counter() - t
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
@@ -67,7 +91,8 @@ def main():
     opts = dict(case="R1", n_beads=164, t_end=4e-3, energy_at=[40, 80])
     print(f"\n== 16 points, 164 beads, 4 ms (R1 diameters, mass_ratio 0.2..1), best of {a.repeat} ==")
     runners = {"serial (jobs 1)": lambda: sweep.run(grid, jobs=1, **opts),
-               f"pool (jobs {a.jobs})": lambda: sweep.run(grid, jobs=a.jobs, **opts)}
+               f"pool (jobs {a.jobs})": lambda: sweep.run(grid, jobs=a.jobs, **opts),
+               f"{a.jobs} plain processes": lambda: plain_processes(grid, opts, a.jobs)}
     cluster = None
     if not a.quick:
         import contextlib
@@ -88,20 +113,30 @@ def main():
             frames[k] = df
     ref = frames["serial (jobs 1)"]
     compute = float(ref["wall_s"].sum())
+    plain = f"{a.jobs} plain processes"
     for k in runners:
+        if k == plain:
+            print(f"{k:28s} {min(times[k]):7.2f} s  (median {np.median(times[k]):.2f} s)  no executor: each "
+                  f"process loops over its share, the machine's ceiling for {a.jobs} workers")
+            continue
         same = all(np.allclose(frames[k][c], ref[c], rtol=1e-12, equal_nan=True)
                    for c in ("E_lead_p40", "E_lead_p80", "speed_m_s", "width_particles"))
         print(f"{k:28s} {min(times[k]):7.2f} s  (median {np.median(times[k]):.2f} s)  "
               f"metrics identical to serial: {same}")
     b = {k: min(v) for k, v in times.items()}
-    ks = list(b)
+    ks = [k for k in b if k != plain]
     print(f"worker compute (sum of wall_s, serial): {compute:.2f} s = {compute / 16 * 1e3:.0f} ms per point")
-    print(f"speed-up pool / serial: {b[ks[0]] / b[ks[1]]:.2f}x (target >= 1.8x)")
+    print(f"speed-up pool / serial: {b[ks[0]] / b[ks[1]]:.2f}x (target >= 1.8x); "
+          f"{a.jobs} plain processes / serial: {b[ks[0]] / b[plain]:.2f}x (the machine's ceiling); "
+          f"pool time / plain processes: {b[ks[1]] / b[plain]:.2f}")
     if len(ks) > 2:
         print(f"Dask / pool time: {b[ks[2]] / b[ks[1]]:.2f} (target <= 1.15)")
     # on a shared machine the wall-clock speed-up is what the other users leave; the CPU time says what the
     # pool costs: equal CPU time means no overhead, and wall = CPU / workers once each worker has a core
     c_ser, c_pool = float(np.median(cpus[ks[0]])), float(np.median(cpus[ks[1]]))
+    c_plain = float(np.median(cpus[plain]))
+    print(f"CPU time of the {a.jobs} plain processes: {c_plain:.2f} s ({c_plain / c_ser:.2f}x serial: what running "
+          f"{a.jobs} processes at once costs on this machine, executor or not)")
     print(f"CPU time (median, this process + pool workers): serial {c_ser:.2f} s, pool {c_pool:.2f} s "
           f"({c_pool / c_ser:.2f}x); with a core per worker the pool would take ~{c_pool / a.jobs:.2f} s: "
           f"{c_ser / (c_pool / a.jobs):.2f}x serial")
