@@ -188,6 +188,12 @@ class Shot:
             self._time = self._channels = None
         return self
 
+    def load(self) -> "Shot":
+        """Read the samples again now, if released (for an error at a chosen place); returns ``self``."""
+        if self._time is None and self._loader is not None:
+            self._load()
+        return self
+
     def _load(self):
         time, channels, units = self._loader()
         new = Shot(time, channels, units)

@@ -335,13 +335,12 @@ def _first_stage(shot: Shot, opts: dict):
     A shot whose file can no longer be read is rejected as unreadable.
     """
     held = shot.held
-    try:
-        rec, conv = _first_stage_held(shot, opts)
-    except (OSError, ValueError) as e:
-        if held:
-            raise
-        rec = _new_record(shot, opts["method"])
-        return rec.reject(ReasonCode.UNREADABLE, f"unreadable: {e}"), None
+    if not held:
+        try:
+            shot.load()                     # read the file again here, so that only reading errors are caught
+        except (OSError, ValueError) as e:
+            return _new_record(shot, opts["method"]).reject(ReasonCode.UNREADABLE, f"unreadable: {e}"), None
+    rec, conv = _first_stage_held(shot, opts)
     if not held:
         if conv is not None:
             conv.velocity = conv.build().ldv
