@@ -195,7 +195,8 @@ class SurfaceMap:
         ----------
         result : sim.Result
         particles : sequence of int, optional
-            1-based particle numbers to keep (default: all beads).
+            1-based particle numbers to keep (default: all beads, and then the map's ``v`` is a view of
+            ``result.v``: no copy; ``np.copy`` it to change one without the other).
         t_window : (float, float), optional, s
         """
         chain = result.chain
@@ -208,7 +209,9 @@ class SurfaceMap:
         sel_bb[np.diff(idx) != 1] = np.nan
         v0 = result.v0 if result.v0 is not None else float("nan")
         striker = result.striker
-        m = cls(result.t, idx + 1, result.v[idx][None], chain.positions[idx], chain.masses[idx], chain.heavy[idx],
+        # every bead: a view of result.v (no copy of the largest array; the map and the result share it)
+        v = result.v[None] if particles is None else result.v[idx][None]
+        m = cls(result.t, idx + 1, v, chain.positions[idx], chain.masses[idx], chain.heavy[idx],
                 np.full((1, idx.size), v0), v0, None if striker is None else striker.mass, sel_bb, "simulation",
                 np.array([1]), chain, {"source": "sim", "method": getattr(result, "method", None)})
         if t_window is not None:

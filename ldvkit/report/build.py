@@ -229,10 +229,12 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
             t0 = time.perf_counter()
             sim_full = sim_future.result() if sim_future is not None else simulate_chain(*sim_args)
             # the same particles as measured (the chain may be longer than the measured stretch)
-            sim_map = sim_on_grid(sim_full, smap.t).select(particles=(int(smap.particles[0]),
-                                                                      int(smap.particles[-1])))
+            span = (int(smap.particles[0]), int(smap.particles[-1]))
+            sim_map = sim_on_grid(sim_full, smap.t)
             del sim_full                      # (and the future's reference) only the map on the grid is kept
             sim_future = None
+            if (int(sim_map.particles[0]), int(sim_map.particles[-1])) != span:
+                sim_map = sim_map.select(particles=span)     # (a copy: only when the chain is longer)
             timings["simulate_wait_s"] = time.perf_counter() - t0
             t0 = time.perf_counter()
             sim_q = compute_quantities(sim_map, what="simulation", runs=meas.runs)
