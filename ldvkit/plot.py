@@ -131,6 +131,11 @@ def _uniform(c):
 #: drawing (a ~900 px figure shows no more, and the renderer's resampling of a 300 x 40,000 image needs GBs).
 MAX_IMAGE_COLUMNS = 4000
 
+#: Elements of ``v`` (n_rep x n_p x columns) a statistic over repetitions is computed on at once: the map is
+#: walked in blocks of time columns, so the temporaries of :func:`ldvkit._stats.nan_stats` (a few copies of
+#: the block) stay near 4 MB each, whatever the map's size.
+BLOCK_ELEMENTS = 1 << 19
+
 
 def _bin_columns(t, z, max_columns):
     """``(t, z)`` with consecutive time columns averaged in bins of ``ceil(n_t / max_columns)`` samples
@@ -139,14 +144,103 @@ def _bin_columns(t, z, max_columns):
     k = int(np.ceil(n / max_columns))
     if k <= 1:
         return t, z
+    return _bin_times(t, k), _bin_block(z, k)
+
+
+def _bin_times(t, k):
+    """Mean of ``t`` in bins of ``k`` consecutive samples (the last one partial)."""
+    n = t.size
     edges = np.arange(0, n, k)
+    return np.add.reduceat(t, edges) / np.diff(np.append(edges, n))
+
+
+def _bin_block(z, k):
+    """NaN-aware mean of ``z``'s columns in bins of ``k`` (the last one partial); ``z`` itself when k is 1."""
+    if k <= 1:
+        return z
+    edges = np.arange(0, z.shape[-1], k)
     with np.errstate(invalid="ignore"):
         ok = np.isfinite(z)
         s = np.add.reduceat(np.where(ok, z, 0.0), edges, axis=1)
         c = np.add.reduceat(ok.astype(np.int32), edges, axis=1)
-        zb = np.where(c > 0, s / np.maximum(c, 1), np.nan)
-    tb = np.add.reduceat(t, edges) / np.diff(np.append(edges, n))
-    return tb, zb
+        return np.where(c > 0, s / np.maximum(c, 1), np.nan)
+
+
+def _column_blocks(smap, n_cols, k=1):
+    """Slices of the first ``n_cols`` time columns, whole bins of ``k`` each, ~:data:`BLOCK_ELEMENTS` of
+    ``smap.v`` per block."""
+    per_col = max(1, smap.n_rep * smap.n_p)
+    width = max(k, (BLOCK_ELEMENTS // per_col) // k * k)
+    return [slice(a, min(a + width, n_cols)) for a in range(0, n_cols, width)]
+
+
+def _statistic_block(smap, statistic, cols):
+    """``statistic`` over repetitions (as :func:`surface_map`) of the time columns ``cols`` (a slice),
+    (n_p, n_cols) float64; equal, element for element, to the same columns of the whole map's statistic
+    (:func:`ldvkit._stats.nan_stats` works per element)."""
+    from ._stats import nan_stats
+    if statistic == "mean":
+        return nan_stats(smap.v[:, :, cols], axis=0)[0]
+    if statistic == "std":
+        return nan_stats(smap.v[:, :, cols], axis=0, ddof=1)[1]
+    return np.asarray(smap.v[int(statistic), :, cols], dtype=float)
+
+
+def _check_statistic(statistic):
+    if not (isinstance(statistic, (int, np.integer)) or statistic in ("mean", "std")):
+        raise ValueError(f"Unknown statistic: {statistic!r}; use 'mean', 'std' or a repetition index")
+
+
+def _n_shown(t, t_max):
+    """Number of leading samples of the increasing grid ``t`` at or before ``t_max`` (all when None)."""
+    return t.size if t_max is None else int(np.searchsorted(t, t_max, side="right"))
+
+
+def surface_image(smap, statistic="mean", *, t_max=None, max_columns=MAX_IMAGE_COLUMNS):
+    """The image :func:`surface_map` draws: ``statistic`` over repetitions, time columns up to ``t_max``
+    averaged in bins of ``ceil(n_t / max_columns)`` samples (NaN-aware, as :func:`_bin_columns`).
+
+    Memory: the map is walked in blocks of time columns (:data:`BLOCK_ELEMENTS`), so besides the result
+    (n_p x at most ``max_columns``) only a few block-sized temporaries exist; the whole map's statistic is
+    never formed.  The values equal binning the whole map's statistic.
+
+    Returns
+    -------
+    t : ndarray, shape (n_cols,), s
+        Bin centres (mean time of each bin).
+    z : ndarray, shape (n_p, n_cols), float64
+    """
+    _check_statistic(statistic)
+    t = np.asarray(smap.t, dtype=float)
+    n = _n_shown(t, t_max)
+    t = t[:n]
+    k = max(1, int(np.ceil(n / max_columns)))
+    parts = [_bin_block(_statistic_block(smap, statistic, sl), k) for sl in _column_blocks(smap, n, k)]
+    z = np.concatenate(parts, axis=1) if parts else np.empty((smap.n_p, 0))
+    return (_bin_times(t, k) if k > 1 else t), z
+
+
+def surface_percentile(smap, q, statistic="mean", *, t_max=None):
+    """The ``q``-th percentile of the finite values of ``statistic`` over repetitions (unbinned), as
+    ``np.percentile(z[np.isfinite(z)], q)`` on the whole map's statistic ``z`` (the same value: the same
+    values are partitioned); NaN when none is finite.
+
+    Memory: one float64 buffer of the finite values (at most n_p x n_t, a map's size over ``n_rep``),
+    partitioned in place, plus block-sized temporaries (:func:`surface_image`).
+    """
+    _check_statistic(statistic)
+    t = np.asarray(smap.t, dtype=float)
+    n = _n_shown(t, t_max)
+    buf = np.empty(smap.n_p * n)          # pages are only touched as finite values are written
+    m = 0
+    for sl in _column_blocks(smap, n):
+        z = _statistic_block(smap, statistic, sl)
+        f = z[np.isfinite(z)]
+        buf[m:m + f.size] = f
+        m += f.size
+    if m == 0:
+        return float("nan")
+    return float(np.percentile(buf[:m], q, overwrite_input=True))
 
 
 def _mesh(ax, x, y, z, **kw):
@@ -203,28 +297,23 @@ def surface_map(smap, ax=None, *, statistic="mean", cmap="viridis", vmin=None, v
     Returns
     -------
     Axes
+
+    Notes
+    -----
+    Memory: the image is computed by :func:`surface_image` (binned to at most :data:`MAX_IMAGE_COLUMNS`
+    time columns block by block, never the whole map's statistic) and the default colour range by
+    :func:`surface_percentile` (one buffer of the statistic's finite values, n_p x n_t at most): beyond the
+    figure, the peak is about the map's size over its repetitions.
     """
     ax = _ax(ax)
-    if statistic == "mean":
-        z = smap.mean()
-    elif statistic == "std":
-        z = smap.std(ddof=1)
-    elif isinstance(statistic, (int, np.integer)):
-        z = smap.v[int(statistic)]
-    else:
-        raise ValueError(f"Unknown statistic: {statistic!r}; use 'mean', 'std' or a repetition index")
-    t = np.asarray(smap.t, dtype=float)
-    if t_max is not None:
-        keep = t <= t_max
-        t, z = t[keep], z[:, keep]
+    _check_statistic(statistic)
     if vmax is None:
-        finite = z[np.isfinite(z)]
-        vmax = float(np.percentile(finite, 99.9)) if finite.size else 1.0
-        if not vmax > 0:
+        vmax = surface_percentile(smap, 99.9, statistic, t_max=t_max)
+        if not vmax > 0:          # NaN (nothing finite) too
             vmax = 1.0
     if vmin is None:
         vmin = 0.0 if statistic != "std" else 0.0
-    t, z = _bin_columns(t, z, MAX_IMAGE_COLUMNS)
+    t, z = surface_image(smap, statistic, t_max=t_max)
     mesh = _mesh(ax, _ms(t), smap.particles, z, cmap=_cmap(cmap), vmin=vmin, vmax=vmax)
     ax.set_xlabel("time (ms)")
     ax.set_ylabel("particle number")

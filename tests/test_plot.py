@@ -152,3 +152,66 @@ def test_long_surface_map_is_binned_in_time_before_drawing():
     short = np.arange(100) * 1e-6
     assert plot._bin_columns(short, z[:, :100], 4000)[1] is not None
     assert plot._bin_columns(short, z[:, :100], 4000)[0] is short
+
+
+def _ragged_map(n_rep=3, n_p=5, n_t=4103, seed=3):
+    """A map with missing traces, NaN stretches and one all-NaN particle, on a length that is no multiple of
+    the bins or blocks."""
+    rng = np.random.default_rng(seed)
+    m = _map(n_rep, n_p, n_t, seed)
+    m.v[1, 2] = np.nan                       # a missing trace
+    m.v[0, 0, 100:900] = np.nan              # a gap in one repetition
+    m.v[:, 4, :2000] = np.nan                # no repetition before t = 2 ms
+    m.v[2, 3, rng.integers(0, n_t, 50)] = np.nan
+    return m
+
+
+@pytest.mark.parametrize("statistic", ["mean", "std", 1, -1])
+@pytest.mark.parametrize("t_max", [None, 3.0e-3])
+def test_surface_image_in_blocks_equals_binning_the_whole_statistic(monkeypatch, statistic, t_max):
+    """The block-by-block image equals binning the whole map's statistic exactly, for blocks smaller than a
+    bin's span and many blocks per map."""
+    m = _ragged_map()
+    whole = {"mean": m.mean(), "std": m.std(ddof=1)}.get(statistic)
+    if whole is None:
+        whole = m.v[statistic]
+    keep = m.t <= t_max if t_max is not None else slice(None)
+    for max_columns in (300, 4000, 10_000):
+        ref_t, ref_z = plot._bin_columns(m.t[keep], whole[:, keep], max_columns)
+        for block in (1, 700, 1 << 19):
+            monkeypatch.setattr(plot, "BLOCK_ELEMENTS", block)
+            tb, zb = plot.surface_image(m, statistic, t_max=t_max, max_columns=max_columns)
+            np.testing.assert_array_equal(tb, ref_t)
+            np.testing.assert_array_equal(zb, ref_z)
+
+
+@pytest.mark.parametrize("statistic", ["mean", "std", 0])
+def test_surface_percentile_equals_numpy_on_the_whole_statistic(monkeypatch, statistic):
+    m = _ragged_map()
+    whole = {"mean": m.mean(), "std": m.std(ddof=1), 0: m.v[0]}[statistic]
+    monkeypatch.setattr(plot, "BLOCK_ELEMENTS", 999)
+    for q in (0.0, 50.0, 99.9, 100.0):
+        assert plot.surface_percentile(m, q, statistic) == np.percentile(whole[np.isfinite(whole)], q)
+    m.v[:] = np.nan
+    assert np.isnan(plot.surface_percentile(m, 99.9))
+
+
+def test_surface_map_draws_the_binned_mean_and_its_colour_scale():
+    """A long map: the image is the binned whole-map mean; the colour scale its unbinned 99.9th percentile."""
+    m = _ragged_map(n_t=9000)
+    ax = plot.surface_map(m)
+    mean = m.mean()
+    _, ref = plot._bin_columns(m.t, mean, plot.MAX_IMAGE_COLUMNS)
+    drawn = _mappable(ax).get_array()
+    np.testing.assert_array_equal(np.ma.filled(drawn, np.nan), ref)
+    assert _mappable(ax).get_clim() == (0.0, float(np.percentile(mean[np.isfinite(mean)], 99.9)))
+
+
+def test_fig_surface_shares_the_measured_scale():
+    m = _ragged_map()
+    sim = m.select(repetitions=[1])
+    fig = F.fig_surface(m, sim)
+    mean = m.mean()
+    vmax = float(np.percentile(mean[np.isfinite(mean)], 99.9))
+    clims = [_mappable(a).get_clim() for a in fig.axes if a.get_label() != "<colorbar>"]
+    assert clims == [(0.0, vmax), (0.0, vmax)]

@@ -65,16 +65,19 @@ def fig_overlay(smap, particles, t_windows):
 
 
 def fig_surface(smap, sim_map=None, t_max=None):
+    """Measured (and simulated) surface maps on one colour scale.
+
+    Memory: neither map's mean over repetitions is formed whole; the images are binned block by block
+    (:func:`ldvkit.plot.surface_image`) and the colour scale needs one buffer of the measured mean's
+    finite values (:func:`ldvkit.plot.surface_percentile`, at most the map's size over its repetitions).
+    """
     panels = [(smap, "measured (mean over repetitions)")]
     if sim_map is not None:
         panels.append((sim_map, "simulation (same chain, nominal impact)"))
     fig = plot.new_figure(6.8 if len(panels) > 1 else 4.8, 3.0)
     axes = np.atleast_1d(fig.subplots(1, len(panels)))
-    vmax = None
-    finite = smap.mean()
-    finite = finite[np.isfinite(finite)]
-    if finite.size:
-        vmax = float(np.percentile(finite, 99.9))
+    # one colour scale: the measured mean's 99.9th percentile (NaN when nothing is finite)
+    vmax = plot.surface_percentile(smap, 99.9)
     for ax, (m, title) in zip(axes, panels):
         plot.surface_map(m, ax=ax, title=title, vmax=vmax if vmax and vmax > 0 else None, t_max=t_max)
     return fig
