@@ -246,12 +246,32 @@ def surface_percentile(smap, q, statistic="mean", *, t_max=None):
 def _mesh(ax, x, y, z, **kw):
     """Colour map of ``z`` (n_y, n_x) at centres ``x``, ``y``: ``imshow`` on uniform grids (fast, one
     image), ``pcolormesh`` otherwise. Returns the mappable."""
-    z = np.ma.masked_invalid(np.asarray(z, dtype=float))
-    xe, ye = _edges(x), _edges(y)
-    if _uniform(x) and _uniform(y):
+    return _mesh_edges(ax, _edges(x), _edges(y), z, _uniform(x) and _uniform(y), **kw)
+
+
+def _mesh_edges(ax, xe, ye, z, uniform, **kw):
+    """:func:`_mesh` given the cell edges (``uniform``: both grids evenly spaced)."""
+    z = np.ma.masked_invalid(np.asarray(z, dtype=float), copy=False)    # imshow copies it anyway
+    if uniform:
+        # nearest-neighbour resampling of the data (not of its RGBA colours, matplotlib's choice when an
+        # image is drawn smaller than its size): the same pixels, without an n_y x n_x x 4 float64 copy
         return ax.imshow(z, extent=(xe[0], xe[-1], ye[0], ye[-1]), origin="lower", aspect="auto",
-                         interpolation="nearest", **kw)
+                         interpolation="nearest", interpolation_stage="data", **kw)
     return ax.pcolormesh(xe, ye, z, shading="flat", rasterized=True, **kw)
+
+
+def _rows_within(edges, lim):
+    """The slice of rows (cells between ``edges``, increasing or decreasing) that overlap the interval
+    ``lim`` (either order), one more row on each side; all rows when ``lim`` is None or nothing overlaps."""
+    n = edges.size - 1
+    if lim is None or n < 1:
+        return slice(0, n)
+    lo, hi = min(lim), max(lim)
+    cell_lo, cell_hi = np.minimum(edges[:-1], edges[1:]), np.maximum(edges[:-1], edges[1:])
+    hit = np.flatnonzero((cell_hi >= lo) & (cell_lo <= hi))
+    if hit.size == 0:
+        return slice(0, n)
+    return slice(max(0, int(hit[0]) - 1), min(n, int(hit[-1]) + 2))
 
 
 def _cmap(name):
@@ -349,6 +369,11 @@ def spectrum_map(x, y, z, ax=None, *, xlabel, ylabel, clabel="power (dB re max)"
     Returns
     -------
     Axes
+
+    Notes
+    -----
+    Memory: with ``ylim``, only the rows that show (one more each side) are copied and drawn; the dB
+    conversion is done in place on that one copy. The colour scale still comes from all of ``z``.
     """
     ax = _ax(ax)
     x = np.asarray(x, dtype=float)
@@ -356,16 +381,24 @@ def spectrum_map(x, y, z, ax=None, *, xlabel, ylabel, clabel="power (dB re max)"
     z = np.asarray(z, dtype=float)
     if z.shape != (y.size, x.size):
         raise ValueError(f"z has shape {z.shape}, expected ({y.size}, {x.size}) = (len(y), len(x))")
+    xe, ye = _edges(x), _edges(y)
+    uniform = _uniform(x) and _uniform(y)
+    # only the rows inside ylim are drawn: the others are dropped before any copy (the colour scale, dB re
+    # the maximum or percentiles, is still taken over all of z)
+    rows = _rows_within(ye, ylim)
     if log:
         zmax = np.nanmax(z) if np.any(np.isfinite(z)) else 1.0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            zz = 10.0 * np.log10(np.maximum(z, 0) / (zmax if zmax > 0 else 1.0))
         vmin, vmax = -float(dynamic_range_db), 0.0
-        zz = np.where(np.isneginf(zz), vmin, zz)
+        zz = np.maximum(z[rows], 0)           # the one copy: of the drawn rows, then in place
+        with np.errstate(divide="ignore", invalid="ignore"):
+            zz /= zmax if zmax > 0 else 1.0
+            np.log10(zz, out=zz)
+        zz *= 10.0
+        zz[np.isneginf(zz)] = vmin
     else:
-        zz = z
+        zz = z[rows]
         vmin, vmax = _finite_range(z, 0.0, 99.8)
-    mesh = _mesh(ax, x, y, zz, cmap=_cmap(cmap), vmin=vmin, vmax=vmax)
+    mesh = _mesh_edges(ax, xe, ye[rows.start:rows.stop + 1], zz, uniform, cmap=_cmap(cmap), vmin=vmin, vmax=vmax)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if ylim is not None:

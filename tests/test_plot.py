@@ -215,3 +215,56 @@ def test_fig_surface_shares_the_measured_scale():
     vmax = float(np.percentile(mean[np.isfinite(mean)], 99.9))
     clims = [_mappable(a).get_clim() for a in fig.axes if a.get_label() != "<colorbar>"]
     assert clims == [(0.0, vmax), (0.0, vmax)]
+
+
+def _reference_db(z, dynamic_range_db):
+    """spectrum_map's dB image as it was computed on the whole array (before rows were cropped to ylim)."""
+    zmax = np.nanmax(z) if np.any(np.isfinite(z)) else 1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        zz = 10.0 * np.log10(np.maximum(z, 0) / (zmax if zmax > 0 else 1.0))
+    return np.where(np.isneginf(zz), -float(dynamic_range_db), zz)
+
+
+@pytest.mark.parametrize("log", [True, False])
+def test_spectrum_map_draws_only_the_rows_within_ylim_with_the_whole_colour_scale(log):
+    rng = np.random.default_rng(5)
+    x = np.arange(40) * 0.1
+    y = np.linspace(0, 2 * np.pi, 200)
+    z = rng.random((200, 40)) ** 4
+    z[150, 3] = 50.0                          # the maximum lies outside ylim: dB still re it
+    z[20, 5] = 0.0
+    z[30, 7] = np.nan
+    ax = plot.spectrum_map(x, y, z, xlabel="t", ylabel="k", ylim=(0, np.pi), log=log, dynamic_range_db=40)
+    im = _mappable(ax)
+    ye = plot._edges(y)
+    shown = np.flatnonzero((ye[1:] >= 0) & (ye[:-1] <= np.pi))
+    rows = slice(shown[0], shown[-1] + 2)     # the rows that show, one more above (none below 0)
+    ref = _reference_db(z, 40) if log else z
+    np.testing.assert_array_equal(np.ma.filled(im.get_array(), np.nan), ref[rows])
+    assert im.get_extent() == pytest.approx([plot._edges(x)[0], plot._edges(x)[-1], ye[rows.start], ye[rows.stop]])
+    assert im.get_clim() == ((-40.0, 0.0) if log else plot._finite_range(z, 0.0, 99.8))
+    assert ax.get_ylim() == (0, np.pi)
+
+
+def test_spectrum_map_png_with_rows_cropped_to_ylim_is_unchanged():
+    """Dropping the rows outside ylim changes no pixel: the PNG equals drawing the whole array."""
+    rng = np.random.default_rng(6)
+    x = np.arange(300) * 0.01
+    y = np.linspace(0, 2 * np.pi, 257)
+    z = rng.random((257, 300)) ** 3
+    with plot.paper_style():
+        fig = plot.new_figure(3.4, 2.5)
+        plot.spectrum_map(x, y, z, ax=fig.add_subplot(), xlabel="t", ylabel="k", ylim=(0, np.pi), dynamic_range_db=40)
+        new = plot.figure_png(fig)
+        fig = plot.new_figure(3.4, 2.5)
+        ax = fig.add_subplot()
+        zz = np.ma.masked_invalid(_reference_db(z, 40))
+        xe, ye = plot._edges(x), plot._edges(y)
+        im = ax.imshow(zz, extent=(xe[0], xe[-1], ye[0], ye[-1]), origin="lower", aspect="auto",
+                       interpolation="nearest", cmap=plot._cmap("magma"), vmin=-40, vmax=0)
+        ax.set_xlabel("t")
+        ax.set_ylabel("k")
+        ax.set_ylim(0, np.pi)
+        fig.colorbar(im, ax=ax, label="power (dB re max)", pad=0.02)
+        old = plot.figure_png(fig)
+    assert new == old
