@@ -268,3 +268,17 @@ def test_spectrum_map_png_with_rows_cropped_to_ylim_is_unchanged():
         fig.colorbar(im, ax=ax, label="power (dB re max)", pad=0.02)
         old = plot.figure_png(fig)
     assert new == old
+
+
+def test_render_one_clears_the_figure(monkeypatch):
+    """Nothing of a rendered figure's data outlives render_one (a Figure is freed only by the cyclic collector)."""
+    made = []
+
+    def fig_probe():
+        fig = F.fig_energy(np.linspace(0, 1e-3, 50), np.ones(50), None, None)
+        made.append(fig)
+        return fig
+
+    monkeypatch.setitem(F.FIGURE_FUNCTIONS, "probe", fig_probe)
+    assert F.render_one(F.FigureTask("p", "probe")).startswith(PNG_MAGIC)
+    assert made and not made[0].axes

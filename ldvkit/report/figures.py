@@ -7,6 +7,7 @@ when ``jobs > 1``.
 """
 from __future__ import annotations
 
+import gc
 import os
 from dataclasses import dataclass, field
 
@@ -138,14 +139,25 @@ FIGURE_FUNCTIONS = {
 
 
 def render_one(task: FigureTask, dpi: float = DPI) -> bytes:
-    """Build ``task``'s figure in the paper style and return its PNG bytes."""
+    """Build ``task``'s figure in the paper style and return its PNG bytes.
+
+    Memory: the figure is cleared once rendered, so nothing of its data outlives the call (only the
+    PNG bytes are kept)."""
     try:
         func = FIGURE_FUNCTIONS[task.kind]
     except KeyError:
         raise ValueError(f"Unknown figure kind: {task.kind!r}; use one of {sorted(FIGURE_FUNCTIONS)}") from None
     with plot.paper_style():
         fig = func(**task.kwargs)
-        return plot.figure_png(fig, dpi=dpi)
+        try:
+            return plot.figure_png(fig, dpi=dpi)
+        finally:
+            # a Figure is a web of reference cycles (figure <-> axes <-> artists <-> canvas) that only the
+            # cyclic collector frees: clear it and collect now, so its images' data and caches (GBs on big
+            # maps) are gone before the next figure is built
+            fig.clear()
+            del fig
+            gc.collect()
 
 
 def _render_worker(args):
