@@ -282,3 +282,24 @@ def test_render_one_clears_the_figure(monkeypatch):
     monkeypatch.setitem(F.FIGURE_FUNCTIONS, "probe", fig_probe)
     assert F.render_one(F.FigureTask("p", "probe")).startswith(PNG_MAGIC)
     assert made and not made[0].axes
+
+
+def test_pulse_window_equals_the_one_from_the_whole_mean():
+    """The overlay/triplet time windows come from the chosen particles' means only; the same as from the
+    whole map's mean."""
+    from ldvkit.report import tasks as T
+    m = _ragged_map()
+    mean = m.mean()
+
+    def reference(particles, before=0.15e-3, after=0.35e-3):
+        peaks = [T._peak_time(m.t, mean[int(np.flatnonzero(m.particles == p)[0])]) for p in particles
+                 if p in m.particles]
+        peaks = [p for p in peaks if np.isfinite(p)]
+        if not peaks:
+            return None
+        lo, hi = max(float(m.t[0]), min(peaks) - before), min(float(m.t[-1]), max(peaks) + after)
+        return (lo, hi) if hi > lo else None
+
+    for ps in ([2], [1, 2, 3], [3, 4, 5], [5], [4, 99]):
+        assert T._pulse_window(m, ps) == reference(ps)
+    assert T._pulse_window(m, [2], before=0.1e-3, after=0.25e-3) == reference([2], 0.1e-3, 0.25e-3)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._stats import nan_stats
 from ..plot import STATUS_CODES
 from .figures import FigureTask
 
@@ -183,13 +184,15 @@ def _f_top(fr, fraction=0.999, floor_hz=20e3):
 
 def _pulse_window(smap, particles, before=0.15e-3, after=0.35e-3):
     """A time window around the leading pulse passing ``particles``: ``before`` (s) the first
-    peak to ``after`` the last, within the map."""
-    m = smap.mean()
+    peak to ``after`` the last, within the map.
+
+    Memory: the mean over repetitions is taken of those particles' traces only (n_rep x n_t each),
+    never of the whole map."""
     peaks = []
     for p in particles:
         i = np.flatnonzero(smap.particles == p)
         if i.size:
-            peaks.append(_peak_time(smap.t, m[i[0]]))
+            peaks.append(_peak_time(smap.t, nan_stats(smap.v[:, i[0]], axis=0)[0]))
     peaks = [p for p in peaks if np.isfinite(p)]
     if not peaks:
         return None
