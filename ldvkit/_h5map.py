@@ -147,6 +147,18 @@ def save_map(surface_map: SurfaceMap, path, *, provenance: dict | None = None) -
     ------
     ValueError
         When `path` was read as input, is a folder or an existing non-HDF5 file.
+
+    Notes
+    -----
+    Every dataset is stored contiguous and uncompressed (names, shapes, dtypes and attributes as in
+    :mod:`ldvkit.io.hdf5`'s layout; readers see no difference).  Measured velocities are noisy float64
+    that compression barely shrinks: on the 300-particle x 3-repetition x 39,605-sample bench map
+    (0.285 GB) gzip level 4 in h5py's automatic (1, 10, 1238) chunks, as written before, took 18-30 s
+    for a file 4.7 % smaller; gzip 1 with shuffle ~15 s for 13 % smaller; lzf with shuffle ~8 s for
+    8.6 % smaller; uncompressed 0.2 s (``benchmarks/bench_figures_memory.py``).  The file is about the
+    map's float64 size (plus the small datasets); maps with many missing (all-NaN) traces would have
+    compressed better, and are no larger than a full map now.  Memory: ``v`` is written from the map's
+    own array, no copy is made.
     """
     m = surface_map
     prov = dict(m.provenance or {})
@@ -172,8 +184,7 @@ def save_map(surface_map: SurfaceMap, path, *, provenance: dict | None = None) -
                                  ("heavy", np.asarray(m.heavy, dtype=bool), ""),
                                  ("striker_velocity_m_s", m.striker_velocity_m_s, "m/s"),
                                  ("repetitions", m.repetitions, "")):
-            ds = g.create_dataset(name, data=np.asarray(data),
-                                  compression="gzip" if np.asarray(data).size > 4096 else None)
+            ds = g.create_dataset(name, data=np.asarray(data))       # contiguous, uncompressed: see Notes
             if unit:
                 ds.attrs["units"] = unit
         if m.bead_beta is not None:

@@ -187,3 +187,28 @@ def test_surface_layer_does_not_import_io():
         assert not [m for m in mods if m.startswith(("io", ".io", "ldvkit.io", "report", "ldvkit.report"))], name
     assert hdf5.save_map.__module__ == "ldvkit._h5map" and hdf5.load_map is __import__(
         "ldvkit._h5map", fromlist=["load_map"]).load_map
+
+
+def test_map_layout_is_the_documented_one_stored_uncompressed(surface, tmp_path):
+    """save_map stores every dataset contiguous and uncompressed (fast on big maps: noisy float64 barely
+    compresses), with the names, shapes, dtypes, units and attributes of the documented layout; the map
+    round-trips bit for bit, NaN included."""
+    surface.v[1, 0, ::7] = np.nan
+    path = hdf5.save_map(surface, tmp_path / "stitched.h5", provenance={"run": "test", "n": 3})
+    _same_map(surface, hdf5.load_map(path))
+    n_rep, n_p, n_t = surface.v.shape
+    with h5py.File(path, "r") as f:
+        assert set(f.attrs) == {"format_version", "ldvkit_version", "kind", "created_utc"}
+        g = f["map"]
+        assert {"format_version", "ldvkit_version", "v0_nominal", "stitching", "provenance",
+                "provenance.run", "provenance.n"} <= set(g.attrs)
+        want = {"t": ((n_t,), "f", "s"), "particles": ((n_p,), "i", None), "v": ((n_rep, n_p, n_t), "f", "m/s"),
+                "positions_m": ((n_p,), "f", "m"), "masses_kg": ((n_p,), "f", "kg"), "heavy": ((n_p,), "b", None),
+                "striker_velocity_m_s": ((n_rep, n_p), "f", "m/s"), "repetitions": ((n_rep,), "i", None)}
+        for name, (shape, kind, unit) in want.items():
+            ds = g[name]
+            assert ds.shape == shape and ds.dtype.kind == kind, name
+            assert ds.attrs.get("units") == unit, name
+            assert ds.compression is None and ds.chunks is None, name
+        assert g["v"].dtype == surface.v.dtype
+        np.testing.assert_array_equal(g["v"][()], surface.v)
