@@ -303,3 +303,11 @@ def test_pulse_window_equals_the_one_from_the_whole_mean():
     for ps in ([2], [1, 2, 3], [3, 4, 5], [5], [4, 99]):
         assert T._pulse_window(m, ps) == reference(ps)
     assert T._pulse_window(m, [2], before=0.1e-3, after=0.25e-3) == reference([2], 0.1e-3, 0.25e-3)
+
+
+def test_task_counts_equal_the_maps():
+    from ldvkit.report import tasks as T
+    m = _ragged_map()
+    m.v[:, 0] = np.nan
+    np.testing.assert_array_equal(T._count(m), m.count())
+    assert T.pick_overlay_particles(m) == [2, 4, 5] and T.pick_triplet(m) == 3     # heavy-light-heavy

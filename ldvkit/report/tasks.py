@@ -16,9 +16,15 @@ from .figures import FigureTask
 __all__ = ["early_tasks", "late_tasks", "pick_overlay_particles", "pick_triplet"]
 
 
+def _count(smap) -> np.ndarray:
+    """``smap.count()`` (repetitions with a trace, per particle), one repetition at a time: the
+    temporaries are one repetition's NaN mask, not the whole map's."""
+    return sum((~np.all(np.isnan(smap.v[r]), axis=-1)).astype(int) for r in range(smap.n_rep))
+
+
 def pick_overlay_particles(smap, n: int = 3) -> list[int]:
     """Up to ``n`` particles spread over the measured range, preferring those with most repetitions."""
-    counts = smap.count()
+    counts = _count(smap)
     have = smap.particles[counts > 0]
     if have.size <= n:
         return [int(p) for p in have]
@@ -29,7 +35,7 @@ def pick_overlay_particles(smap, n: int = 3) -> list[int]:
 def pick_triplet(smap) -> int | None:
     """First particle of three successive measured particles, heavy-light-heavy where the chain
     has light particles, nearest the middle of the measured range; None if there is none."""
-    have = set(int(p) for p, c in zip(smap.particles, smap.count()) if c > 0)
+    have = set(int(p) for p, c in zip(smap.particles, _count(smap)) if c > 0)
     heavy = {int(p): bool(h) for p, h in zip(smap.particles, smap.heavy)}
     any_light = not all(heavy.values())
     cands = []
