@@ -179,11 +179,11 @@ def _statistic_block(smap, statistic, cols):
     (n_p, n_cols) float64; equal, element for element, to the same columns of the whole map's statistic
     (:func:`ldvkit._stats.nan_stats` works per element)."""
     from ._stats import nan_stats
+    if isinstance(statistic, (int, np.integer)):
+        return np.asarray(smap.v[int(statistic), :, cols], dtype=float)
     if statistic == "mean":
         return nan_stats(smap.v[:, :, cols], axis=0)[0]
-    if statistic == "std":
-        return nan_stats(smap.v[:, :, cols], axis=0, ddof=1)[1]
-    return np.asarray(smap.v[int(statistic), :, cols], dtype=float)
+    return nan_stats(smap.v[:, :, cols], axis=0, ddof=1)[1]
 
 
 def _check_statistic(statistic):

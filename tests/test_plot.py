@@ -166,7 +166,7 @@ def _ragged_map(n_rep=3, n_p=5, n_t=4103, seed=3):
     return m
 
 
-@pytest.mark.parametrize("statistic", ["mean", "std", 1, -1])
+@pytest.mark.parametrize("statistic", ["mean", "std", 1, -1, np.int64(2)])
 @pytest.mark.parametrize("t_max", [None, 3.0e-3])
 def test_surface_image_in_blocks_equals_binning_the_whole_statistic(monkeypatch, statistic, t_max):
     """The block-by-block image equals binning the whole map's statistic exactly, for blocks smaller than a
