@@ -152,3 +152,162 @@ def test_long_surface_map_is_binned_in_time_before_drawing():
     short = np.arange(100) * 1e-6
     assert plot._bin_columns(short, z[:, :100], 4000)[1] is not None
     assert plot._bin_columns(short, z[:, :100], 4000)[0] is short
+
+
+def _ragged_map(n_rep=3, n_p=5, n_t=4103, seed=3):
+    """A map with missing traces, NaN stretches and one all-NaN particle, on a length that is no multiple of
+    the bins or blocks."""
+    rng = np.random.default_rng(seed)
+    m = _map(n_rep, n_p, n_t, seed)
+    m.v[1, 2] = np.nan                       # a missing trace
+    m.v[0, 0, 100:900] = np.nan              # a gap in one repetition
+    m.v[:, 4, :2000] = np.nan                # no repetition before t = 2 ms
+    m.v[2, 3, rng.integers(0, n_t, 50)] = np.nan
+    return m
+
+
+@pytest.mark.parametrize("statistic", ["mean", "std", 1, -1, np.int64(2)])
+@pytest.mark.parametrize("t_max", [None, 3.0e-3])
+def test_surface_image_in_blocks_equals_binning_the_whole_statistic(monkeypatch, statistic, t_max):
+    """The block-by-block image equals binning the whole map's statistic exactly, for blocks smaller than a
+    bin's span and many blocks per map."""
+    m = _ragged_map()
+    whole = {"mean": m.mean(), "std": m.std(ddof=1)}.get(statistic)
+    if whole is None:
+        whole = m.v[statistic]
+    keep = m.t <= t_max if t_max is not None else slice(None)
+    for max_columns in (300, 4000, 10_000):
+        ref_t, ref_z = plot._bin_columns(m.t[keep], whole[:, keep], max_columns)
+        for block in (1, 700, 1 << 19):
+            monkeypatch.setattr(plot, "BLOCK_ELEMENTS", block)
+            tb, zb = plot.surface_image(m, statistic, t_max=t_max, max_columns=max_columns)
+            np.testing.assert_array_equal(tb, ref_t)
+            np.testing.assert_array_equal(zb, ref_z)
+
+
+@pytest.mark.parametrize("statistic", ["mean", "std", 0])
+def test_surface_percentile_equals_numpy_on_the_whole_statistic(monkeypatch, statistic):
+    m = _ragged_map()
+    whole = {"mean": m.mean(), "std": m.std(ddof=1), 0: m.v[0]}[statistic]
+    monkeypatch.setattr(plot, "BLOCK_ELEMENTS", 999)
+    for q in (0.0, 50.0, 99.9, 100.0):
+        assert plot.surface_percentile(m, q, statistic) == np.percentile(whole[np.isfinite(whole)], q)
+    m.v[:] = np.nan
+    assert np.isnan(plot.surface_percentile(m, 99.9))
+
+
+def test_surface_map_draws_the_binned_mean_and_its_colour_scale():
+    """A long map: the image is the binned whole-map mean; the colour scale its unbinned 99.9th percentile."""
+    m = _ragged_map(n_t=9000)
+    ax = plot.surface_map(m)
+    mean = m.mean()
+    _, ref = plot._bin_columns(m.t, mean, plot.MAX_IMAGE_COLUMNS)
+    drawn = _mappable(ax).get_array()
+    np.testing.assert_array_equal(np.ma.filled(drawn, np.nan), ref)
+    assert _mappable(ax).get_clim() == (0.0, float(np.percentile(mean[np.isfinite(mean)], 99.9)))
+
+
+def test_fig_surface_shares_the_measured_scale():
+    m = _ragged_map()
+    sim = m.select(repetitions=[1])
+    fig = F.fig_surface(m, sim)
+    mean = m.mean()
+    vmax = float(np.percentile(mean[np.isfinite(mean)], 99.9))
+    clims = [_mappable(a).get_clim() for a in fig.axes if a.get_label() != "<colorbar>"]
+    assert clims == [(0.0, vmax), (0.0, vmax)]
+
+
+def _reference_db(z, dynamic_range_db):
+    """spectrum_map's dB image as it was computed on the whole array (before rows were cropped to ylim)."""
+    zmax = np.nanmax(z) if np.any(np.isfinite(z)) else 1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        zz = 10.0 * np.log10(np.maximum(z, 0) / (zmax if zmax > 0 else 1.0))
+    return np.where(np.isneginf(zz), -float(dynamic_range_db), zz)
+
+
+@pytest.mark.parametrize("log", [True, False])
+def test_spectrum_map_draws_only_the_rows_within_ylim_with_the_whole_colour_scale(log):
+    rng = np.random.default_rng(5)
+    x = np.arange(40) * 0.1
+    y = np.linspace(0, 2 * np.pi, 200)
+    z = rng.random((200, 40)) ** 4
+    z[150, 3] = 50.0                          # the maximum lies outside ylim: dB still re it
+    z[20, 5] = 0.0
+    z[30, 7] = np.nan
+    ax = plot.spectrum_map(x, y, z, xlabel="t", ylabel="k", ylim=(0, np.pi), log=log, dynamic_range_db=40)
+    im = _mappable(ax)
+    ye = plot._edges(y)
+    shown = np.flatnonzero((ye[1:] >= 0) & (ye[:-1] <= np.pi))
+    rows = slice(shown[0], shown[-1] + 2)     # the rows that show, one more above (none below 0)
+    ref = _reference_db(z, 40) if log else z
+    np.testing.assert_array_equal(np.ma.filled(im.get_array(), np.nan), ref[rows])
+    assert im.get_extent() == pytest.approx([plot._edges(x)[0], plot._edges(x)[-1], ye[rows.start], ye[rows.stop]])
+    assert im.get_clim() == ((-40.0, 0.0) if log else plot._finite_range(z, 0.0, 99.8))
+    assert ax.get_ylim() == (0, np.pi)
+
+
+def test_spectrum_map_png_with_rows_cropped_to_ylim_is_unchanged():
+    """Dropping the rows outside ylim changes no pixel: the PNG equals drawing the whole array."""
+    rng = np.random.default_rng(6)
+    x = np.arange(300) * 0.01
+    y = np.linspace(0, 2 * np.pi, 257)
+    z = rng.random((257, 300)) ** 3
+    with plot.paper_style():
+        fig = plot.new_figure(3.4, 2.5)
+        plot.spectrum_map(x, y, z, ax=fig.add_subplot(), xlabel="t", ylabel="k", ylim=(0, np.pi), dynamic_range_db=40)
+        new = plot.figure_png(fig)
+        fig = plot.new_figure(3.4, 2.5)
+        ax = fig.add_subplot()
+        zz = np.ma.masked_invalid(_reference_db(z, 40))
+        xe, ye = plot._edges(x), plot._edges(y)
+        im = ax.imshow(zz, extent=(xe[0], xe[-1], ye[0], ye[-1]), origin="lower", aspect="auto",
+                       interpolation="nearest", cmap=plot._cmap("magma"), vmin=-40, vmax=0)
+        ax.set_xlabel("t")
+        ax.set_ylabel("k")
+        ax.set_ylim(0, np.pi)
+        fig.colorbar(im, ax=ax, label="power (dB re max)", pad=0.02)
+        old = plot.figure_png(fig)
+    assert new == old
+
+
+def test_render_one_clears_the_figure(monkeypatch):
+    """Nothing of a rendered figure's data outlives render_one (a Figure is freed only by the cyclic collector)."""
+    made = []
+
+    def fig_probe():
+        fig = F.fig_energy(np.linspace(0, 1e-3, 50), np.ones(50), None, None)
+        made.append(fig)
+        return fig
+
+    monkeypatch.setitem(F.FIGURE_FUNCTIONS, "probe", fig_probe)
+    assert F.render_one(F.FigureTask("p", "probe")).startswith(PNG_MAGIC)
+    assert made and not made[0].axes
+
+
+def test_pulse_window_equals_the_one_from_the_whole_mean():
+    """The overlay/triplet time windows come from the chosen particles' means only; the same as from the
+    whole map's mean."""
+    from ldvkit.report import tasks as T
+    m = _ragged_map()
+    mean = m.mean()
+
+    def reference(particles, before=0.15e-3, after=0.35e-3):
+        peaks = [T._peak_time(m.t, mean[int(np.flatnonzero(m.particles == p)[0])]) for p in particles
+                 if p in m.particles]
+        peaks = [p for p in peaks if np.isfinite(p)]
+        if not peaks:
+            return None
+        lo, hi = max(float(m.t[0]), min(peaks) - before), min(float(m.t[-1]), max(peaks) + after)
+        return (lo, hi) if hi > lo else None
+
+    for ps in ([2], [1, 2, 3], [3, 4, 5], [5], [4, 99]):
+        assert T._pulse_window(m, ps) == reference(ps)
+    assert T._pulse_window(m, [2], before=0.1e-3, after=0.25e-3) == reference([2], 0.1e-3, 0.25e-3)
+
+
+def test_task_counts_equal_the_maps():
+    from ldvkit.report import tasks as T
+    m = _ragged_map()
+    m.v[:, 0] = np.nan
+    np.testing.assert_array_equal(T._count(m), m.count())
+    assert T.pick_overlay_particles(m) == [2, 4, 5] and T.pick_triplet(m) == 3     # heavy-light-heavy

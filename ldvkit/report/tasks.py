@@ -9,15 +9,22 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._stats import nan_stats
 from ..plot import STATUS_CODES
 from .figures import FigureTask
 
 __all__ = ["early_tasks", "late_tasks", "pick_overlay_particles", "pick_triplet"]
 
 
+def _count(smap) -> np.ndarray:
+    """``smap.count()`` (repetitions with a trace, per particle), one repetition at a time: the
+    temporaries are one repetition's NaN mask, not the whole map's."""
+    return sum((~np.all(np.isnan(smap.v[r]), axis=-1)).astype(int) for r in range(smap.n_rep))
+
+
 def pick_overlay_particles(smap, n: int = 3) -> list[int]:
     """Up to ``n`` particles spread over the measured range, preferring those with most repetitions."""
-    counts = smap.count()
+    counts = _count(smap)
     have = smap.particles[counts > 0]
     if have.size <= n:
         return [int(p) for p in have]
@@ -28,7 +35,7 @@ def pick_overlay_particles(smap, n: int = 3) -> list[int]:
 def pick_triplet(smap) -> int | None:
     """First particle of three successive measured particles, heavy-light-heavy where the chain
     has light particles, nearest the middle of the measured range; None if there is none."""
-    have = set(int(p) for p, c in zip(smap.particles, smap.count()) if c > 0)
+    have = set(int(p) for p, c in zip(smap.particles, _count(smap)) if c > 0)
     heavy = {int(p): bool(h) for p, h in zip(smap.particles, smap.heavy)}
     any_light = not all(heavy.values())
     cands = []
@@ -183,13 +190,15 @@ def _f_top(fr, fraction=0.999, floor_hz=20e3):
 
 def _pulse_window(smap, particles, before=0.15e-3, after=0.35e-3):
     """A time window around the leading pulse passing ``particles``: ``before`` (s) the first
-    peak to ``after`` the last, within the map."""
-    m = smap.mean()
+    peak to ``after`` the last, within the map.
+
+    Memory: the mean over repetitions is taken of those particles' traces only (n_rep x n_t each),
+    never of the whole map."""
     peaks = []
     for p in particles:
         i = np.flatnonzero(smap.particles == p)
         if i.size:
-            peaks.append(_peak_time(smap.t, m[i[0]]))
+            peaks.append(_peak_time(smap.t, nan_stats(smap.v[:, i[0]], axis=0)[0]))
     peaks = [p for p in peaks if np.isfinite(p)]
     if not peaks:
         return None
