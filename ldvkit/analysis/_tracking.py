@@ -5,6 +5,7 @@ import warnings
 
 import numpy as np
 
+from ._blocks import block_length
 from ._errors import AnalysisError
 
 __all__ = ["noise_sigma", "leading_peak"]
@@ -35,7 +36,7 @@ def noise_sigma(surface_map, *, min_samples=16):
         return np.nanstd(surface_map.v[..., pre], axis=-1, ddof=1)
 
 
-def leading_peak(v, *, fraction=0.3, floor=None):
+def leading_peak(v, *, fraction=0.3, floor=None, block=None):
     """Index of the leading (front-most) velocity peak along the chain at each time, tracked forward.
 
     Parameters
@@ -47,6 +48,9 @@ def leading_peak(v, *, fraction=0.3, floor=None):
     floor : ndarray or float, optional, m/s
         A candidate must also exceed this (e.g. a few noise sigmas), broadcast against
         ``v[..., :, 0]`` (one value per trace) or a scalar.
+    block : int, optional
+        Time samples handled at once (default: :data:`~ldvkit.analysis._blocks.BLOCK_VALUES` values per
+        block, ``BLOCK_VALUES // n_p`` samples). The result does not depend on it.
 
     Returns
     -------
@@ -60,23 +64,44 @@ def leading_peak(v, *, fraction=0.3, floor=None):
     neighbour) and above the thresholds; the front-most candidate is taken. Its running maximum
     over time is returned, so the tracked peak moves forward monotonically and never jumps back
     into the tail, a trailing pulse, or a reflection travelling back from the wall.
+
+    Memory: one trace set (one index of the leading axes) and ``block`` time samples at a time, the
+    running maximum carried from block to block; the temporaries are a few ``n_p x block`` arrays
+    (a few MB), whatever the size of ``v`` (no float copy of ``v`` is made).
     """
-    v = np.asarray(v, dtype=float)
+    v = np.asarray(v)
     if not (0.0 < fraction < 1.0):
         raise ValueError(f"fraction={fraction!r}; need 0 < fraction < 1")
-    w = np.where(np.isnan(v), -np.inf, v)
-    n_p = w.shape[-2]
+    if v.ndim < 2:
+        raise AnalysisError(f"need velocities of shape (..., n_p, n_t); got shape {v.shape}")
+    n_p, n_t = v.shape[-2:]
     if n_p < 2:
         raise AnalysisError(f"need at least 2 particles to find a peak along the chain; got {n_p}")
-    left = np.concatenate([np.full_like(w[..., :1, :], -np.inf), w[..., :-1, :]], axis=-2)
-    right = np.concatenate([w[..., 1:, :], np.full_like(w[..., :1, :], -np.inf)], axis=-2)
-    vmax = np.max(w, axis=-2, keepdims=True)
-    cand = (w >= left) & (w >= right) & (w > fraction * vmax) & (w > 0)
+    lead = v.shape[:-2]
+    fl = None
     if floor is not None:
         fl = np.asarray(floor, dtype=float)
         if fl.ndim > 0:
-            fl = np.nan_to_num(fl, nan=np.inf)[..., None]
-        cand &= w > fl
-    pos = np.arange(n_p).reshape((n_p, 1))
-    front = np.max(np.where(cand, pos, -1), axis=-2)
-    return np.maximum.accumulate(front, axis=-1)
+            fl = np.broadcast_to(np.nan_to_num(fl, nan=np.inf), lead + (n_p,))   # one floor per trace
+    if block is None:
+        block = block_length(n_p)
+    elif isinstance(block, bool) or not isinstance(block, (int, np.integer)) or block < 1:
+        raise ValueError(f"block={block!r}; need an integer >= 1")
+    out = np.empty(lead + (n_t,), dtype=int)
+    for ix in np.ndindex(*lead):
+        carry = -1                                   # running maximum so far (no peak found yet)
+        for i0 in range(0, n_t, block):
+            i1 = min(i0 + block, n_t)
+            x = v[ix + (slice(None), slice(i0, i1))]
+            w = np.where(np.isnan(x), -np.inf, x).astype(float, copy=False)
+            cand = w > fraction * np.max(w, axis=0)
+            cand &= w > 0
+            cand[1:] &= w[1:] >= w[:-1]              # >= the neighbour before (particle 0 has none)
+            cand[:-1] &= w[:-1] >= w[1:]             # >= the neighbour after (the last particle has none)
+            if fl is not None:
+                cand &= w > (fl[ix][:, None] if fl.ndim > 0 else fl)
+            front = np.where(cand.any(axis=0), n_p - 1 - np.argmax(cand[::-1], axis=0), -1)
+            front = np.maximum.accumulate(np.maximum(front, carry))
+            out[ix + (slice(i0, i1),)] = front
+            carry = int(front[-1])
+    return out
