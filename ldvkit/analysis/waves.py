@@ -15,6 +15,7 @@ import numpy as np
 import scipy.stats
 
 from .._stats import nan_stats
+from ._blocks import block_length, map_view
 from ._errors import AnalysisError
 from ._result import KeyAccess
 from ._tracking import leading_peak, noise_sigma
@@ -103,6 +104,10 @@ def track_pulse(surface_map, *, arrival="half_max", fraction=0.3, noise_sigmas=5
     ``reach`` particles of it; its peak velocity is the maximum there, refined by a parabola
     through the three samples around it.
 
+    Memory: the tracker works on blocks of time samples and the contact forces on blocks of particles of
+    one repetition (:data:`~ldvkit.analysis._blocks.BLOCK_VALUES` values each), so beyond the map the
+    temporaries are a few tens of MB whatever its size.
+
     Examples
     --------
     A pulse moving at 500 m/s over particles 17.5 mm apart:
@@ -133,45 +138,50 @@ def track_pulse(surface_map, *, arrival="half_max", fraction=0.3, noise_sigmas=5
     pf = np.full((n_rep, n_p), np.nan)
     t = m.t
     dt = m.dt
+    per = block_length(n_t)
     for r in range(n_rep):
-        # contact forces one repetition at a time: their temporaries scale with (n_p, n_t), not the map
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            FL, FR = contact_forces(m if n_rep == 1 else m.select(repetitions=[m.repetitions[r]]))
         tr = idx[r]
-        for j in range(n_p):
-            near = np.flatnonzero((tr >= j - reach) & (tr <= j + reach))
-            if near.size == 0:
-                continue
-            a, b = near[0], near[-1] + 1
-            seg = v[r, j, a:b]
-            if np.all(np.isnan(seg)):
-                continue
-            i = a + int(np.nanargmax(seg))
-            y1 = v[r, j, i]
-            vpk, tpk = y1, t[i]
-            if 0 < i < n_t - 1 and np.isfinite(v[r, j, i - 1]) and np.isfinite(v[r, j, i + 1]):
-                y0, y2 = v[r, j, i - 1], v[r, j, i + 1]
-                den = y0 - 2 * y1 + y2
-                off = 0.5 * (y0 - y2) / den if den < 0 else 0.0
-                off = min(max(off, -0.5), 0.5)
-                tpk = t[i] + off * dt
-                vpk = y1 - 0.25 * (y0 - y2) * off
-            pv[r, j] = vpk
-            if arrival == "peak":
-                arr[r, j] = tpk
-            else:
-                # first rise through half the peak in the search interval (the first hump of a
-                # double-humped light bead), linear interpolation between the two samples
-                k = a + int(np.argmax(seg >= 0.5 * vpk))
-                if k > 0 and np.isfinite(v[r, j, k - 1]) and v[r, j, k - 1] < 0.5 * vpk:
-                    y_a, y_b = v[r, j, k - 1], v[r, j, k]
-                    arr[r, j] = t[k - 1] + (0.5 * vpk - y_a) / (y_b - y_a) * dt
+        for j0 in range(0, n_p, per):
+            # contact forces one block of particles of one repetition at a time (with the neighbour on each
+            # side their contacts need): the temporaries scale with the block, not the map
+            j1 = min(j0 + per, n_p)
+            h0 = max(j0 - 1, 0)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                FL, FR = contact_forces(map_view(m, r, h0, min(j1 + 1, n_p)))
+            for j in range(j0, j1):
+                near = np.flatnonzero((tr >= j - reach) & (tr <= j + reach))
+                if near.size == 0:
+                    continue
+                a, b = near[0], near[-1] + 1
+                seg = v[r, j, a:b]
+                if np.all(np.isnan(seg)):
+                    continue
+                i = a + int(np.nanargmax(seg))
+                y1 = v[r, j, i]
+                vpk, tpk = y1, t[i]
+                if 0 < i < n_t - 1 and np.isfinite(v[r, j, i - 1]) and np.isfinite(v[r, j, i + 1]):
+                    y0, y2 = v[r, j, i - 1], v[r, j, i + 1]
+                    den = y0 - 2 * y1 + y2
+                    off = 0.5 * (y0 - y2) / den if den < 0 else 0.0
+                    off = min(max(off, -0.5), 0.5)
+                    tpk = t[i] + off * dt
+                    vpk = y1 - 0.25 * (y0 - y2) * off
+                pv[r, j] = vpk
+                if arrival == "peak":
+                    arr[r, j] = tpk
                 else:
-                    arr[r, j] = t[k]
-            fseg = np.concatenate([FL[0, j, a:b], FR[0, j, a:b]])
-            if np.any(np.isfinite(fseg)):
-                pf[r, j] = np.nanmax(fseg)
+                    # first rise through half the peak in the search interval (the first hump of a
+                    # double-humped light bead), linear interpolation between the two samples
+                    k = a + int(np.argmax(seg >= 0.5 * vpk))
+                    if k > 0 and np.isfinite(v[r, j, k - 1]) and v[r, j, k - 1] < 0.5 * vpk:
+                        y_a, y_b = v[r, j, k - 1], v[r, j, k]
+                        arr[r, j] = t[k - 1] + (0.5 * vpk - y_a) / (y_b - y_a) * dt
+                    else:
+                        arr[r, j] = t[k]
+                fseg = np.concatenate([FL[0, j - h0, a:b], FR[0, j - h0, a:b]])
+                if np.any(np.isfinite(fseg)):
+                    pf[r, j] = np.nanmax(fseg)
     return PulseTrack(m.particles.copy(), m.positions_m.copy(), arr, pv, pf)
 
 
@@ -482,6 +492,10 @@ def solitary_wave_width(surface_map, *, threshold=1e-3, noise_sigmas=3.0, fracti
     simulation at 0.1 %: compare widths at equal thresholds. The width is ``n + 1``
     (supplement V: the +1 accounts for the smoothly decaying edges).
 
+    Memory: the tracker and the frames work on blocks of time samples
+    (:data:`~ldvkit.analysis._blocks.BLOCK_VALUES` values), so beyond the map itself the temporaries are a
+    few MB and the outputs ``(n_rep, n_t)`` arrays; a map not in float64 is converted once.
+
     Examples
     --------
     >>> import numpy as np
@@ -510,23 +524,29 @@ def solitary_wave_width(surface_map, *, threshold=1e-3, noise_sigmas=3.0, fracti
         frame &= (m.t >= t_window[0]) & (m.t <= t_window[1])
     counts = np.full((n_rep, n_t), np.nan)
     thr_all = np.full((n_rep, n_t), np.nan)
-    w = np.where(np.isnan(v), -np.inf, v)
+    per = block_length(n_p)
     for r in range(n_rep):
         fin = np.isfinite(floor[r]) if floor is not None else None
         s_r = float(np.max(floor[r][fin])) if floor is not None and fin.any() else 0.0   # missing traces: NaN
-        for i in np.flatnonzero(frame & (idx[r] >= 0)):
+        todo = np.flatnonzero(frame & (idx[r] >= 0))
+        w, i0 = None, -1
+        for i in todo:
+            if w is None or i >= i0 + per:
+                # the frames of one block of time samples, missing samples as -inf (n_p x per values)
+                i0 = int(i)
+                w = np.where(np.isnan(v[r, :, i0:i0 + per]), -np.inf, v[r, :, i0:i0 + per])
             c0 = idx[r, i]
             lo, hi = max(c0 - 2, 0), min(c0 + 3, n_p)
-            c = lo + int(np.argmax(w[r, lo:hi, i]))
+            c = lo + int(np.argmax(w[lo:hi, i - i0]))
             if particles is not None and not (particles[0] <= m.particles[c] <= particles[1]):
                 continue
-            vp = w[r, c, i]
+            vp = w[c, i - i0]
             if not np.isfinite(vp) or vp <= 0:
                 continue
             thr = max(threshold * vp, s_r)
             if vp <= thr:
                 continue                      # the peak itself is within the noise
-            above = w[r, :, i] > thr
+            above = w[:, i - i0] > thr
             a = c
             while a > 0 and above[a - 1]:
                 a -= 1
