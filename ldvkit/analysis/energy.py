@@ -19,6 +19,7 @@ import sim
 from .._stats import nan_stats
 from ._errors import AnalysisError
 from ._result import KeyAccess
+from ._blocks import block_length, map_view
 from ._tracking import leading_peak, noise_sigma
 
 __all__ = ["displacement", "contact_forces", "particle_energy", "leading_pulse_energy", "EnergyCurve",
@@ -418,6 +419,11 @@ def leading_pulse_energy(surface_map, *, n_particles=N_PARTICLES, fraction=0.3, 
     by E0 = 1/2 M0 v0^2 before summing: the nominal E0 for a rescaled or simulated map, each
     shot's own E0 for a raw map (DESIGN.md, stitching rule).
 
+    Memory: one repetition, and within it one block of particles
+    (:data:`~ldvkit.analysis._blocks.BLOCK_VALUES` values, with a neighbour on each side for the
+    contacts), at a time; the window sums come from a cumulative sum along particles carried from block
+    to block. Beyond the map the temporaries are a few tens of MB and the outputs ``(n_rep, n_t)``.
+
     Examples
     --------
     A one-particle pulse moving one particle per sample (kinetic energy 1/2 M v^2 = E0 / 2):
@@ -455,32 +461,45 @@ def leading_pulse_energy(surface_map, *, n_particles=N_PARTICLES, fraction=0.3, 
     h = window // 2
     curves = np.full((m.n_rep, m.n_t), np.nan)
     centre = np.full((m.n_rep, m.n_t), np.nan)
-    # one repetition at a time: every step is per repetition, and the energy's temporaries (displacement,
-    # forces, E) then scale with one repetition's (n_p, n_t), not the whole map's (issue 9, scale)
+    per = block_length(m.n_t)
+    cols = np.arange(m.n_t)
+    # one repetition at a time, and within it one block of particles at a time: the energy's temporaries
+    # (displacement, forces, E) scale with a block, not the map (issue 9, scale). The windowed sum is a
+    # cumulative sum along particles, carried from block to block (the same additions in the same order)
     for r in range(m.n_rep):
-        mr = m if m.n_rep == 1 else m.select(repetitions=[m.repetitions[r]])
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            E = particle_energy(mr, kinetic_only=kinetic_only)
-        En = E / e0[r:r + 1, :, None]
-        idx = leading_peak(mr.v, fraction=fraction, floor=None if floor is None else floor[r:r + 1])  # (1, n_t)
+        idx = leading_peak(m.v[r], fraction=fraction, floor=None if floor is None else floor[r])   # (n_t,)
         stopped = idx + h >= m.n_p - 1
         valid = (idx >= 0) & ~stopped
-        # windowed sum via a cumulative sum along particles
-        cs = np.concatenate([np.zeros_like(En[:, :1]), np.cumsum(En, axis=1)], axis=1)   # NaN propagates
-        del E
         lo = np.clip(idx - h, 0, m.n_p)
         hi = np.clip(idx + h + 1, 0, m.n_p)
-        take = lambda ii: np.take_along_axis(cs, ii[:, None, :], axis=1)[:, 0]  # noqa: E731
-        s = take(hi) - take(lo)
+        cs_lo = np.zeros(m.n_t)                      # cumulative sums at particle lo and hi (cs[0] = 0)
+        cs_hi = np.zeros(m.n_t)
+        inside = np.full((m.n_t, window), np.nan)    # each time's window of energies, for the NaN fallback
+        carry = np.zeros(m.n_t)
+        for j0 in range(0, m.n_p, per):
+            j1 = min(j0 + per, m.n_p)
+            h0 = max(j0 - 1, 0)                      # the neighbour on each side, for the contacts
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                E = particle_energy(map_view(m, r, h0, min(j1 + 1, m.n_p)), kinetic_only=kinetic_only)[0]
+            En = E[j0 - h0:j1 - h0] / e0[r, j0:j1, None]
+            del E
+            cs = np.cumsum(np.concatenate([carry[None], En]), axis=0)   # cs[j0 .. j1]; NaN propagates
+            carry = cs[-1]
+            for ii, cs_at in ((lo, cs_lo), (hi, cs_hi)):
+                here = (ii >= j0) & (ii <= j1)
+                cs_at[here] = cs[ii[here] - j0, cols[here]]
+            for j in range(j0, j1):
+                here = (lo <= j) & (j < hi)
+                inside[here, j - lo[here]] = En[j - j0, here]
+            del En, cs
+        s = cs_hi - cs_lo
         # a NaN anywhere before the window poisons the cumulative sum: recompute those directly
         bad = valid & ~np.isfinite(s)
-        if bad.any():
-            for ti in np.flatnonzero(bad[0]):
-                s[0, ti] = np.sum(En[0, lo[0, ti]:hi[0, ti], ti])
-        curves[r] = np.where(valid, s, np.nan)[0]
-        centre[r] = np.where(valid, m.particles[np.clip(idx, 0, m.n_p - 1)], np.nan).astype(float)[0]
-        del En, cs
+        for ti in np.flatnonzero(bad):
+            s[ti] = np.sum(inside[ti, :hi[ti] - lo[ti]])
+        curves[r] = np.where(valid, s, np.nan)
+        centre[r] = np.where(valid, m.particles[np.clip(idx, 0, m.n_p - 1)], np.nan).astype(float)
     mean, std, n = nan_stats(curves, axis=0)          # the one rule: std only where n >= 2
     out = EnergyCurve(m.t.copy(), mean, std, n.astype(int), curves, centre, int(window), e0)
     if ci is not None:
