@@ -20,6 +20,7 @@ import scipy.signal
 
 from ._fft import fft_backend
 from .._stats import nan_stats
+from ._blocks import block_length
 from ._errors import AnalysisError
 
 __all__ = ["frequency_spectrum", "frequency_map", "wavenumber_spectrum", "wavenumber_map",
@@ -111,11 +112,6 @@ def frequency_spectrum(x, fs=1.0, *, window="hann", nfft=None, scaling="density"
     return _periodogram(x, float(fs), window, nfft, detrend, scaling, axis, True)
 
 
-#: Values (n_rep x particles x times) one spectral block holds at most: bounds the FFT temporaries
-#: of the map-wide spectra (~2**22 values: 32 MB of float64, 64 MB of complex).
-_BLOCK_VALUES = 1 << 22
-
-
 def _want_all(repetitions):
     """True for one spectrum per repetition, False for their mean; validates the option."""
     if repetitions not in ("mean", "all"):
@@ -145,6 +141,12 @@ def frequency_map(surface_map, *, window="hann", nfft=None, scaling="density", d
         (m/s)^2/Hz for ``"density"``, (m/s)^2 for ``"spectrum"``; rows follow
         ``surface_map.particles``.
 
+    Notes
+    -----
+    Memory (``"mean"``): blocks of particles of about :data:`~ldvkit.analysis._blocks.BLOCK_VALUES`
+    values each, so beyond the map and the output ``(n_p, n_f)`` the temporaries are a few tens of MB;
+    ``"all"`` transforms the whole map at once (its output is the map's size).
+
     Examples
     --------
     >>> import numpy as np
@@ -160,9 +162,9 @@ def frequency_map(surface_map, *, window="hann", nfft=None, scaling="density", d
     m = surface_map if t_window is None else surface_map.select(t_window=t_window)
     if want_all:
         return frequency_spectrum(m.v, m.fs, window=window, nfft=nfft, scaling=scaling, axis=-1, detrend=detrend)
-    # the mean over repetitions, a block of particles at a time: the FFT's complex temporaries then stay
-    # near _BLOCK_VALUES values instead of the whole map's (issue 9, scale); every particle is independent
-    per = max(1, _BLOCK_VALUES // max(1, m.n_rep * m.n_t))
+    # the mean over repetitions, a block of particles at a time: the FFT's temporaries then stay near
+    # BLOCK_VALUES values each instead of the whole map's (issue 9, scale); every particle is independent
+    per = block_length(m.n_rep * max(m.n_t, int(nfft or 0)))
     f, out = None, None
     for j in range(0, m.n_p, per):
         f, P = frequency_spectrum(m.v[:, j:j + per], m.fs, window=window, nfft=nfft, scaling=scaling, axis=-1,
@@ -289,10 +291,15 @@ def _map_profiles(surface_map, particles):
     if none.any():
         raise AnalysisError(f"particles {m.particles[none].tolist()} have no trace in any repetition; choose a "
                             f"range without them with particles=(first, last)")
-    v = m.v
-    if np.isnan(v).any():
-        v = np.where(np.isnan(v), m.mean()[None], v)
-    return m, v
+    return m
+
+
+def _profiles_at(m, cols):
+    """``m.v[:, :, cols]`` (a copy), a missing value filled from the mean over the repetitions that have it."""
+    x = m.v[:, :, cols]
+    if np.isnan(x).any():
+        x = np.where(np.isnan(x), nan_stats(x, axis=0)[0][None], x)
+    return x
 
 
 def wavenumber_map(surface_map, *, mode="mixed", window="hann", nfft=None, scaling="density",
@@ -323,6 +330,12 @@ def wavenumber_map(surface_map, *, mode="mixed", window="hann", nfft=None, scali
         Power per wavenumber and time (time last, DESIGN.md); units as in
         :func:`wavenumber_spectrum`.
 
+    Notes
+    -----
+    Memory (``"mean"``): blocks of frames of about :data:`~ldvkit.analysis._blocks.BLOCK_VALUES` values
+    each (a missing trace filled block by block), so beyond the map and the output the temporaries are
+    a few tens of MB; ``"all"`` transforms every frame at once.
+
     Examples
     --------
     >>> import numpy as np
@@ -337,18 +350,18 @@ def wavenumber_map(surface_map, *, mode="mixed", window="hann", nfft=None, scali
     want_all = _want_all(repetitions)
     if isinstance(frame_step, bool) or not isinstance(frame_step, (int, np.integer)) or frame_step < 1:
         raise ValueError(f"frame_step={frame_step!r}; need an integer >= 1")
-    m, v = _map_profiles(surface_map, particles)
+    m = _map_profiles(surface_map, particles)
     frames = np.arange(0, m.n_t, int(frame_step))
 
     def spectrum(cols):
-        return wavenumber_spectrum(v[:, :, cols], mode=mode, heavy=m.heavy, window=window, nfft=nfft,
+        return wavenumber_spectrum(_profiles_at(m, cols), mode=mode, heavy=m.heavy, window=window, nfft=nfft,
                                    scaling=scaling, detrend=detrend, axis=1, return_onesided=return_onesided)
     if want_all:
         k, P = spectrum(frames)
         return m.t[frames].copy(), k, P
     # the mean over repetitions, a block of frames at a time (every frame is independent): the complex
-    # temporaries stay near _BLOCK_VALUES values instead of n_rep x nfft x n_t (issue 9, scale)
-    per = max(1, (_BLOCK_VALUES // 4) // max(1, m.n_rep * max(int(nfft or 0), m.n_p)))   # complex, two-sided
+    # temporaries (two values each) stay near BLOCK_VALUES values instead of n_rep x nfft x n_t (issue 9, scale)
+    per = block_length(2 * m.n_rep * max(int(nfft or 0), m.n_p))
     k, out = None, None
     for j in range(0, frames.size, per):
         k, P = spectrum(frames[j:j + per])
