@@ -5,7 +5,7 @@ Every function works on a :class:`ldvkit.SurfaceMap` (experimental or simulated,
 FFTs go through :mod:`scipy.fft` with pyFFTW as a scoped backend (:func:`fft_backend`).
 """
 from ._errors import AnalysisError
-from ._fft import fft_backend
+from ._fft import fft_backend, release_plans
 from ._tracking import leading_peak, noise_sigma
 from .energy import (N_PARTICLES, N_PARTICLES_R1, EnergyCurve, contact_forces, displacement, leading_pulse_energy,
                      particle_energy, pulse_energy_particles)
@@ -15,7 +15,7 @@ from .waves import (PulseSpeed, PulseTrack, SpeedForceFit, WidthResult, fit_spee
                     pulse_speed, solitary_wave_width, speed_force_relation, track_pulse)
 
 __all__ = [
-    "fft_backend", "AnalysisError",
+    "fft_backend", "release_plans", "AnalysisError",
     # spectra
     "frequency_spectrum", "frequency_map", "wavenumber_spectrum", "wavenumber_map", "true_wavenumbers",
     "WavenumberReading", "SCALINGS", "MODES",

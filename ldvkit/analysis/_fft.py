@@ -30,7 +30,7 @@ import pyfftw.interfaces.cache
 import pyfftw.interfaces.scipy_fft as _pyfftw_scipy_fft
 import scipy.fft
 
-__all__ = ["fft_backend", "uses_fftw", "PLANNER_EFFORTS", "CACHE_KEEPALIVE_S", "MAX_PRIME_FACTOR"]
+__all__ = ["fft_backend", "release_plans", "uses_fftw", "PLANNER_EFFORTS", "CACHE_KEEPALIVE_S", "MAX_PRIME_FACTOR"]
 
 #: FFTW planner flags accepted by :func:`fft_backend`.
 PLANNER_EFFORTS = ("FFTW_ESTIMATE", "FFTW_MEASURE", "FFTW_PATIENT", "FFTW_EXHAUSTIVE")
@@ -202,3 +202,25 @@ def fft_backend(*, planner_effort: str = "FFTW_ESTIMATE", threads: int = 1):
         pyfftw.interfaces.cache.set_keepalive_time(CACHE_KEEPALIVE_S)
     with scipy.fft.set_backend(_PyFFTWBackend(planner_effort, threads)):
         yield
+
+
+def release_plans() -> None:
+    """Drop the cached FFTW plans, and the arrays they hold, now (the next :func:`fft_backend` starts afresh).
+
+    Each cached plan keeps its own input and output arrays (pyFFTW's interface cache), as large as the
+    transform it was made for: after a map-wide spectrum, one block's worth per block shape, for
+    :data:`CACHE_KEEPALIVE_S` seconds. A caller that is done with transforms of those shapes (the report,
+    after its spectra) releases them here instead of holding that memory. Not for use while another thread
+    is running transforms inside :func:`fft_backend`.
+
+    Examples
+    --------
+    >>> import numpy as np, scipy.fft
+    >>> with fft_backend():
+    ...     _ = scipy.fft.rfft(np.ones(64))
+    >>> release_plans()
+    >>> pyfftw.interfaces.cache.is_enabled()
+    False
+    """
+    with _lock:
+        pyfftw.interfaces.cache.disable()        # removes every cached object; fft_backend enables it again

@@ -17,7 +17,7 @@ import numpy as np
 import sim
 
 from .. import analysis
-from ..analysis import AnalysisError, pulse_energy_particles
+from ..analysis import AnalysisError, pulse_energy_particles, release_plans
 from ..surface import SurfaceMap
 
 __all__ = ["Quantities", "compute_quantities", "choose_runs", "longest_run", "energy_window", "simulate_chain",
@@ -92,6 +92,13 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
     A quantity that cannot be computed on this map (too few particles, no light particles for
     the heavy/light separation, ...) is left NaN/None and explained in ``notes``: the
     report still gets written and says so.
+
+    Memory: every analysis works through the map in bounded blocks (:mod:`ldvkit.analysis._blocks`), a
+    particle range is selected only where it is not the whole map (:meth:`SurfaceMap.select` copies), and
+    the FFTW plans cached by the spectra (which hold arrays) are released after them
+    (:func:`ldvkit.analysis.release_plans`): beyond ``smap`` the stage holds its outputs
+    (``frequency`` ``(n_f, n_p)``, ``wavenumber`` ``(n_k, <= MAX_WAVENUMBER_FRAMES)`` per mode) and a few
+    tens of MB of temporaries.
     """
     notes = []
     own = runs is None
@@ -125,6 +132,7 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
         notes += _energy_repetition_notes(what, sel, en)
     q = Quantities(energy=energy, notes=notes)
     fr = attempt("frequency map", lambda: analysis.frequency_map(smap))
+    release_plans()             # the FFTW plans of the spectra's block shapes hold arrays; not reused here
     if fr is not None:
         q.frequency = _frequency_dict(fr, smap)
     homogeneous = bool(np.all(smap.heavy) or not np.any(smap.heavy))
@@ -138,6 +146,7 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
             wk = attempt(f"wavenumber map ({mode})",
                          lambda: analysis.wavenumber_map(sel, mode=mode, nfft=_wavenumber_nfft(run, mode),
                                                          frame_step=_frame_step(sel)))
+            release_plans()
             if wk is not None:
                 q.wavenumber[mode] = _wavenumber_dict(wk)
     speed_parts = runs.get("speed")
