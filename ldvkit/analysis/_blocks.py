@@ -18,9 +18,13 @@ __all__ = ["BLOCK_VALUES", "block_length", "map_view"]
 BLOCK_VALUES = 1 << 19
 
 
-def block_length(per_item: int, block_values: int = BLOCK_VALUES) -> int:
-    """Items (time samples, particles, frames) per block when each holds ``per_item`` values (at least 1)."""
-    return max(1, int(block_values) // max(1, int(per_item)))
+def block_length(per_item: int, block_values: int | None = None) -> int:
+    """Items (time samples, particles, frames) per block when each holds ``per_item`` values (at least 1).
+
+    ``block_values`` defaults to :data:`BLOCK_VALUES`, read at each call.
+    """
+    n = BLOCK_VALUES if block_values is None else block_values
+    return max(1, int(n) // max(1, int(per_item)))
 
 
 def map_view(m, repetition=None, start=0, stop=None):
