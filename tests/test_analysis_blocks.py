@@ -166,3 +166,40 @@ def test_release_plans_then_transforms_still_work():
     analysis.release_plans()
     f2, P2 = analysis.frequency_spectrum(x, 1e6)
     np.testing.assert_array_equal(P2, P)
+
+
+# ------------------------------------------------------------------------------------ the report's ranges
+def test_report_particle_range_is_the_selection_without_a_copy(measured_like):
+    from ldvkit.report.quantities import _particle_range
+    m = measured_like
+    keep = np.r_[0:10, 11:m.n_p]                                    # particle 11 not in the map: a jump
+    g = m.select(particles=[int(p) for p in m.particles[keep]])
+    for run in [(2, 9), (1, 24), (5, 20), (12, 12)]:
+        view, sel = _particle_range(g, run), g.select(particles=run)
+        assert np.shares_memory(view.v, g.v)
+        for name in ("t", "particles", "v", "positions_m", "masses_kg", "heavy", "striker_velocity_m_s",
+                     "bead_beta", "repetitions"):
+            np.testing.assert_array_equal(getattr(view, name), getattr(sel, name), err_msg=f"{run} {name}")
+    assert np.isnan(_particle_range(g, (5, 20)).bead_beta).sum() == 1   # the contact across the jump
+
+
+def test_compute_quantities_on_a_sub_range_as_with_select(measured_like, monkeypatch):
+    from ldvkit.report import quantities as Q
+    v = measured_like.v.copy()
+    v[:, 0] = np.nan                                                # particle 1 missing: every run starts at 2
+    v[:, -1] = np.nan
+    m = SurfaceMap(measured_like.t, measured_like.particles, v, measured_like.positions_m, measured_like.masses_kg,
+                   measured_like.heavy, 0.94, 0.94, striker_mass_kg=measured_like.striker_mass_kg,
+                   bead_beta=measured_like.bead_beta, chain=measured_like.chain)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        q = Q.compute_quantities(m)
+        monkeypatch.setattr(Q, "_particle_range", lambda smap, run: smap.select(particles=run))
+        q_sel = Q.compute_quantities(m)
+    assert q.runs["energy"] == (2, 23) and q.notes == q_sel.notes
+    np.testing.assert_array_equal(q.energy["mean"], q_sel.energy["mean"])
+    assert np.isfinite(q.energy["mean"]).any()
+    for mode in q_sel.wavenumber:
+        np.testing.assert_array_equal(q.wavenumber[mode]["power"], q_sel.wavenumber[mode]["power"])
+    assert q.pulse_speed_m_s == q_sel.pulse_speed_m_s and np.isfinite(q.pulse_speed_m_s)
+    assert q.wavelength_particles == q_sel.wavelength_particles

@@ -53,7 +53,7 @@ def map_view(m, repetition=None, start=0, stop=None):
     out = dataclasses.replace(m, particles=m.particles[ps], v=m.v[rs, ps], positions_m=m.positions_m[ps],
                               masses_kg=m.masses_kg[ps], heavy=m.heavy[ps],
                               striker_velocity_m_s=m.striker_velocity_m_s[rs, ps], bead_beta=bb,
-                              repetitions=m.repetitions[rs])
+                              repetitions=m.repetitions[rs], provenance=dict(m.provenance))
     if hasattr(m, "striker_beta"):                   # not a field: carried along when a map has one
         out.striker_beta = m.striker_beta
     return out

@@ -18,6 +18,7 @@ import sim
 
 from .. import analysis
 from ..analysis import AnalysisError, pulse_energy_particles, release_plans
+from ..analysis._blocks import map_view
 from ..surface import SurfaceMap
 
 __all__ = ["Quantities", "compute_quantities", "choose_runs", "longest_run", "energy_window", "simulate_chain",
@@ -94,7 +95,7 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
     report still gets written and says so.
 
     Memory: every analysis works through the map in bounded blocks (:mod:`ldvkit.analysis._blocks`), a
-    particle range is selected only where it is not the whole map (:meth:`SurfaceMap.select` copies), and
+    particle range is a view of the map (:func:`_particle_range`; :meth:`SurfaceMap.select` would copy), and
     the FFTW plans cached by the spectra (which hold arrays) are released after them
     (:func:`ldvkit.analysis.release_plans`): beyond ``smap`` the stage holds its outputs
     (``frequency`` ``(n_f, n_p)``, ``wavenumber`` ``(n_k, <= MAX_WAVENUMBER_FRAMES)`` per mode) and a few
@@ -120,7 +121,7 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
         if run != full and own:
             notes.append(f"{what} {label}: computed on particles {run[0]}-{run[1]}, the longest run of "
                          f"consecutive particles with data")
-        return run, (smap if run == full else smap.select(particles=run))
+        return run, (smap if run == full else _particle_range(smap, run))
 
     window = pulse_energy_particles(smap)
     run, sel = view("energy", "leading-pulse energy", window + 2)
@@ -153,7 +154,7 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
     if speed_parts is None:
         notes.append(f"{what} pulse speed: not computed (needs 3 particles with data)")
     else:
-        sel = smap if speed_parts == full else smap.select(particles=speed_parts)
+        sel = smap if speed_parts == full else _particle_range(smap, speed_parts)
         sp = attempt("pulse speed", lambda: analysis.pulse_speed(sel))
         if sp is not None:
             q.pulse_speed_m_s = float(sp["pulse_speed_m_s"])
@@ -167,6 +168,24 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
             q.wavelength_particles = float(w["wavelength_particles"])
     q.runs = runs
     return q
+
+
+def _particle_range(smap, run):
+    """``smap.select(particles=run)`` for a (first, last) range, as views of ``smap``'s arrays (no copy of ``v``).
+
+    The particles in the range are one slice of the map when its particle numbers increase (a stitched or
+    simulated map's do); the Hertz coefficients are copied (n_p values) so a jump in particle numbers gets
+    NaN, as :meth:`SurfaceMap.select` gives it. Otherwise the selection itself.
+    """
+    p = smap.particles
+    pos = np.flatnonzero((p >= run[0]) & (p <= run[1]))
+    if pos.size == 0 or np.any(np.diff(p) <= 0) or pos[-1] - pos[0] + 1 != pos.size:
+        return smap.select(particles=run)
+    out = map_view(smap, None, int(pos[0]), int(pos[-1]) + 1)
+    if out.bead_beta is not None:
+        out.bead_beta = out.bead_beta.copy()
+        out.bead_beta[np.diff(out.particles) != 1] = np.nan
+    return out
 
 
 def _energy_repetition_notes(what, sel, en) -> list[str]:
