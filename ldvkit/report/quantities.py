@@ -17,7 +17,8 @@ import numpy as np
 import sim
 
 from .. import analysis
-from ..analysis import AnalysisError, pulse_energy_particles
+from ..analysis import AnalysisError, pulse_energy_particles, release_plans
+from ..analysis._blocks import map_view
 from ..surface import SurfaceMap
 
 __all__ = ["Quantities", "compute_quantities", "choose_runs", "longest_run", "energy_window", "simulate_chain",
@@ -92,6 +93,13 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
     A quantity that cannot be computed on this map (too few particles, no light particles for
     the heavy/light separation, ...) is left NaN/None and explained in ``notes``: the
     report still gets written and says so.
+
+    Memory: every analysis works through the map in bounded blocks (:mod:`ldvkit.analysis._blocks`), a
+    particle range is a view of the map (:func:`_particle_range`; :meth:`SurfaceMap.select` would copy), and
+    the FFTW plans cached by the spectra (which hold arrays) are released after them
+    (:func:`ldvkit.analysis.release_plans`): beyond ``smap`` the stage holds its outputs
+    (``frequency`` ``(n_f, n_p)``, ``wavenumber`` ``(n_k, <= MAX_WAVENUMBER_FRAMES)`` per mode) and a few
+    tens of MB of temporaries.
     """
     notes = []
     own = runs is None
@@ -113,7 +121,7 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
         if run != full and own:
             notes.append(f"{what} {label}: computed on particles {run[0]}-{run[1]}, the longest run of "
                          f"consecutive particles with data")
-        return run, (smap if run == full else smap.select(particles=run))
+        return run, (smap if run == full else _particle_range(smap, run))
 
     window = pulse_energy_particles(smap)
     run, sel = view("energy", "leading-pulse energy", window + 2)
@@ -125,6 +133,7 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
         notes += _energy_repetition_notes(what, sel, en)
     q = Quantities(energy=energy, notes=notes)
     fr = attempt("frequency map", lambda: analysis.frequency_map(smap))
+    release_plans()             # the FFTW plans of the spectra's block shapes hold arrays; not reused here
     if fr is not None:
         q.frequency = _frequency_dict(fr, smap)
     homogeneous = bool(np.all(smap.heavy) or not np.any(smap.heavy))
@@ -138,13 +147,14 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
             wk = attempt(f"wavenumber map ({mode})",
                          lambda: analysis.wavenumber_map(sel, mode=mode, nfft=_wavenumber_nfft(run, mode),
                                                          frame_step=_frame_step(sel)))
+            release_plans()
             if wk is not None:
                 q.wavenumber[mode] = _wavenumber_dict(wk)
     speed_parts = runs.get("speed")
     if speed_parts is None:
         notes.append(f"{what} pulse speed: not computed (needs 3 particles with data)")
     else:
-        sel = smap if speed_parts == full else smap.select(particles=speed_parts)
+        sel = smap if speed_parts == full else _particle_range(smap, speed_parts)
         sp = attempt("pulse speed", lambda: analysis.pulse_speed(sel))
         if sp is not None:
             q.pulse_speed_m_s = float(sp["pulse_speed_m_s"])
@@ -158,6 +168,24 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
             q.wavelength_particles = float(w["wavelength_particles"])
     q.runs = runs
     return q
+
+
+def _particle_range(smap, run):
+    """``smap.select(particles=run)`` for a (first, last) range, as views of ``smap``'s arrays (no copy of ``v``).
+
+    The particles in the range are one slice of the map when its particle numbers increase (a stitched or
+    simulated map's do); the Hertz coefficients are copied (n_p values) so a jump in particle numbers gets
+    NaN, as :meth:`SurfaceMap.select` gives it. Otherwise the selection itself.
+    """
+    p = smap.particles
+    pos = np.flatnonzero((p >= run[0]) & (p <= run[1]))
+    if pos.size == 0 or np.any(np.diff(p) <= 0) or pos[-1] - pos[0] + 1 != pos.size:
+        return smap.select(particles=run)
+    out = map_view(smap, None, int(pos[0]), int(pos[-1]) + 1)
+    if out.bead_beta is not None:
+        out.bead_beta = out.bead_beta.copy()
+        out.bead_beta[np.diff(out.particles) != 1] = np.nan
+    return out
 
 
 def _energy_repetition_notes(what, sel, en) -> list[str]:
