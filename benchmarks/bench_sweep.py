@@ -126,6 +126,10 @@ def main():
     b = {k: min(v) for k, v in times.items()}
     ks = [k for k in b if k != plain]
     print(f"worker compute (sum of wall_s, serial): {compute:.2f} s = {compute / 16 * 1e3:.0f} ms per point")
+    # the machine's speed drifts by tens of percent over seconds (other tenants): the ratio within each
+    # round (serial and pool run back to back) is steadier than the ratio of the best times
+    rounds = [s_ / p_ for s_, p_ in zip(times[ks[0]], times[ks[1]])]
+    print(f"pool / serial within each round: {', '.join(f'{r:.2f}' for r in rounds)}x; median {np.median(rounds):.2f}x")
     print(f"speed-up pool / serial: {b[ks[0]] / b[ks[1]]:.2f}x (target >= 1.8x); "
           f"{a.jobs} plain processes / serial: {b[ks[0]] / b[plain]:.2f}x (the machine's ceiling); "
           f"pool time / plain processes: {b[ks[1]] / b[plain]:.2f}")

@@ -118,3 +118,22 @@ def test_records_of_a_multi_record_file_are_parsed_once_when_read_again(tmp_path
     got = [s.ldv.tolist() for s in ss]                   # every record read again: one more parse, not four
     assert got == [[10.0 * k + j for j in range(3)] for k in range(n_seg)]
     assert len(calls) == 2
+
+
+@pytest.mark.parametrize("dt_factor", [None, 2.5])
+def test_an_explicit_window_keeps_only_the_samples_its_traces_use(shot_folder, monkeypatch, dt_factor):
+    from ldvkit.align import pipeline
+    kept = []
+    real = pipeline._kept_range
+    monkeypatch.setattr(pipeline, "_kept_range",
+                        lambda conv, rec, opts, n: kept.append((real(conv, rec, opts, n), n)) or kept[-1][0])
+    eager = read_folder(shot_folder)
+    dt = None if dt_factor is None else dt_factor * eager[0].sample_interval   # a coarser grid: a longer kernel
+    window = (-5e-5, 4e-4)
+    pe = align.process(eager, t_window=window, dt=dt, progress=False)
+    assert kept == []                                    # held shots keep nothing: they are there already
+    pl = align.process(read_folder(shot_folder, lazy=True), t_window=window, dt=dt, progress=False)
+    assert len(kept) == sum(r.ok for r in pl.records) > 0
+    assert all(0 < hi - lo < 0.5 * n for (lo, hi), n in kept)      # the window is a small part of each record
+    assert [r.to_json() for r in pl.records] == [r.to_json() for r in pe.records]
+    np.testing.assert_array_equal(pl.traces, pe.traces)            # the same samples under the kernel: exact

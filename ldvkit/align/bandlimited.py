@@ -36,7 +36,7 @@ _KAISER_BETA, _HALF_WIDTH = KAISER_BETA, HALF_WIDTH
 
 
 def resample(y, t0: float, dt: float, t_out, *, half_width: int = _HALF_WIDTH, beta: float = _KAISER_BETA,
-             cutoff: float | None = None):
+             cutoff: float | None = None, first_sample: int = 0):
     """Evaluate a uniformly sampled signal at arbitrary times by Kaiser-windowed sinc interpolation.
 
     Parameters
@@ -54,6 +54,11 @@ def resample(y, t0: float, dt: float, t_out, *, half_width: int = _HALF_WIDTH, b
     cutoff : float, optional
         Kernel cutoff as a fraction of the input Nyquist; default 1, lowered to the output Nyquist
         when `t_out` is coarser than `dt` by more than 10 %.
+    first_sample : int
+        `y` holds the samples ``first_sample, first_sample + 1, ...`` of a record whose sample 0 is at
+        `t0` (a cut-out part of a longer record: the positions ``(t - t0) / dt - first_sample`` are
+        exactly those of the whole record shifted, so the result is the same wherever the kernel
+        stays inside the cut-out part).
 
     Returns
     -------
@@ -76,6 +81,8 @@ def resample(y, t0: float, dt: float, t_out, *, half_width: int = _HALF_WIDTH, b
     t_out = np.asarray(t_out, dtype=np.float64)
     shape = t_out.shape
     x = ((t_out.ravel() - t0) / dt)
+    if first_sample:
+        x = x - first_sample        # exact: an integer off a float of larger magnitude, same ulp
     n = y.size
     step = abs(x[-1] - x[0]) / (x.size - 1) if x.size > 1 else 1.0
     if cutoff is None:

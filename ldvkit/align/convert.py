@@ -208,7 +208,7 @@ def hertz_scales(v0, v0_nominal) -> tuple[float, float, bool]:
 
 
 def aligned_trace(ldv, t0: float, dt: float, t_impact: float, t_grid, *, delay_s: float = 0.0,
-                  time_scale: float = 1.0, amplitude_scale: float = 1.0) -> np.ndarray:
+                  time_scale: float = 1.0, amplitude_scale: float = 1.0, first_sample: int = 0) -> np.ndarray:
     """One LDV trace on the common grid, Hertz-rescaled: ``amplitude * ldv(t_impact + delay + t * time)``.
 
     Parameters
@@ -224,11 +224,15 @@ def aligned_trace(ldv, t0: float, dt: float, t_impact: float, t_grid, *, delay_s
         Decoder delay.
     time_scale, amplitude_scale : float
         From :func:`hertz_scales` (1 for the raw trace).
+    first_sample : int
+        `ldv` starts at sample ``first_sample`` of the record (a cut-out part; see
+        :func:`~ldvkit.align.bandlimited.resample`).
 
     Returns
     -------
     ndarray, float64, shape of `t_grid`
         NaN where the needed times lie outside the record.
     """
-    tr = resample(ldv, t0, dt, t_impact + delay_s + np.asarray(t_grid, dtype=np.float64) * time_scale)
+    tr = resample(ldv, t0, dt, t_impact + delay_s + np.asarray(t_grid, dtype=np.float64) * time_scale,
+                  first_sample=first_sample)
     return tr * amplitude_scale if amplitude_scale != 1.0 else tr

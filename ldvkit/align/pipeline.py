@@ -298,12 +298,13 @@ class _Conversion:
     """
 
     __slots__ = ("raw", "log", "scale", "angle", "baseline_end", "t_first", "t_last", "sample_interval",
-                 "velocity")
+                 "velocity", "velocity_first")
 
     def __init__(self, raw, log, scale, angle, baseline_end):
         self.raw, self.log, self.scale, self.angle, self.baseline_end = raw, log, scale, angle, baseline_end
         self.t_first, self.t_last, self.sample_interval = raw.t0, raw.t_last, raw.sample_interval
-        self.velocity = None
+        self.velocity = None                # kept LDV samples, m/s: the record's from `velocity_first` on
+        self.velocity_first = 0
 
     @property
     def time(self):
@@ -320,19 +321,67 @@ class _Conversion:
         return conv
 
     def samples(self):
-        """(LDV in m/s on the own axis, t0, sample interval) for the trace: the kept velocity, else built."""
+        """(LDV in m/s on the own axis, t0, sample interval, first sample) for the trace: the kept part of
+        the velocity, else the whole record built."""
         if self.velocity is not None:
-            return self.velocity, self.t_first, self.sample_interval
+            return self.velocity, self.t_first, self.sample_interval, self.velocity_first
         src = self.build()
-        return src.ldv, src.t0, src.sample_interval
+        return src.ldv, src.t0, src.sample_interval, 0
 
 
-def _first_stage(shot: Shot, opts: dict):
+class _Arena:
+    """One buffer for the kept LDV samples of a lazily read folder's ok shots, from their first stage until
+    their traces are on the grid.  Thousands of separate arrays, all alive together and then freed, would
+    leave their memory in the process's heap (not handed back to the system, so later stages would add
+    to it); one buffer is one allocation, returned at once when the last view of it goes.  Only the
+    part written is resident (``np.empty``: pages are touched when written)."""
+
+    def __init__(self, n: int):
+        self.buf = np.empty(int(n))
+        self.used = 0
+
+    @classmethod
+    def for_shots(cls, shots):
+        """An arena for the released shots' samples (None when every shot is held)."""
+        n = sum(s.n_samples for s in shots if s.releasable and not s.held)
+        return cls(n) if n else None
+
+    def put(self, a):
+        """A view of the arena holding a copy of `a` (a copy of its own when the arena is full)."""
+        n = a.size
+        if self.used + n > self.buf.size:
+            return np.array(a)
+        out = self.buf[self.used:self.used + n]
+        out[:] = a
+        self.used += n
+        return out
+
+
+def _kept_range(conv, rec, opts, n):
+    """Samples [lo, hi) of a record that its trace can use: all of it for the "records" rule (the window
+    is not known yet), else the window's own-axis span (with room for the Hertz time rescaling) plus
+    the interpolation kernel's reach, which grows when the grid is coarser than the record."""
+    tw = opts["t_window"]
+    if tw is None or n < 2:
+        return 0, n
+    dt, s_max = conv.sample_interval, opts["time_scale_max"]
+    t_imp = rec.impact_time_s + opts["delay_s"]
+    need_lo = t_imp + tw[0] * (s_max if tw[0] < 0 else 1.0)
+    need_hi = t_imp + tw[1] * (s_max if tw[1] > 0 else 1.0)
+    step = max(1.1, opts["grid_dt_max"] * s_max / dt)
+    reach = int(math.ceil(HALF_WIDTH * step)) + 2
+    lo = max(0, int(math.floor((need_lo - conv.t_first) / dt)) - reach)
+    hi = min(n, int(math.ceil((need_hi - conv.t_first) / dt)) + reach + 1)
+    return (lo, hi) if lo < hi else (0, n)
+
+
+def _first_stage(shot: Shot, opts: dict, keep=None):
     """Impact detection and conversion of one shot: (record, _Conversion or None).
 
     A released shot (:meth:`ldvkit.shot.Shot.release`) is read here, and released again after: an ok
-    one keeps only its converted LDV samples (``_Conversion.velocity``) until its trace is computed.
-    A shot whose file can no longer be read is rejected as unreadable.
+    one keeps only the part of its converted LDV samples its trace can use (``_Conversion.velocity``,
+    stored by ``keep(array)``, e.g. :meth:`_Arena.put`) until its trace is computed.  A shot whose file
+    can no longer be read is rejected as unreadable.
     """
     held = shot.held
     if not held:
@@ -343,7 +392,11 @@ def _first_stage(shot: Shot, opts: dict):
     rec, conv = _first_stage_held(shot, opts)
     if not held:
         if conv is not None:
-            conv.velocity = conv.build().ldv
+            v = conv.build().ldv
+            lo, hi = _kept_range(conv, rec, opts, v.size)
+            conv.velocity = v[lo:hi] if keep is None else keep(v[lo:hi])
+            conv.velocity_first = lo
+            del v
         shot.release()
     return rec, conv
 
@@ -492,7 +545,7 @@ def _chunk_first_stage(args):
     shots, opts = args
     out = []
     for s in shots:
-        rec, conv = _first_stage(s, opts)
+        rec, conv = _first_stage(s, opts, keep=np.array)      # (an own array: a view would pickle its base)
         if conv is not None:
             conv.raw = None                 # not sent back: the parent holds the raw shot
         out.append((rec, conv))
@@ -508,10 +561,12 @@ def _run_first_stage(shots, opts, *, progress, jobs):
         from tqdm.auto import tqdm
         bar = tqdm(total=len(shots), desc="align", unit="shot")
     out = []
+    arena = _Arena.for_shots(shots)
+    keep = None if arena is None else arena.put
     try:
         if jobs == 1 or len(shots) < 2 * jobs:
             for s in shots:
-                out.append(_first_stage(s, opts))
+                out.append(_first_stage(s, opts, keep))
                 if bar is not None:
                     bar.update(1)
         else:
@@ -523,6 +578,8 @@ def _run_first_stage(shots, opts, *, progress, jobs):
                     for rec, conv in res:
                         if conv is not None:
                             conv.raw = shots[len(out)]
+                            if conv.velocity is not None and keep is not None:
+                                conv.velocity = keep(conv.velocity)   # the array that came back is dropped
                         out.append((rec, conv))
                     if bar is not None:
                         bar.update(len(res))
@@ -699,8 +756,12 @@ def process(shotset, *, method: str = "hertz", t_window="records", dt: float | N
         elif v0s:
             v0_nominal = float(np.mean(v0s))
     s_max = max([1.0] + [hertz_scales(v, v0_nominal)[0] for v in v0s])
+    # the coarsest grid step possible (dt, else the median of the shots' intervals): how far the
+    # interpolation kernel reaches into a record (the part of a released record kept, _kept_range)
+    steps = [s.sample_interval for s in shots if s.n_samples > 1]
+    grid_dt_max = float(dt) if dt is not None else float(max(steps, default=0.0))
     opts = dict(method=method, polarity=polarity, threshold=threshold, delay_s=delay, t_window=t_window,
-                time_scale_max=s_max, experiment=exp)
+                time_scale_max=s_max, experiment=exp, grid_dt_max=grid_dt_max)
 
     results = _run_first_stage(shots, opts, progress=progress, jobs=jobs)
     window = None
@@ -773,14 +834,17 @@ def process(shotset, *, method: str = "hertz", t_window="records", dt: float | N
         ts, amp, rescaled = hertz_scales(rec.striker_velocity_m_s, v0_nominal)
         cell = (r_index[rec.repetition], p_index[rec.particle])
         row = cube[cell]
-        ldv, t0, step = conv.samples()      # transient: one converted record at a time
+        ldv, t0, step, first = conv.samples()      # transient: one converted record at a time
         row[:] = aligned_trace(ldv, t0, step, rec.impact_time_s, t, delay_s=delay, time_scale=ts,
-                               amplitude_scale=amp)
+                               amplitude_scale=amp, first_sample=first)
         del ldv
         conv.velocity = None
         filled[cell] = True
         items.append(AlignedShot(rec, conv, row, t, delay, ts, amp, rescaled))
     cube[~filled] = np.nan
+    for _, conv in results:                 # the last views of the kept samples: their arena is freed now
+        if conv is not None:
+            conv.velocity = None
     if xcorr_check:
         _xcorr_check(items, t, tolerance_samples, xcorr_span)
     for it in items:
