@@ -8,6 +8,7 @@ from html.parser import HTMLParser
 import numpy as np
 import pytest
 
+from ldvkit import align, stitch
 from ldvkit.report import html as H
 from ldvkit.report import outdir, summary
 
@@ -210,3 +211,41 @@ def test_simulation_resampled_onto_the_measured_grid():
     np.testing.assert_allclose(g.v[0, 1, inside], t[inside], rtol=0, atol=1e-15)   # linear: exact
     assert np.all(np.isnan(g.v[0, :, after]))
     assert build._sim_on_grid(m, t_sim) is m
+
+
+def test_trimmed_spectra_draw_the_same_figures():
+    """trim_spectra keeps only the rows the figures show (and the maximum): the PNGs are byte for byte the same."""
+    import copy
+
+    from ldvkit import synth
+    from ldvkit.report import figures as F
+    from ldvkit.report import tasks as T
+    from ldvkit.report.quantities import compute_quantities, sim_on_grid, simulate_chain
+
+    r = synth.generate("R2", repetitions=2, particles=list(range(1, 25)), seed=3,
+                       config=synth.SynthConfig(sample_rate_hz=2e6))
+    smap = stitch.stitch(align.process(r.shots, progress=False), r.experiment)
+    exp = r.experiment
+    sim_full = simulate_chain(exp.chain.to_sim(), exp.striker.radius_m, exp.striker.velocity_m_s, 2e-3, 2e6)
+    sim_map = sim_on_grid(sim_full, smap.t).select(particles=(1, 24))
+    meas = compute_quantities(smap)
+    sim_q = compute_quantities(sim_map, what="simulation", runs=meas.runs)
+    whole = [copy.deepcopy(meas), copy.deepcopy(sim_q)]
+    T.trim_spectra(meas, sim_q)
+    n_f = whole[0].frequency["power"].shape[0]
+    assert meas.frequency["power"].shape[0] < 0.5 * n_f                   # most rows are above the figure
+    assert meas.wavenumber["mixed"]["power"].shape[0] < whole[0].wavenumber["mixed"]["power"].shape[0]
+    for q, w in zip((meas, sim_q), whole):
+        # what is kept is the whole spectrum's leading rows, the maximum among them
+        k = q.frequency["power"].shape[0]
+        np.testing.assert_array_equal(q.frequency["power"], w.frequency["power"][:k])
+        assert np.nanmax(q.frequency["power"]) == np.nanmax(w.frequency["power"])
+        assert q.frequency["f_top_hz"] == T._f_top(whole[0].frequency)
+    names = ("frequency_map", "wavenumber_map")
+    before = {t.name: t for t in T.late_tasks(smap, whole[0], sim_map, whole[1]) if t.name in names}
+    after = {t.name: t for t in T.late_tasks(smap, meas, sim_map, sim_q) if t.name in names}
+    assert sorted(before) == sorted(after) == sorted(names)
+    png0 = F.render_all(list(before.values()), jobs=1, dpi=60)
+    png1 = F.render_all(list(after.values()), jobs=1, dpi=60)
+    for name in names:
+        assert png0[name] == png1[name], name

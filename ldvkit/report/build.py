@@ -41,7 +41,7 @@ from .page import render_page
 from .quantities import (Quantities, choose_runs, compute_quantities, energy_window, longest_run, sim_on_grid,
                          simulate_chain)
 from .summary import build_summary, json_safe, shot_entries, time_window, write_json
-from .tasks import early_tasks, late_tasks, pick_overlay_particles, pick_triplet
+from .tasks import early_tasks, late_tasks, pick_overlay_particles, pick_triplet, trim_spectra
 
 __all__ = ["build_report", "default_jobs", "parse_window",
            # re-exported from the modules they moved to (issue 13), for existing callers
@@ -243,6 +243,7 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
 
         # figures
         t0 = time.perf_counter()
+        trim_spectra(meas, sim_q)             # only the spectrum rows the figures show are kept
         tasks = early_tasks(entries, smap) + late_tasks(smap, meas, sim_map, sim_q)
         pngs = _figs.render_all(tasks, jobs=jobs, dpi=dpi, progress=progress, executor=executor)
         timings["figures_s"] = time.perf_counter() - t0

@@ -13,7 +13,7 @@ from .._stats import nan_stats
 from ..plot import STATUS_CODES
 from .figures import FigureTask
 
-__all__ = ["early_tasks", "late_tasks", "pick_overlay_particles", "pick_triplet"]
+__all__ = ["early_tasks", "late_tasks", "pick_overlay_particles", "pick_triplet", "trim_spectra"]
 
 
 def _count(smap) -> np.ndarray:
@@ -178,8 +178,50 @@ def late_tasks(smap, meas, sim_map, sim_q):
     return tasks
 
 
+#: Rows a spectrum keeps beyond its figure's upper limit (:func:`trim_spectra`): the figure draws one
+#: row past the limit; the others keep that row's cell edges what they were.
+_SPARE_ROWS = 3
+
+
+def trim_spectra(meas, sim_q=None):
+    """Drop, in place, the rows of the spectra (``Quantities.frequency`` and ``.wavenumber``) that no figure
+    shows: frequencies above the frequency map's upper limit (:func:`_f_top`, kept as ``f_top_hz``) and
+    wavenumbers above pi (the mixed map spans 0..2 pi, its mirror image; the figures show 0..pi).
+
+    The rows kept reach past the figure's limit and include the row of the maximum (the dB reference),
+    so every figure is drawn exactly as from the whole spectra; on a long record at a high sample rate
+    the frequency map shows a few percent of its rows, and the rest is most of what the analysis keeps
+    in memory (issue 9, scale).  Call it after the figures' limits are known (both sides analysed).
+    """
+    src = meas.frequency if meas is not None and meas.frequency is not None else \
+        (sim_q.frequency if sim_q is not None else None)
+    top = None if src is None else _f_top(src)
+    for q in (meas, sim_q):
+        if q is None:
+            continue
+        if q.frequency is not None:
+            q.frequency["f_top_hz"] = top
+            _keep_rows(q.frequency, "f_hz", top)
+        for wk in q.wavenumber.values():
+            _keep_rows(wk, "k", np.pi)
+
+
+def _keep_rows(d, key, y_top):
+    """``d[key]`` (increasing) and the rows of ``d["power"]`` up to ``y_top`` plus :data:`_SPARE_ROWS`, and
+    up to the row of the maximum, as compact copies (the whole arrays are released)."""
+    y, P = np.asarray(d[key]), np.asarray(d["power"])
+    last = int(np.searchsorted(y, y_top, side="right")) + _SPARE_ROWS
+    if np.any(np.isfinite(P)):
+        last = max(last, int(np.unravel_index(np.nanargmax(P), P.shape)[0]) + 1)
+    if last < y.size:
+        d[key], d["power"] = y[:last].copy(), np.ascontiguousarray(P[:last])
+
+
 def _f_top(fr, fraction=0.999, floor_hz=20e3):
-    """Frequency below which ``fraction`` of the power lies (at least ``floor_hz``), Hz."""
+    """Frequency below which ``fraction`` of the power lies (at least ``floor_hz``), Hz (``fr["f_top_hz"]``
+    once :func:`trim_spectra` has cut the spectrum above it)."""
+    if fr.get("f_top_hz") is not None:
+        return float(fr["f_top_hz"])
     P = np.nansum(np.nan_to_num(fr["power"]), axis=1)
     c = np.cumsum(P)
     if c[-1] <= 0:
