@@ -132,6 +132,23 @@ def test_render_all_pool_equals_serial():
         assert serial[name] == pooled[name]
 
 
+def test_render_all_draws_big_tasks_here_and_the_same(monkeypatch):
+    m = _map()
+    tasks = [F.FigureTask("surface", "surface", {"smap": m}),
+             F.FigureTask("overlay", "overlay", {"smap": m.select(particles=[1, 6]), "particles": [1, 6],
+                                                 "t_windows": [None, (0, 1e-4)]})]
+    assert F.task_bytes(tasks[0]) == m.v.nbytes and F.task_bytes(tasks[1]) == m.v.nbytes // 3
+    panels = [{"x": np.zeros(4), "z": np.zeros((10, 4))}, {"z": np.zeros((2, 4))}]
+    assert F.task_bytes(F.FigureTask("s", "spectra", {"panels": panels, "ncols": 2})) == 8 * (4 + 40 + 8)
+    serial = F.render_all(tasks, jobs=1, dpi=60)
+    drawn_here = []
+    real = F.render_one
+    monkeypatch.setattr(F, "render_one", lambda t, dpi=F.DPI: drawn_here.append(t.name) or real(t, dpi))
+    monkeypatch.setattr(F, "LOCAL_TASK_BYTES", m.v.nbytes // 2)       # the surface task is big, the overlay not
+    mixed = F.render_all(tasks, jobs=2, dpi=60)
+    assert drawn_here == ["surface"] and mixed == serial
+
+
 def test_render_unknown_kind():
     with pytest.raises(ValueError, match="Unknown figure kind"):
         F.render_one(F.FigureTask("x", "nope"))

@@ -541,6 +541,10 @@ def _flat_extreme(x, noise: float, rest: float = 0.0, min_run: int = 4, flank: i
     return best
 
 
+#: Shots per task of the first stage's worker processes, at most.
+_CHUNK_SHOTS = 16
+
+
 def _chunk_first_stage(args):
     shots, opts = args
     out = []
@@ -571,7 +575,9 @@ def _run_first_stage(shots, opts, *, progress, jobs):
                     bar.update(1)
         else:
             from concurrent.futures import ProcessPoolExecutor
-            size = max(1, len(shots) // (4 * jobs))
+            # chunks of at most _CHUNK_SHOTS: what comes back (each ok shot's kept samples) is copied into
+            # the arena chunk by chunk, so few records are in flight at once
+            size = max(1, min(len(shots) // (4 * jobs), _CHUNK_SHOTS))
             chunks = [(shots[i:i + size], opts) for i in range(0, len(shots), size)]
             with ProcessPoolExecutor(max_workers=jobs) as ex:
                 for res in ex.map(_chunk_first_stage, chunks):

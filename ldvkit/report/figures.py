@@ -16,7 +16,7 @@ import numpy as np
 from .. import plot
 from ..defaults import DPI as _DEFAULT_DPI
 
-__all__ = ["FigureTask", "render_all", "render_one", "FIGURE_FUNCTIONS"]
+__all__ = ["FigureTask", "render_all", "render_one", "task_bytes", "LOCAL_TASK_BYTES", "FIGURE_FUNCTIONS"]
 
 #: Default resolution of the report's PNGs, dots per inch (:data:`ldvkit.defaults.DPI`).
 DPI = _DEFAULT_DPI
@@ -181,6 +181,27 @@ def _pool_context():
     return mp.get_context("fork") if "fork" in mp.get_all_start_methods() and os.name == "posix" else None
 
 
+#: A task whose arrays exceed this many bytes is rendered in this process, not in a worker: sending it
+#: would pickle a copy (in this process, then in the worker) of data that drawing only reads.
+LOCAL_TASK_BYTES = 16 * 2 ** 20
+
+
+def task_bytes(task: FigureTask) -> int:
+    """Bytes of the arrays (and maps' velocities) a task's arguments hold, through nested lists and dicts."""
+    def size(x, depth=0):
+        if isinstance(x, np.ndarray):
+            return x.nbytes
+        v = getattr(x, "v", None)
+        if isinstance(v, np.ndarray):
+            return v.nbytes
+        if depth < 4 and isinstance(x, dict):
+            return sum(size(y, depth + 1) for y in x.values())
+        if depth < 4 and isinstance(x, (list, tuple)):
+            return sum(size(y, depth + 1) for y in x)
+        return 0
+    return size(task.kwargs)
+
+
 def render_all(tasks, *, jobs: int = 1, dpi: float = DPI, progress: bool = False, executor=None) -> dict:
     """Render every task; returns ``{name: png_bytes}`` in task order.
 
@@ -194,6 +215,12 @@ def render_all(tasks, *, jobs: int = 1, dpi: float = DPI, progress: bool = False
         Show a tqdm bar.
     executor : concurrent.futures.Executor, optional
         An existing pool to use instead of starting one.
+
+    Notes
+    -----
+    With workers, a task holding more than :data:`LOCAL_TASK_BYTES` of arrays (the surface maps of a
+    big folder, many spectrum panels) is rendered here while the workers draw the others: pickling
+    the whole map to a worker costs two copies of it for data that is only read (issue 9, scale).
     """
     from tqdm.auto import tqdm
     out = {}
@@ -205,10 +232,15 @@ def render_all(tasks, *, jobs: int = 1, dpi: float = DPI, progress: bool = False
                 bar.update()
         else:
             from concurrent.futures import ProcessPoolExecutor, as_completed
-            own = executor is None
-            ex = executor or ProcessPoolExecutor(max_workers=jobs, mp_context=_pool_context())
+            here = [t for t in tasks if task_bytes(t) > LOCAL_TASK_BYTES]
+            sent = [t for t in tasks if task_bytes(t) <= LOCAL_TASK_BYTES]
+            own = executor is None and bool(sent)
+            ex = executor or (ProcessPoolExecutor(max_workers=jobs, mp_context=_pool_context()) if sent else None)
             try:
-                futs = [ex.submit(_render_worker, (task, dpi)) for task in tasks]
+                futs = [ex.submit(_render_worker, (task, dpi)) for task in sent]
+                for task in here:                  # while the workers draw the others
+                    out[task.name] = render_one(task, dpi)
+                    bar.update()
                 for f in as_completed(futs):
                     name, png = f.result()
                     out[name] = png
