@@ -11,7 +11,7 @@ per channel), wall time, time per million samples, peak RSS, and the target memo
 Targets: time per sample flat within 1.5x from the smallest to the largest size; peak RSS within the
 bound at every size.
 
-    python benchmarks/bench_scale.py [--sizes S M L XL] [--jobs 1] [--no-compare-sim] [--keep DIR]
+    python benchmarks/bench_scale.py [--sizes S M L XL] [--jobs 1] [--no-compare-sim] [--keep DIR] [--stages]
 
 Sizes (5 MHz, 3 repetitions; 16x in total samples from S to XL):
   S  75 beads x 10,000 samples (2 ms)     M  150 beads x 20,000 (4 ms)
@@ -39,6 +39,29 @@ CHILD = r"""
 import json, resource, sys, time
 t0 = time.perf_counter()
 import ldvkit
+stages = []
+if len(sys.argv) > 5 and sys.argv[5] == "1" and sys.platform.startswith("linux"):
+    # peak RSS of each stage: VmHWM reset (/proc/self/clear_refs) before it, read after it
+    from ldvkit.report import build as B
+    def _status(key):
+        for line in open("/proc/self/status"):
+            if line.startswith(key):
+                return int(line.split()[1]) * 1024
+    def _wrap(mod, name, label):
+        fn = getattr(mod, name)
+        def w(*a, **k):
+            before = _status("VmRSS")
+            with open("/proc/self/clear_refs", "w") as f:
+                f.write("5")
+            out = fn(*a, **k)
+            stages.append((label, before, _status("VmHWM"), _status("VmRSS")))
+            return out
+        setattr(mod, name, w)
+    for mod, name, label in ((B.io, "read_folder", "read"), (B.align, "process", "align"),
+                             (B._stitch, "stitch", "stitch"), (B, "compute_quantities", "analysis"),
+                             (B, "sim_on_grid", "sim on grid"), (B._figs, "render_all", "figures"),
+                             (B.hdf5, "save_map", "save map"), (B, "render_page", "page")):
+        _wrap(mod, name, label)
 s = ldvkit.build_report(sys.argv[1], sys.argv[2], jobs=int(sys.argv[3]), progress=False,
                         compare_sim=sys.argv[4] == "1")
 wall = time.perf_counter() - t0
@@ -47,7 +70,7 @@ kids_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
 print(json.dumps({"wall_s": wall, "self_kb": self_kb, "children_kb": kids_kb, "n_ok": s["n_ok"],
                   "n_shots": s["n_shots"], "timings_s": s["timings_s"], "n_t": len(s["energy"]["t_s"]),
                   "n_rep": len(s["repetitions"]), "particles": s["particles"],
-                  "window": s["time_window_s"]}))
+                  "window": s["time_window_s"], "stages": stages}))
 """
 
 
@@ -67,8 +90,9 @@ def synth(folder: Path, beads: int, n_samples: int) -> float:
     return time.perf_counter() - t
 
 
-def report(folder: Path, out: Path, jobs: int, compare_sim: bool) -> dict:
-    r = subprocess.run([sys.executable, "-c", CHILD, str(folder), str(out), str(jobs), "1" if compare_sim else "0"],
+def report(folder: Path, out: Path, jobs: int, compare_sim: bool, stages: bool = False) -> dict:
+    r = subprocess.run([sys.executable, "-c", CHILD, str(folder), str(out), str(jobs), "1" if compare_sim else "0",
+                        "1" if stages else "0"],
                        check=True, env=_env(), cwd=ROOT, capture_output=True, text=True)
     return json.loads(r.stdout.strip().splitlines()[-1])
 
@@ -79,6 +103,8 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=1, help="report worker processes (default 1: one process)")
     ap.add_argument("--no-compare-sim", dest="compare_sim", action="store_false")
     ap.add_argument("--keep", type=Path, default=None, help="write the folders here instead of a temporary folder")
+    ap.add_argument("--stages", action="store_true",
+                    help="also print each stage's RSS before, peak and after (Linux: /proc/self VmHWM reset)")
     args = ap.parse_args(argv)
     tmp = args.keep or Path(tempfile.mkdtemp(prefix="ldvkit_bench_scale_"))
     tmp.mkdir(parents=True, exist_ok=True)
@@ -92,7 +118,7 @@ def main(argv=None) -> int:
             if not (folder / "shots.csv").exists():
                 t_syn = synth(folder, beads, n)
                 print(f"  {name}: synth {beads} beads x {REPS} x {n} samples in {t_syn:.1f} s", flush=True)
-            res = report(folder, tmp / f"{name}_out", args.jobs, args.compare_sim)
+            res = report(folder, tmp / f"{name}_out", args.jobs, args.compare_sim, args.stages)
             total = beads * REPS * n
             n_p = res["particles"][-1] - res["particles"][0] + 1 if res["particles"] else 0
             map_bytes = res["n_rep"] * n_p * res["n_t"] * 8
@@ -102,6 +128,10 @@ def main(argv=None) -> int:
             tm = {k: v for k, v in res["timings_s"].items() if k != "total_s"}
             print(f"  {name}: {res['n_ok']}/{res['n_shots']} ok, wall {res['wall_s']:.1f} s; stages "
                   + ", ".join(f"{k[:-2]} {v:.1f}" for k, v in tm.items()), flush=True)
+            if res.get("stages"):
+                print(f"  {name}: RSS GB before / peak / after each stage (main process): "
+                      + "; ".join(f"{lab} {b / 1e9:.2f}/{pk / 1e9:.2f}/{a / 1e9:.2f}" for lab, b, pk, a in res["stages"]),
+                      flush=True)
     finally:
         if args.keep is None:
             shutil.rmtree(tmp, ignore_errors=True)
