@@ -222,90 +222,25 @@ def surface_image(smap, statistic="mean", *, t_max=None, max_columns=MAX_IMAGE_C
 
 def surface_percentile(smap, q, statistic="mean", *, t_max=None):
     """The ``q``-th percentile of the finite values of ``statistic`` over repetitions (unbinned), as
-    ``np.percentile(z[np.isfinite(z)], q)`` on the whole map's statistic ``z`` (the same value, found by
-    :func:`_percentile_of_blocks`); NaN when none is finite.
+    ``np.percentile(z[np.isfinite(z)], q)`` on the whole map's statistic ``z`` (the same value: the same
+    values are partitioned); NaN when none is finite.
 
-    Memory: block-sized temporaries (:func:`surface_image`) and at most :data:`_SELECT_VALUES` candidate
-    values: the whole map's statistic is never formed, nor a buffer of its values.
+    Memory: one float64 buffer of the finite values (at most n_p x n_t, a map's size over ``n_rep``),
+    partitioned in place, plus block-sized temporaries (:func:`surface_image`).
     """
     _check_statistic(statistic)
     t = np.asarray(smap.t, dtype=float)
     n = _n_shown(t, t_max)
-    slices = _column_blocks(smap, n)
-
-    def blocks():
-        for sl in slices:
-            z = _statistic_block(smap, statistic, sl)
-            yield z[np.isfinite(z)]
-    return _percentile_of_blocks(blocks, q)
-
-
-#: Candidate values :func:`_percentile_of_blocks` collects and partitions at most (8 MB of float64).
-_SELECT_VALUES = 1 << 20
-_SELECT_BINS = 1024
-
-
-def _percentile_of_blocks(blocks, q):
-    """``np.percentile(np.concatenate(list(blocks())), q)`` (its default, linear interpolation), exactly,
-    without holding the values: ``blocks()`` yields the finite values block by block and is walked a few
-    times.  Each walk narrows a value interval known to hold the two order statistics the percentile
-    interpolates between (a histogram of :data:`_SELECT_BINS` bins over the interval), until the interval
-    holds at most :data:`_SELECT_VALUES` values, which are partitioned; the interpolation is numpy's
-    (``(n - 1) q`` as the index, its two-sided lerp), so the value is numpy's to the bit.  NaN when
-    there is no value.
-    """
-    m = sum(int(f.size) for f in blocks())
+    buf = np.empty(smap.n_p * n)          # pages are only touched as finite values are written
+    m = 0
+    for sl in _column_blocks(smap, n):
+        z = _statistic_block(smap, statistic, sl)
+        f = z[np.isfinite(z)]
+        buf[m:m + f.size] = f
+        m += f.size
     if m == 0:
         return float("nan")
-    qq = np.true_divide(q, 100)
-    virtual = (m - 1) * qq                                  # numpy's "linear" method's index
-    if virtual >= m - 1:
-        k0 = k1 = m - 1
-    elif virtual < 0:
-        k0 = k1 = 0
-    else:
-        k0 = int(np.floor(virtual))
-        k1 = k0 + 1
-    a, b = _order_statistics(blocks, k0, k1)
-    if k0 == k1:
-        return float(a)
-    gamma = virtual - k0
-    diff = np.float64(b) - np.float64(a)
-    return float(b - diff * (1 - gamma)) if gamma >= 0.5 else float(a + diff * gamma)
-
-
-def _order_statistics(blocks, k0, k1, lo=-np.inf, hi=np.inf, below=0, closed=True):
-    """The values of 0-based ranks ``k0 <= k1`` among all the values ``blocks()`` yields (see above);
-    ``[lo, hi)`` (``[lo, hi]`` when `closed`) holds both, ``below`` values lie under ``lo``."""
-    while True:
-        parts, n_in, vmin, vmax = [], 0, np.inf, -np.inf
-        for f in blocks():
-            g = f[(f >= lo) & ((f <= hi) if closed else (f < hi))]
-            if g.size:
-                n_in += g.size
-                vmin, vmax = min(vmin, float(g.min())), max(vmax, float(g.max()))
-                if n_in <= _SELECT_VALUES:
-                    parts.append(g)
-        if vmin == vmax:
-            return vmin, vmin
-        if n_in <= _SELECT_VALUES:
-            c = np.concatenate(parts)
-            c.partition(sorted({k0 - below, k1 - below}))
-            return c[k0 - below], c[k1 - below]
-        edges = np.linspace(vmin, vmax, _SELECT_BINS + 1)
-        counts = np.zeros(_SELECT_BINS, dtype=np.int64)
-        for f in blocks():
-            counts += np.histogram(f[(f >= vmin) & (f <= vmax)], bins=edges)[0]
-        cum = np.cumsum(counts)
-        b0 = int(np.searchsorted(cum, k0 - below, side="right"))
-        b1 = int(np.searchsorted(cum, k1 - below, side="right"))
-        # bins are [e_i, e_i+1) (the last one closed): every value under e_b is in an earlier bin
-        under = [below + (int(cum[b - 1]) if b > 0 else 0) for b in (b0, b1)]
-        last = _SELECT_BINS - 1
-        if b0 != b1:                  # the two ranks in different bins: each bin narrowed on its own
-            return (_order_statistics(blocks, k0, k0, edges[b0], edges[b0 + 1], under[0], b0 == last)[0],
-                    _order_statistics(blocks, k1, k1, edges[b1], edges[b1 + 1], under[1], b1 == last)[0])
-        lo, hi, below, closed = edges[b0], edges[b0 + 1], under[0], b0 == last
+    return float(np.percentile(buf[:m], q, overwrite_input=True))
 
 
 def _mesh(ax, x, y, z, **kw):

@@ -1,8 +1,6 @@
 """Tests for ldvkit.plot and the report's figure rendering: the drawn data are the data given."""
 import numpy as np
 import pytest
-from hypothesis import given
-from hypothesis import strategies as st
 
 from ldvkit import plot
 from ldvkit.report import figures as F
@@ -330,30 +328,3 @@ def test_task_counts_equal_the_maps():
     m.v[:, 0] = np.nan
     np.testing.assert_array_equal(T._count(m), m.count())
     assert T.pick_overlay_particles(m) == [2, 4, 5] and T.pick_triplet(m) == 3     # heavy-light-heavy
-
-
-_VALUES = st.one_of(
-    st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=1, max_size=300),
-    st.lists(st.integers(-3, 3).map(float), min_size=1, max_size=300),          # many equal values
-    st.lists(st.sampled_from([1.0, np.nextafter(1.0, 2.0), np.nextafter(np.nextafter(1.0, 2.0), 2.0)]),
-             min_size=1, max_size=300))                                           # values an ulp apart
-
-
-@given(x=_VALUES, q=st.one_of(st.sampled_from([0.0, 0.1, 50.0, 99.9, 100.0]), st.floats(0, 100)),
-       n_blocks=st.integers(1, 5))
-def test_percentile_of_blocks_is_numpys_without_holding_the_values(x, q, n_blocks):
-    import unittest.mock as um
-    x = np.asarray(x)
-    parts = np.array_split(x, n_blocks)
-    with um.patch.object(plot, "_SELECT_VALUES", 7):          # force the narrowing passes
-        got = plot._percentile_of_blocks(lambda: iter(parts), q)
-    assert got == np.percentile(x, q)
-
-
-def test_surface_percentile_through_the_narrowing_passes(monkeypatch):
-    m = _map(n_rep=3, n_p=6, n_t=400)
-    m.v[1, 2, 50:80] = np.nan
-    z = np.nanmean(m.v, axis=0)
-    monkeypatch.setattr(plot, "_SELECT_VALUES", 100)
-    for q in (1.0, 50.0, 99.9):
-        assert plot.surface_percentile(m, q) == np.percentile(z[np.isfinite(z)], q)
