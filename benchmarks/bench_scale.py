@@ -123,6 +123,8 @@ def main(argv=None) -> int:
             n_p = res["particles"][-1] - res["particles"][0] + 1 if res["particles"] else 0
             map_bytes = res["n_rep"] * n_p * res["n_t"] * 8
             peak = max(res["self_kb"], res["children_kb"]) * 1024
+            if res.get("stages"):     # resetting VmHWM resets ru_maxrss too: the stages' peaks count
+                peak = max([peak] + [pk for _, _, pk, _ in res["stages"]])
             bound = 2 * map_bytes + 0.6e9
             rows.append((name, beads, n, total, res, map_bytes, peak, bound))
             tm = {k: v for k, v in res["timings_s"].items() if k != "total_s"}
