@@ -293,8 +293,9 @@ class _Conversion:
     sharing the raw shot's time axis and other channels; it is rebuilt when needed (two array
     operations) so a Processed never holds a second copy of every record.  A raw shot that can read
     its samples again (a lazily read folder, :meth:`ldvkit.shot.Shot.release`) is released after its
-    first stage: only its converted LDV samples (``velocity``) are kept, until its trace on the common
-    grid is computed; later ``build()`` calls read the file again.
+    first stage: only the part of its converted LDV samples its trace can use (``velocity``, from
+    sample ``velocity_first``) is kept, until its trace on the common grid is computed; later
+    ``build()`` calls read the file again.
     """
 
     __slots__ = ("raw", "log", "scale", "angle", "baseline_end", "t_first", "t_last", "sample_interval",
@@ -831,8 +832,8 @@ def process(shotset, *, method: str = "hertz", t_window="records", dt: float | N
     # array over the inventory (stitch hands it on as the map's v without a copy)
     p_index = {p: i for i, p in enumerate(out.particle_range)}
     r_index = {r: i for i, r in enumerate(out.repetitions)}
-    # (np.empty: a cell's pages are first touched when its trace is written, while the kept velocity
-    # samples of a lazily read folder are dropped one by one: the two are not both held whole)
+    # (np.empty: a cell's pages are first touched when its trace is written; cells without an ok shot
+    # are set to NaN after)
     cube = np.empty((len(r_index), len(p_index), t.size))
     filled = np.zeros(cube.shape[:2], dtype=bool)
     items = []
