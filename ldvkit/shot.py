@@ -212,9 +212,6 @@ class Shot:
             state.pop("_channels", None)
         return state
 
-    def __setstate__(self, state):
-        self.__dict__.update(state)
-
     # ---- derived quantities (never stored) ---------------------------------------------------
     @property
     def n_samples(self) -> int:

@@ -390,10 +390,10 @@ def _first_stage(shot: Shot, opts: dict, keep=None):
             shot.load()                     # read the file again here, so that only reading errors are caught
         except (OSError, ValueError) as e:
             return _new_record(shot, opts["method"]).reject(ReasonCode.UNREADABLE, f"unreadable: {e}"), None
-    rec, conv = _first_stage_held(shot, opts)
+    rec, conv = _first_stage_held(shot, opts, keep_velocity=not held)
     if not held:
         if conv is not None:
-            v = conv.build().ldv
+            v = conv.velocity               # the conversion checked in the first stage, whole record
             lo, hi = _kept_range(conv, rec, opts, v.size)
             conv.velocity = v[lo:hi] if keep is None else keep(v[lo:hi])
             conv.velocity_first = lo
@@ -402,7 +402,9 @@ def _first_stage(shot: Shot, opts: dict, keep=None):
     return rec, conv
 
 
-def _first_stage_held(shot: Shot, opts: dict):
+def _first_stage_held(shot: Shot, opts: dict, keep_velocity: bool = False):
+    """:func:`_first_stage` of a shot whose samples are in memory; with `keep_velocity`, the converted
+    LDV samples its check computed are left in ``_Conversion.velocity`` (not computed twice)."""
     rec = _new_record(shot, opts["method"])
     v0 = shot.meta.striker_velocity_m_s
     if v0 is None:
@@ -491,10 +493,12 @@ def _first_stage_held(shot: Shot, opts: dict):
         angle = exp.ldv.angle_deg if angle is None else angle
     conv = _Conversion(shot, log, scale, angle, t_imp + min(delay, 0.0) - 2 * dt)
     try:
-        conv.build()                        # checked here, rebuilt when the trace is computed
+        built = conv.build()                # checked here, rebuilt when the trace is computed
     except ValueError as e:
         rec.reject(ReasonCode.CONVERSION, str(e))
         return rec, None
+    if keep_velocity:
+        conv.velocity = built.ldv
     return rec, conv
 
 
