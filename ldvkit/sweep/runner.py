@@ -65,6 +65,18 @@ def _scalar(x):
     return float(x)
 
 
+def _simulation_setup(ref):
+    """(chain, striker, t_end, dt) of the one simulation of a task: the point's record length (default
+    :func:`~ldvkit.sweep.metrics.default_t_end`) and step (at most 0.9 of the simulator's limit for the
+    shortest contact, so small light beads are integrated finely enough)."""
+    import sim
+    chain = ref.chain()
+    striker = ref.striker().resolved(chain)
+    t_end = ref.t_end if ref.t_end is not None else _metrics.default_t_end(ref)
+    dt = min(ref.dt, 0.9 * sim.DT_FRACTION * sim.contact_time(chain, striker))
+    return chain, striker, t_end, dt
+
+
 def run_task(points, metrics, ref_v0, store_maps=False):
     """Simulate one point (or the ``v0`` axis of one undamped point) and compute its metrics.
 
@@ -91,11 +103,8 @@ def run_task(points, metrics, ref_v0, store_maps=False):
     t0 = time.perf_counter()
     ref = dataclasses.replace(points[0], v0=float(ref_v0))
     try:
-        chain = ref.chain()
-        striker = ref.striker().resolved(chain)
-        t_end = ref.t_end if ref.t_end is not None else _metrics.default_t_end(ref)
         # ref_v0 is the group's highest v0: a rescaled record (t ~ v0^-1/5) is never shorter than t_end
-        dt = min(ref.dt, 0.9 * sim.DT_FRACTION * sim.contact_time(chain, striker))
+        chain, striker, t_end, dt = _simulation_setup(ref)
         res = sim.simulate(chain, t_end, striker, dt=dt, sample_rate=ref.sample_rate, method=ref.method,
                            damping=ref.damping if ref.damping > 0 else None)
     except Exception as e:                          # the simulation failed: every point of the task fails
@@ -360,15 +369,11 @@ def _tasks(points, todo):
 
 def _cost(task):
     """Estimated work of a task, for the submission order: integration steps x bodies (the RK4 kernel's
-    work), the same step and record-length rules as :func:`run_task`; 0 where the point cannot be built
-    (it fails fast in the worker)."""
-    import sim
+    work), from the step and record length :func:`run_task` uses (:func:`_simulation_setup`); 0 where the
+    point cannot be built (it fails fast in the worker)."""
     points, ref_v0 = task
-    ref = dataclasses.replace(points[0], v0=float(ref_v0))
     try:
-        chain = ref.chain()
-        t_end = ref.t_end if ref.t_end is not None else _metrics.default_t_end(ref)
-        dt = min(ref.dt, 0.9 * sim.DT_FRACTION * sim.contact_time(chain, ref.striker().resolved(chain)))
+        chain, _, t_end, dt = _simulation_setup(dataclasses.replace(points[0], v0=float(ref_v0)))
         return float(t_end / dt * (chain.n_beads + 1))
     except Exception:                               # noqa: BLE001 - only an ordering hint
         return 0.0
