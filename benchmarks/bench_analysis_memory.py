@@ -35,6 +35,7 @@ if str(ROOT) not in sys.path:
 
 import numpy as np  # noqa: E402
 
+import _procmem as _pm  # noqa: E402
 import sim  # noqa: E402
 from ldvkit import SurfaceMap, analysis  # noqa: E402
 from ldvkit.analysis import _tracking  # noqa: E402
@@ -46,16 +47,9 @@ except OSError:                                      # not glibc: no trim column
     _libc = None
 
 
-def _status(key):
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith(key):
-                return int(line.split()[1]) / 1e6       # kB -> GB
-    return float("nan")
-
-
 def rss():
-    return _status("VmRSS")
+    """RSS now, GB."""
+    return _pm.rss() / 1e9
 
 
 def trim():
@@ -69,14 +63,13 @@ def measure(label, fn, map_gb):
     """Run fn(); print before / peak / after / trimmed RSS; return fn's result."""
     gc.collect()
     before = trim()
-    with open("/proc/self/clear_refs", "w") as f:
-        f.write("5")
+    _pm.reset_peak()
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         out = fn()
     wall = time.perf_counter() - t0
-    peak = _status("VmHWM")
+    peak = _pm.peak() / 1e9
     after = rss()
     trimmed = trim()
     above = peak - before
@@ -110,7 +103,7 @@ def analyse(title, m, *, what="measured", runs=None):
 
     def run_cq():
         res["q"] = Q.compute_quantities(m, what=what, runs=runs)
-        res["peak"] = _status("VmHWM")
+        res["peak"] = _pm.peak() / 1e9
         return res["q"]
     before = trim()
     q = measure("compute_quantities", run_cq, gb)

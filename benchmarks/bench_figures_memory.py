@@ -38,34 +38,19 @@ from pathlib import Path
 
 import numpy as np
 
-
-def _status(key):
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith(key):
-                return int(line.split()[1]) * 1024
-    raise KeyError(key)
-
-
-def rss():
-    return _status("VmRSS:")
-
-
-def reset_peak():
-    with open("/proc/self/clear_refs", "w") as f:
-        f.write("5")
+import _procmem as _pm
 
 
 def measure(fn):
     """``(result, seconds, peak above the RSS before, RSS after minus before)``, bytes."""
     gc.collect()
-    before = rss()
-    reset_peak()
+    before = _pm.rss()
+    _pm.reset_peak()
     t0 = time.perf_counter()
     out = fn()
     dt = time.perf_counter() - t0
-    peak = _status("VmHWM:") - before
-    return out, dt, peak, rss() - before
+    peak_above = _pm.peak() - before
+    return out, dt, peak_above, _pm.rss() - before
 
 
 def measure_forked(fn):

@@ -43,18 +43,15 @@ stages = []
 if len(sys.argv) > 5 and sys.argv[5] == "1" and sys.platform.startswith("linux"):
     # peak RSS of each stage: VmHWM reset (/proc/self/clear_refs) before it, read after it
     from ldvkit.report import build as B
-    def _status(key):
-        for line in open("/proc/self/status"):
-            if line.startswith(key):
-                return int(line.split()[1]) * 1024
+    sys.path.insert(0, sys.argv[6])
+    import _procmem as pm
     def _wrap(mod, name, label):
         fn = getattr(mod, name)
         def w(*a, **k):
-            before = _status("VmRSS")
-            with open("/proc/self/clear_refs", "w") as f:
-                f.write("5")
+            before = pm.rss()
+            pm.reset_peak()
             out = fn(*a, **k)
-            stages.append((label, before, _status("VmHWM"), _status("VmRSS")))
+            stages.append((label, before, pm.peak(), pm.rss()))
             return out
         setattr(mod, name, w)
     for mod, name, label in ((B.io, "read_folder", "read"), (B.align, "process", "align"),
@@ -92,7 +89,7 @@ def synth(folder: Path, beads: int, n_samples: int) -> float:
 
 def report(folder: Path, out: Path, jobs: int, compare_sim: bool, stages: bool = False) -> dict:
     r = subprocess.run([sys.executable, "-c", CHILD, str(folder), str(out), str(jobs), "1" if compare_sim else "0",
-                        "1" if stages else "0"],
+                        "1" if stages else "0", str(Path(__file__).resolve().parent)],
                        check=True, env=_env(), cwd=ROOT, capture_output=True, text=True)
     return json.loads(r.stdout.strip().splitlines()[-1])
 
