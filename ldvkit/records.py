@@ -34,7 +34,8 @@ CONTRACT_KEYS = ("file", "particle", "repetition", "status", "reason", "impact_t
 
 #: Every key of :meth:`ShotRecord.to_json`, in order (the contract keys, then the extras).
 JSON_KEYS = CONTRACT_KEYS + ("method", "threshold_time_s", "impact_offset_samples", "xcorr_lag_samples",
-                             "fit_residual_V", "flags")
+                             "fit_residual_V", "flags", "v0_estimated_m_s", "v0_estimated_std_m_s",
+                             "trigger_peak_V")
 
 
 class ReasonCode(str, Enum):
@@ -61,6 +62,7 @@ class FlagCode(str, Enum):
     """What a kept (ok) shot is flagged for (:attr:`ShotRecord.flag_codes`)."""
 
     V0_UNKNOWN = "v0 unknown"                   #: no striker velocity: stitched without Hertz rescaling
+    V0_ESTIMATED = "v0 estimated"               #: no striker velocity: estimated from the shot (ldvkit.align.v0)
     POOR_FIT = "poor fit"                       #: Hertz onset fit residual well above the trigger noise
     POSSIBLE_CLIPPING = "possible clipping"     #: flat top within the noise of the pulse shape
     TWO_DISAGREE = "two repetitions disagree"   #: only two repetitions, and they disagree
@@ -124,6 +126,16 @@ class ShotRecord:
         Human notes on a kept shot.
     flag_codes : list of FlagCode
         One code per entry of `flags` (same order).
+    v0_estimated_m_s, v0_estimated_std_m_s : float or None, m/s
+        Impact velocity estimated from the shot itself when `striker_velocity_m_s` is unknown
+        (:func:`ldvkit.align.v0.estimate_v0`), and its standard uncertainty.
+    trigger_peak_V : float or None, V
+        Height of the trigger (sensor-bead force) pulse above its baseline, polarity applied.
+    trigger_peak_std_V : float or None, V
+        Standard uncertainty of `trigger_peak_V` from the trigger noise (not in JSON).
+    opposite_peak_V : float or None, V
+        When no impact was found: the height of the trigger pulse of the opposite polarity, if it stands
+        clear of the noise (a wrong ``[trigger] polarity``; not in JSON).
     """
 
     file: str | None
@@ -141,6 +153,11 @@ class ShotRecord:
     fit_residual_V: float | None = None
     flags: list = field(default_factory=list)
     flag_codes: list = field(default_factory=list)
+    v0_estimated_m_s: float | None = None
+    v0_estimated_std_m_s: float | None = None
+    trigger_peak_V: float | None = None
+    trigger_peak_std_V: float | None = None
+    opposite_peak_V: float | None = None
 
     def __post_init__(self):
         if self.status not in STATUSES:
@@ -167,6 +184,11 @@ class ShotRecord:
         self.flags.append(str(text) if text is not None else code.value)
         self.flag_codes.append(code)
         return self
+
+    @property
+    def v0_m_s(self) -> float | None:
+        """The impact velocity the shot is rescaled with: the stated one, else the estimate (None: neither)."""
+        return self.striker_velocity_m_s if self.striker_velocity_m_s is not None else self.v0_estimated_m_s
 
     def has_flag(self, code: FlagCode) -> bool:
         """True when the record carries a flag of this code."""
@@ -195,7 +217,10 @@ class ShotRecord:
                 "impact_offset_samples": _num(self.impact_offset_samples),
                 "xcorr_lag_samples": _num(self.xcorr_lag_samples),
                 "fit_residual_V": _num(self.fit_residual_V),
-                "flags": [str(f) for f in self.flags]}
+                "flags": [str(f) for f in self.flags],
+                "v0_estimated_m_s": _num(self.v0_estimated_m_s),
+                "v0_estimated_std_m_s": _num(self.v0_estimated_std_m_s),
+                "trigger_peak_V": _num(self.trigger_peak_V)}
 
     # ---- read-only mapping view (the former record dicts) ---------------------------------------------
     def keys(self):

@@ -142,6 +142,10 @@ def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nomi
         items = list(proc.items)
         delay = float(proc.delay_s)
         shots_meta = [it.raw.meta for it in items]
+        # the v0 each shot is rescaled with: the stated one, else its estimate (ldvkit.align.v0)
+        shot_v0 = [it.record.v0_m_s for it in items]
+        estimated = [it.record.striker_velocity_m_s is None and it.record.v0_estimated_m_s is not None
+                     for it in items]
         # a shot numbered beyond the chain is rejected by align.process; it does not stretch the map
         all_p = list(proc.particle_range)
         all_r = list(proc.repetitions)
@@ -166,6 +170,8 @@ def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nomi
                                  f"(ldvkit.align.process)")
         items, delay = None, 0.0
         shots_meta = [s.meta for s in shots]
+        shot_v0 = [m.striker_velocity_m_s for m in shots_meta]
+        estimated = [False] * len(shots_meta)
         all_p = [m.particle for m in shots_meta]
         all_r = [m.repetition for m in shots_meta]
         base_prov = {"n_ok": len(shots)}
@@ -179,7 +185,7 @@ def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nomi
     for m in shots_meta:
         if m.particle is None or m.repetition is None:
             raise ValueError(f"{m.source}: shot has no particle/repetition number")
-    v0s = [m.striker_velocity_m_s for m in shots_meta]
+    v0s = list(shot_v0)
     if v0_nominal is None:
         if exp is not None:
             v0_nominal = float(exp.striker.velocity_m_s)
@@ -201,7 +207,7 @@ def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nomi
     V0 = np.full((reps.size, particles.size), np.nan)
     filled = np.zeros((reps.size, particles.size), dtype=object)
     unrescaled = []
-    n_rescaled = 0
+    n_rescaled = n_estimated = 0
     same_target = proc is not None and proc.v0_nominal is not None and math.isclose(
         float(proc.v0_nominal), v0_nominal, rel_tol=0, abs_tol=0)
     # the traces align.process computed (the repetition cross-check's) are the map, as they are
@@ -216,13 +222,14 @@ def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nomi
             raise ValueError(f"{m.source}: particle {m.particle} repetition {m.repetition} is also given by "
                              f"{filled[ri, pi]}")
         filled[ri, pi] = m.source or "<shot>"
-        v0 = m.striker_velocity_m_s
+        v0 = shot_v0[k]
         if v0 is not None and math.isfinite(v0) and v0 > 0:
             V0[ri, pi] = v0
         s_t, s_v, ok = hertz_scales(v0, v0_nominal) if rescale else (1.0, 1.0, False)
         if rescale and not ok:
             unrescaled.append(m.source)
         n_rescaled += ok
+        n_estimated += bool(ok and estimated[k])
         if items is None:
             src = shots[k]
             V[ri, pi] = aligned_trace(src.channels[m.ldv_channel], src.t0, src.sample_interval, 0.0, t,
@@ -250,9 +257,9 @@ def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nomi
         heavy = np.zeros(particles.size, bool)
         bb, m0, chain = None, None, None
     # the stitching done, not the one asked for: "rescaled" only when some shot was rescaled
-    done = "rescaled" if n_rescaled else "raw"
+    done = ("rescaled (estimated v0)" if n_estimated else "rescaled") if n_rescaled else "raw"
     prov = {"ldvkit_version": __version__, "stitching": done, "stitching_requested": "rescaled" if rescale else "raw",
-            "n_rescaled": int(n_rescaled), "v0_nominal_m_s": v0_nominal, "unrescaled_shots": unrescaled, **base_prov}
+            "n_rescaled": int(n_rescaled), "n_v0_estimated": int(n_estimated), "v0_nominal_m_s": v0_nominal, "unrescaled_shots": unrescaled, **base_prov}
     if exp is not None and exp.source:
         prov["experiment"] = str(exp.source)
     if provenance:

@@ -40,7 +40,7 @@ class SurfaceMap:
         Hertz coefficient between each listed particle and the next (only meaningful where
         particles are consecutive; NaN otherwise).
     stitching : str
-        ``"rescaled"``, ``"raw"`` or ``"simulation"``.
+        ``"rescaled"``, ``"rescaled (estimated v0)"``, ``"raw"`` or ``"simulation"``.
     repetitions : ndarray of int, shape (n_rep,)
     chain : sim.Chain or None
         The full chain when known (walls, all beads).

@@ -284,7 +284,8 @@ def test_process_rejects_with_reasons(small_run):
     late.channels["ldv"] = np.concatenate([np.full(3, late.ldv[0]), late.ldv[:-3]])
     short = by[(2, 2)]                                                     # record ends too early
     short.replace_data(short.time[:1200], {k: v[:1200] for k, v in short.channels.items()}, dict(short.units))
-    by[(3, 1)].meta.striker_velocity_m_s = None                            # v0 unknown: flagged, kept
+    v0_31 = by[(3, 1)].meta.striker_velocity_m_s
+    by[(3, 1)].meta.striker_velocity_m_s = None              # v0 unknown: estimated from its trigger, kept
     dup = by[(4, 1)].copy()
     dup.meta.source = "dup.csv"
     removed = [s for s in shots if s.meta.particle == 4 and s.meta.repetition == 4]
@@ -303,7 +304,8 @@ def test_process_rejects_with_reasons(small_run):
     assert "edge" in reason(2, 2)
     assert reason(2, 1).startswith("alignment disagrees") and rec[(src, 2, 1)]["xcorr_lag_samples"] == \
         pytest.approx(3.0, abs=0.3)
-    assert rec[(src, 3, 1)]["status"] == "ok" and "v0 unknown" in rec[(src, 3, 1)]["flags"]
+    assert rec[(src, 3, 1)]["status"] == "ok" and rec[(src, 3, 1)]["flags"][0].startswith("v0 estimated")
+    assert rec[(src, 3, 1)].v0_estimated_m_s == pytest.approx(v0_31, rel=5e-3)    # anchored on the known v0s
     assert rec[(src, 3, 1)]["striker_velocity_m_s"] is None
     assert rec[("dup.csv", 4, 1)]["reason"].startswith("duplicate")
     assert rec[("broken.csv", None, None)]["reason"].startswith("unreadable")

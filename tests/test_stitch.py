@@ -117,8 +117,10 @@ def test_unknown_v0_not_rescaled_and_flagged(r1):
     run, P = r1
     shots = [s.copy() for s in run.shots if s.meta.particle <= 3]
     shots[0].meta.striker_velocity_m_s = None
+    trig = shots[0].channels["trigger"]
+    shots[0].channels["trigger"] = np.minimum(trig, 0.8 * trig.max())     # clipped: no v0 from its peak
     P2 = align.process(shots)
-    assert "v0 unknown" in P2.records[0]["flags"]
+    assert "v0 unknown" in P2.records[0]["flags"] and P2.records[0].v0_estimated_m_s is None
     with pytest.warns(UserWarning, match="unknown striker velocity"):
         m = stitch.stitch(P2, run.experiment)
     assert math.isnan(m.striker_velocity_m_s[0, 0])
@@ -127,6 +129,23 @@ def test_unknown_v0_not_rescaled_and_flagged(r1):
     raw = stitch.stitch(P2, run.experiment, rescale=False)
     assert np.allclose(m.v[0, 0], raw.v[0, 0], equal_nan=True)
     assert not np.allclose(m.v[1, 0], raw.v[1, 0], equal_nan=True)
+
+
+def test_estimated_v0_rescales_like_the_stated_one(r1):
+    run, P = r1
+    shots = [s.copy() for s in run.shots if s.meta.particle <= 3]
+    v0 = shots[0].meta.striker_velocity_m_s
+    shots[0].meta.striker_velocity_m_s = None
+    win = (-0.1e-3, 1.5e-3)
+    P2 = align.process(shots, t_window=win)
+    rec = P2.records[0]
+    assert rec.flag_codes[0] == align.FlagCode.V0_ESTIMATED and abs(rec.v0_estimated_m_s / v0 - 1) < 3e-3
+    m = stitch.stitch(P2, run.experiment)
+    assert m.provenance["stitching"] == "rescaled (estimated v0)" and m.provenance["n_v0_estimated"] == 1
+    ref = stitch.stitch(align.process([s.copy() for s in run.shots if s.meta.particle <= 3], t_window=win),
+                        run.experiment)
+    peak = np.nanmax(np.abs(ref.v[0, 0]))
+    assert np.nanmax(np.abs(m.v[0, 0] - ref.v[0, 0])) < 0.01 * peak
 
 
 def test_missing_particle_and_rejected_shots_are_nan(r1):

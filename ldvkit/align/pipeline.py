@@ -19,6 +19,7 @@ from ..shot import Shot, ShotSet, UnreadableFile, inventory_gaps
 from .bandlimited import HALF_WIDTH, INTERPOLATION, xcorr_lag
 from .convert import align_shot, aligned_trace, hertz_scales, remove_baseline, to_velocity
 from .impact import EDGE_REASON, METHODS, find_impact
+from .v0 import estimate_v0, trigger_peak
 
 __all__ = ["AlignedShot", "Processed", "WindowChoice", "process", "DEFAULT_WINDOW", "LEGACY_WINDOW",
            "WINDOW_RULES", "SHORT_RECORD_FRACTION", "SHORT_FLAG_FRACTION"]
@@ -427,8 +428,13 @@ def _first_stage_held(shot: Shot, opts: dict, keep_velocity: bool = False):
         return rec, None
     rec.threshold_time_s = est.threshold_time_s
     if not est.ok:
+        rec.opposite_peak_V = _opposite_peak(shot, opts["polarity"])
         rec.reject(est.reason_code, est.reason)
         return rec, None
+    y_trig = opts["polarity"] * np.asarray(shot.trigger, dtype=float)
+    top = _flat_extreme(y_trig, est.noise_V or 0.0, est.baseline_V or 0.0)
+    rec.trigger_peak_V, rec.trigger_peak_std_V = trigger_peak(
+        y_trig, est.baseline_V, est.noise_V, clipped=top is not None and top[3] and top[1] > 0)
     rec.impact_time_s = float(est.time_s)
     off = est.impact_offset_samples
     rec.impact_offset_samples = None if off is None else float(off)
@@ -500,6 +506,23 @@ def _first_stage_held(shot: Shot, opts: dict, keep_velocity: bool = False):
     if keep_velocity:
         conv.velocity = built.ldv
     return rec, conv
+
+
+def _opposite_peak(shot, polarity):
+    """Height (V) of the trigger's pulse of the opposite polarity when it stands 20 noise sigma clear of the
+    record's start and above the pulse of the stated polarity (a wrong ``[trigger] polarity``), else None."""
+    try:
+        y = -polarity * np.asarray(shot.trigger, dtype=float)
+    except KeyError:
+        return None
+    y = y[np.isfinite(y)]
+    if y.size < 40:
+        return None
+    m0 = max(10, y.size // 10)
+    b = float(np.median(y[:m0]))
+    noise = float(1.4826 * np.median(np.abs(y[:m0] - b)))
+    up, down = float(np.max(y)) - b, b - float(np.min(y))
+    return up if up > 20.0 * max(noise, 1e-12) and up > 2.0 * down else None
 
 
 def _flat_extreme(x, noise: float, rest: float = 0.0, min_run: int = 4, flank: int = 6):
@@ -605,7 +628,7 @@ def _run_first_stage(shots, opts, *, progress, jobs):
 # ---------------------------------------------------------------------------------------------------
 def _coverage(rec, conv, delay, v0_nominal):
     """(start, end) from the impact, s, that the shot's record covers for its raw and its rescaled trace."""
-    ts, _, _ = hertz_scales(rec.striker_velocity_m_s, v0_nominal)
+    ts, _, _ = hertz_scales(rec.v0_m_s, v0_nominal)
     s = max(ts, 1.0)
     return (conv.t_first - rec.impact_time_s - delay) / s, (conv.t_last - rec.impact_time_s - delay) / s
 
@@ -767,6 +790,9 @@ def process(shotset, *, method: str = "hertz", t_window="records", dt: float | N
         elif v0s:
             v0_nominal = float(np.mean(v0s))
     s_max = max([1.0] + [hertz_scales(v, v0_nominal)[0] for v in v0s])
+    if len(v0s) < len(shots):
+        # some v0 will be estimated (ldvkit.align.v0): room for shots down to half the nominal
+        s_max = max(s_max, 2.0 ** 0.2)
     # the coarsest grid step possible (dt, else the median of the shots' intervals): how far the
     # interpolation kernel reaches into a record (the part of a released record kept, _kept_range)
     steps = [s.sample_interval for s in shots if s.n_samples > 1]
@@ -795,6 +821,8 @@ def process(shotset, *, method: str = "hertz", t_window="records", dt: float | N
         else:
             seen[key] = rec.file
     ok = [(rec, conv) for rec, conv in results if rec.ok]
+    # shots without a stated striker velocity: estimated from their trigger peaks (ldvkit.align.v0)
+    v0_estimate = estimate_v0([rec for rec, _ in ok], v0_nominal)
     if not ok and (need_grid or rule == "records (fallback)" or not shots):
         lines = "; ".join(f"{r.file}: {r.reason}" for r in records[:10])
         raise ValueError(f"no shot could be aligned ({len(records)} shots) and t_window=None leaves no grid: {lines}")
@@ -842,7 +870,7 @@ def process(shotset, *, method: str = "hertz", t_window="records", dt: float | N
     filled = np.zeros(cube.shape[:2], dtype=bool)
     items = []
     for rec, conv in ok:
-        ts, amp, rescaled = hertz_scales(rec.striker_velocity_m_s, v0_nominal)
+        ts, amp, rescaled = hertz_scales(rec.v0_m_s, v0_nominal)
         cell = (r_index[rec.repetition], p_index[rec.particle])
         row = cube[cell]
         ldv, t0, step, first = conv.samples()      # transient: one converted record at a time
@@ -867,7 +895,7 @@ def process(shotset, *, method: str = "hertz", t_window="records", dt: float | N
                        tolerance_samples=tolerance_samples, xcorr_check=xcorr_check, xcorr_span=xcorr_span,
                        polarity=polarity, threshold=threshold, delay_s=delay,
                        window_fallback=not empty and _short_of_legacy(rule, t_window), window=window.to_json(),
-                       v0_nominal=v0_nominal, interpolation=INTERPOLATION)
+                       v0_nominal=v0_nominal, interpolation=INTERPOLATION, v0_estimate=v0_estimate.to_json())
     return out
 
 

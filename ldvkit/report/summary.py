@@ -19,7 +19,8 @@ Keys beyond DESIGN.md's contract
     one-repetition stretches as a separate dotted line without bars. When ``n == 0`` at every time
     (a particle of the window missing in every repetition) a note says so.
 ``stitching``
-    ``"rescaled"`` or ``"raw"``: the stitching actually done, from the stitched map's provenance
+    ``"rescaled"``, ``"rescaled (estimated v0)"`` (some shots' v0 estimated from their trigger peaks,
+    :mod:`ldvkit.align.v0`) or ``"raw"``: the stitching actually done, from the stitched map's provenance
     (``"raw"`` when no shot could be rescaled, e.g. no striker velocity known).
 ``missing``, ``unrecorded``
     ``[{particle, repetitions}]``: repetitions without an ok shot (rejected or unreadable ones
@@ -125,7 +126,7 @@ def stitching_done(smap) -> str:
     ``smap.stitching``.
     """
     done = (getattr(smap, "provenance", None) or {}).get("stitching")
-    return str(done) if done in ("rescaled", "raw") else str(smap.stitching)
+    return str(done) if done in ("rescaled", "raw", "rescaled (estimated v0)") else str(smap.stitching)
 
 
 def time_window(processed, requested=None) -> dict:
