@@ -8,7 +8,7 @@ is its own constant; ``tests/test_import_contracts.py`` checks that it equals :d
 from __future__ import annotations
 
 __all__ = ["V0_M_S", "V0_STD_M_S", "ANGLE_DEG", "SCALE_M_S_PER_V", "LDV_CHANNEL", "TRIGGER_CHANNEL",
-           "TRIGGER_POLARITY", "MATERIAL", "WALL", "DELAY_S", "DPI"]
+           "TRIGGER_POLARITY", "MATERIAL", "WALL", "DELAY_S", "DPI", "CHECKS"]
 
 #: Nominal striker (impact) velocity, m/s (the paper's 0.94 +- 0.017 m/s).
 V0_M_S = 0.94
@@ -32,3 +32,25 @@ WALL = True
 DELAY_S = 0.0
 #: Resolution of the report's PNG figures, dots per inch (7 in wide -> ~900 px).
 DPI = 130
+
+#: Thresholds of the report's physics checks (:mod:`ldvkit.report.checks`); each can be set in
+#: experiment.toml ``[checks]`` under the same name.
+CHECKS = {
+    # energy_exceeds_input: E/E0 above 1 + max(energy_excess, 3 standard errors of the mean)
+    "energy_excess": 0.1,
+    # first_bead_velocity: measured / simulated leading peak of the first measured bead outside this range
+    "first_bead_ratio_min": 0.75,
+    "first_bead_ratio_max": 1.33,
+    # speed_vs_model: measured / simulated pulse speed off by more than this fraction
+    "speed_tolerance": 0.15,
+    # speed_vs_model without a simulation: measured / Nesterenko speed outside this range (diatomic
+    # chains are slower than the homogeneous chain of heavy beads the law describes)
+    "speed_law_ratio_min": 0.5,
+    "speed_law_ratio_max": 1.5,
+    # v0_implausible: a stated v0 more than this factor from the nominal or from what its trigger implies
+    "v0_factor": 2.0,
+    # most_rejected: fewer ok shots than this fraction is an error (the CLI's --min-ok)
+    "min_ok": 0.5,
+    # particle_offset: the arrival times fit a shift of whole beads this much better than none
+    "offset_improvement": 0.5,
+}

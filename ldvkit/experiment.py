@@ -132,6 +132,8 @@ class Experiment:
     trigger: TriggerSpec = field(default_factory=TriggerSpec)
     source: str | None = None
     extra: dict = field(default_factory=dict)   # unknown top-level sections, kept verbatim (e.g. [synth])
+    checks: dict = field(default_factory=dict)  # [checks]: thresholds of the report's physics checks (ldvkit.defaults.CHECKS)
+    run: dict = field(default_factory=dict)     # [run]: title, date, operator, sample, notes (shown in the report)
 
     @property
     def striker_mass_kg(self) -> float:
@@ -167,6 +169,9 @@ class Experiment:
                   "", "[ldv]", f"angle_deg = {self.ldv.angle_deg!r}", f"scale_m_s_per_V = {self.ldv.scale_m_s_per_V!r}",
                   f"channel = {_toml_str(self.ldv.channel)}", f"delay_s = {self.ldv.delay_s!r}",
                   "", "[trigger]", f"channel = {_toml_str(self.trigger.channel)}", f"polarity = {self.trigger.polarity}"]
+        for name, table in (("run", self.run), ("checks", self.checks)):
+            if table:
+                lines += ["", f"[{name}]"] + [f"{k} = {_toml_value(v)}" for k, v in table.items()]
         for name, table in self.extra.items():
             lines += ["", f"[{name}]"]
             for k, v in table.items():
@@ -206,7 +211,12 @@ _SCHEMA = {
     "striker": {"diameter_mm": (int, float), "velocity_m_s": (int, float)},
     "ldv": {"angle_deg": (int, float), "scale_m_s_per_V": (int, float), "channel": str, "delay_s": (int, float)},
     "trigger": {"channel": str, "polarity": int},
+    "checks": {k: (int, float) for k in _d.CHECKS},
+    "run": {"title": str, "date": object, "operator": str, "sample": str, "notes": str},
 }
+
+#: Tables other tools write into experiment.toml, kept verbatim (``Experiment.extra``), not reported as unused.
+FOREIGN_TABLES = ("synth",)
 
 
 def read_experiment(path) -> Experiment:
@@ -337,4 +347,14 @@ def parse_experiment(text: str, source="experiment.toml") -> Experiment:
     trig = TriggerSpec(channel=tr.get("channel", _d.TRIGGER_CHANNEL), polarity=tr.get("polarity", _d.TRIGGER_POLARITY))
     if trig.polarity not in (1, -1):
         raise err(f"trigger.polarity = {trig.polarity!r}: expected 1 or -1")
-    return Experiment(chain, striker, ldv, trig, source=None if path is None else str(path), extra=extra)
+    if str(ldv.channel) == str(trig.channel):
+        raise err(f"ldv.channel and trigger.channel are both {str(ldv.channel)!r}: the LDV and the trigger (sensor bead) "
+                  f"must be two different channels")
+    checks = {}
+    for k, v in data.get("checks", {}).items():
+        checks[k] = positive("checks", k, v)
+    if "min_ok" in checks and not checks["min_ok"] <= 1:
+        raise err(f"checks.min_ok = {checks['min_ok']!r}: expected a fraction in (0, 1]")
+    run = {k: (v if isinstance(v, str) else str(v)) for k, v in data.get("run", {}).items()}
+    return Experiment(chain, striker, ldv, trig, source=None if path is None else str(path), extra=extra,
+                      checks=checks, run=run)

@@ -518,7 +518,7 @@ def _opposite_peak(shot, polarity):
     y = y[np.isfinite(y)]
     if y.size < 40:
         return None
-    m0 = max(10, y.size // 10)
+    m0 = max(10, min(y.size // 10, 50, int(np.argmax(y)) // 4))     # before the pulse, as find_impact's baseline
     b = float(np.median(y[:m0]))
     noise = float(1.4826 * np.median(np.abs(y[:m0] - b)))
     up, down = float(np.max(y)) - b, b - float(np.min(y))

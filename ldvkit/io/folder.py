@@ -166,6 +166,22 @@ def _all_files(folder: Path) -> list[str]:
     return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
 
 
+def _channel_key(name) -> str:
+    """A channel name without case, blanks and a 'channel'/'ch' prefix: 'Channel A', 'A', 'ch a' -> 'a'."""
+    k = "".join(str(name).lower().split())
+    for prefix in ("channel", "chan", "ch"):
+        if k.startswith(prefix) and len(k) > len(prefix):
+            return k[len(prefix):]
+    return k
+
+
+def _did_you_mean(name, channels) -> str:
+    """``"; did you mean 'Channel A'?"`` when exactly one channel differs from `name` only by case, blanks or a
+    'channel'/'CH' prefix, else ``""``."""
+    near = [c for c in channels if _channel_key(c) == _channel_key(name)]
+    return f"; did you mean {near[0]!r}?" if len(near) == 1 else ""
+
+
 def _role_channel(shot_names, exp_name, role, file):
     if len(shot_names) == 1:
         return shot_names[0][1]
@@ -198,7 +214,7 @@ def _fill(shot: Shot, experiment, *, particle, repetition, v0, source, names_per
                             ("trigger", m.trigger_channel, "[trigger] channel")):
         if name not in shot.channels:
             raise ValueError(f"{source}: {role} channel {name!r} ({key} in experiment.toml) not in the file; "
-                             f"channels are {list(shot.channels)}")
+                             f"channels are {list(shot.channels)}{_did_you_mean(name, shot.channels)}")
     for key, exp_value in (("angle_deg", experiment.ldv.angle_deg),
                            ("scale_m_s_per_V", experiment.ldv.scale_m_s_per_V)):
         mine = getattr(m, key)

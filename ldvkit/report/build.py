@@ -36,6 +36,7 @@ from .._files import default_permissions
 from .._version import __version__
 from ..io import hdf5
 from . import figures as _figs
+from .checks import run_checks
 from .outdir import check_out, staging_dir, swap_in
 from .page import render_page
 from .quantities import (Quantities, choose_runs, compute_quantities, energy_window, longest_run, sim_on_grid,
@@ -88,7 +89,8 @@ def parse_window(text):
 
 
 def build_report(folder, out, *, compare_sim: bool | None = None, rescale: bool = True, method: str = "hertz",
-                 t_window=None, jobs: int | None = None, progress: bool = True, dpi: float = _figs.DPI) -> dict:
+                 t_window=None, jobs: int | None = None, progress: bool = True, dpi: float = _figs.DPI,
+                 min_ok: float | None = None) -> dict:
     """Build the report of a shot folder.
 
     Parameters
@@ -117,6 +119,9 @@ def build_report(folder, out, *, compare_sim: bool | None = None, rescale: bool 
         Progress bars (tqdm) while shots are read and processed.
     dpi : float
         PNG resolution.
+    min_ok : float, optional
+        Fraction of ok shots below which the ``most_rejected`` check is an error (default
+        ``[checks] min_ok`` of experiment.toml, else 0.5).
 
     Returns
     -------
@@ -133,7 +138,8 @@ def build_report(folder, out, *, compare_sim: bool | None = None, rescale: bool 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         summary = _build(folder, out, compare_sim=compare_sim, rescale=rescale, method=method,
-                         t_window=parse_window(t_window), jobs=jobs, progress=progress, dpi=dpi, caught=caught)
+                         t_window=parse_window(t_window), jobs=jobs, progress=progress, dpi=dpi, caught=caught,
+                         min_ok=min_ok)
     return summary
 
 
@@ -150,15 +156,15 @@ def _warning_lines(caught) -> list[str]:
 
 
 def _sim_args(experiment, shotset, compare_sim, folder, notes):
-    """Arguments of :func:`simulate_chain` for the described chain, or None (with a note) when skipped."""
-    if compare_sim is not None and not compare_sim:
-        return None
+    """Arguments of :func:`simulate_chain` for the described chain, or None (with a note) when it cannot be
+    simulated. The model runs whether or not it is shown (``compare_sim``): the physics checks compare
+    the measurement with it (:mod:`ldvkit.report.checks`)."""
     try:
         sim_chain = experiment.chain.to_sim()
     except (ValueError, ImportError) as e:
         if compare_sim:
             raise ValueError(f"--compare-sim: the chain in {folder}/experiment.toml cannot be simulated: {e}") from e
-        notes.append(f"simulation comparison skipped: the chain cannot be simulated ({e})")
+        notes.append(f"simulation comparison and model checks skipped: the chain cannot be simulated ({e})")
         return None
     # long enough for every record after its impact, at the shots' sample rate
     fs = float(np.median([s.sample_rate for s in shotset.shots]))
@@ -166,7 +172,7 @@ def _sim_args(experiment, shotset, compare_sim, folder, notes):
     return sim_chain, experiment.striker.radius_m, experiment.striker.velocity_m_s, t_end, fs
 
 
-def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progress, dpi, caught):
+def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progress, dpi, caught, min_ok=None):
     t_start = time.perf_counter()
     folder = Path(folder)
     if not folder.is_dir():
@@ -186,9 +192,8 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
     timings["read_s"] = time.perf_counter() - t0
     experiment = shotset.experiment
     if len(shotset.shots) == 0:
-        why = "; ".join(f"{f}: {r}" for f, r in list(shotset.errors)[:3])
-        raise ValueError(f"{folder}: no shot could be read ({len(shotset.errors)} unreadable"
-                         f"{', e.g. ' + why if why else ''}; {len(shotset.ignored_files)} files ignored)")
+        raise ValueError(f"{folder}: no shot could be read ({len(shotset.ignored_files)} files ignored): "
+                         f"{_grouped_errors(shotset.errors)}" + _diagnosis(experiment, shotset, []))
     notes = []
     sim_args = _sim_args(experiment, shotset, compare_sim, folder, notes)
 
@@ -211,8 +216,8 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
         notes.append(f"time window {how}: {window['reason']}")
         timings["align_s"] = time.perf_counter() - t0
         if not any(e["status"] == "ok" for e in entries):
-            reasons = sorted({e["reason"] for e in entries})
-            raise ValueError(f"{folder}: no usable shot: all {len(entries)} rejected ({'; '.join(reasons[:3])})")
+            raise ValueError(f"{folder}: no usable shot: {_grouped_errors(processed.records)}"
+                             + _diagnosis(experiment, shotset, processed.records))
 
         # stitch
         t0 = time.perf_counter()
@@ -224,21 +229,37 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
         meas = compute_quantities(smap, what="measured")
         timings["analysis_s"] = time.perf_counter() - t0
         notes += meas.notes
-        sim_map = sim_q = None
+        sim_map = sim_q = model_track = None
         if sim_args is not None:
             t0 = time.perf_counter()
-            sim_full = sim_future.result() if sim_future is not None else simulate_chain(*sim_args)
+            try:
+                sim_full = sim_future.result() if sim_future is not None else simulate_chain(*sim_args)
+            except ValueError as e:         # a chain the simulator refuses (e.g. contacts too stiff for its step)
+                if compare_sim:
+                    raise ValueError(f"--compare-sim: the chain in {folder}/experiment.toml cannot be simulated: "
+                                     f"{e}") from e
+                notes.append(f"simulation comparison and model checks skipped: the simulation failed ({e})")
+                sim_args = sim_full = None
+        if sim_args is not None:
             # the same particles as measured (the chain may be longer than the measured stretch)
             span = (int(smap.particles[0]), int(smap.particles[-1]))
             sim_map = sim_on_grid(sim_full, smap.t)
             del sim_full                      # (and the future's reference) only the map on the grid is kept
             sim_future = None
+            model_track = _model_track(sim_map)
             if (int(sim_map.particles[0]), int(sim_map.particles[-1])) != span:
                 sim_map = sim_map.select(particles=span)     # (a copy: only when the chain is longer)
             timings["simulate_wait_s"] = time.perf_counter() - t0
             t0 = time.perf_counter()
             sim_q = compute_quantities(sim_map, what="simulation", runs=meas.runs)
             timings["sim_analysis_s"] = time.perf_counter() - t0
+        model_q = sim_q
+        checks = run_checks(experiment=experiment, shotset=shotset, records=processed.records, meas=meas,
+                            model=model_q, model_track=model_track, v0_nominal=smap.v0_nominal,
+                            sample_interval=processed.options.get("dt"), min_ok=min_ok)
+        if compare_sim is not None and not compare_sim:
+            sim_map = sim_q = None            # modelled for the checks only, not shown
+        elif sim_q is not None:
             notes += sim_q.notes
 
         # figures
@@ -266,6 +287,7 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
         summary = build_summary(version=__version__, shotset=shotset, processed=processed, entries=entries,
                                 smap=smap, meas=meas, sim_map=sim_map, sim_q=sim_q, options=options, notes=notes,
                                 provenance=provenance, window=window)
+        summary["checks"] = [c.to_json() for c in checks]
         summary["warnings"] = _warning_lines(caught)
         timings["total_s"] = time.perf_counter() - t_start
         summary["timings_s"] = {k: round(v, 3) for k, v in timings.items()}
@@ -281,6 +303,51 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
         if executor is not None:
             executor.shutdown(cancel_futures=True)
     return json_safe(summary)
+
+
+def _grouped_errors(errors, limit: int = 3) -> str:
+    """``(file, reason)`` pairs as one line per cause: the reason with its file names taken out, counted
+    (``"all 170 files: trigger channel 'CH2' ... not in the file; channels are ['1', '2']"``)."""
+    groups: dict = {}
+    for e in errors:
+        file, reason = (e.file, e.reason) if hasattr(e, "reason") else (e[0], e[1])
+        text = str(reason)
+        for name in {str(file), str(file).split("#")[0], *str(file).split("+")}:
+            text = text.replace(f"{name}: ", "")
+        code = getattr(e, "reason_code", None)
+        # a rejection's text carries its numbers (peaks, lags): one group per reason code, one example
+        key = str(code) if code is not None and code.name != "UNREADABLE" else text
+        groups.setdefault(key, []).append((file, text))
+    n = len(errors)
+    lines = []
+    for key, items in sorted(groups.items(), key=lambda kv: -len(kv[1]))[:limit]:
+        who = (f"all {n} shots" if len(items) == n and n > 1 else f"{len(items)} of {n} shots" if n > 1
+               else str(items[0][0]))
+        if key == items[0][1]:
+            lines.append(f"{who}: {key}" + (f" (e.g. {items[0][0]})" if len(items) > 1 else ""))
+        else:
+            lines.append(f"{who}: {key} (e.g. {items[0][0]}: {items[0][1]})")
+    if len(groups) > limit:
+        lines.append(f"{len(groups) - limit} other reason(s)")
+    return "; ".join(lines)
+
+
+def _diagnosis(experiment, shotset, records) -> str:
+    """The physics checks that need no map (trigger polarity, swapped channels, unused tables), as text to add
+    to a failure's message."""
+    found = run_checks(experiment=experiment, shotset=shotset, records=records, meas=None)
+    found = [c for c in found if c.code not in ("most_rejected",)]
+    return "".join(f"; {c.code}: {c.message}" for c in found)
+
+
+def _model_track(sim_map):
+    """(particles, arrival_s) of the simulated leading pulse at every bead, or None (``particle_offset`` check)."""
+    from .. import analysis
+    try:
+        tr = analysis.track_pulse(sim_map)
+    except analysis.AnalysisError:
+        return None
+    return np.asarray(tr.particles), np.asarray(tr.mean_arrival_s(), dtype=float)
 
 
 def _machine():

@@ -17,6 +17,7 @@ import numpy as np
 import sim
 
 from .. import analysis
+from .._stats import nan_stats
 from ..analysis import AnalysisError, pulse_energy_particles, release_plans
 from ..analysis._blocks import map_view
 from ..surface import SurfaceMap
@@ -46,6 +47,12 @@ class Quantities:
         What could not be computed, and why.
     runs : dict
         Particle range (first, last) each analysis used (:func:`choose_runs`).
+    pulse_speed_stderr_m_s : float, m/s
+        Standard error of the fitted pulse speed.
+    leading_pulse : dict
+        ``{particle, arrival_s, peak_velocity_m_s}``: the leading pulse's arrival and peak velocity per
+        particle of the speed fit, means over repetitions (NaN where not found); the physics checks
+        compare them with the model (:mod:`ldvkit.report.checks`).
     """
 
     energy: dict
@@ -56,6 +63,8 @@ class Quantities:
     wavelength_particles: float = float("nan")
     notes: list = field(default_factory=list)
     runs: dict = field(default_factory=dict)
+    pulse_speed_stderr_m_s: float = float("nan")
+    leading_pulse: dict = field(default_factory=lambda: {"particle": [], "arrival_s": [], "peak_velocity_m_s": []})
 
 
 def _nan_energy(smap):
@@ -158,6 +167,10 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
         sp = attempt("pulse speed", lambda: analysis.pulse_speed(sel))
         if sp is not None:
             q.pulse_speed_m_s = float(sp["pulse_speed_m_s"])
+            q.pulse_speed_stderr_m_s = float(sp["stderr_m_s"])
+            tr = sp["track"]
+            q.leading_pulse = {"particle": np.asarray(tr.particles), "arrival_s": tr.mean_arrival_s(),
+                               "peak_velocity_m_s": nan_stats(tr.peak_velocity_m_s, axis=0)[0]}
             prof = sp["pulse_speed_profile"]
             q.pulse_speed_profile = {"particle": np.asarray(prof["particle"]),
                                      "speed_m_s": np.asarray(prof["speed_m_s"])}
