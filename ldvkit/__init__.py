@@ -33,6 +33,7 @@ _LAZY = {
     "plot": ("ldvkit.plot", None),
     "report": ("ldvkit.report", None),
     "build_report": ("ldvkit.report.build", "build_report"),
+    "check_folder": ("ldvkit.report.build", "check_folder"),
 }
 
 __all__ = ["__version__", "Experiment", "read_experiment", "Shot", "ShotMeta", "ShotSet", "SurfaceMap", *_LAZY]

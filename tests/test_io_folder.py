@@ -125,10 +125,10 @@ def test_manifest_joined_records_windows_and_errors(folder):
 
 def test_records_and_multi_record_without_k(folder):
     lec = ["LECROYWR6100A,13017,Waveform", "Segments,2,SegmentSize,2", "Segment,TrigTime,TimeSinceSegment1",
-           "#1,a,0", "#2,b,1", "Time,CH1", "0,1", "1e-6,2", "0,4", "1e-6,5"]
+           "#1,a,0", "#2,b,1", "Time,CH1,CH2", "0,1,0", "1e-6,2,0", "0,4,0", "1e-6,5,0"]
     (folder / "lec.csv").write_text("\n".join(lec) + "\n")
     (folder / "shots.csv").write_text("file,particle,repetition\nlec.csv#1,1,1\nlec.csv#2,1,2\n")
-    (folder / "experiment.toml").write_text(EXPERIMENT.replace('channel = "CH2"', 'channel = "CH1"'))
+    (folder / "experiment.toml").write_text(EXPERIMENT)
     ss = read_folder(folder)
     assert ss.errors == []
     np.testing.assert_array_equal(ss.select(repetition=2)[0].ldv, [4.0, 5.0])

@@ -78,17 +78,19 @@ def test_window_errors(small, tmp_path):
     assert main(["report", str(small), "-o", str(tmp_path / "o3"), "-q", "--window", "5e-4,1e-4"]) == 1
 
 
-def test_stitching_says_raw_when_no_striker_velocity_is_known(small, tmp_path):
-    """Keysight files carry no striker velocity; without the manifest column none is known."""
+def test_stitching_says_estimated_when_no_striker_velocity_is_known(small, tmp_path):
+    """Keysight files carry no striker velocity; without the manifest column none is known: each is estimated
+    from its trigger peak and the map is rescaled with the estimates (raw only when asked for)."""
     run_dir = synth.make_folder("AR2", tmp_path / "ks", repetitions=2, n_beads=8, seed=6, format="keysight")
     rows = (run_dir / "shots.csv").read_text().splitlines()
     (run_dir / "shots.csv").write_text("\n".join(",".join(r.split(",")[:3]) for r in rows) + "\n")
     s = ldvkit.build_report(run_dir, tmp_path / "out", progress=False, compare_sim=False, jobs=1)
-    assert all(e["striker_velocity_m_s"] is None for e in s["shots"])
-    assert s["stitching"] == "raw"
-    assert s["options"]["rescale"] is True                       # asked for rescaled, but none could be
+    assert all(e["striker_velocity_m_s"] is None and e["v0_estimated_m_s"] > 0 for e in s["shots"])
+    assert s["stitching"] == "rescaled (estimated v0)"
     smap = load_map(tmp_path / "out" / "stitched.h5")
-    assert smap.stitching == "raw"
+    assert smap.stitching == "rescaled (estimated v0)"
+    raw = ldvkit.build_report(run_dir, tmp_path / "raw", progress=False, compare_sim=False, jobs=1, rescale=False)
+    assert raw["stitching"] == "raw" and raw["options"]["rescale"] is False
 
 
 def _chain_map(n_rep=3, n_beads=16):

@@ -26,6 +26,7 @@ import shutil
 import time
 import warnings
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -44,7 +45,7 @@ from .quantities import (Quantities, choose_runs, compute_quantities, energy_win
 from .summary import build_summary, json_safe, shot_entries, time_window, write_json
 from .tasks import early_tasks, late_tasks, pick_overlay_particles, pick_triplet, trim_spectra
 
-__all__ = ["build_report", "default_jobs", "parse_window",
+__all__ = ["build_report", "check_folder", "FolderAnalysis", "default_jobs", "parse_window",
            # re-exported from the modules they moved to (issue 13), for existing callers
            "Quantities", "compute_quantities", "choose_runs", "longest_run", "energy_window", "simulate_chain",
            "pick_triplet", "pick_overlay_particles"]
@@ -172,6 +173,146 @@ def _sim_args(experiment, shotset, compare_sim, folder, notes):
     return sim_chain, experiment.striker.radius_m, experiment.striker.velocity_m_s, t_end, fs
 
 
+@dataclass
+class FolderAnalysis:
+    """Everything a report shows, before its figures and files: the stages read, align, stitch, analyse,
+    simulate and check (:func:`check_folder` returns it; :func:`build_report` draws and writes it).
+
+    Attributes
+    ----------
+    shotset, processed, smap
+        What was read, aligned and stitched.
+    entries : list of dict
+        summary.json ``shots``.
+    window : dict
+        summary.json ``time_window_s``.
+    meas, sim_q : Quantities
+        The measured map's analysis and the simulation's (None when not shown or not possible).
+    sim_map : SurfaceMap or None
+        The simulation on the measured grid (None when not shown).
+    checks : list of ldvkit.report.checks.Check
+    notes : list of str
+    timings : dict
+    """
+
+    shotset: object
+    processed: object
+    entries: list
+    window: dict
+    smap: object
+    meas: object
+    sim_map: object
+    sim_q: object
+    checks: list
+    notes: list
+    timings: dict
+
+
+def check_folder(folder, *, rescale: bool = True, method: str = "hertz", t_window=None, jobs: int = 1,
+                 progress: bool = False, min_ok: float | None = None) -> FolderAnalysis:
+    """Read, align, stitch and analyse a shot folder and run the physics checks, without figures or files.
+
+    The same stages as :func:`build_report` (which calls this), in a second or two on a small folder: what to
+    run first on a folder of new exports. ``[c.to_json() for c in check_folder(F).checks]`` is the report's
+    summary.json ``checks``.
+
+    Raises
+    ------
+    ValueError
+        No shot could be read, or none is usable (the message groups the reasons and adds the checks'
+        diagnosis: trigger polarity, swapped channels, unused experiment.toml tables); a bad window.
+    OSError
+        FOLDER missing or unreadable.
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise OSError(f"shot folder {folder} does not exist or is not a directory")
+    return _analyse(folder, compare_sim=None, rescale=rescale, method=method, t_window=parse_window(t_window),
+                    jobs=int(jobs), progress=progress, min_ok=min_ok, executor=None)
+
+
+def _read(folder, *, t_window, progress, timings):
+    t0 = time.perf_counter()
+    # lazy: every file is read and checked now, its samples dropped and read again by align.process,
+    # which keeps only each ok shot's converted LDV samples until its trace is on the common grid:
+    # no more than one raw record is held at a time (issue 9)
+    shotset = io.read_folder(folder, progress=progress, lazy=True)
+    timings["read_s"] = time.perf_counter() - t0
+    if len(shotset.shots) == 0:
+        raise ValueError(f"{folder}: no shot could be read ({len(shotset.ignored_files)} files ignored): "
+                         f"{_grouped_errors(shotset.errors)}" + _diagnosis(shotset.experiment, shotset, []))
+    _check_window(t_window, shotset, folder)
+    return shotset
+
+
+def _analyse(folder, *, compare_sim, rescale, method, t_window, jobs, progress, min_ok, executor,
+             shotset=None, timings=None) -> FolderAnalysis:
+    """The report's stages up to the checks (`executor`: a pool already running the simulation's future, or
+    None to simulate here)."""
+    timings = {} if timings is None else timings
+    if shotset is None:
+        shotset = _read(folder, t_window=t_window, progress=progress, timings=timings)
+    experiment = shotset.experiment
+    notes = []
+    sim_args = _sim_args(experiment, shotset, compare_sim, folder, notes)
+    sim_future = executor.submit(simulate_chain, *sim_args) if executor is not None and sim_args is not None else None
+    # align
+    t0 = time.perf_counter()
+    align_kw = {} if t_window is None else {"t_window": t_window}
+    processed = align.process(shotset, method=method, progress=progress, jobs=jobs, **align_kw)
+    entries = shot_entries(processed.records)
+    window = time_window(processed, t_window)
+    # every report states the window it used and why (issue 9), first among the notes
+    how = "chosen with --window" if window["rule"] == "explicit" else f"default window rule ({window['rule']})"
+    notes.append(f"time window {how}: {window['reason']}")
+    timings["align_s"] = time.perf_counter() - t0
+    if not any(e["status"] == "ok" for e in entries):
+        raise ValueError(f"{folder}: no usable shot: {_grouped_errors(processed.records)}"
+                         + _diagnosis(experiment, shotset, processed.records))
+
+    # stitch
+    t0 = time.perf_counter()
+    smap = _stitch.stitch(processed, experiment, rescale=rescale)
+    timings["stitch_s"] = time.perf_counter() - t0
+
+    # analyse
+    t0 = time.perf_counter()
+    meas = compute_quantities(smap, what="measured")
+    timings["analysis_s"] = time.perf_counter() - t0
+    notes += meas.notes
+    sim_map = sim_q = model_track = sim_full = None
+    if sim_args is not None:
+        t0 = time.perf_counter()
+        try:
+            sim_full = sim_future.result() if sim_future is not None else simulate_chain(*sim_args)
+        except ValueError as e:         # a chain the simulator refuses (e.g. contacts too stiff for its step)
+            if compare_sim:
+                raise ValueError(f"--compare-sim: the chain in {folder}/experiment.toml cannot be simulated: "
+                                 f"{e}") from e
+            notes.append(f"simulation comparison and model checks skipped: the simulation failed ({e})")
+    sim_future = None
+    if sim_full is not None:
+        # the same particles as measured (the chain may be longer than the measured stretch)
+        span = (int(smap.particles[0]), int(smap.particles[-1]))
+        sim_map = sim_on_grid(sim_full, smap.t)
+        del sim_full                      # (and the future's reference) only the map on the grid is kept
+        model_track = _model_track(sim_map)
+        if (int(sim_map.particles[0]), int(sim_map.particles[-1])) != span:
+            sim_map = sim_map.select(particles=span)     # (a copy: only when the chain is longer)
+        timings["simulate_wait_s"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        sim_q = compute_quantities(sim_map, what="simulation", runs=meas.runs)
+        timings["sim_analysis_s"] = time.perf_counter() - t0
+    checks = run_checks(experiment=experiment, shotset=shotset, records=processed.records, meas=meas,
+                        model=sim_q, model_track=model_track, v0_nominal=smap.v0_nominal,
+                        sample_interval=processed.options.get("dt"), min_ok=min_ok)
+    if compare_sim is not None and not compare_sim:
+        sim_map = sim_q = None            # modelled for the checks only, not shown
+    elif sim_q is not None:
+        notes += sim_q.notes
+    return FolderAnalysis(shotset, processed, entries, window, smap, meas, sim_map, sim_q, checks, notes, timings)
+
+
 def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progress, dpi, caught, min_ok=None):
     t_start = time.perf_counter()
     folder = Path(folder)
@@ -182,85 +323,18 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
         raise ValueError(f"jobs must be >= 1, got {jobs}")
     out_r = check_out(folder, out)
     timings = {}
-
-    # read
-    t0 = time.perf_counter()
-    # lazy: every file is read and checked now, its samples dropped and read again by align.process,
-    # which keeps only each ok shot's converted LDV samples until its trace is on the common grid:
-    # no more than one raw record is held at a time (issue 9)
-    shotset = io.read_folder(folder, progress=progress, lazy=True)
-    timings["read_s"] = time.perf_counter() - t0
-    experiment = shotset.experiment
-    if len(shotset.shots) == 0:
-        raise ValueError(f"{folder}: no shot could be read ({len(shotset.ignored_files)} files ignored): "
-                         f"{_grouped_errors(shotset.errors)}" + _diagnosis(experiment, shotset, []))
-    notes = []
-    sim_args = _sim_args(experiment, shotset, compare_sim, folder, notes)
-
-    executor = sim_future = staged = None
+    shotset = _read(folder, t_window=t_window, progress=progress, timings=timings)
+    executor = staged = None
     if jobs > 1:
         # one pool for the simulation (its first run compiles the kernel: start it now) and the figures
         _figs.warm_up()
         executor = ProcessPoolExecutor(max_workers=jobs, mp_context=_figs._pool_context())
-        if sim_args is not None:
-            sim_future = executor.submit(simulate_chain, *sim_args)
     try:
-        # align
-        t0 = time.perf_counter()
-        align_kw = {} if t_window is None else {"t_window": t_window}
-        processed = align.process(shotset, method=method, progress=progress, jobs=jobs, **align_kw)
-        entries = shot_entries(processed.records)
-        window = time_window(processed, t_window)
-        # every report states the window it used and why (issue 9), first among the notes
-        how = "chosen with --window" if window["rule"] == "explicit" else f"default window rule ({window['rule']})"
-        notes.append(f"time window {how}: {window['reason']}")
-        timings["align_s"] = time.perf_counter() - t0
-        if not any(e["status"] == "ok" for e in entries):
-            raise ValueError(f"{folder}: no usable shot: {_grouped_errors(processed.records)}"
-                             + _diagnosis(experiment, shotset, processed.records))
-
-        # stitch
-        t0 = time.perf_counter()
-        smap = _stitch.stitch(processed, experiment, rescale=rescale)
-        timings["stitch_s"] = time.perf_counter() - t0
-
-        # analyse
-        t0 = time.perf_counter()
-        meas = compute_quantities(smap, what="measured")
-        timings["analysis_s"] = time.perf_counter() - t0
-        notes += meas.notes
-        sim_map = sim_q = model_track = None
-        if sim_args is not None:
-            t0 = time.perf_counter()
-            try:
-                sim_full = sim_future.result() if sim_future is not None else simulate_chain(*sim_args)
-            except ValueError as e:         # a chain the simulator refuses (e.g. contacts too stiff for its step)
-                if compare_sim:
-                    raise ValueError(f"--compare-sim: the chain in {folder}/experiment.toml cannot be simulated: "
-                                     f"{e}") from e
-                notes.append(f"simulation comparison and model checks skipped: the simulation failed ({e})")
-                sim_args = sim_full = None
-        if sim_args is not None:
-            # the same particles as measured (the chain may be longer than the measured stretch)
-            span = (int(smap.particles[0]), int(smap.particles[-1]))
-            sim_map = sim_on_grid(sim_full, smap.t)
-            del sim_full                      # (and the future's reference) only the map on the grid is kept
-            sim_future = None
-            model_track = _model_track(sim_map)
-            if (int(sim_map.particles[0]), int(sim_map.particles[-1])) != span:
-                sim_map = sim_map.select(particles=span)     # (a copy: only when the chain is longer)
-            timings["simulate_wait_s"] = time.perf_counter() - t0
-            t0 = time.perf_counter()
-            sim_q = compute_quantities(sim_map, what="simulation", runs=meas.runs)
-            timings["sim_analysis_s"] = time.perf_counter() - t0
-        model_q = sim_q
-        checks = run_checks(experiment=experiment, shotset=shotset, records=processed.records, meas=meas,
-                            model=model_q, model_track=model_track, v0_nominal=smap.v0_nominal,
-                            sample_interval=processed.options.get("dt"), min_ok=min_ok)
-        if compare_sim is not None and not compare_sim:
-            sim_map = sim_q = None            # modelled for the checks only, not shown
-        elif sim_q is not None:
-            notes += sim_q.notes
+        fa = _analyse(folder, compare_sim=compare_sim, rescale=rescale, method=method, t_window=t_window, jobs=jobs,
+                      progress=progress, min_ok=min_ok, executor=executor, shotset=shotset, timings=timings)
+        experiment, processed, entries, window = shotset.experiment, fa.processed, fa.entries, fa.window
+        smap, meas, sim_map, sim_q, checks, notes = fa.smap, fa.meas, fa.sim_map, fa.sim_q, fa.checks, fa.notes
+        del fa
 
         # figures
         t0 = time.perf_counter()
@@ -303,6 +377,21 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
         if executor is not None:
             executor.shutdown(cancel_futures=True)
     return json_safe(summary)
+
+
+def _check_window(t_window, shotset, folder):
+    """Refuse an explicit window the records cannot hold, before any shot is aligned: the impact lies near each
+    record's trigger instant (t = 0 of its own axis), so the window must lie inside what the records cover
+    around it (5 % of the longest record's span of slack, for the trigger's lag behind the impact)."""
+    if not isinstance(t_window, tuple) or not shotset.shots:
+        return
+    lo = min(s.t0 for s in shotset.shots)
+    hi = max(s.t_last for s in shotset.shots)
+    slack = 0.05 * max(s.duration for s in shotset.shots)
+    if t_window[0] < lo - slack or t_window[1] > hi + slack:
+        raise ValueError(f"--window {t_window[0]:.6g},{t_window[1]:.6g} s does not fit the records of {folder}: they "
+                         f"cover at most {lo * 1e3:.4g}..{hi * 1e3:.4g} ms around their trigger (the impact); choose a window "
+                         f"inside it, or leave --window out to use the span every record covers")
 
 
 def _grouped_errors(errors, limit: int = 3) -> str:

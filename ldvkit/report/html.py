@@ -41,6 +41,11 @@ figcaption { font-size: 0.85rem; color: #333; margin-top: 0.3rem; }
 pre { background: #f7f7f7; padding: 0.5rem; overflow-x: auto; font-size: 0.8rem; }
 .note { background: #fff7e0; border-left: 3px solid #e0a800; padding: 0.3rem 0.6rem; font-size: 0.9rem; }
 nav ol { columns: 2; font-size: 0.9rem; }
+.banner { border: 2px solid; border-radius: 4px; padding: 0.4rem 0.8rem; margin: 0.8rem 0; }
+.banner.error { background: #fdecea; border-color: #c62828; color: #7f1010; }
+.banner.warning { background: #fff4e0; border-color: #e08a00; color: #5a3b00; }
+.banner ul { margin: 0.2rem 0 0.2rem 1.2rem; padding: 0; } .banner strong { display: block; }
+p.small { font-size: 0.8rem; color: #555; margin: 0.2rem 0; }
 @media print { nav { display: none; } body { max-width: none; } figure { break-inside: avoid; } }
 """
 
@@ -122,6 +127,16 @@ class Page:
         ident = f' id="fig-{esc(name)}"' if name else ""
         return self.raw(f'<figure{ident}><img src="{data_uri(png)}" alt="{esc(alt)}">'
                         f"<figcaption>{esc(caption)}</figcaption></figure>")
+
+    def banner(self, severity: str, heading, lines) -> "Page":
+        """A coloured box (``severity`` "error" or "warning") with a heading and one item per line."""
+        cls = "error" if severity == "error" else "warning"
+        items = "".join(f"<li>{esc(x)}</li>" for x in lines)
+        return self.raw(f'<div class="banner {cls}" role="alert"><strong>{esc(heading)}</strong><ul>{items}</ul></div>')
+
+    def small(self, text) -> "Page":
+        """A small note (trivia that does not change the physics)."""
+        return self.p(text, "small")
 
     def details(self, summary_text, inner: "Page") -> "Page":
         return self.raw(f"<details><summary>{esc(summary_text)}</summary>{''.join(inner._parts)}</details>")

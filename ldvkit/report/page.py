@@ -76,6 +76,12 @@ def render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, pr
     opts = ", ".join(f"{k}={v}" for k, v in summary["options"].items())
     page.p(f"ldvkit {summary['ldvkit_version']}, created {summary['provenance']['created_utc']}; stitching "
            f"{summary['stitching']}; options: {opts}", "meta")
+    checks = summary.get("checks") or []
+    for severity, heading in (("error", "The physics checks failed: these numbers are not to be trusted"),
+                              ("warning", "Warnings")):
+        lines = [f"{c['message']} [{c['code']}]" for c in checks if c["severity"] == severity]
+        if lines:
+            page.banner(severity, heading, lines)
 
     # key numbers
     n_flagged = sum(1 for s in summary["shots"] if s["status"] == "ok" and s.get("flags"))
