@@ -5,7 +5,7 @@ gets exactly one :class:`ShotRecord`, created once and updated as the shot passe
 control.  ``ShotRecord.to_json()`` is its entry in ``summary.json`` ``shots`` (DESIGN.md):
 the contract keys ``file, particle, repetition, status, reason, impact_time_s,
 striker_velocity_m_s`` and the extras ``method, threshold_time_s, impact_offset_samples,
-xcorr_lag_samples, fit_residual_V, flags``.
+xcorr_lag_samples, fit_residual_V, flags``, and ``notes`` only when the manifest gave the shot notes.
 
 Control flow tests :attr:`ShotRecord.reason_code` (a :class:`ReasonCode`) and
 :attr:`ShotRecord.flag_codes` (:class:`FlagCode`), never the human text.
@@ -124,6 +124,8 @@ class ShotRecord:
         Human notes on a kept shot.
     flag_codes : list of FlagCode
         One code per entry of `flags` (same order).
+    notes : str or None
+        The manifest's ``notes`` for the shot (``ShotMeta.notes``); in :meth:`to_json` only when set.
     """
 
     file: str | None
@@ -141,6 +143,7 @@ class ShotRecord:
     fit_residual_V: float | None = None
     flags: list = field(default_factory=list)
     flag_codes: list = field(default_factory=list)
+    notes: str | None = None
 
     def __post_init__(self):
         if self.status not in STATUSES:
@@ -174,7 +177,8 @@ class ShotRecord:
 
     # ---- JSON ---------------------------------------------------------------------------------------
     def to_json(self) -> dict:
-        """The ``summary.json`` ``shots`` entry: :data:`JSON_KEYS`, JSON-clean (NaN -> None).
+        """The ``summary.json`` ``shots`` entry: :data:`JSON_KEYS` (and ``notes`` when set), JSON-clean
+        (NaN -> None).
 
         Examples
         --------
@@ -185,7 +189,7 @@ class ShotRecord:
         True
         """
         ok = self.status == "ok"
-        return {"file": None if self.file is None else str(self.file),
+        out = {"file": None if self.file is None else str(self.file),
                 "particle": _int(self.particle), "repetition": _int(self.repetition), "status": self.status,
                 "reason": None if ok else str(self.reason or "rejected (no reason given)"),
                 "impact_time_s": _num(self.impact_time_s),
@@ -196,6 +200,9 @@ class ShotRecord:
                 "xcorr_lag_samples": _num(self.xcorr_lag_samples),
                 "fit_residual_V": _num(self.fit_residual_V),
                 "flags": [str(f) for f in self.flags]}
+        if self.notes:
+            out["notes"] = str(self.notes)
+        return out
 
     # ---- read-only mapping view (the former record dicts) ---------------------------------------------
     def keys(self):

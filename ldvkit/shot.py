@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import copy as _copy
 from dataclasses import dataclass, field
-from typing import Iterator, Mapping
+from typing import Iterator, Mapping, NamedTuple
 
 import numpy as np
 
-__all__ = ["Shot", "ShotMeta", "ShotSet", "UnreadableFile", "inventory_gaps"]
+__all__ = ["Shot", "ShotMeta", "ShotSet", "UnreadableFile", "ExcludedShot", "inventory_gaps"]
 
 
 @dataclass
@@ -43,6 +43,8 @@ class ShotMeta:
         Record number (1-based) within a multi-record file.
     case : str or None
         Paper case name (AR1, R1, AR2, R2) when known.
+    notes : str or None
+        Free text about the shot (the manifest's ``notes`` column), shown in the report's shot table.
     header : dict
         Raw header key/values as read from the file (strings, never evaluated).
     processing : list of str
@@ -60,6 +62,7 @@ class ShotMeta:
     format: str | None = None
     record: int | None = None
     case: str | None = None
+    notes: str | None = None
     header: dict = field(default_factory=dict)
     processing: list = field(default_factory=list)
 
@@ -390,6 +393,8 @@ class UnreadableFile(tuple):
         From the manifest row (None without a manifest).
     striker_velocity_m_s : float, optional, m/s
         From the manifest row (None when not given).
+    notes : str, optional
+        The manifest row's ``notes`` cell (None when empty).
 
     Examples
     --------
@@ -399,8 +404,9 @@ class UnreadableFile(tuple):
     (True, 3)
     """
 
-    def __new__(cls, file, reason, particle=None, repetition=None, striker_velocity_m_s=None):
+    def __new__(cls, file, reason, particle=None, repetition=None, striker_velocity_m_s=None, notes=None):
         self = super().__new__(cls, (str(file), str(reason)))
+        self.notes = None if notes is None else str(notes)
         self.particle = None if particle is None else int(particle)
         self.repetition = None if repetition is None else int(repetition)
         self.striker_velocity_m_s = None if striker_velocity_m_s is None else float(striker_velocity_m_s)
@@ -422,11 +428,30 @@ class UnreadableFile(tuple):
         return self[1]
 
     def __getnewargs__(self):
-        return (self[0], self[1], self.particle, self.repetition, self.striker_velocity_m_s)
+        return (self[0], self[1], self.particle, self.repetition, self.striker_velocity_m_s, self.notes)
 
     def __repr__(self) -> str:
         return (f"UnreadableFile({self[0]!r}, {self[1]!r}, particle={self.particle!r}, "
                 f"repetition={self.repetition!r}, striker_velocity_m_s={self.striker_velocity_m_s!r})")
+
+
+class ExcludedShot(NamedTuple):
+    """A manifest row marked ``exclude``: listed in the report, never read, not a rejection.
+
+    Attributes
+    ----------
+    file : str
+        The file as named in the manifest (``+`` / ``#k`` included).
+    particle, repetition : int
+        From the manifest row.
+    notes : str or None
+        The row's ``notes`` cell (e.g. why it was excluded).
+    """
+
+    file: str
+    particle: int
+    repetition: int
+    notes: str | None = None
 
 
 class ShotSet:
@@ -444,14 +469,24 @@ class ShotSet:
     errors : list of UnreadableFile or (str, str), optional
         ``(file, reason)`` for listed files that could not be read at all (each kept as an
         :class:`UnreadableFile`, which also carries the manifest's particle, repetition and v0).
+    ignored_reasons : dict of str to str, optional
+        Why each ignored file was not read (``{file: reason}``; files of `ignored_files`).
+    duplicates : list of (str, str), optional
+        ``(kept_file, dropped_file)``: files (or manifest rows) with byte-identical content, read once.
+    excluded : list of ExcludedShot, optional
+        Manifest rows marked ``exclude``: ``(file, particle, repetition, notes)``, not read.
     """
 
-    def __init__(self, shots=(), experiment=None, folder=None, ignored_files=None, errors=None):
+    def __init__(self, shots=(), experiment=None, folder=None, ignored_files=None, errors=None, *,
+                 ignored_reasons=None, duplicates=None, excluded=None):
         self.shots = list(shots)
         self.experiment = experiment
         self.folder = folder
         self.ignored_files = list(ignored_files or [])
         self.errors = [UnreadableFile.of(e) for e in (errors or [])]
+        self.ignored_reasons = dict(ignored_reasons or {})
+        self.duplicates = [(str(k), str(d)) for k, d in (duplicates or [])]
+        self.excluded = [ExcludedShot(*e) for e in (excluded or [])]
 
     def __iter__(self) -> Iterator[Shot]:
         return iter(self.shots)
@@ -465,7 +500,8 @@ class ShotSet:
         return self.shots[i]
 
     def _with(self, shots) -> "ShotSet":
-        return ShotSet(shots, self.experiment, self.folder, self.ignored_files, self.errors)
+        return ShotSet(shots, self.experiment, self.folder, self.ignored_files, self.errors,
+                       ignored_reasons=self.ignored_reasons, duplicates=self.duplicates, excluded=self.excluded)
 
     def select(self, particle=None, repetition=None) -> "ShotSet":
         """Shots of the given particle(s) and/or repetition(s) (an int or a collection)."""
@@ -502,8 +538,9 @@ class ShotSet:
         have = {(s.meta.particle, s.meta.repetition) for s in self.shots}
         return inventory_gaps(range(parts[0], parts[-1] + 1) if parts else [], self.repetitions, have)
 
-    def duplicates(self) -> dict[tuple[int, int], list[str]]:
-        """(particle, repetition) pairs given by more than one shot, with their sources."""
+    def duplicate_pairs(self) -> dict[tuple[int, int], list[str]]:
+        """(particle, repetition) pairs given by more than one shot, with their sources (files of
+        identical content are in :attr:`duplicates` instead: they were read once)."""
         seen: dict[tuple, list] = {}
         for s in self.shots:
             seen.setdefault((s.meta.particle, s.meta.repetition), []).append(s.meta.source)
@@ -512,7 +549,8 @@ class ShotSet:
     def copy(self) -> "ShotSet":
         """Deep copy of every shot (experiment shared, it is not modified by processing)."""
         return ShotSet([s.copy() for s in self.shots], self.experiment, self.folder,
-                       list(self.ignored_files), list(self.errors))
+                       list(self.ignored_files), list(self.errors), ignored_reasons=self.ignored_reasons,
+                       duplicates=self.duplicates, excluded=self.excluded)
 
     def __repr__(self) -> str:
         return (f"ShotSet({len(self.shots)} shots, particles {self.particles[:1]}..{self.particles[-1:]}, "

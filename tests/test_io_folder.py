@@ -166,10 +166,12 @@ def test_manifest_wins_over_native_header(folder):
     assert any("manifest says particle 7" in str(x.message) for x in w)
 
 
-def test_non_native_csv_without_manifest_is_an_error_entry(folder):
+def test_non_native_csv_without_manifest_is_ignored_with_its_reason(folder):
+    # issue 17: an instrument CSV without a manifest is not a shot of this folder, not a rejected one
     (folder / "k.csv").write_text("x-axis,1,2\nsecond,Volt,Volt\n0,1,2\n1e-9,1,2\n")
     ss = read_folder(folder)
-    assert len(ss) == 0 and ss.errors[0][0] == "k.csv" and "not a native" in ss.errors[0][1]
+    assert len(ss) == 0 and ss.errors == [] and ss.ignored_files == ["k.csv"]
+    assert "not a native" in ss.ignored_reasons["k.csv"] and "keysight" in ss.ignored_reasons["k.csv"]
 
 
 def test_progress_bar(folder, capsys):

@@ -273,7 +273,7 @@ class Processed:
 # ---------------------------------------------------------------------------------------------------
 def _new_record(shot: Shot, method: str) -> ShotRecord:
     m = shot.meta
-    return ShotRecord(m.source, m.particle, m.repetition, method=method,
+    return ShotRecord(m.source, m.particle, m.repetition, method=method, notes=getattr(m, "notes", None),
                       striker_velocity_m_s=None if m.striker_velocity_m_s is None else float(m.striker_velocity_m_s))
 
 
@@ -828,7 +828,8 @@ def process(shotset, *, method: str = "hertz", t_window="records", dt: float | N
             raise ValueError(f"t_window {t_window} holds no sample of step {dt:g} s")
         t = np.arange(k0, k1 + 1) * dt
     for e in errors:
-        rec = ShotRecord(e.file, e.particle, e.repetition, striker_velocity_m_s=e.striker_velocity_m_s)
+        rec = ShotRecord(e.file, e.particle, e.repetition, striker_velocity_m_s=e.striker_velocity_m_s,
+                         notes=getattr(e, "notes", None))
         records.append(rec.reject(ReasonCode.UNREADABLE, f"unreadable: {e.reason}"))
     out = Processed([], records, t, exp, folder, {}, delay, ignored, v0_nominal, window,
                     exp.chain.n_beads if exp is not None else None)

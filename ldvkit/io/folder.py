@@ -2,28 +2,33 @@
 
 Rules (see :func:`read_folder`): with a manifest exactly the listed files are read; without one,
 every ``*.csv`` / ``*.csv.gz`` below the folder is read as a native ldvkit shot.  Every other file
-is listed in ``ShotSet.ignored_files``; a listed file that cannot be read (or does not exist) is an
-entry of ``ShotSet.errors`` and reading goes on.
+(and, without a manifest, a CSV that is not a native shot) is listed in ``ShotSet.ignored_files``
+with its reason in ``ShotSet.ignored_reasons``; a listed file that cannot be read (or does not
+exist) is an entry of ``ShotSet.errors`` and reading goes on.  Byte-identical copies are read once
+(``ShotSet.duplicates``); manifest rows marked ``exclude`` are listed in ``ShotSet.excluded``.
 """
 from __future__ import annotations
 
 import csv
+import hashlib
 import math
 import warnings
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
 from ..experiment import read_experiment
-from ..shot import Shot, ShotSet, UnreadableFile
-from ._common import ShotReadError
+from ..shot import ExcludedShot, Shot, ShotSet, UnreadableFile
+from ._common import ShotReadError, open_bytes
 from .api import _merge, _read_one
 
-__all__ = ["read_folder", "read_manifest", "ManifestRow"]
+__all__ = ["read_folder", "read_manifest", "ManifestRow", "identical_groups", "collapse_copies"]
 
 MANIFEST = "shots.csv"
 EXPERIMENT = "experiment.toml"
 _REQUIRED = ("file", "particle", "repetition")
-_OPTIONAL = ("striker_velocity_m_s",)
+_OPTIONAL = ("striker_velocity_m_s", "notes", "exclude")
+_TRUE = ("true", "1", "yes")
+_FALSE = ("false", "0", "no", "")
 
 
 @dataclass
@@ -42,6 +47,11 @@ class ManifestRow:
         The ``#k`` record number, when given.
     particle, repetition : int
     striker_velocity_m_s : float or None
+    notes : str or None
+        The ``notes`` cell (free text, shown in the report's shot table); None when empty.
+    exclude : bool
+        The ``exclude`` cell (``true/1/yes`` vs ``false/0/no``/empty): an excluded shot is listed
+        (``ShotSet.excluded``), not read and not rejected.
     """
 
     line: int
@@ -51,17 +61,46 @@ class ManifestRow:
     particle: int
     repetition: int
     striker_velocity_m_s: float | None
+    notes: str | None = None
+    exclude: bool = False
 
 
-def _positive_int(path, line, col, value) -> int:
+def _positive_int(path, line, col, value, column=None) -> int:
+    """A positive integer cell; ``1.0`` (what spreadsheets write for 1) is 1, ``1.5`` an error."""
     s = value.strip()
     try:
         v = int(s)
     except ValueError:
-        raise ShotReadError(path, f"{col} {value!r}, expected a positive integer", line=line) from None
+        try:
+            f = float(s)
+        except ValueError:
+            f = math.nan
+        if not (math.isfinite(f) and f.is_integer()):
+            raise ShotReadError(path, f"{col} {value!r}, expected a positive integer", line=line,
+                                column=column) from None
+        v = int(f)
     if v < 1:
-        raise ShotReadError(path, f"{col} {v}, expected a positive integer (1-based)", line=line)
+        raise ShotReadError(path, f"{col} {v}, expected a positive integer (1-based)", line=line, column=column)
     return v
+
+
+def _delimiter(header_line: str) -> str:
+    """The separator of a manifest: ``,``, or ``;`` / tab when the header holds more of them (what
+    spreadsheets in a decimal-comma locale write)."""
+    counts = {d: header_line.count(d) for d in (",", ";", "\t")}
+    best = max(counts, key=lambda d: (counts[d], d == ","))
+    return best if counts[best] else ","
+
+
+def _decode(raw: bytes) -> str:
+    """Manifest text: UTF-16 with a BOM (spreadsheets' "Unicode text"), UTF-8 with or without a BOM,
+    else Latin-1."""
+    if raw[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        return raw.decode("utf-16")
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        return raw.decode("latin-1")
 
 
 def _split_file_cell(path, line, cell) -> tuple[list[str], int | None]:
@@ -88,9 +127,13 @@ def _split_file_cell(path, line, cell) -> tuple[list[str], int | None]:
 def read_manifest(path) -> list[ManifestRow]:
     """Parse and validate ``shots.csv``.
 
-    Accepts a UTF-8 BOM, CRLF line ends and ``\\`` path separators.  Columns ``file``,
-    ``particle``, ``repetition`` are required, ``striker_velocity_m_s`` optional (empty cell =
-    unknown); other columns are ignored with a warning.
+    Accepts what spreadsheets write: a UTF-8 BOM (or UTF-16 with its BOM), CRLF line ends, ``\\``
+    path separators, ``;`` or tab separators (detected from the header row; with ``;`` a decimal
+    comma ``0,94`` is accepted in the velocity), and ``1.0`` for the integer 1 (``1.5`` is an
+    error).  Columns ``file``, ``particle``, ``repetition`` are required; optional are
+    ``striker_velocity_m_s`` (empty cell = unknown), ``notes`` (free text carried on the shot) and
+    ``exclude`` (``true/1/yes`` or ``false/0/no``/empty, any case: an excluded row is listed, not
+    read).  Other columns are ignored with a warning.
 
     Raises
     ------
@@ -99,13 +142,10 @@ def read_manifest(path) -> list[ManifestRow]:
         particle/repetition, bad velocity, bad path, a (particle, repetition) or file given twice.
     """
     path = Path(path)
-    raw = path.read_bytes()
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        text = raw.decode("latin-1")
+    text = _decode(path.read_bytes())
     lines = text.splitlines()
-    reader = csv.reader(lines)
+    delim = _delimiter(lines[0]) if lines else ","
+    reader = csv.reader(lines, delimiter=delim)
     try:
         header = next(reader)
     except StopIteration:
@@ -114,7 +154,7 @@ def read_manifest(path) -> list[ManifestRow]:
     missing = [c for c in _REQUIRED if c not in header]
     if missing:
         raise ShotReadError(path, f"missing column(s) {missing}; header is {header}, expected "
-                                  f"{','.join(_REQUIRED)}[,striker_velocity_m_s]", line=1)
+                                  f"{','.join(_REQUIRED)}[,striker_velocity_m_s][,notes][,exclude]", line=1)
     extra = [c for c in header if c not in _REQUIRED + _OPTIONAL and c]
     if extra:
         warnings.warn(f"{path}: columns {extra} are not used (known: {', '.join(_REQUIRED + _OPTIONAL)})",
@@ -134,11 +174,13 @@ def read_manifest(path) -> list[ManifestRow]:
         if not cell:
             raise ShotReadError(path, "empty file cell, expected a path relative to the folder", line=lineno)
         parts, rec = _split_file_cell(path, lineno, cell)
-        particle = _positive_int(path, lineno, "particle", cells[idx["particle"]])
-        rep = _positive_int(path, lineno, "repetition", cells[idx["repetition"]])
+        particle = _positive_int(path, lineno, "particle", cells[idx["particle"]], idx["particle"] + 1)
+        rep = _positive_int(path, lineno, "repetition", cells[idx["repetition"]], idx["repetition"] + 1)
         v0 = None
         if "striker_velocity_m_s" in idx:
             s = cells[idx["striker_velocity_m_s"]].strip()
+            if delim == ";" and s.count(",") == 1 and "." not in s:
+                s = s.replace(",", ".")          # decimal comma
             if s:
                 try:
                     v0 = float(s)
@@ -148,6 +190,14 @@ def read_manifest(path) -> list[ManifestRow]:
                 if not (math.isfinite(v0) and v0 > 0):
                     raise ShotReadError(path, f"striker_velocity_m_s {s!r}, expected a positive finite "
                                               "velocity in m/s", line=lineno)
+        notes = cells[idx["notes"]].strip() if "notes" in idx else ""
+        exclude = False
+        if "exclude" in idx:
+            x = cells[idx["exclude"]].strip().lower()
+            if x not in _TRUE + _FALSE:
+                raise ShotReadError(path, f"exclude {cells[idx['exclude']]!r}, expected true/1/yes or false/0/no "
+                                          "(or an empty cell)", line=lineno, column=idx["exclude"] + 1)
+            exclude = x in _TRUE
         norm = "+".join(parts) + (f"#{rec}" if rec is not None else "")
         if (particle, rep) in seen_pr:
             raise ShotReadError(path, f"particle {particle} repetition {rep} already given on line "
@@ -158,8 +208,113 @@ def read_manifest(path) -> list[ManifestRow]:
         seen_pr[(particle, rep)] = lineno
         seen_file[norm] = lineno
         label = "+".join(p + (f"#{rec}" if rec is not None else "") for p in parts)
-        rows.append(ManifestRow(lineno, label, parts, rec, particle, rep, v0))
+        rows.append(ManifestRow(lineno, label, parts, rec, particle, rep, v0, notes or None, exclude))
     return rows
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def identical_groups(folder, files) -> list[list[str]]:
+    """The groups (two or more) of byte-identical files among `files`.
+
+    Sizes are compared first; only files of equal size are hashed (SHA-256).  Empty and missing
+    files are never grouped (each stays an error of its own).
+
+    Parameters
+    ----------
+    folder : str or Path
+    files : iterable of str
+        Paths relative to `folder`.
+
+    Returns
+    -------
+    list of list of str
+        Each group in the order of `files`; groups in order of their first file.
+    """
+    folder = Path(folder)
+    by_size: dict = {}
+    for f in dict.fromkeys(files):
+        try:
+            size = (folder / f).stat().st_size
+        except OSError:
+            continue
+        if size:
+            by_size.setdefault(size, []).append(f)
+    groups = []
+    for same in by_size.values():
+        if len(same) > 1:
+            by_hash: dict = {}
+            for f in same:
+                by_hash.setdefault(_sha256(folder / f), []).append(f)
+            groups += [g for g in by_hash.values() if len(g) > 1]
+    order = {f: i for i, f in enumerate(dict.fromkeys(files))}
+    return sorted(groups, key=lambda g: order[g[0]])
+
+
+def _original_rank(path: str):
+    """Sort key of the copy to keep: not named like a copy ("copy", "backup"), then the shortest path,
+    then alphabetical."""
+    low = path.lower()
+    return (any(w in low for w in ("copy", "backup")), len(path), path)
+
+
+def collapse_copies(folder, files) -> tuple[list[str], list[tuple[str, str]]]:
+    """Keep one file of each byte-identical group (:func:`identical_groups`): the original.
+
+    The original is the path without "copy" / "backup" in it, else the shortest, else the first
+    alphabetically (deterministic: ``backup/p01_r1.csv`` and ``p01_r1 - Copy.csv`` give way to
+    ``p01_r1.csv``).
+
+    Returns
+    -------
+    kept : list of str
+        `files` without the dropped copies (order kept).
+    duplicates : list of (str, str)
+        ``(kept_file, dropped_file)``, sorted by the dropped file.
+    """
+    dups = []
+    for g in identical_groups(folder, files):
+        keep = min(g, key=_original_rank)
+        dups += [(keep, f) for f in g if f != keep]
+    dropped = {d for _, d in dups}
+    return [f for f in files if f not in dropped], sorted(dups, key=lambda kd: kd[1])
+
+
+def _collapse_rows(folder: Path, rows: list) -> tuple[list, list]:
+    """Manifest rows whose files (and record) hold the same bytes as an earlier row's are dropped:
+    ``(rows kept, [(kept row's file, dropped row's file), ...])``."""
+    canon = {}
+    for g in identical_groups(folder, [p for r in rows for p in r.parts]):
+        for f in g:
+            canon[f] = g[0]
+    seen, kept, dups = {}, [], []
+    for r in rows:
+        key = (tuple(canon.get(p, p) for p in r.parts), r.record)
+        if key in seen:
+            dups.append((seen[key].file, r.file))
+            continue
+        seen.setdefault(key, r)
+        kept.append(r)
+    return kept, dups
+
+
+class _NotAShot(ValueError):
+    """Without a manifest: a CSV that is not a native ldvkit shot (ignored, with this reason)."""
+
+
+def _looks_native(path: Path) -> bool:
+    """True when the file starts like a native ldvkit shot (a ``# ldvkit_shot`` header line)."""
+    try:
+        head = open_bytes(path)[:4096]
+    except (OSError, ValueError):
+        return False
+    return b"ldvkit_shot" in head
 
 
 def _all_files(folder: Path) -> list[str]:
@@ -277,16 +432,26 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
     Returns
     -------
     ShotSet
-        Shots with metadata filled; ``ignored_files`` (relative paths, sorted) and ``errors``
-        (:class:`~ldvkit.shot.UnreadableFile`: ``(file, reason)`` pairs that also carry the
-        manifest's particle, repetition and striker velocity when there is a manifest).
+        Shots with metadata filled; ``ignored_files`` (relative paths, sorted) with
+        ``ignored_reasons`` (``{file: reason}``); ``errors`` (:class:`~ldvkit.shot.UnreadableFile`:
+        ``(file, reason)`` pairs that also carry the manifest's particle, repetition, striker velocity
+        and notes when there is a manifest); ``duplicates`` (``(kept_file, dropped_file)`` of
+        byte-identical content, read once); ``excluded`` (:class:`~ldvkit.shot.ExcludedShot` of the
+        manifest rows marked ``exclude``, not read).
 
     Notes
     -----
     * With ``shots.csv`` exactly the listed files are read (``a+b`` per-channel files, LDV first;
       ``file#k`` = record k); without it every ``*.csv``/``*.csv.gz`` below the folder is read and
-      must be a native ldvkit shot (a CSV of another format becomes an error entry: list it in a
-      manifest).  All other files go to ``ignored_files``.
+      read as a native ldvkit shot: a CSV of another format, or one that is no shot at all (no time
+      column, unrecognized), is ignored with its reason (not an error entry: list instrument files in
+      a manifest, ``ldvkit init`` writes one); a native file that fails to read is an error entry.
+      All other files go to ``ignored_files``.
+    * Identical copies (same size, same SHA-256): without a manifest one file of each group is read,
+      the original (a path without "copy"/"backup", else the shortest; :func:`collapse_copies`);
+      with one, a row whose files hold the same bytes as an earlier row's is dropped.  Each dropped
+      copy is a ``(kept, dropped)`` entry of ``duplicates``.
+    * ``exclude`` rows are not read; ``notes`` goes to ``meta.notes``.
     * ``meta.source`` is the file as named in the manifest (relative, ``/`` separators, with
       ``#k``/``+``), or the relative path.
     * particle/repetition: the manifest wins over a native header (a difference is warned).
@@ -317,11 +482,23 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
     files = [f for f in _all_files(folder) if f not in (EXPERIMENT, MANIFEST)]
     man_path = folder / MANIFEST
     shots, errors, used, disagree = [], [], set(), []
+    not_shots: dict = {}                 # without a manifest: CSV files that are not native shots -> why
+    excluded = []
     if man_path.is_file():
         rows = read_manifest(man_path)
-        jobs = [(r.file, r.parts, r.record, r.particle, r.repetition, r.striker_velocity_m_s) for r in rows]
+        for r in rows:
+            if r.exclude:
+                excluded.append(ExcludedShot(r.file, r.particle, r.repetition, r.notes))
+                used.update(r.parts)
+        rows, duplicates = _collapse_rows(folder, [r for r in rows if not r.exclude])
+        for _, dropped in duplicates:
+            used.update(p.split("#")[0] for p in dropped.split("+"))
+        jobs = [(r.file, r.parts, r.record, r.particle, r.repetition, r.striker_velocity_m_s, r.notes)
+                for r in rows]
     else:
-        jobs = [(f, [f], None, None, None, None) for f in files if f.lower().endswith((".csv", ".csv.gz"))]
+        csvs, duplicates = collapse_copies(folder, [f for f in files if f.lower().endswith((".csv", ".csv.gz"))])
+        used.update(d for _, d in duplicates)
+        jobs = [(f, [f], None, None, None, None, None) for f in csvs]
     try:
         from tqdm.auto import tqdm
         it = tqdm(jobs, desc=f"reading {folder.name}", unit="shot", disable=not progress)
@@ -335,7 +512,7 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
     left = dict(uses)                    # rows still to read per file: a file's records are dropped after its last
     manifest = man_path.is_file()
     last = _LastFile()
-    for label, parts, record, particle, rep, v0 in it:
+    for label, parts, record, particle, rep, v0, notes in it:
         used.update(parts)
         try:
             missing = [p for p in parts if not (folder / p).is_file()]
@@ -357,8 +534,9 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
                     s = recs[record - 1]
                 per.append(s.copy() if uses[p] > 1 else s)   # a record read for several rows: own copy each
             if not manifest and per[0].meta.format != "native":
-                raise ValueError(f"{label}: not a native ldvkit shot (detected {per[0].meta.format}); list instrument "
-                                 f"files in {MANIFEST} with their particle and repetition")
+                raise _NotAShot(f"a {per[0].meta.format} file, not a native ldvkit shot: without {MANIFEST} only "
+                                f"native shots are read (list instrument files in {MANIFEST} with their particle "
+                                f"and repetition; `ldvkit init FOLDER` writes one)")
             names = None
             if len(per) > 1:
                 shot, names = _merge_named(parts, per)
@@ -366,11 +544,18 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
                 shot = per[0]
             shot = _fill(shot, experiment, particle=particle, repetition=rep, v0=v0, source=label,
                          names_per_file=names, disagree=disagree)
+            if notes:
+                shot.meta.notes = notes
             shot.attach_loader(_ShotLoader(folder, parts, record, options, last))
             shots.append(shot.release() if lazy else shot)
         except (ValueError, OSError, KeyError) as e:
+            if not manifest and (isinstance(e, _NotAShot) or not _looks_native(folder / label)):
+                # no time column, another format, not data at all: not a shot, so not a rejected one
+                not_shots[label] = str(e) if isinstance(e, _NotAShot) else \
+                    f"not a shot file: {getattr(e, 'reason', None) or e}"
+                continue
             # the shot keeps its identity (the manifest's particle, repetition, v0) in the inventory
-            errors.append(UnreadableFile(label, str(e), particle, rep, v0))
+            errors.append(UnreadableFile(label, str(e), particle, rep, v0, notes))
         finally:
             for p in parts:
                 left[p] -= 1
@@ -379,8 +564,12 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
     if disagree:
         more = f" (and {len(disagree) - 1} more)" if len(disagree) > 1 else ""
         warnings.warn(f"{folder}: {disagree[0]}{more}", stacklevel=2)
-    ignored = sorted(f for f in files if f not in used)
-    return ShotSet(shots, experiment, str(folder), ignored, errors)
+    ignored = sorted(f for f in files if f not in used or f in not_shots)
+    other = (f"not listed in {MANIFEST}" if manifest else
+             "not a .csv/.csv.gz file (without shots.csv only native ldvkit CSV shots are read)")
+    reasons = {f: not_shots.get(f, other) for f in ignored}
+    return ShotSet(shots, experiment, str(folder), ignored, errors, ignored_reasons=reasons,
+                   duplicates=duplicates, excluded=excluded)
 
 
 def _merge_named(parts, per):
