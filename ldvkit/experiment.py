@@ -249,6 +249,11 @@ def parse_experiment(text: str, source="experiment.toml") -> Experiment:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ValueError(f"{path}: invalid TOML: {e}") from e
+    for sec in ("ldv", "trigger"):          # `channel = 1` (an integer) names channel "1"
+        table = data.get(sec)
+        if isinstance(table, dict) and isinstance(table.get("channel"), int) and \
+                not isinstance(table["channel"], bool):
+            table["channel"] = str(table["channel"])
 
     def err(msg):
         return ValueError(f"{path}: {msg}")

@@ -178,13 +178,24 @@ def _inventory_tables(page, summary):
         page.h3("Missing shots")
         page.table(("particle", "missing repetitions"),
                    [(m["particle"], ", ".join(map(str, m["repetitions"]))) for m in summary["missing"]])
+    exc = summary.get("excluded_shots") or []
+    if exc:
+        page.h3(f"Excluded shots ({len(exc)})")
+        page.p("Marked exclude in shots.csv: not read, not counted as rejected.")
+        page.table(("file", "particle", "repetition", "notes"),
+                   [(x["file"], x["particle"], x["repetition"], x["notes"] or "") for x in exc], numeric=(1, 2))
     ign = summary["ignored_files"]
+    why = summary.get("ignored_reasons") or {}
     page.h3(f"Ignored files ({len(ign)})")
     if ign:
         page.p("Files in the folder that were not read as shots (not in the manifest, or not a native shot file):")
-        page.items(ign)
+        page.table(("file", "reason"), [(f, why.get(f, "")) for f in ign])
     else:
         page.p("None.")
+    dup = summary.get("duplicate_files") or []
+    if dup:
+        page.h3(f"Identical copies read once ({len(dup)})")
+        page.table(("dropped copy", "identical to (read)"), [(d["dropped"], d["kept"]) for d in dup])
 
 
 def _header_table(page, shotset, max_values: int = 4):
@@ -222,8 +233,9 @@ def _shot_table(page, summary):
         rows.append((s["file"], s["particle"], s["repetition"], s["status"], s["reason"] or "",
                      _fmt(None if s["impact_time_s"] is None else s["impact_time_s"] * 1e6, ".2f"),
                      _fmt(s["striker_velocity_m_s"], ".4f"),
-                     "; ".join(str(f) for f in flags) if isinstance(flags, list) else str(flags)))
+                     "; ".join(str(f) for f in flags) if isinstance(flags, list) else str(flags),
+                     s.get("notes") or ""))
         classes.append("rejected" if s["status"] != "ok" else "")
     inner.table(("file", "particle", "repetition", "status", "reason", "impact (us, file axis)", "striker v (m/s)",
-                 "flags"), rows, row_classes=classes, numeric=(1, 2, 5, 6))
+                 "flags", "notes"), rows, row_classes=classes, numeric=(1, 2, 5, 6))
     page.details(f"All {len(rows)} shots (click to expand)", inner)

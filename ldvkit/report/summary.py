@@ -25,6 +25,10 @@ Keys beyond DESIGN.md's contract
     ``[{particle, repetitions}]``: repetitions without an ok shot (rejected or unreadable ones
     included), and those never recorded at all (no file; an unreadable file of known identity is
     recorded), over the measured particle range (``Processed.missing`` / ``Processed.unrecorded``).
+``ignored_reasons``, ``excluded_shots``, ``duplicate_files``
+    ``{file: reason}`` for every entry of ``ignored_files``; ``[{file, particle, repetition, notes}]``
+    of the manifest rows marked ``exclude`` (not read, not rejected); ``[{kept, dropped}]`` of the
+    byte-identical files read once (``ShotSet.ignored_reasons``, ``excluded``, ``duplicates``).
 ``n_ok``, ``n_rejected``, ``v0_nominal_m_s``, ``E0_J``, ``options``, ``provenance``,
 ``notes``, ``warnings``, ``timings_s``, ``simulation``
     See :func:`build_summary`.
@@ -202,6 +206,10 @@ def build_summary(*, version, shotset, processed, entries, smap, meas, sim_map=N
         "bad_shots": [{k: e.get(k) for k in ("file", "reason", "particle", "repetition", "striker_velocity_m_s")}
                       for e in entries if e["status"] == "rejected"],
         "ignored_files": [str(f) for f in shotset.ignored_files],
+        "ignored_reasons": {str(f): str(r) for f, r in getattr(shotset, "ignored_reasons", {}).items()},
+        "excluded_shots": [{"file": str(x[0]), "particle": _int(x[1]), "repetition": _int(x[2]),
+                            "notes": None if x[3] is None else str(x[3])} for x in getattr(shotset, "excluded", [])],
+        "duplicate_files": [{"kept": str(k), "dropped": str(d)} for k, d in getattr(shotset, "duplicates", [])],
         "particles": ok_particles,
         "repetitions": reps,
         "stitching": stitching_done(smap),
