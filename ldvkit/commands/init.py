@@ -464,47 +464,50 @@ def experiment_template(plan: dict, case: str = "R1") -> str:
     if plan["unreadable"]:
         lines.append(f"#   {len(plan['unreadable'])} file(s) could not be read (listed anyway; the report "
                      "says why), e.g. " + next(iter(plan["unreadable"])))
+    pc = plan["per_channel"]
+    ldv, trig = plan["ldv_channel"], plan["trigger_channel"]
+    roles = next(iter(info.values()))["roles"] if info else (None, None)
+    native = pc is None and all(roles) and (ldv, trig) == tuple(roles)
+    if pc is not None:
+        ldv_note = (f"from the {pc[0]!r} files (first in each shots.csv '+' cell); GUESS: {{channel}} {pc[0]!r} "
+                    f"is the LDV, {pc[1]!r} the trigger (ldvkit init --channels to swap)")
+        trig_note = f"the piezo sensor bead (bead 1), from the {pc[1]!r} files (second in each '+' cell)"
+    elif native:
+        ldv_note, trig_note = "native ldvkit files: the LDV column", "native ldvkit files: the trigger column"
+    else:
+        ldv_note = "GUESS: the first channel of the files; swap with [trigger] if the LDV is on another"
+        trig_note = "the piezo sensor bead (bead 1); GUESS: the second channel"
+
+    def c(text, comment=""):
+        return f"{text:<30}# {comment}" if comment else text
+
     lines += ["",
               "[chain]",
-              f"# EDIT: the paper's {key} chain as a starting point (`--case` AR1, R1, AR2, R2); give your beads.",
-              f'material = "{_d.MATERIAL}"        # or E_Pa, nu, rho_kg_m3',
-              f"heavy_diameter_mm = {heavy!r}",
-              f"light_diameter_mm = {light!r}",
-              f"n_beads = {n_beads}" + ("" if n_beads == n_case else
-                                        f"                  # raised from {n_case} to the highest particle found"),
-              "# alternating, heavy first; or diameters_mm = [...] for any other order",
-              f"wall = {'true' if _d.WALL else 'false'}                   # a rigid wall after the last bead (default)",
-              "# sensor_mass_g = 28.4        # bead 1's measured mass, when a piezo is embedded in it",
+              f"# EDIT: the paper's {key} chain as a starting point (ldvkit init --case AR1, R1, AR2, R2).",
+              c(f'material = "{_d.MATERIAL}"', "or E_Pa, nu, rho_kg_m3"),
+              c(f"heavy_diameter_mm = {heavy!r}"),
+              c(f"light_diameter_mm = {light!r}"),
+              c(f"n_beads = {n_beads}", "alternating, heavy first; or diameters_mm = [...]"
+                + ("" if n_beads == n_case else f"; raised from {n_case} to the highest particle found")),
+              c(f"wall = {'true' if _d.WALL else 'false'}", "a rigid wall after the last bead (default)"),
+              c("# sensor_mass_g = 28.4", "bead 1's measured mass, when a piezo is embedded in it"),
               "",
               "[striker]",
-              f"diameter_mm = {heavy!r}           # EDIT: the striker bead",
-              f"velocity_m_s = {_d.V0_M_S!r}           # nominal impact velocity (default); per shot: "
-              "shots.csv striker_velocity_m_s",
+              c(f"diameter_mm = {heavy!r}", "EDIT: the striker bead"),
+              c(f"velocity_m_s = {_d.V0_M_S!r}", "nominal impact velocity, m/s (default); per shot: shots.csv "
+                                                 "striker_velocity_m_s"),
               "",
               "[ldv]",
-              f"angle_deg = {_d.ANGLE_DEG!r}             # EDIT: beam angle to the chain axis, degrees (default)",
-              f"scale_m_s_per_V = {_d.SCALE_M_S_PER_V!r}     # EDIT: decoder sensitivity, (m/s)/V (default; mm/s per V "
-              "/ 1000)"]
-    ldv, trig = plan["ldv_channel"], plan["trigger_channel"]
-    pc = plan["per_channel"]
-    if pc is not None:
-        ldv_note = (f"the {pc[0]!r} files (LDV by their place: first in each shots.csv '+' cell); GUESS: "
-                    f"{{channel}} {pc[0]!r} is the LDV, {pc[1]!r} the trigger (--channels to swap)")
-    else:
-        roles = next(iter(info.values()))["roles"] if info else (None, None)
-        if all(roles) and (ldv, trig) == tuple(roles):
-            ldv_note = "native ldvkit files: the LDV column by its role"
-        else:
-            ldv_note = "GUESS: the first channel of the files; swap with [trigger] if the LDV is elsewhere"
-    lines += [f"channel = {_toml_str(ldv)}" + " " * max(1, 24 - len(_toml_str(ldv))) + f"# {ldv_note}",
-              f"delay_s = {_d.DELAY_S!r}                 # decoder group delay, s, removed before alignment (default)",
+              c(f"angle_deg = {_d.ANGLE_DEG!r}", "EDIT: beam angle to the chain axis, degrees (default)"),
+              c(f"scale_m_s_per_V = {_d.SCALE_M_S_PER_V!r}", "EDIT: decoder sensitivity, (m/s)/V (default; "
+                                                             "a decoder range in mm/s per V is / 1000)"),
+              c(f"channel = {_toml_str(ldv)}", ldv_note),
+              c(f"delay_s = {_d.DELAY_S!r}", "decoder group delay, s, removed before alignment (default)"),
               "",
               "[trigger]",
-              f"channel = {_toml_str(trig)}" + " " * max(1, 24 - len(_toml_str(trig)))
-              + ("# the piezo sensor bead (bead 1): the trigger column by its role" if "native" in ldv_note else
-                 "# the piezo sensor bead (bead 1); GUESS: the second channel"),
-              f"polarity = {_d.TRIGGER_POLARITY}                  # +1 if compression gives a positive voltage "
-              "(default), -1 if negative",
+              c(f"channel = {_toml_str(trig)}", trig_note),
+              c(f"polarity = {_d.TRIGGER_POLARITY}", "+1 if compression gives a positive voltage (default), -1 "
+                                                    "if negative"),
               ""]
     return "\n".join(lines)
 
