@@ -200,7 +200,7 @@ def detect_pattern(files: list[str]) -> tuple[str, str]:
     ValueError
         Saying why no pattern could be found, with an example name and the ``--pattern`` to give.
     """
-    why = "no files"
+    why, found = "no files", []
     for depth in (1, 2):
         names = ["/".join(_stem(f).split("/")[-depth:]) for f in files]
         if depth == 2 and all("/" not in n for n in names):
@@ -210,14 +210,20 @@ def detect_pattern(files: list[str]) -> tuple[str, str]:
             break
         best = templates.most_common(1)[0][0]
         same = [n for n in names if re.sub(r"\d+", "#", n) == best]
-        pat, why = _pattern_of(same)
-        if pat is not None:
-            marked = all(_prefix_word(t) in _KEYWORDS.get(r, ()) for t, r in
-                         re.findall(r"([^{}]*)\{(\w+)\}", pat))
-            how = "detected from the names" + ("" if marked else
-                                               " (unmarked numbers: the first taken as the particle, the next as "
-                                               "the repetition; give --pattern if that is wrong)")
-            return pat, how
+        pat, why_here = _pattern_of(same)
+        if pat is None:
+            why = why_here if depth == 1 else why
+            continue
+        placed = re.findall(r"([^{}]*)\{(\w+)\}", pat)
+        n_marked = sum(_prefix_word(t) in _KEYWORDS.get(r, ()) for t, r in placed)
+        # the better pattern: one with a repetition, then more numbers marked by a word; ties: the file name
+        found.append(((("{repetition}" in pat), n_marked, -depth), pat, n_marked == len(placed)))
+    if found:
+        _, pat, marked = max(found)
+        how = "detected from the names" + ("" if marked else
+                                           " (unmarked numbers: the first taken as the particle, the next as "
+                                           "the repetition; give --pattern if that is wrong)")
+        return pat, how
     example = files[0] if files else "(none)"
     raise ValueError(f"cannot tell particle and repetition from the file names ({why}; e.g. {example!r}); "
                      "give --pattern, e.g. --pattern 'p{particle}_r{repetition}'")
