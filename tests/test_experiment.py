@@ -25,7 +25,7 @@ def _err(text, match):
     ("chain = 3\n" + STRIKER, r"\[chain\] must be a table"),
     (GOOD + "[ldv]\ncolour = 'red'\n", "unknown key ldv.colour"),
     (GOOD + "[ldv]\nangle_deg = true\n", "ldv.angle_deg = True: expected a number or string, not a boolean"),
-    (GOOD + "[ldv]\nchannel = 3\n", "ldv.channel = 3: expected str"),
+    (GOOD + "[ldv]\nchannel = 3.5\n", "ldv.channel = 3.5: expected str"),   # an int names the channel (issue 17)
     (GOOD.replace("n_beads = 4", 'n_beads = "4"'), "chain.n_beads = '4': expected int"),
     (STRIKER, r"missing required section \[chain\]"),
     (CHAIN, r"missing required section \[striker\]"),
