@@ -471,21 +471,22 @@ class ShotSet:
         :class:`UnreadableFile`, which also carries the manifest's particle, repetition and v0).
     ignored_reasons : dict of str to str, optional
         Why each ignored file was not read (``{file: reason}``; files of `ignored_files`).
-    duplicates : list of (str, str), optional
-        ``(kept_file, dropped_file)``: files (or manifest rows) with byte-identical content, read once.
+    duplicate_files : list of (str, str), optional
+        ``(kept_file, dropped_file)``: files (or manifest rows) with byte-identical content, read once
+        (:meth:`duplicates` is another thing: shots that give the same particle and repetition).
     excluded : list of ExcludedShot, optional
         Manifest rows marked ``exclude``: ``(file, particle, repetition, notes)``, not read.
     """
 
     def __init__(self, shots=(), experiment=None, folder=None, ignored_files=None, errors=None, *,
-                 ignored_reasons=None, duplicates=None, excluded=None):
+                 ignored_reasons=None, duplicate_files=None, excluded=None):
         self.shots = list(shots)
         self.experiment = experiment
         self.folder = folder
         self.ignored_files = list(ignored_files or [])
         self.errors = [UnreadableFile.of(e) for e in (errors or [])]
         self.ignored_reasons = dict(ignored_reasons or {})
-        self.duplicates = [(str(k), str(d)) for k, d in (duplicates or [])]
+        self.duplicate_files = [(str(k), str(d)) for k, d in (duplicate_files or [])]
         self.excluded = [ExcludedShot(*e) for e in (excluded or [])]
 
     def __iter__(self) -> Iterator[Shot]:
@@ -501,7 +502,7 @@ class ShotSet:
 
     def _with(self, shots) -> "ShotSet":
         return ShotSet(shots, self.experiment, self.folder, self.ignored_files, self.errors,
-                       ignored_reasons=self.ignored_reasons, duplicates=self.duplicates, excluded=self.excluded)
+                       ignored_reasons=self.ignored_reasons, duplicate_files=self.duplicate_files, excluded=self.excluded)
 
     def select(self, particle=None, repetition=None) -> "ShotSet":
         """Shots of the given particle(s) and/or repetition(s) (an int or a collection)."""
@@ -538,9 +539,9 @@ class ShotSet:
         have = {(s.meta.particle, s.meta.repetition) for s in self.shots}
         return inventory_gaps(range(parts[0], parts[-1] + 1) if parts else [], self.repetitions, have)
 
-    def duplicate_pairs(self) -> dict[tuple[int, int], list[str]]:
+    def duplicates(self) -> dict[tuple[int, int], list[str]]:
         """(particle, repetition) pairs given by more than one shot, with their sources (files of
-        identical content are in :attr:`duplicates` instead: they were read once)."""
+        identical content are in :attr:`duplicate_files` instead: they were read once)."""
         seen: dict[tuple, list] = {}
         for s in self.shots:
             seen.setdefault((s.meta.particle, s.meta.repetition), []).append(s.meta.source)
@@ -550,7 +551,7 @@ class ShotSet:
         """Deep copy of every shot (experiment shared, it is not modified by processing)."""
         return ShotSet([s.copy() for s in self.shots], self.experiment, self.folder,
                        list(self.ignored_files), list(self.errors), ignored_reasons=self.ignored_reasons,
-                       duplicates=self.duplicates, excluded=self.excluded)
+                       duplicate_files=self.duplicate_files, excluded=self.excluded)
 
     def __repr__(self) -> str:
         return (f"ShotSet({len(self.shots)} shots, particles {self.particles[:1]}..{self.particles[-1:]}, "

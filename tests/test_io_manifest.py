@@ -131,15 +131,15 @@ def test_identical_copies_are_read_once_keeping_the_original(folder):
     (folder / "notes.txt").write_text("x")
     ss = read_folder(folder)
     assert sorted(s.meta.source for s in ss) == ["a.csv", "p1_r1.csv", "p2_r1.csv"]
-    assert ss.duplicates == [("p1_r1.csv", "backup/p1_r1.csv"), ("p1_r1.csv", "p1_r1 - Copy.csv"),
+    assert ss.duplicate_files == [("p1_r1.csv", "backup/p1_r1.csv"), ("p1_r1.csv", "p1_r1 - Copy.csv"),
                              ("a.csv", "p1_r2.csv")]
-    assert ss.errors == [] and ss.ignored_files == ["notes.txt"] and ss.duplicate_pairs() == {}
+    assert ss.errors == [] and ss.ignored_files == ["notes.txt"] and ss.duplicates() == {}
     # deterministic and order-free
     kept, dups = collapse_copies(folder, ["p1_r1 - Copy.csv", "backup/p1_r1.csv", "p1_r1.csv"])
     assert kept == ["p1_r1.csv"] and dups == [("p1_r1.csv", "backup/p1_r1.csv"), ("p1_r1.csv", "p1_r1 - Copy.csv")]
     # carried by _with, copy and pickling
     for other in (ss.select(particle=1), ss[:1], ss.copy(), pickle.loads(pickle.dumps(ss))):
-        assert other.duplicates == ss.duplicates and other.ignored_reasons == ss.ignored_reasons
+        assert other.duplicate_files == ss.duplicate_files and other.ignored_reasons == ss.ignored_reasons
 
 
 def test_manifest_rows_with_identical_files(folder):
@@ -147,5 +147,5 @@ def test_manifest_rows_with_identical_files(folder):
     (folder / "shots.csv").write_text("file,particle,repetition\np1_r1.csv,1,1\nagain.csv,1,3\np2_r1.csv,2,1\n")
     ss = read_folder(folder)
     assert sorted((s.meta.particle, s.meta.repetition) for s in ss) == [(1, 1), (2, 1)]
-    assert ss.duplicates == [("p1_r1.csv", "again.csv")]
+    assert ss.duplicate_files == [("p1_r1.csv", "again.csv")]
     assert ss.ignored_files == ["p1_r2.csv"] and ss.ignored_reasons == {"p1_r2.csv": "not listed in shots.csv"}

@@ -57,7 +57,7 @@ def test_shotset_selection_and_inventory():
     ss = ShotSet(shots, folder="f", errors=[("bad.csv", "why")])
     assert ss.particles == [1, 2, 4] and ss.repetitions == [1, 2, 3] and len(ss) == 9
     assert ss.missing() == {2: [3], 3: [1, 2, 3]}
-    assert ss.duplicate_pairs() == {(1, 1): ["p1_r1.csv", "again.csv"]}
+    assert ss.duplicates() == {(1, 1): ["p1_r1.csv", "again.csv"]}
     sel = ss.select(particle=[1, 4], repetition=2)
     assert [(s.meta.particle, s.meta.repetition) for s in sel] == [(1, 2), (4, 2)] and sel.folder == "f"
     assert sel.errors == ss.errors and isinstance(ss[1:3], ShotSet) and ss[0] is shots[0]

@@ -38,7 +38,7 @@ def test_sample_folder_reads_and_matches_truth(case):
     assert ss.errors == [] and ss.ignored_files == ["truth.json"]
     assert ss.experiment.chain.n_beads == n and truth["case"] == case
     assert ss.particles == list(range(1, n + 1)) and ss.repetitions == [1, 2, 3, 4, 5]
-    assert ss.missing() == {} and ss.duplicate_pairs() == {}
+    assert ss.missing() == {} and ss.duplicates() == {}
     assert len(truth["shots"]) == len(ss) == 5 * n
     assert np.asarray(truth["clean"]["velocity_m_s"]).shape == (n, len(truth["clean"]["t_s"]))
     by_file = {e["file"]: e for e in truth["shots"]}

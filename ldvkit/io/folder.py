@@ -5,7 +5,7 @@ every ``*.csv`` / ``*.csv.gz`` below the folder is read as a native ldvkit shot.
 (and, without a manifest, a CSV that is not a native shot) is listed in ``ShotSet.ignored_files``
 with its reason in ``ShotSet.ignored_reasons``; a listed file that cannot be read (or does not
 exist) is an entry of ``ShotSet.errors`` and reading goes on.  Byte-identical copies are read once
-(``ShotSet.duplicates``); manifest rows marked ``exclude`` are listed in ``ShotSet.excluded``.
+(``ShotSet.duplicate_files``); manifest rows marked ``exclude`` are listed in ``ShotSet.excluded``.
 """
 from __future__ import annotations
 
@@ -435,7 +435,7 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
         Shots with metadata filled; ``ignored_files`` (relative paths, sorted) with
         ``ignored_reasons`` (``{file: reason}``); ``errors`` (:class:`~ldvkit.shot.UnreadableFile`:
         ``(file, reason)`` pairs that also carry the manifest's particle, repetition, striker velocity
-        and notes when there is a manifest); ``duplicates`` (``(kept_file, dropped_file)`` of
+        and notes when there is a manifest); ``duplicate_files`` (``(kept_file, dropped_file)`` of
         byte-identical content, read once); ``excluded`` (:class:`~ldvkit.shot.ExcludedShot` of the
         manifest rows marked ``exclude``, not read).
 
@@ -450,7 +450,7 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
     * Identical copies (same size, same SHA-256): without a manifest one file of each group is read,
       the original (a path without "copy"/"backup", else the shortest; :func:`collapse_copies`);
       with one, a row whose files hold the same bytes as an earlier row's is dropped.  Each dropped
-      copy is a ``(kept, dropped)`` entry of ``duplicates``.
+      copy is a ``(kept, dropped)`` entry of ``duplicate_files``.
     * ``exclude`` rows are not read; ``notes`` goes to ``meta.notes``.
     * ``meta.source`` is the file as named in the manifest (relative, ``/`` separators, with
       ``#k``/``+``), or the relative path.
@@ -569,7 +569,7 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
              "not a .csv/.csv.gz file (without shots.csv only native ldvkit CSV shots are read)")
     reasons = {f: not_shots.get(f, other) for f in ignored}
     return ShotSet(shots, experiment, str(folder), ignored, errors, ignored_reasons=reasons,
-                   duplicates=duplicates, excluded=excluded)
+                   duplicate_files=duplicates, excluded=excluded)
 
 
 def _merge_named(parts, per):

@@ -28,7 +28,7 @@ Keys beyond DESIGN.md's contract
 ``ignored_reasons``, ``excluded_shots``, ``duplicate_files``
     ``{file: reason}`` for every entry of ``ignored_files``; ``[{file, particle, repetition, notes}]``
     of the manifest rows marked ``exclude`` (not read, not rejected); ``[{kept, dropped}]`` of the
-    byte-identical files read once (``ShotSet.ignored_reasons``, ``excluded``, ``duplicates``).
+    byte-identical files read once (``ShotSet.ignored_reasons``, ``excluded``, ``duplicate_files``).
 ``n_ok``, ``n_rejected``, ``v0_nominal_m_s``, ``E0_J``, ``options``, ``provenance``,
 ``notes``, ``warnings``, ``timings_s``, ``simulation``
     See :func:`build_summary`.
@@ -209,7 +209,7 @@ def build_summary(*, version, shotset, processed, entries, smap, meas, sim_map=N
         "ignored_reasons": {str(f): str(r) for f, r in getattr(shotset, "ignored_reasons", {}).items()},
         "excluded_shots": [{"file": str(x[0]), "particle": _int(x[1]), "repetition": _int(x[2]),
                             "notes": None if x[3] is None else str(x[3])} for x in getattr(shotset, "excluded", [])],
-        "duplicate_files": [{"kept": str(k), "dropped": str(d)} for k, d in getattr(shotset, "duplicates", [])],
+        "duplicate_files": [{"kept": str(k), "dropped": str(d)} for k, d in getattr(shotset, "duplicate_files", [])],
         "particles": ok_particles,
         "repetitions": reps,
         "stitching": stitching_done(smap),
