@@ -149,3 +149,12 @@ def test_manifest_rows_with_identical_files(folder):
     assert sorted((s.meta.particle, s.meta.repetition) for s in ss) == [(1, 1), (2, 1)]
     assert ss.duplicate_files == [("p1_r1.csv", "again.csv")]
     assert ss.ignored_files == ["p1_r2.csv"] and ss.ignored_reasons == {"p1_r2.csv": "not listed in shots.csv"}
+
+
+def test_unlisted_copy_of_a_listed_file_says_so(folder):
+    (folder / "backup").mkdir()
+    (folder / "backup" / "p1_r1.csv").write_bytes((folder / "p1_r1.csv").read_bytes())
+    (folder / "shots.csv").write_text("file,particle,repetition\np1_r1.csv,1,1\n")
+    ss = read_folder(folder)
+    assert ss.ignored_reasons == {"backup/p1_r1.csv": "byte-identical copy of p1_r1.csv (not listed in shots.csv)",
+                                  "p1_r2.csv": "not listed in shots.csv", "p2_r1.csv": "not listed in shots.csv"}

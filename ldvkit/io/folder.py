@@ -220,7 +220,7 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-def identical_groups(folder, files) -> list[list[str]]:
+def identical_groups(folder, files, *, hashes: dict | None = None) -> list[list[str]]:
     """The groups (two or more) of byte-identical files among `files`.
 
     Sizes are compared first; only files of equal size are hashed (SHA-256).  Empty and missing
@@ -231,6 +231,8 @@ def identical_groups(folder, files) -> list[list[str]]:
     folder : str or Path
     files : iterable of str
         Paths relative to `folder`.
+    hashes : dict, optional
+        ``{file: SHA-256}`` of files hashed before (filled in here), so that a file is hashed once.
 
     Returns
     -------
@@ -251,7 +253,10 @@ def identical_groups(folder, files) -> list[list[str]]:
         if len(same) > 1:
             by_hash: dict = {}
             for f in same:
-                by_hash.setdefault(_sha256(folder / f), []).append(f)
+                digest = hashes[f] if hashes is not None and f in hashes else _sha256(folder / f)
+                if hashes is not None:
+                    hashes[f] = digest
+                by_hash.setdefault(digest, []).append(f)
             groups += [g for g in by_hash.values() if len(g) > 1]
     order = {f: i for i, f in enumerate(dict.fromkeys(files))}
     return sorted(groups, key=lambda g: order[g[0]])
@@ -286,11 +291,11 @@ def collapse_copies(folder, files) -> tuple[list[str], list[tuple[str, str]]]:
     return [f for f in files if f not in dropped], sorted(dups, key=lambda kd: kd[1])
 
 
-def _collapse_rows(folder: Path, rows: list) -> tuple[list, list]:
+def _collapse_rows(folder: Path, rows: list, hashes: dict) -> tuple[list, list]:
     """Manifest rows whose files (and record) hold the same bytes as an earlier row's are dropped:
     ``(rows kept, [(kept row's file, dropped row's file), ...])``."""
     canon = {}
-    for g in identical_groups(folder, [p for r in rows for p in r.parts]):
+    for g in identical_groups(folder, [p for r in rows for p in r.parts], hashes=hashes):
         for f in g:
             canon[f] = g[0]
     seen, kept, dups = {}, [], []
@@ -506,7 +511,8 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
             if r.exclude:
                 excluded.append(ExcludedShot(r.file, r.particle, r.repetition, r.notes))
                 used.update(r.parts)
-        rows, duplicates = _collapse_rows(folder, [r for r in rows if not r.exclude])
+        hashes: dict = {}
+        rows, duplicates = _collapse_rows(folder, [r for r in rows if not r.exclude], hashes)
         for _, dropped in duplicates:
             used.update(p.split("#")[0] for p in dropped.split("+"))
         jobs = [(r.file, r.parts, r.record, r.particle, r.repetition, r.striker_velocity_m_s, r.notes)
@@ -584,6 +590,13 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
     other = (f"not listed in {MANIFEST}" if manifest else
              "not a .csv/.csv.gz file (without shots.csv only native ldvkit CSV shots are read)")
     reasons = {f: not_shots.get(f, other) for f in ignored}
+    if manifest and ignored:             # an unlisted copy of a listed file says so
+        listed = sorted(used - set(ignored))
+        for g in identical_groups(folder, listed + ignored, hashes=hashes):
+            orig = [f for f in g if f not in reasons]
+            for f in g:
+                if f in reasons and orig:
+                    reasons[f] = f"byte-identical copy of {orig[0]} (not listed in {MANIFEST})"
     return ShotSet(shots, experiment, str(folder), ignored, errors, ignored_reasons=reasons,
                    duplicate_files=duplicates, excluded=excluded)
 
