@@ -457,7 +457,7 @@ def experiment_template(plan: dict, case: str = "R1") -> str:
                     for i in info.values())
     lines = ["# experiment.toml written by `ldvkit init`: a TEMPLATE. Check every value against your setup;",
              "# lines marked EDIT or GUESS need your eyes. The full schema is in docs/DESIGN.md.",
-             f"# {len(rows)} shots over particles {min(r[1] for r in rows)}..{top} in shots.csv "
+             f"# {len(rows)} shot(s) over particles {min(r[1] for r in rows)}..{top} in shots.csv "
              f"(pattern {plan['pattern']!r}).",
              "# Files found (reader format: channels [units]):"]
     for (fmt, chans), n in found.most_common(6):
@@ -574,7 +574,7 @@ def run(args) -> int:
         rows = plan["rows"]
         parts = sorted({r[1] for r in rows})
         reps = sorted({r[2] for r in rows})
-        msg = [f"ldvkit init: pattern {plan['pattern']!r} ({plan['how']}); {len(rows)} shots, particles "
+        msg = [f"ldvkit init: pattern {plan['pattern']!r} ({plan['how']}); {len(rows)} shot(s), particles "
                f"{parts[0]}-{parts[-1]} ({len(parts)}), repetitions {reps[0]}-{reps[-1]}"]
         if plan["per_channel"]:
             msg.append(f"  one file per channel: {{channel}} {plan['per_channel'][0]!r} taken as the LDV, "
