@@ -89,6 +89,16 @@ def test_init_then_report(synth_folders, fmt, tmp_path):
     page = (tmp_path / "out" / "report.html").read_text()
     assert "&lt;i&gt;beam moved&lt;/i&gt;" in page and "<i>beam moved" not in page
     assert "Excluded shots (1)" in page
+    assert "not listed in shots.csv" in page                          # the ignored file's reason
+
+
+def test_instrument_files_without_manifest_point_at_init(synth_folders, tmp_path, capsys):
+    d = tmp_path / "k"
+    shutil.copytree(synth_folders["keysight"], d)
+    (d / "shots.csv").unlink()
+    assert main(["report", str(d), "-o", str(tmp_path / "out"), "-q", "--no-compare-sim", "--jobs", "1"]) == 1
+    err = capsys.readouterr().err
+    assert "6 of them: a keysight file, not a native ldvkit shot" in err and "ldvkit init" in err
 
 
 def test_never_overwrites(synth_folders, tmp_path, capsys):

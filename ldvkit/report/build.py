@@ -192,7 +192,10 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
     timings["read_s"] = time.perf_counter() - t0
     experiment = shotset.experiment
     if len(shotset.shots) == 0:
-        raise ValueError(f"{folder}: no shot could be read ({len(shotset.ignored_files)} files ignored): "
+        from collections import Counter
+        why = Counter(getattr(shotset, "ignored_reasons", {}).values()).most_common(1)
+        ignored = f"; {why[0][1]} of them: {why[0][0]}" if why and not shotset.errors else ""
+        raise ValueError(f"{folder}: no shot could be read ({len(shotset.ignored_files)} files ignored{ignored}): "
                          f"{_grouped_errors(shotset.errors)}" + _diagnosis(experiment, shotset, []))
     notes = []
     sim_args = _sim_args(experiment, shotset, compare_sim, folder, notes)
