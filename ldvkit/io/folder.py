@@ -293,7 +293,7 @@ def collapse_copies(folder, files) -> tuple[list[str], list[tuple[str, str]]]:
 
 def _collapse_rows(folder: Path, rows: list, hashes: dict) -> tuple[list, list]:
     """Manifest rows whose files (and record) hold the same bytes as an earlier row's are dropped:
-    ``(rows kept, [(kept row's file, dropped row's file), ...])``."""
+    ``(rows kept, [(kept row, dropped row), ...])``."""
     canon = {}
     for g in identical_groups(folder, [p for r in rows for p in r.parts], hashes=hashes):
         for f in g:
@@ -302,7 +302,7 @@ def _collapse_rows(folder: Path, rows: list, hashes: dict) -> tuple[list, list]:
     for r in rows:
         key = (tuple(canon.get(p, p) for p in r.parts), r.record)
         if key in seen:
-            dups.append((seen[key].file, r.file))
+            dups.append((seen[key], r))
             continue
         seen.setdefault(key, r)
         kept.append(r)
@@ -512,9 +512,10 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
                 excluded.append(ExcludedShot(r.file, r.particle, r.repetition, r.notes))
                 used.update(r.parts)
         hashes: dict = {}
-        rows, duplicates = _collapse_rows(folder, [r for r in rows if not r.exclude], hashes)
-        for _, dropped in duplicates:
-            used.update(p.split("#")[0] for p in dropped.split("+"))
+        rows, pairs = _collapse_rows(folder, [r for r in rows if not r.exclude], hashes)
+        duplicates = [(kept.file, dropped.file) for kept, dropped in pairs]
+        for _, dropped in pairs:
+            used.update(dropped.parts)
         jobs = [(r.file, r.parts, r.record, r.particle, r.repetition, r.striker_velocity_m_s, r.notes)
                 for r in rows]
     else:
