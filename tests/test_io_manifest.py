@@ -158,3 +158,17 @@ def test_unlisted_copy_of_a_listed_file_says_so(folder):
     ss = read_folder(folder)
     assert ss.ignored_reasons == {"backup/p1_r1.csv": "byte-identical copy of p1_r1.csv (not listed in shots.csv)",
                                   "p1_r2.csv": "not listed in shots.csv", "p2_r1.csv": "not listed in shots.csv"}
+
+
+def test_records_of_one_file_are_not_copies_but_a_copied_file_is(folder):
+    lec = ["LECROYWR6100A,13017,Waveform", "Segments,2,SegmentSize,3", "Segment,TrigTime,TimeSinceSegment1",
+           "#1,01-Jan-2020 10:00:00,0", "#2,01-Jan-2020 10:00:01,1.0", "Time,Ampl",
+           "0,1", "1e-6,2", "2e-6,3", "0,4", "1e-6,5", "2e-6,6"]
+    (folder / "seq.csv").write_text("\n".join(lec) + "\n")
+    (folder / "seq - Copy.csv").write_text("\n".join(lec) + "\n")
+    (folder / "shots.csv").write_text("file,particle,repetition\nseq.csv#1,5,1\nseq.csv#2,5,2\n"
+                                      "seq - Copy.csv#2,5,3\nseq - Copy.csv#1,6,1\n")
+    ss = read_folder(folder)
+    assert ss.duplicate_files == [("seq.csv#2", "seq - Copy.csv#2"), ("seq.csv#1", "seq - Copy.csv#1")]
+    assert sorted(e.file for e in ss.errors) == ["seq.csv#1", "seq.csv#2"]   # no 'CH1' channel: read, not copies
+    assert "seq - Copy.csv" not in ss.ignored_files
