@@ -208,3 +208,15 @@ def test_unmatched_files_and_copies(tmp_path):
     write_shot(_shot(seed=8), tmp_path / "backup" / "p2_r1.csv", format="keysight")
     with pytest.raises(ValueError, match="p2_r1.csv and p2_r1.csv|backup/p2_r1.csv"):
         plan_folder(tmp_path, skip_unmatched=True)
+
+
+def test_a_third_channel_is_left_out(tmp_path, capsys):
+    for k, p in enumerate((1, 2)):
+        s = _shot(seed=k)
+        s.channels["aux"] = np.full(s.n_samples, float(k))
+        s.units["aux"] = "V"
+        write_shot(s, tmp_path / f"bead{p}_.CSV", format="tektronix-tds")    # bead1_CH1 .. bead1_CH3
+    assert main(["init", str(tmp_path), "--pattern", "bead{particle}_CH{channel}"]) == 0
+    assert "2 file(s) of other channels left out, e.g. bead1_CH3.CSV" in capsys.readouterr().out
+    assert _rows(tmp_path / "shots.csv") == [("bead1_CH1.CSV+bead1_CH2.CSV", 1, 1),
+                                             ("bead2_CH1.CSV+bead2_CH2.CSV", 2, 1)]

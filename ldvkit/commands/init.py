@@ -271,7 +271,8 @@ def plan_folder(folder, pattern: str | None = None, channels: str | None = None,
         ``unmatched``, ``copies`` (``[(kept, dropped)]``), ``unreadable`` (``{file: reason}``),
         ``info`` (``{file: {format, channels, units, n_records, n_samples, dt}}`` of the files read),
         ``ldv_channel``, ``trigger_channel`` (the guesses), ``per_channel`` (``(ldv value, trigger
-        value)`` or None), ``other`` (files that are not data).
+        value)`` or None), ``other_channels`` (files of a third channel, not listed), ``other`` (files
+        that are not data).
 
     Raises
     ------
@@ -333,12 +334,14 @@ def plan_folder(folder, pattern: str | None = None, channels: str | None = None,
             per_channel = (values[0], values[1])
     # group the files into shots
     shots: dict = {}
+    other_channels = []
     for f, g in matched.items():
         key = (int(g["particle"]), int(g["repetition"]) if has_rep else None)
         if per_channel is not None:
             ch = next((c for c in per_channel if c.lower() == g["channel"].lower()), None)
             if ch is None:
-                continue                        # a third channel: not listed
+                other_channels.append(f)        # a third channel: not listed
+                continue
             slot = shots.setdefault(key, {})
             if ch in slot:
                 raise ValueError(f"{slot[ch]} and {f} are both particle {key[0]}"
@@ -399,7 +402,7 @@ def plan_folder(folder, pattern: str | None = None, channels: str | None = None,
     ldv, trig = _guess_channels(info, per_channel, shots)
     return {"rows": rows, "pattern": pattern, "how": how, "unmatched": unmatched, "copies": copies,
             "unreadable": unreadable, "info": info, "ldv_channel": ldv, "trigger_channel": trig,
-            "per_channel": per_channel, "other": other}
+            "per_channel": per_channel, "other_channels": other_channels, "other": other}
 
 
 def _guess_channels(info, per_channel, shots):
@@ -579,6 +582,9 @@ def run(args) -> int:
         if plan["per_channel"]:
             msg.append(f"  one file per channel: {{channel}} {plan['per_channel'][0]!r} taken as the LDV, "
                        f"{plan['per_channel'][1]!r} as the trigger (a guess; --channels to change)")
+        if plan["other_channels"]:
+            msg.append(f"  {len(plan['other_channels'])} file(s) of other channels left out, e.g. "
+                       f"{plan['other_channels'][0]}")
         if plan["copies"]:
             msg.append(f"  {len(plan['copies'])} byte-identical cop(ies) left out, e.g. {plan['copies'][0][1]} "
                        f"(same as {plan['copies'][0][0]})")
