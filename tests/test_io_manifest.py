@@ -172,3 +172,11 @@ def test_records_of_one_file_are_not_copies_but_a_copied_file_is(folder):
     assert ss.duplicate_files == [("seq.csv#2", "seq - Copy.csv#2"), ("seq.csv#1", "seq - Copy.csv#1")]
     assert sorted(e.file for e in ss.errors) == ["seq.csv#1", "seq.csv#2"]   # no 'CH1' channel: read, not copies
     assert "seq - Copy.csv" not in ss.ignored_files
+
+
+def test_copies_reach_the_duplicate_content_check(folder):
+    from ldvkit.report import checks
+    (folder / "backup").mkdir()
+    (folder / "backup" / "p1_r1.csv").write_bytes((folder / "p1_r1.csv").read_bytes())
+    found = checks._duplicates(read_folder(folder))
+    assert [c.code for c in found] == ["duplicate_content"] and "backup/p1_r1.csv" in found[0].message
