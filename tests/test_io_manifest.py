@@ -41,7 +41,7 @@ def folder(tmp_path):
 
 
 def test_semicolons_bom_decimal_comma(folder):
-    (folder / "shots.csv").write_bytes("\ufefffile;particle;repetition;striker_velocity_m_s\r\n"
+    (folder / "shots.csv").write_bytes("\ufeffFile;Particle;repetition;Striker_Velocity_m_s\r\n"
                                        "p1_r1.csv;1;1;0,94\r\np1_r2.csv;1;2;0.95\r\n".encode("utf-8"))
     rows = read_manifest(folder / "shots.csv")
     assert [(r.file, r.particle, r.repetition, r.striker_velocity_m_s) for r in rows] == \

@@ -133,7 +133,7 @@ def read_manifest(path) -> list[ManifestRow]:
     error).  Columns ``file``, ``particle``, ``repetition`` are required; optional are
     ``striker_velocity_m_s`` (empty cell = unknown), ``notes`` (free text carried on the shot) and
     ``exclude`` (``true/1/yes`` or ``false/0/no``/empty, any case: an excluded row is listed, not
-    read).  Other columns are ignored with a warning.
+    read).  Column names are matched in any case.  Other columns are ignored with a warning.
 
     Raises
     ------
@@ -151,6 +151,7 @@ def read_manifest(path) -> list[ManifestRow]:
     except StopIteration:
         raise ShotReadError(path, f"empty manifest, expected a header row with {','.join(_REQUIRED)}", line=1) from None
     header = [h.strip() for h in header]
+    header = [h.lower() if h.lower() in _REQUIRED + _OPTIONAL else h for h in header]    # "File", "Particle"
     missing = [c for c in _REQUIRED if c not in header]
     if missing:
         raise ShotReadError(path, f"missing column(s) {missing}; header is {header}, expected "
