@@ -145,6 +145,8 @@ def test_pattern_errors():
     assert (int(m["particle"]), int(m["repetition"])) == (3, 10)
     with pytest.raises(ValueError, match="--pattern"):
         detect_pattern(["x1y2z3.csv", "x4y5z6.csv"])       # three unmarked numbers vary
+    with pytest.raises(ValueError, match="running file number"):
+        detect_pattern(["tek0000ALL.csv", "tek0001ALL.csv"])
 
 
 def test_tektronix_tds_one_file_per_channel(tmp_path):

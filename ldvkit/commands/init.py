@@ -176,6 +176,8 @@ def _pattern_of(names: list[str]) -> tuple[str | None, str]:
         roles[i] = role
     if "particle" not in roles:
         return None, "no number in the names can be the particle"
+    if "repetition" not in roles and roles.index("particle") in free:
+        return None, "only one number changes and no word marks it (a running file number?)"
     out = []
     for i, text in enumerate(texts):
         out.append(text)
