@@ -5,7 +5,7 @@ gets exactly one :class:`ShotRecord`, created once and updated as the shot passe
 control.  ``ShotRecord.to_json()`` is its entry in ``summary.json`` ``shots`` (DESIGN.md):
 the contract keys ``file, particle, repetition, status, reason, impact_time_s,
 striker_velocity_m_s`` and the extras ``method, threshold_time_s, impact_offset_samples,
-xcorr_lag_samples, fit_residual_V, flags``.
+xcorr_lag_samples, fit_residual_V, flags``, and ``notes`` only when the manifest gave the shot notes.
 
 Control flow tests :attr:`ShotRecord.reason_code` (a :class:`ReasonCode`) and
 :attr:`ShotRecord.flag_codes` (:class:`FlagCode`), never the human text.
@@ -136,6 +136,8 @@ class ShotRecord:
     opposite_peak_V : float or None, V
         When no impact was found: the height of the trigger pulse of the opposite polarity, if it stands
         clear of the noise (a wrong ``[trigger] polarity``; not in JSON).
+    notes : str or None
+        The manifest's ``notes`` for the shot (``ShotMeta.notes``); in :meth:`to_json` only when set.
     """
 
     file: str | None
@@ -158,6 +160,7 @@ class ShotRecord:
     trigger_peak_V: float | None = None
     trigger_peak_std_V: float | None = None
     opposite_peak_V: float | None = None
+    notes: str | None = None
 
     def __post_init__(self):
         if self.status not in STATUSES:
@@ -196,7 +199,8 @@ class ShotRecord:
 
     # ---- JSON ---------------------------------------------------------------------------------------
     def to_json(self) -> dict:
-        """The ``summary.json`` ``shots`` entry: :data:`JSON_KEYS`, JSON-clean (NaN -> None).
+        """The ``summary.json`` ``shots`` entry: :data:`JSON_KEYS` (and ``notes`` when set), JSON-clean
+        (NaN -> None).
 
         Examples
         --------
@@ -207,7 +211,7 @@ class ShotRecord:
         True
         """
         ok = self.status == "ok"
-        return {"file": None if self.file is None else str(self.file),
+        out = {"file": None if self.file is None else str(self.file),
                 "particle": _int(self.particle), "repetition": _int(self.repetition), "status": self.status,
                 "reason": None if ok else str(self.reason or "rejected (no reason given)"),
                 "impact_time_s": _num(self.impact_time_s),
@@ -221,6 +225,9 @@ class ShotRecord:
                 "v0_estimated_m_s": _num(self.v0_estimated_m_s),
                 "v0_estimated_std_m_s": _num(self.v0_estimated_std_m_s),
                 "trigger_peak_V": _num(self.trigger_peak_V)}
+        if self.notes:
+            out["notes"] = str(self.notes)
+        return out
 
     # ---- read-only mapping view (the former record dicts) ---------------------------------------------
     def keys(self):

@@ -25,6 +25,7 @@ import shlex
 import shutil
 import time
 import warnings
+from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -239,8 +240,11 @@ def _read(folder, *, t_window, progress, timings):
     shotset = io.read_folder(folder, progress=progress, lazy=True)
     timings["read_s"] = time.perf_counter() - t0
     if len(shotset.shots) == 0:
-        raise ValueError(f"{folder}: no shot could be read ({len(shotset.ignored_files)} files ignored): "
-                         f"{_grouped_errors(shotset.errors)}" + _diagnosis(shotset.experiment, shotset, []))
+        why = Counter(getattr(shotset, "ignored_reasons", {}).values()).most_common(1)
+        ignored = f"; {why[0][1]} of them: {why[0][0]}" if why and not shotset.errors else ""
+        errors = f": {_grouped_errors(shotset.errors)}" if shotset.errors else ""
+        raise ValueError(f"{folder}: no shot could be read ({len(shotset.ignored_files)} files ignored{ignored})"
+                         f"{errors}" + _diagnosis(shotset.experiment, shotset, []))
     _check_window(t_window, shotset, folder)
     return shotset
 
