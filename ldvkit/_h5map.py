@@ -150,6 +150,10 @@ def save_map(surface_map: SurfaceMap, path, *, provenance: dict | None = None) -
 
     Notes
     -----
+    The group carries HDF5 dimension scales (``repetition``, ``particle``, ``time``, ``contact``; see
+    :func:`_dimension_scales`), so ``xarray.open_dataset(path, engine="h5netcdf", group="map")`` opens it
+    with its coordinates, as :meth:`SurfaceMap.to_xarray` builds it in memory.
+
     Every dataset is stored contiguous and uncompressed (names, shapes, dtypes and attributes as in
     :mod:`ldvkit.io.hdf5`'s layout; readers see no difference).  Measured velocities are noisy float64
     that compression barely shrinks: on the 300-particle x 3-repetition x 39,605-sample bench map
@@ -199,8 +203,59 @@ def save_map(surface_map: SurfaceMap, path, *, provenance: dict | None = None) -
             c.attrs["wall_left"], c.attrs["wall_right"] = bool(ch.wall_left), bool(ch.wall_right)
             if getattr(ch, "name", None):
                 c.attrs["name"] = str(ch.name)
+        _dimension_scales(g, m)
 
     return _atomic_h5(target, write)
+
+
+#: Dimension scales of ``/map`` (netCDF-4 / xarray dimensions): name -> (values of the map, units, long name).
+DIMENSIONS = {"repetition": ("repetitions", "", "repetition number"),
+              "particle": ("particles", "", "particle number, 1-based from the struck end"),
+              "time": ("t", "s", "time after the impact")}
+
+#: The dimensions of every dataset of ``/map`` (and of ``/map/chain``).
+DATASET_DIMS = {"t": ("time",), "particles": ("particle",), "repetitions": ("repetition",),
+                "v": ("repetition", "particle", "time"), "positions_m": ("particle",), "masses_kg": ("particle",),
+                "heavy": ("particle",), "striker_velocity_m_s": ("repetition", "particle"), "bead_beta": ("contact",)}
+
+
+def _dimension_scales(g, m):
+    """Add HDF5 dimension scales to the ``/map`` group ``g`` so netCDF-4 readers see named dimensions.
+
+    New datasets ``repetition``, ``particle``, ``time`` (copies of ``repetitions``, ``particles``, ``t``,
+    made dimension scales), ``contact`` (the first particle of each ``bead_beta`` contact) and
+    ``chain/bead`` (1..n_beads) are attached to every dataset's axes; ``v`` gets a CF ``coordinates``
+    attribute naming its per-particle coordinates.  Nothing that was written before changes: the existing
+    datasets keep their names, shapes, dtypes, values and attributes (attaching adds only the HDF5
+    ``DIMENSION_LIST`` / ``REFERENCE_LIST`` attributes).  Then
+    ``xarray.open_dataset(path, engine="h5netcdf", group="map")`` opens the map with its coordinates.
+    """
+    scales = {}
+    for dim, (src, unit, long_name) in DIMENSIONS.items():
+        ds = g.create_dataset(dim, data=np.asarray(g[src][()]))
+        if unit:
+            ds.attrs["units"] = unit
+        ds.attrs["long_name"] = long_name
+        ds.make_scale(dim)
+        scales[dim] = ds
+    if "bead_beta" in g:
+        ds = g.create_dataset("contact", data=np.asarray(m.particles[:-1], dtype=np.int64))
+        ds.attrs["long_name"] = "contact between this particle and the next"
+        ds.make_scale("contact")
+        scales["contact"] = ds
+    for name, dims in DATASET_DIMS.items():
+        if name not in g:
+            continue
+        for axis, dim in enumerate(dims):
+            g[name].dims[axis].attach_scale(scales[dim])
+    g["v"].attrs["coordinates"] = "positions_m masses_kg heavy"
+    if "chain" in g:
+        c = g["chain"]
+        bead = c.create_dataset("bead", data=np.arange(1, c["radii"].shape[0] + 1, dtype=np.int64))
+        bead.attrs["long_name"] = "bead number, 1-based"
+        bead.make_scale("bead")
+        for name in ("radii", "masses"):
+            c[name].dims[0].attach_scale(bead)
 
 
 def _req(g, name, path):

@@ -142,6 +142,47 @@ class Experiment:
         """Nominal impact energy 1/2 M0 v0^2, J."""
         return 0.5 * self.striker_mass_kg * self.striker.velocity_m_s ** 2
 
+    def simulate(self, t_end: float = 2e-3, v0: float | None = None, *, as_map: bool = False, **options):
+        """Simulate this experiment's chain struck by its striker (:func:`sim.simulate`).
+
+        Parameters
+        ----------
+        t_end : float, s
+            Simulated time after the impact.
+        v0 : float, m/s, optional
+            Impact velocity (default: ``striker.velocity_m_s``, the nominal one of ``experiment.toml``).
+        as_map : bool
+            Return a one-repetition :class:`ldvkit.SurfaceMap` (``SurfaceMap.from_result``) instead of the
+            :class:`sim.Result`.
+        **options
+            Passed to :func:`sim.simulate` (``dt``, ``method``, ``sample_rate``, ``damping``, ``progress``, ...).
+
+        Returns
+        -------
+        sim.Result or SurfaceMap
+            The chain of :meth:`ChainSpec.to_sim` (beads, ``sensor_mass_g``, wall) struck at bead 1 by a
+            sphere of ``striker.diameter_mm`` of the chain's material (mass :attr:`striker_mass_kg`).
+
+        Examples
+        --------
+        >>> from ldvkit.experiment import parse_experiment
+        >>> ex = parse_experiment("[chain]\\nheavy_diameter_mm = 19.05\\nlight_diameter_mm = 15.875\\n"
+        ...                       "n_beads = 20\\n[striker]\\ndiameter_mm = 19.05\\n")
+        >>> res = ex.simulate(t_end=0.2e-3)                                 # doctest: +SKIP
+        >>> res.chain.n_beads, res.v0                                       # doctest: +SKIP
+        (20, 0.94)
+        """
+        import sim
+        if "striker" in options:
+            raise TypeError("Experiment.simulate: the striker is the experiment's; set v0 (or use sim.simulate)")
+        velocity = self.striker.velocity_m_s if v0 is None else float(v0)
+        res = sim.simulate(self.chain.to_sim(), t_end=float(t_end),
+                           striker=sim.Striker(velocity=velocity, radius=self.striker.radius_m), **options)
+        if as_map:
+            from .surface import SurfaceMap
+            return SurfaceMap.from_result(res)
+        return res
+
     @classmethod
     def from_toml(cls, path) -> "Experiment":
         return read_experiment(path)

@@ -40,7 +40,8 @@ from .defaults import DPI
 
 __all__ = ["PAPER_STYLE", "paper_style", "new_figure", "figure_png", "surface_map", "spectrum_map",
            "energy", "traces", "repetition_overlay", "repetition_residuals", "impact_offsets", "striker_velocities", "inventory",
-           "pulse_speed_profile", "heavy_light_triplet", "STATUS_CODES"]
+           "pulse_speed_profile", "heavy_light_triplet", "STATUS_CODES", "notebook_axes", "power_top",
+           "spectrum_line", "width_histogram", "speed_force"]
 
 #: rcParams for print-size figures (a journal column is ~3.4 in, a page ~7 in wide).
 PAPER_STYLE = {
@@ -684,3 +685,149 @@ def heavy_light_triplet(smap, first, axes, *, sim_map=None, t_window=None):
         if k == 0:
             ax.legend(loc="upper right")
     return axes
+
+
+# ---------------------------------------------------------------------------------------------------
+# for the results' own ``.plot()`` methods (a notebook, a script, the docs' gallery)
+# ---------------------------------------------------------------------------------------------------
+def notebook_axes(ax=None, width_in=5.5, height_in=3.2):
+    """``ax`` itself, or the Axes of a new :mod:`matplotlib.pyplot` figure (constrained layout).
+
+    The results' ``.plot()`` methods (``SurfaceMap.plot``, ``EnergyCurve.plot``, ...) draw here: a pyplot
+    figure is what Jupyter shows inline and what ``plt.show()`` / ``plt.savefig`` see, unlike the
+    pyplot-free figures of :func:`new_figure` that the report renders in worker processes.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes, optional
+    width_in, height_in : float, inches
+        Size of the new figure.
+
+    Returns
+    -------
+    Axes
+    """
+    if ax is not None:
+        return ax
+    import matplotlib.pyplot as plt    # here: only a notebook or a script asks for a pyplot figure
+    return plt.figure(figsize=(width_in, height_in), layout="constrained").add_subplot()
+
+
+def power_top(f, P, fraction=0.999, floor=None):
+    """Upper limit of a spectrum's axis: the value of ``f`` below which ``fraction`` of the power summed
+    over the rows of ``P`` (n_rows, n_f) lies, times 1.2, at least ``floor`` and at most ``f[-1]``
+    (the report's frequency-map rule)."""
+    f = np.asarray(f, dtype=float)
+    c = np.cumsum(np.nansum(np.nan_to_num(np.asarray(P, dtype=float)), axis=0))
+    if c.size == 0 or not c[-1] > 0:
+        return float(f[-1])
+    top = 1.2 * float(f[min(int(np.searchsorted(c, fraction * c[-1])), c.size - 1)])
+    if floor is not None:
+        top = max(float(floor), top)
+    return min(float(f[-1]), top)
+
+
+def spectrum_line(x, power, ax=None, *, xlabel, ylabel="power (dB re max)", label=None, dynamic_range_db=60.0,
+                  xlim=None, xticks_pi=False, color=None):
+    """One spectrum as a line, ``10 log10(power / max)`` (dB) clipped at ``-dynamic_range_db``.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        Frequency (e.g. kHz) or wavenumber (rad/particle).
+    power : ndarray, shape (n,)
+        Non-negative power.
+    xticks_pi : bool
+        Label the horizontal axis in multiples of pi/4 (wavenumbers).
+
+    Returns
+    -------
+    Axes
+    """
+    ax = _ax(ax)
+    x = np.asarray(x, dtype=float)
+    p = np.maximum(np.asarray(power, dtype=float), 0.0)
+    top = np.nanmax(p) if np.any(np.isfinite(p)) else 1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        db = 10.0 * np.log10(p / (top if top > 0 else 1.0))
+    db = np.maximum(db, -float(dynamic_range_db))
+    ax.plot(x, db, color=color if color is not None else SIM_HEAVY, lw=1.0, label=label)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_ylim(-float(dynamic_range_db) - 2.0, 2.0)
+    if xlim is not None:
+        ax.set_xlim(*xlim)
+    if xticks_pi:
+        right = ax.get_xlim()[1]
+        ticks = np.arange(0, right + 1e-9, np.pi / 4)
+        names = {0: "0", 1: r"$\pi/4$", 2: r"$\pi/2$", 3: r"$3\pi/4$", 4: r"$\pi$", 5: r"$5\pi/4$",
+                 6: r"$3\pi/2$", 7: r"$7\pi/4$", 8: r"$2\pi$"}
+        ax.set_xticks(ticks, [names.get(int(round(v / (np.pi / 4))), f"{v:.2f}") for v in ticks])
+    if label:
+        ax.legend(loc="best")
+    return ax
+
+
+def width_histogram(widths, ax=None, *, mean=None, std=None, label="measured"):
+    """Histogram of solitary-wave widths (the n + 1 rule, particles) over the frames counted.
+
+    Parameters
+    ----------
+    widths : ndarray
+        Widths per frame, particles (NaN frames are not counted).
+    mean, std : float, particles, optional
+        Drawn as a line and a shaded +-1 s.d. band.
+
+    Returns
+    -------
+    Axes
+    """
+    ax = _ax(ax)
+    w = np.asarray(widths, dtype=float).ravel()
+    w = w[np.isfinite(w)]
+    if w.size:
+        lo, hi = np.floor(w.min()) - 0.5, np.ceil(w.max()) + 0.5
+        ax.hist(w, bins=np.arange(lo, hi + 1.0, 1.0), color=MEASURED, alpha=0.6, label=f"{label} ({w.size} frames)")
+    if mean is not None and np.isfinite(mean):
+        ax.axvline(mean, color="k", lw=1.0, label=f"mean {mean:.2f}" + (f" ± {std:.2f}" if std is not None
+                                                                           and np.isfinite(std) else ""))
+        if std is not None and np.isfinite(std):
+            ax.axvspan(mean - std, mean + std, color="0.5", alpha=0.15, lw=0)
+    ax.set_xlabel("solitary-wave width (particles, n + 1 rule)")
+    ax.set_ylabel("frames")
+    _integer_axis(ax.xaxis)
+    ax.legend(loc="best")
+    return ax
+
+
+def speed_force(F_m, V, ax=None, *, exponent=None, prefactor=None, nesterenko=None):
+    """Pulse speed against peak force on log-log axes, with a fitted power law ``V = a F_m^b``.
+
+    Parameters
+    ----------
+    F_m : ndarray, N
+    V : ndarray, m/s
+    exponent, prefactor : float, optional
+        The fit (``b`` and ``a``, m/s per N^b), drawn as a line over the points' force range.
+    nesterenko : callable, optional
+        ``nesterenko(F_m) -> V`` (m/s), drawn dotted (e.g. the long-wavelength law of the chain).
+
+    Returns
+    -------
+    Axes
+    """
+    ax = _ax(ax)
+    F = np.asarray(F_m, dtype=float)
+    v = np.asarray(V, dtype=float)
+    ok = np.isfinite(F) & np.isfinite(v) & (F > 0) & (v > 0)
+    ax.loglog(F[ok], v[ok], "o", ms=3.5, color=MEASURED, label="points")
+    if ok.any():
+        ff = np.geomspace(F[ok].min(), F[ok].max(), 50)
+        if exponent is not None and prefactor is not None and np.isfinite(exponent):
+            ax.loglog(ff, prefactor * ff ** exponent, "-", color=SIM_HEAVY, label=f"fit: exponent {exponent:.3f}")
+        if nesterenko is not None:
+            ax.loglog(ff, nesterenko(ff), ":", color="k", label="Nesterenko")
+    ax.set_xlabel(r"peak force $F_m$ (N)")
+    ax.set_ylabel("pulse speed (m/s)")
+    ax.legend(loc="best")
+    return ax

@@ -517,3 +517,21 @@ class ShotSet:
     def __repr__(self) -> str:
         return (f"ShotSet({len(self.shots)} shots, particles {self.particles[:1]}..{self.particles[-1:]}, "
                 f"repetitions {self.repetitions}, folder={self.folder!r})")
+
+    def _repr_html_(self) -> str:
+        """Jupyter: a table of the set (shots, particles, repetitions, gaps, files not read)."""
+        from ._html import table
+        parts = self.particles
+        gaps = self.missing()
+        rows = [("shots", len(self.shots)),
+                ("particles", f"{parts[0]}..{parts[-1]} ({len(parts)})" if parts else "none"),
+                ("repetitions", ", ".join(str(r) for r in self.repetitions) or "none"),
+                ("missing (particle: repetitions)",
+                 "; ".join(f"{p}: {', '.join(map(str, r))}" for p, r in list(gaps.items())[:20])
+                 + (" ..." if len(gaps) > 20 else "") or "none"),
+                ("duplicates", len(self.duplicates())),
+                ("unreadable files", len(self.errors)),
+                ("ignored files", len(self.ignored_files))]
+        if self.folder:
+            rows.append(("folder", self.folder))
+        return table("ShotSet", rows)

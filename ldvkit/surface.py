@@ -5,11 +5,19 @@ at the impact, NaN where no good shot contributed.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ._stats import grid_step, nan_stats
+
+
+def _int_range(a) -> str:
+    x = np.asarray(a).ravel()
+    if x.size == 0:
+        return "none"
+    return f"{int(x.min())}" if x.min() == x.max() else f"{int(x.min())}..{int(x.max())}"
 
 __all__ = ["SurfaceMap"]
 
@@ -173,6 +181,134 @@ class SurfaceMap:
                           self.masses_kg[pi], self.heavy[pi], self.striker_velocity_m_s[np.ix_(ri, pi)],
                           self.v0_nominal, self.striker_mass_kg, bb, self.stitching, self.repetitions[ri],
                           self.chain, dict(self.provenance))
+
+    # ---- in a notebook ------------------------------------------------------------------------------
+    def _peak(self):
+        """Largest |v| over the map, m/s (NaN when nothing is finite); two reductions, no copy of ``v``."""
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            if self.v.size == 0:
+                return float("nan")
+            return float(max(np.nanmax(self.v), -np.nanmin(self.v)))
+
+    def _summary(self):
+        n_miss = int(self.missing.sum())
+        rate = f"{self.fs / 1e6:.4g} MHz" if self.n_t > 1 else "one sample"
+        v0 = f"{self.v0_nominal:.4g} m/s" if np.isfinite(self.v0_nominal) else "unknown"
+        return {
+            "shape": f"{self.n_rep} repetitions x {self.n_p} particles x {self.n_t} samples",
+            "particles": f"{_int_range(self.particles)} ({int(self.heavy.sum())} heavy, {int((~self.heavy).sum())} light)",
+            "repetitions": _int_range(self.repetitions),
+            "time": f"{self.t[0] * 1e3:.4g}..{self.t[-1] * 1e3:.4g} ms at {rate}" if self.n_t else "none",
+            "stitching": self.stitching,
+            "v0 (nominal)": v0,
+            "peak |v|": f"{self._peak():.4g} m/s",
+            "missing traces": f"{n_miss} of {self.n_rep * self.n_p}",
+        }
+
+    def __repr__(self) -> str:
+        d = self._summary()
+        return (f"SurfaceMap({self.n_rep} rep x {self.n_p} particles {_int_range(self.particles)} x {self.n_t} "
+                f"samples, t {d['time']}, {self.stitching}, v0 {d['v0 (nominal)']}, peak |v| {d['peak |v|']}, "
+                f"{d['missing traces'].split()[0]} missing traces)")
+
+    def _repr_html_(self) -> str:
+        from ._html import table
+        rows = list(self._summary().items())
+        if self.striker_mass_kg is not None:
+            rows.append(("E0 = 1/2 M0 v0^2", f"{self.E0_J * 1e3:.4g} mJ"))
+        src = (self.provenance or {}).get("source") or (self.provenance or {}).get("loaded_from")
+        if src:
+            rows.append(("source", src))
+        return table("SurfaceMap", rows)
+
+    def plot(self, ax=None, **kw):
+        """Particle-versus-time map of the velocity (:func:`ldvkit.plot.surface_map`); returns the Axes.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Default: a new pyplot figure (:func:`ldvkit.plot.notebook_axes`), shown inline in Jupyter.
+        **kw
+            Passed to :func:`ldvkit.plot.surface_map` (``statistic``, ``t_max``, ``vmin``, ``vmax``,
+            ``cmap``, ``title``, ...).
+        """
+        from . import plot     # lazy: matplotlib loads only when a figure is asked for
+        return plot.surface_map(self, ax=plot.notebook_axes(ax), **kw)
+
+    def to_xarray(self):
+        """The map as an :class:`xarray.Dataset` (needs the ``ldvkit[xarray]`` extra).
+
+        Returns
+        -------
+        xarray.Dataset
+            ``v`` (m/s) on dims ``(repetition, particle, time)`` (no copy of the map's array);
+            ``striker_velocity_m_s`` (m/s) on ``(repetition, particle)``; ``bead_beta`` (N/m^1.5) on
+            ``contact`` (the first particle of each contact) when known.  Coordinates ``repetition``,
+            ``particle``, ``time`` (s), and per particle ``positions_m`` (m), ``masses_kg`` (kg),
+            ``heavy``; every ``units`` in the variable's attrs.  Dataset attrs: ``v0_nominal`` (m/s),
+            ``striker_mass_kg`` (kg, absent when unknown), ``stitching``, ``provenance`` (JSON text)
+            and ``provenance.<key>`` for its simple entries, as in ``stitched.h5``.
+
+        Notes
+        -----
+        ``xarray.open_dataset("stitched.h5", engine="h5netcdf", group="map")`` opens the file written by
+        :meth:`save` with the same dims, coordinates and attrs (the file also holds ``t``,
+        ``particles``, ``repetitions`` under their own names).  :meth:`from_xarray` reads either back.
+        """
+        try:
+            import xarray as xr
+        except ImportError as e:
+            raise ImportError("SurfaceMap.to_xarray needs xarray: pip install 'ldvkit[xarray]'") from e
+        from ._h5map import _json
+        dims = ("repetition", "particle", "time")
+        coords = {
+            "repetition": ("repetition", self.repetitions, {"long_name": "repetition number"}),
+            "particle": ("particle", self.particles, {"long_name": "particle number, 1-based from the struck end"}),
+            "time": ("time", self.t, {"units": "s", "long_name": "time after the impact"}),
+            "positions_m": ("particle", self.positions_m, {"units": "m"}),
+            "masses_kg": ("particle", self.masses_kg, {"units": "kg"}),
+            "heavy": ("particle", self.heavy),
+        }
+        data = {"v": (dims, self.v, {"units": "m/s", "long_name": "particle velocity"}),
+                "striker_velocity_m_s": (dims[:2], self.striker_velocity_m_s, {"units": "m/s"})}
+        if self.bead_beta is not None:
+            coords["contact"] = ("contact", self.particles[:-1],
+                                 {"long_name": "contact between this particle and the next"})
+            data["bead_beta"] = ("contact", self.bead_beta, {"units": "N/m^1.5"})
+        attrs = {"v0_nominal": float(self.v0_nominal), "stitching": str(self.stitching)}
+        if self.striker_mass_kg is not None:
+            attrs["striker_mass_kg"] = float(self.striker_mass_kg)
+        prov = dict(self.provenance or {})
+        attrs["provenance"] = _json(prov)
+        for key, val in prov.items():
+            if isinstance(val, (str, int, float, bool, np.generic)):
+                attrs[f"provenance.{key}"] = val
+        return xr.Dataset(data, coords=coords, attrs=attrs)
+
+    @classmethod
+    def from_xarray(cls, ds) -> "SurfaceMap":
+        """A map from a Dataset made by :meth:`to_xarray` or opened from ``stitched.h5``'s ``/map`` group.
+
+        Raises
+        ------
+        KeyError
+            Naming a missing variable or coordinate.
+        """
+        import json
+        for name in ("v", "striker_velocity_m_s", "positions_m", "masses_kg", "heavy"):
+            if name not in ds.variables:
+                raise KeyError(f"from_xarray: the Dataset has no {name!r} (variables: {sorted(ds.variables)})")
+        v = ds["v"].transpose("repetition", "particle", "time")
+        a = ds.attrs
+        prov = json.loads(a["provenance"]) if "provenance" in a else {}
+        bb = np.asarray(ds["bead_beta"].values, dtype=float) if "bead_beta" in ds.variables else None
+        return cls(np.asarray(ds["time"].values, dtype=float), np.asarray(ds["particle"].values),
+                   np.asarray(v.values), np.asarray(ds["positions_m"].values), np.asarray(ds["masses_kg"].values),
+                   np.asarray(ds["heavy"].values, dtype=bool),
+                   np.asarray(ds["striker_velocity_m_s"].transpose("repetition", "particle").values),
+                   float(a["v0_nominal"]), float(a["striker_mass_kg"]) if "striker_mass_kg" in a else None, bb,
+                   str(a.get("stitching", "rescaled")), np.asarray(ds["repetition"].values), None, prov)
 
     # ---- storage (ldvkit._h5map, re-exported by ldvkit.io.hdf5) -------------------------------------
     def save(self, path, *, provenance: dict | None = None):

@@ -267,6 +267,29 @@ class Processed:
         return (f"Processed({len(self.items)} ok of {len(self.records)} records, {self.t.size} samples from "
                 f"{self.t[0] if self.t.size else float('nan'):.3g} s, missing {self.missing})")
 
+    def _repr_html_(self) -> str:
+        """Jupyter: a table of the records' status, the rejected ones counted by reason."""
+        from collections import Counter
+
+        from .._html import table
+        ok = self.ok
+        rows = [("ok", len(ok), ", ".join(str(p) for p in sorted({r.particle for r in ok if r.particle}))[:200])]
+        by = Counter(str(r.reason_code) if r.reason_code is not None else (r.reason or "rejected")
+                     for r in self.rejected)
+        for reason, n in by.most_common():
+            parts = sorted({r.particle for r in self.rejected if r.particle is not None
+                            and (str(r.reason_code) if r.reason_code is not None else (r.reason or "rejected")) == reason})
+            rows.append((f"rejected: {reason}", n, ", ".join(str(p) for p in parts)[:200]))
+        n_miss = sum(len(v) for v in self.unrecorded.values())
+        if n_miss:
+            rows.append(("never recorded (particle x repetition)", n_miss,
+                         ", ".join(str(p) for p in sorted(self.unrecorded))[:200]))
+        t = self.t
+        span = f", t {t[0] * 1e3:.4g}..{t[-1] * 1e3:.4g} ms ({t.size} samples)" if t.size else ""
+        title = (f"Processed: {len(ok)} ok of {len(self.records)} records, {self.stitching}, "
+                 f"repetitions {self.repetitions}{span}")
+        return table(title, rows, header=("status", "shots", "particles"))
+
 
 # ---------------------------------------------------------------------------------------------------
 # first stage: one shot

@@ -19,6 +19,10 @@ import sim
 from .._stats import nan_stats
 from ._errors import AnalysisError
 from ._result import KeyAccess
+from ._result import finite_range as _finite_range
+from ._result import count as _count
+from ._result import int_range as _int_range
+from ._result import pm as _pm
 from ._blocks import block_length, map_view
 from ._tracking import leading_peak, noise_sigma
 
@@ -297,12 +301,46 @@ class EnergyCurve(KeyAccess):
                       stacklevel=2)
         return self.n_particles
 
+    def __repr__(self):
+        return _energy_repr(self)
+
+    def plot(self, ax=None, *, sim=None, **kw):
+        """Draw the curve with its error bars (:func:`ldvkit.plot.energy`); returns the Axes.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Default: a new pyplot figure (:func:`ldvkit.plot.notebook_axes`).
+        sim : EnergyCurve or (t_s, E/E0) pair, optional
+            The simulated curve drawn beside it (solid).
+        **kw
+            Passed to :func:`ldvkit.plot.energy` (``n_bars``, ``label``, ``sim_label``).
+        """
+        from .. import plot
+        if sim is not None:
+            st, se = (sim.t_s, sim.mean) if isinstance(sim, EnergyCurve) else sim
+            kw.setdefault("sim_t", st)
+            kw.setdefault("sim_energy", se)
+        return plot.energy(self.t_s, self.mean, self.std, self.n, ax=plot.notebook_axes(ax), **kw)
+
     def to_dict(self):
         """``{t_s, mean, std, n}`` as JSON-ready lists (NaN -> None), the ``energy`` entry of summary.json."""
         def clean(a):
             return [None if not np.isfinite(x) else float(x) for x in np.asarray(a, dtype=float)]
         return {"t_s": clean(self.t_s), "mean": clean(self.mean), "std": clean(self.std),
                 "n": [int(x) for x in self.n]}
+
+
+def _energy_repr(e):
+    n = np.asarray(e.n)
+    head = ""
+    if n.size and n.max() > 0:
+        # the headline: the last time at which every contributing repetition is still there
+        i = int(np.flatnonzero(n == n.max())[-1])
+        head = (f"; E/E0 = {_pm(e.mean[i], e.std[i], '.3g')} (n = {int(n[i])}) at {e.t_s[i] * 1e3:.3g} ms, "
+                f"the last time all {int(n.max())} contribute")
+    return (f"EnergyCurve({e.n_particles} particles, {_count(np.shape(e.curves)[0], 'repetition')} x {np.size(e.t_s)} times "
+            f"{_finite_range(e.t_s, 1e3, '.3g', 'ms')}, n = {_int_range(n[n > 0]) if (n > 0).any() else 0}{head})")
 
 
 def _E0(surface_map, E0_J):
@@ -339,8 +377,9 @@ def pulse_energy_particles(surface_map) -> int:
 
     Parameters
     ----------
-    surface_map : ldvkit.SurfaceMap
-        Needs ``masses_kg`` (kg) and ``heavy``.
+    surface_map : ldvkit.SurfaceMap, sim.Chain, ldvkit.experiment.ChainSpec or ldvkit.Experiment
+        A map (its ``masses_kg``, kg, and ``heavy``), or the chain itself: a :class:`sim.Chain`
+        (``masses``, ``heavy``), an experiment's chain or the experiment.
 
     Returns
     -------
@@ -357,13 +396,26 @@ def pulse_energy_particles(surface_map) -> int:
     >>> pulse_energy_particles(chain(0.59)), pulse_energy_particles(chain(0.34)), pulse_energy_particles(chain(1))
     (9, 7, 7)
     """
-    m = np.asarray(surface_map.masses_kg, dtype=float)
-    h = np.asarray(surface_map.heavy, dtype=bool)
+    m, h = _masses_heavy(surface_map)
     if h.any() and (~h).any():
         ratio = float(np.median(m[~h]) / np.median(m[h]))
         if R1_MASS_RATIOS[0] <= ratio <= R1_MASS_RATIOS[1]:
             return N_PARTICLES_R1
     return N_PARTICLES
+
+
+def _masses_heavy(obj):
+    """(masses in kg, heavy flags) of a map, a sim.Chain, a ChainSpec or an Experiment."""
+    if hasattr(obj, "masses_kg") and not callable(obj.masses_kg):          # SurfaceMap
+        return np.asarray(obj.masses_kg, dtype=float), np.asarray(obj.heavy, dtype=bool)
+    if hasattr(obj, "masses") and hasattr(obj, "heavy"):                   # sim.Chain
+        return np.asarray(obj.masses, dtype=float), np.asarray(obj.heavy, dtype=bool)
+    if hasattr(obj, "to_sim"):                                             # ldvkit.experiment.ChainSpec
+        return _masses_heavy(obj.to_sim())
+    if hasattr(obj, "chain") and hasattr(obj.chain, "to_sim"):             # ldvkit.Experiment
+        return _masses_heavy(obj.chain.to_sim())
+    raise TypeError(f"pulse_energy_particles needs a SurfaceMap, a sim.Chain, a ChainSpec or an Experiment; "
+                    f"got {type(obj).__name__}")
 
 
 def leading_pulse_energy(surface_map, *, n_particles=N_PARTICLES, fraction=0.3, noise_sigmas=5.0,

@@ -22,9 +22,13 @@ from ._fft import fft_backend
 from .._stats import nan_stats
 from ._blocks import block_length
 from ._errors import AnalysisError
+from ._result import MapResult
+from ._result import finite_range as _finite_range
+from ._result import int_range as _int_range
+from ._result import shape as _shape
 
 __all__ = ["frequency_spectrum", "frequency_map", "wavenumber_spectrum", "wavenumber_map",
-           "true_wavenumbers", "WavenumberReading", "SCALINGS", "MODES"]
+           "true_wavenumbers", "WavenumberReading", "SCALINGS", "MODES", "FrequencyMap", "WavenumberMap"]
 
 #: Spectrum scalings (scipy.signal vocabulary).
 SCALINGS = ("density", "spectrum")
@@ -119,6 +123,137 @@ def _want_all(repetitions):
     return repetitions == "all"
 
 
+class FrequencyMap(MapResult):
+    """Result of :func:`frequency_map`: unpacks as ``f, P`` (as it always did).
+
+    Attributes
+    ----------
+    f : ndarray, shape (n_f,), Hz
+    P : ndarray, shape (n_p, n_f) or (n_rep, n_p, n_f)
+        Power per particle (rows follow ``particles``); (m/s)^2/Hz or (m/s)^2 (``scaling``).
+    particles : ndarray of int, shape (n_p,)
+    repetitions : {"mean", "all"}
+    scaling : {"density", "spectrum"}
+    t_span_s : float, s
+        Length of the record transformed (the resolution is about ``1 / t_span_s``).
+    """
+
+    _fields = ("f", "P")
+    _extra = ("particles", "repetitions", "scaling", "t_span_s")
+
+    def _mean_power(self):
+        P = np.asarray(self.P, dtype=float)
+        return _nanmean0(P) if P.ndim == 3 else P
+
+    def __repr__(self):
+        res = f", resolution {1e-3 / self.t_span_s:.3g} kHz" if self.t_span_s else ""
+        return (f"FrequencyMap({_shape(self.P)} {self.scaling} ({self.repetitions} over repetitions), "
+                f"particles {_int_range(self.particles)}, f 0..{self.f[-1] * 1e-3:.4g} kHz{res})")
+
+    def plot(self, ax=None, *, mode="map", fmax_hz=None, **kw):
+        """Draw the spectrum; returns the Axes.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Default: a new pyplot figure (:func:`ldvkit.plot.notebook_axes`).
+        mode : {"map", "mean"}
+            ``"map"``: particle versus frequency (the paper's Fig. 3a-c, :func:`ldvkit.plot.spectrum_map`);
+            ``"mean"``: the power averaged over the particles, as a line (:func:`ldvkit.plot.spectrum_line`).
+            With ``repetitions="all"`` the repetitions' power is averaged first.
+        fmax_hz : float, Hz, optional
+            Upper frequency shown (default: where 99.9 % of the power lies, times 1.2, at least 20 kHz,
+            the report's rule).
+        **kw
+            Passed to the plot function (``dynamic_range_db``, ``title``, ``cmap``, ...).
+        """
+        from .. import plot
+        P = self._mean_power()
+        top = plot.power_top(self.f, P, floor=20e3) if fmax_hz is None else float(fmax_hz)
+        if mode == "map":
+            ax = plot.notebook_axes(ax)
+            kw.setdefault("xlabel", "particle number")
+            kw.setdefault("ylabel", "frequency (kHz)")
+            kw.setdefault("ylim", (0.0, top * 1e-3))
+            return plot.spectrum_map(self.particles, self.f * 1e-3, P.T, ax=ax, **kw)
+        if mode == "mean":
+            ax = plot.notebook_axes(ax)
+            kw.setdefault("xlim", (0.0, top * 1e-3))
+            kw.setdefault("label", f"mean of particles {_int_range(self.particles)}")
+            return plot.spectrum_line(self.f * 1e-3, _nanmean0(P), ax=ax, xlabel="frequency (kHz)", **kw)
+        raise ValueError(f"mode={mode!r}; use 'map' or 'mean'")
+
+
+class WavenumberMap(MapResult):
+    """Result of :func:`wavenumber_map`: unpacks as ``t, k, P`` (as it always did).
+
+    Attributes
+    ----------
+    t : ndarray, shape (n_t,), s
+    k : ndarray, shape (n_k,), rad/particle
+    P : ndarray, shape (n_k, n_t) or (n_rep, n_k, n_t)
+    mode : {"mixed", "heavy", "light"}
+        The sub-lattice the spectrum was taken of.
+    particles : ndarray of int
+        The particles used.
+    repetitions : {"mean", "all"}
+    scaling : {"density", "spectrum"}
+    onesided : bool
+    """
+
+    _fields = ("t", "k", "P")
+    _extra = ("mode", "particles", "repetitions", "scaling", "onesided")
+
+    def _mean_power(self):
+        P = np.asarray(self.P, dtype=float)
+        return _nanmean0(P) if P.ndim == 3 else P
+
+    def __repr__(self):
+        return (f"WavenumberMap({self.mode}, {_shape(self.P)} {self.scaling} ({self.repetitions} over repetitions), "
+                f"particles {_int_range(self.particles)}, k 0..{self.k[-1] / np.pi:.3g} pi rad/particle, "
+                f"t {_finite_range(self.t, 1e3, '.3g', 'ms')})")
+
+    def plot(self, ax=None, *, mode="map", t_window=None, **kw):
+        """Draw the spectrum; returns the Axes.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Default: a new pyplot figure (:func:`ldvkit.plot.notebook_axes`).
+        mode : {"map", "mean"}
+            ``"map"``: wavenumber versus time, 0 to pi (the paper's Fig. 3d-f and supplement Figs. 5-6);
+            ``"mean"``: the power averaged over the frames in ``t_window``, as a line, with its peaks
+            readable against pi/2 (the aliasing reading of :func:`true_wavenumbers`).
+        t_window : (float, float), s, optional
+            Frames averaged for ``"mean"`` (default all).
+        **kw
+            Passed to the plot function.
+        """
+        from .. import plot
+        P = self._mean_power()
+        if mode == "map":
+            ax = plot.notebook_axes(ax)
+            kw.setdefault("xlabel", "time (ms)")
+            kw.setdefault("ylabel", "wavenumber (rad/particle)")
+            kw.setdefault("yticks_pi", True)
+            kw.setdefault("ylim", (0.0, min(np.pi, float(self.k[-1]))))
+            kw.setdefault("dynamic_range_db", 40.0)
+            kw.setdefault("title", f"wavenumber spectrum ({self.mode})")
+            return plot.spectrum_map(self.t * 1e3, self.k, P, ax=ax, **kw)
+        if mode == "mean":
+            cols = np.ones(self.t.size, dtype=bool) if t_window is None else \
+                (self.t >= t_window[0]) & (self.t <= t_window[1])
+            if not cols.any():
+                raise ValueError(f"t_window={t_window!r} s holds no frame (t {self.t[0]:.3g}..{self.t[-1]:.3g} s)")
+            ax = plot.notebook_axes(ax)
+            kw.setdefault("xlim", (0.0, min(np.pi, float(self.k[-1]))))
+            kw.setdefault("xticks_pi", True)
+            kw.setdefault("label", f"{self.mode}, mean over {int(cols.sum())} frames")
+            return plot.spectrum_line(self.k, np.nanmean(P[:, cols], axis=1), ax=ax,
+                                      xlabel="wavenumber (rad/particle)", **kw)
+        raise ValueError(f"mode={mode!r}; use 'map' or 'mean'")
+
+
 def frequency_map(surface_map, *, window="hann", nfft=None, scaling="density", detrend=False,
                   t_window=None, repetitions="mean"):
     """Frequency spectrum of every particle's velocity: the paper's particle-vs-frequency map.
@@ -136,10 +271,15 @@ def frequency_map(surface_map, *, window="hann", nfft=None, scaling="density", d
 
     Returns
     -------
-    f : ndarray, shape (n_f,), Hz
-    P : ndarray, shape (n_p, n_f) or (n_rep, n_p, n_f)
-        (m/s)^2/Hz for ``"density"``, (m/s)^2 for ``"spectrum"``; rows follow
-        ``surface_map.particles``.
+    FrequencyMap
+        Unpacks as ``f, P``:
+
+        f : ndarray, shape (n_f,), Hz
+        P : ndarray, shape (n_p, n_f) or (n_rep, n_p, n_f)
+            (m/s)^2/Hz for ``"density"``, (m/s)^2 for ``"spectrum"``; rows follow
+            ``surface_map.particles``.
+
+        It also keeps ``particles`` and plots itself (:meth:`FrequencyMap.plot`).
 
     Notes
     -----
@@ -160,8 +300,11 @@ def frequency_map(surface_map, *, window="hann", nfft=None, scaling="density", d
     """
     want_all = _want_all(repetitions)
     m = surface_map if t_window is None else surface_map.select(t_window=t_window)
+    ctx = dict(particles=np.asarray(m.particles).copy(), repetitions=repetitions, scaling=scaling,
+               t_span_s=float(m.t[-1] - m.t[0]) if m.n_t > 1 else 0.0)
     if want_all:
-        return frequency_spectrum(m.v, m.fs, window=window, nfft=nfft, scaling=scaling, axis=-1, detrend=detrend)
+        return FrequencyMap(*frequency_spectrum(m.v, m.fs, window=window, nfft=nfft, scaling=scaling, axis=-1,
+                                                detrend=detrend), **ctx)
     # the mean over repetitions, a block of particles at a time: the FFT's temporaries then stay near
     # BLOCK_VALUES values each instead of the whole map's (issue 9, scale); every particle is independent
     per = block_length(m.n_rep * max(m.n_t, int(nfft or 0)))
@@ -172,7 +315,7 @@ def frequency_map(surface_map, *, window="hann", nfft=None, scaling="density", d
         if out is None:
             out = np.empty((m.n_p, P.shape[-1]), dtype=P.dtype)
         out[j:j + per] = _nanmean0(P)
-    return f, out
+    return FrequencyMap(f, out, **ctx)
 
 
 def _nanmean0(P):
@@ -323,12 +466,17 @@ def wavenumber_map(surface_map, *, mode="mixed", window="hann", nfft=None, scali
 
     Returns
     -------
-    t : ndarray, shape (n_t,), s
-        The map's times (every ``frame_step``-th).
-    k : ndarray, shape (n_k,), rad/particle
-    P : ndarray, shape (n_k, n_t) or (n_rep, n_k, n_t)
-        Power per wavenumber and time (time last, DESIGN.md); units as in
-        :func:`wavenumber_spectrum`.
+    WavenumberMap
+        Unpacks as ``t, k, P``:
+
+        t : ndarray, shape (n_t,), s
+            The map's times (every ``frame_step``-th).
+        k : ndarray, shape (n_k,), rad/particle
+        P : ndarray, shape (n_k, n_t) or (n_rep, n_k, n_t)
+            Power per wavenumber and time (time last, DESIGN.md); units as in
+            :func:`wavenumber_spectrum`.
+
+        It also keeps ``mode`` and ``particles`` and plots itself (:meth:`WavenumberMap.plot`).
 
     Notes
     -----
@@ -356,9 +504,11 @@ def wavenumber_map(surface_map, *, mode="mixed", window="hann", nfft=None, scali
     def spectrum(cols):
         return wavenumber_spectrum(_profiles_at(m, cols), mode=mode, heavy=m.heavy, window=window, nfft=nfft,
                                    scaling=scaling, detrend=detrend, axis=1, return_onesided=return_onesided)
+    ctx = dict(mode=mode, particles=np.asarray(m.particles).copy(), repetitions=repetitions, scaling=scaling,
+               onesided=bool(return_onesided))
     if want_all:
         k, P = spectrum(frames)
-        return m.t[frames].copy(), k, P
+        return WavenumberMap(m.t[frames].copy(), k, P, **ctx)
     # the mean over repetitions, a block of frames at a time (every frame is independent): the complex
     # temporaries (two values each) stay near BLOCK_VALUES values instead of n_rep x nfft x n_t (issue 9, scale)
     per = block_length(2 * m.n_rep * max(int(nfft or 0), m.n_p))
@@ -368,7 +518,7 @@ def wavenumber_map(surface_map, *, mode="mixed", window="hann", nfft=None, scali
         if out is None:
             out = np.empty((P.shape[1], frames.size), dtype=P.dtype)
         out[:, j:j + per] = _nanmean0(P)
-    return m.t[frames].copy(), k, out
+    return WavenumberMap(m.t[frames].copy(), k, out, **ctx)
 
 
 # ------------------------------------------------------------------------------ aliasing reading
@@ -397,6 +547,12 @@ class WavenumberReading:
     peaks: np.ndarray
     n_peaks: np.ndarray
     mixed_power: np.ndarray
+
+    def __repr__(self):
+        def pi(a):
+            return _finite_range(np.asarray(a, dtype=float) / np.pi, 1.0, ".3g") + " pi"
+        return (f"WavenumberReading({_shape(self.k_heavy)}: k_heavy {pi(self.k_heavy)}, k_light {pi(self.k_light)}, "
+                f"{_finite_range(self.n_peaks, 1.0, '.0f')} distinct peak(s) in [0, pi], rad/particle)")
 
 
 def _dominant(k, P, band, nyquist_bin):

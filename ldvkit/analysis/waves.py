@@ -18,6 +18,11 @@ from .._stats import nan_stats
 from ._blocks import block_length, map_view
 from ._errors import AnalysisError
 from ._result import KeyAccess
+from ._result import finite_range as _finite_range
+from ._result import count as _count
+from ._result import int_range as _int_range
+from ._result import pm as _pm
+from ._result import shape as _shape
 from ._tracking import leading_peak, noise_sigma
 from .energy import contact_forces
 
@@ -68,6 +73,30 @@ class PulseTrack(KeyAccess):
     def mean_arrival_s(self):
         """(n_p,) arrival time averaged over repetitions (NaN where none), s."""
         return _nanmean(self.arrival_s)
+
+    def __repr__(self):
+        return (f"PulseTrack({_count(np.shape(self.arrival_s)[0], 'repetition')} x {np.size(self.particles)} particles "
+                f"{_int_range(self.particles)}, mean arrival {_finite_range(self.mean_arrival_s(), 1e3, '.3g', 'ms')}, "
+                f"peak force {_finite_range(self.peak_force_N, 1.0, '.3g', 'N')})")
+
+    def plot(self, ax=None, **kw):
+        """Arrival time of the leading pulse against particle, each repetition and their mean; returns the Axes.
+
+        ``ax`` default: a new pyplot figure (:func:`ldvkit.plot.notebook_axes`); ``kw`` go to ``ax.plot`` of
+        the mean.
+        """
+        from .. import plot
+        ax = plot.notebook_axes(ax)
+        a = np.atleast_2d(np.asarray(self.arrival_s, dtype=float))
+        for r in range(a.shape[0]):
+            ax.plot(self.particles, a[r] * 1e3, ".", ms=3, color="0.6", label="repetitions" if r == 0 else None)
+        kw.setdefault("color", plot.MEASURED)
+        kw.setdefault("label", "mean over repetitions")
+        ax.plot(self.particles, self.mean_arrival_s() * 1e3, "-", **kw)
+        ax.set_xlabel("particle number")
+        ax.set_ylabel("arrival of the leading pulse (ms)")
+        ax.legend(loc="best")
+        return ax
 
 
 def _nanmean(a, axis=0):
@@ -209,6 +238,38 @@ class PulseSpeed(KeyAccess):
     particles_used: np.ndarray
     track: PulseTrack
 
+    def __repr__(self):
+        prof = self.pulse_speed_profile or {}
+        return (f"PulseSpeed({_pm(self.pulse_speed_m_s, self.stderr_m_s, '.4g', 'm/s')} over particles "
+                f"{_int_range(self.particles_used)} ({np.size(self.particles_used)}), local speed "
+                f"{_finite_range(prof.get('speed_m_s', []), 1.0, '.4g', 'm/s')}, "
+                f"{_count(np.shape(self.track.arrival_s)[0], 'repetition')})")
+
+    def plot(self, ax=None, *, sim=None, **kw):
+        """Local speed against particle with the fitted speed (:func:`ldvkit.plot.pulse_speed_profile`).
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Default: a new pyplot figure (:func:`ldvkit.plot.notebook_axes`).
+        sim : PulseSpeed, optional
+            The simulation's speed, drawn as a line (profile) and a dotted fitted speed.
+        **kw
+            Passed to :func:`ldvkit.plot.pulse_speed_profile`.
+
+        Returns
+        -------
+        Axes
+        """
+        from .. import plot
+        prof = self.pulse_speed_profile
+        if sim is not None:
+            kw.setdefault("sim_particle", sim.pulse_speed_profile["particle"])
+            kw.setdefault("sim_speed_m_s", sim.pulse_speed_profile["speed_m_s"])
+            kw.setdefault("sim_fitted", sim.pulse_speed_m_s)
+        kw.setdefault("fitted", self.pulse_speed_m_s)
+        return plot.pulse_speed_profile(prof["particle"], prof["speed_m_s"], ax=plot.notebook_axes(ax), **kw)
+
 
 def _fit_speed(x, t):
     ok = np.isfinite(x) & np.isfinite(t)
@@ -306,6 +367,22 @@ class SpeedForceFit(KeyAccess):
     def __call__(self, F_m):
         """The fitted speed at peak force ``F_m`` (N), m/s."""
         return self.prefactor * np.asarray(F_m, dtype=float) ** self.exponent
+
+    def __repr__(self):
+        n = 0 if self.F_m is None else int(np.size(self.F_m))
+        return (f"SpeedForceFit(V = {self.prefactor:.4g} m/s * (F_m/N)^({_pm(self.exponent, self.stderr, '.4g')}), "
+                f"{n} points" + (f", F_m {_finite_range(self.F_m, 1.0, '.3g', 'N')})" if n else ")"))
+
+    def plot(self, ax=None, *, nesterenko=None, **kw):
+        """The points and the fitted power law on log-log axes (:func:`ldvkit.plot.speed_force`).
+
+        ``ax`` default: a new pyplot figure; ``nesterenko``: optional ``f(F_m) -> V`` drawn dotted (e.g.
+        ``lambda F: nesterenko_speed(F, d)``). Returns the Axes.
+        """
+        from .. import plot
+        return plot.speed_force(self.F_m if self.F_m is not None else [], self.V if self.V is not None else [],
+                                ax=plot.notebook_axes(ax), exponent=self.exponent, prefactor=self.prefactor,
+                                nesterenko=nesterenko, **kw)
 
 
 def fit_speed_force(F_m, V):
@@ -447,6 +524,17 @@ class WidthResult(KeyAccess):
 
     def __float__(self):
         return float(self.wavelength_particles)
+
+    def __repr__(self):
+        return (f"WidthResult({_pm(self.wavelength_particles, self.std, '.3g', 'particles')} (n + 1 rule, mean ± s.d.) "
+                f"over {int(self.n_frames)} frames of {_shape(self.widths)} (repetitions x times))")
+
+    def plot(self, ax=None, **kw):
+        """Histogram of the widths over the frames counted, with the mean ± s.d.
+        (:func:`ldvkit.plot.width_histogram`); ``ax`` default: a new pyplot figure. Returns the Axes."""
+        from .. import plot
+        return plot.width_histogram(self.widths, ax=plot.notebook_axes(ax), mean=self.wavelength_particles,
+                                    std=self.std, **kw)
 
 
 def solitary_wave_width(surface_map, *, threshold=1e-3, noise_sigmas=3.0, fraction=0.3, t_window=None,

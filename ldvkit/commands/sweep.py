@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import shlex
 import sys
+from pathlib import Path
 
 __all__ = ["add_parser", "run"]
 
@@ -83,9 +84,11 @@ def run(args) -> int:
               "command resumes", file=sys.stderr)
         raise
     n_failed = int((df["status"] != "ok").sum())
+    from ..sweep.outputs import PNG_NAME, write_figure
+    png = write_figure(Path(args.out) / PNG_NAME, df)
     if not args.quiet:
         print(f"ldvkit sweep: {len(df) - n_failed} of {len(df)} points ok, {n_failed} failed; "
-              f"wrote {args.out}/sweep.csv")
+              f"wrote {args.out}/sweep.csv" + (f" and {PNG_NAME}" if png is not None else ""))
     if n_failed and not args.quiet:
         for _, r in df[df["status"] != "ok"].head(5).iterrows():
             print(f"  failed: {r['error']}", file=sys.stderr)

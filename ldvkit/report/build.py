@@ -88,7 +88,7 @@ def parse_window(text):
 
 
 def build_report(folder, out, *, compare_sim: bool | None = None, rescale: bool = True, method: str = "hertz",
-                 t_window=None, jobs: int | None = None, progress: bool = True, dpi: float = _figs.DPI) -> dict:
+                 t_window=None, jobs: int | None = None, progress: bool = False, dpi: float = _figs.DPI) -> dict:
     """Build the report of a shot folder.
 
     Parameters
@@ -114,7 +114,8 @@ def build_report(folder, out, *, compare_sim: bool | None = None, rescale: bool 
         Worker processes for alignment, the simulation and figures (1: all in this process; default
         :func:`default_jobs`, the available CPUs up to 4).
     progress : bool
-        Progress bars (tqdm) while shots are read and processed.
+        Progress bars (tqdm) while shots are read and processed; off by default from Python (a notebook
+        cell stays clean), on in ``ldvkit report`` unless ``--quiet``.
     dpi : float
         PNG resolution.
 

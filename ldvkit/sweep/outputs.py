@@ -7,6 +7,8 @@
 ``sweep.json``
     ``grid``, ``settings`` (everything else that defines the sweep), ``command``, ``versions``,
     ``executor``, counts, ``complete``.
+``sweep.png``
+    Each metric against each swept parameter (:func:`write_figure`), written by ``ldvkit sweep``.
 ``runs.h5``
     The arrays the metrics returned (at least ``peak_forces_N``, N), ragged: ``/row``, ``/params/<name>``,
     ``/status``, ``/arrays/<name>/{values,offsets,shapes,present}`` (:func:`write_runs`). Root attributes
@@ -23,12 +25,13 @@ import numpy as np
 from .._files import atomic_path, atomic_write
 from .grid import PARAMETERS
 
-__all__ = ["CSV_NAME", "JSON_NAME", "H5_NAME", "FORMAT_VERSION", "write_csv", "write_json", "write_runs",
-           "read_runs", "read_csv", "load", "param_key"]
+__all__ = ["CSV_NAME", "JSON_NAME", "H5_NAME", "PNG_NAME", "FORMAT_VERSION", "write_csv", "write_json", "write_runs",
+           "read_runs", "read_csv", "load", "param_key", "write_figure", "metric_columns"]
 
 CSV_NAME = "sweep.csv"
 JSON_NAME = "sweep.json"
 H5_NAME = "runs.h5"
+PNG_NAME = "sweep.png"
 #: Version of the runs.h5 layout.
 FORMAT_VERSION = 1
 
@@ -193,3 +196,70 @@ def _by_row(frame, arrays, h5):
     keys, _ = _read_h5(h5)
     row_of = {param_key(r): k for k, r in enumerate(frame[list(PARAMETERS)].to_dict("records"))}
     return {row_of[keys[i]]: a for i, a in arrays.items() if keys[i] in row_of}
+
+
+# ---------------------------------------------------------------------------------------------------
+# sweep.png
+# ---------------------------------------------------------------------------------------------------
+def metric_columns(frame) -> list:
+    """The metric columns of a sweep frame: numeric, neither a parameter nor ``status``/``error``/``wall_s``."""
+    skip = set(PARAMETERS) | {"status", "error", "wall_s"}
+    return [c for c in frame.columns if c not in skip and np.issubdtype(frame[c].dtype, np.number)]
+
+
+def write_figure(path, frame, *, swept=None, dpi=110, max_lines=8):
+    """Write ``sweep.png``: each metric (rows) against each swept parameter (columns), ok points only.
+
+    Parameters
+    ----------
+    path : str or Path
+        Written atomically.
+    frame : pandas.DataFrame
+        The sweep's rows (:func:`ldvkit.sweep.run`'s result or :func:`read_csv`).
+    swept : sequence of str, optional
+        The grid's parameter names (default: ``frame.attrs["info"]["grid"]``'s, as :func:`ldvkit.sweep.run`
+        sets it, else every parameter column that varies). Parameters derived from a swept one (the light
+        diameter of a mass-ratio sweep) are not drawn against.
+    dpi : float
+    max_lines : int
+        With several swept parameters, each panel draws one line per combination of the others (at most
+        this many, with a legend in the top panel); beyond it, points only.
+
+    Returns
+    -------
+    Path or None
+        None (nothing written) when no parameter varies or no metric has a finite ok value.
+    """
+    from .. import plot
+
+    ok = frame[frame["status"] == "ok"] if "status" in frame else frame
+    if swept is None:
+        swept = list((frame.attrs.get("info") or {}).get("grid") or []) or list(PARAMETERS)
+    swept = [c for c in swept if c in ok and ok[c].nunique() > 1]
+    metrics = [c for c in metric_columns(ok) if np.isfinite(ok[c].to_numpy(dtype=float)).any()]
+    if not swept or not metrics:
+        return None
+    nr, nc = len(metrics), len(swept)
+    fig = plot.new_figure(min(3.2 * nc, 12.0) + 0.6, min(2.2 * nr, 14.0) + 0.4, dpi=dpi)
+    axes = fig.subplots(nr, nc, squeeze=False, sharex="col")
+    for j, par in enumerate(swept):
+        others = [c for c in swept if c != par]
+        groups = list(ok.groupby(others, sort=True)) if others else [((), ok)]
+        as_lines = len(groups) <= max_lines
+        for i, met in enumerate(metrics):
+            ax = axes[i, j]
+            for key, g in groups:
+                g = g.sort_values(par)
+                key = key if isinstance(key, tuple) else (key,)
+                label = ", ".join(f"{o}={k:g}" for o, k in zip(others, key)) or None
+                ax.plot(g[par], g[met], "o-" if as_lines else "o", ms=3, lw=1.0, label=label)
+            if i == nr - 1:
+                unit = PARAMETERS[par][0]
+                ax.set_xlabel(f"{par} ({unit})" if unit else par)
+            if j == 0:
+                ax.set_ylabel(met)
+            if i == 0 and others and as_lines:
+                ax.legend(loc="best", fontsize=7)
+    n_failed = int((frame["status"] != "ok").sum()) if "status" in frame else 0
+    fig.suptitle(f"sweep: {len(ok)} ok points" + (f", {n_failed} failed (not shown)" if n_failed else ""), fontsize=9)
+    return atomic_write(path, plot.figure_png(fig))
