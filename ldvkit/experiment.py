@@ -166,11 +166,11 @@ class Experiment:
         Examples
         --------
         >>> from ldvkit.experiment import parse_experiment
-        >>> ex = parse_experiment("[chain]\\nheavy_diameter_mm = 19.05\\nlight_diameter_mm = 15.875\\n"
-        ...                       "n_beads = 20\\n[striker]\\ndiameter_mm = 19.05\\n")
-        >>> res = ex.simulate(t_end=0.2e-3)                                 # doctest: +SKIP
-        >>> res.chain.n_beads, res.v0                                       # doctest: +SKIP
-        (20, 0.94)
+        >>> ex = parse_experiment('[chain]\\nmaterial = "chrome_steel"\\nheavy_diameter_mm = 19.05\\n'
+        ...                       'light_diameter_mm = 15.875\\nn_beads = 20\\n[striker]\\ndiameter_mm = 19.05\\n')
+        >>> res = ex.simulate(t_end=0.2e-3)
+        >>> res.chain.n_beads, res.v0, round(res.striker.mass / ex.striker_mass_kg, 12)
+        (20, 0.94, 1.0)
         """
         import sim
         if "striker" in options:

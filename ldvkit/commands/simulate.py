@@ -3,9 +3,18 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 
 from ..defaults import V0_M_S
+
+
+class _Given(argparse.Action):
+    """Store the value and remember that it was given (``--v0`` overrides the experiment's velocity only then)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        setattr(namespace, self.dest, values)
+        setattr(namespace, f"{self.dest}_given", True)
 
 
 def add_parser(subparsers):
@@ -25,8 +34,8 @@ def add_parser(subparsers):
     p.add_argument("--dt", type=float, default=1e-7, help="time step, s (default 1e-7)")
     p.add_argument("--method", default="rk4", help="rk4 (default), rkn4 or verlet")
     p.add_argument("--sample-rate", type=float, default=1e6, help="output sampling rate, Hz (default 1e6)")
-    p.add_argument("--v0", type=float, default=None,
-                   help=f"striker velocity, m/s (default {V0_M_S:g}, or the experiment's striker velocity)")
+    p.add_argument("--v0", type=float, default=V0_M_S, action=_Given,
+                   help=f"striker velocity, m/s (default {V0_M_S:g}; with --experiment, its striker velocity)")
     p.add_argument("-o", "--out", required=True, help="output HDF5 file")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")
     return p
@@ -51,11 +60,11 @@ def run(args) -> int:
             print(f"ldvkit simulate: {e}", file=sys.stderr)
             return 2
         chain = ex.chain.to_sim()
-        striker = sim.Striker(velocity=ex.striker.velocity_m_s if args.v0 is None else args.v0,
-                              radius=ex.striker.radius_m)
+        given = getattr(args, "v0_given", False)
+        striker = sim.Striker(velocity=args.v0 if given else ex.striker.velocity_m_s, radius=ex.striker.radius_m)
     else:
         chain = sim.paper_chain(args.case or "R1", n_beads=args.beads)
-        striker = sim.Striker(velocity=V0_M_S if args.v0 is None else args.v0)
+        striker = sim.Striker(velocity=args.v0)
     steps = args.t_end / args.dt * max(chain.n_beads, 1)
     t0 = time.perf_counter()
     res = sim.simulate(chain, t_end=args.t_end, striker=striker, dt=args.dt,
