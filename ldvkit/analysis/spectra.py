@@ -272,14 +272,9 @@ def frequency_map(surface_map, *, window="hann", nfft=None, scaling="density", d
     Returns
     -------
     FrequencyMap
-        Unpacks as ``f, P``:
-
-        f : ndarray, shape (n_f,), Hz
-        P : ndarray, shape (n_p, n_f) or (n_rep, n_p, n_f)
-            (m/s)^2/Hz for ``"density"``, (m/s)^2 for ``"spectrum"``; rows follow
-            ``surface_map.particles``.
-
-        It also keeps ``particles`` and plots itself (:meth:`FrequencyMap.plot`).
+        Unpacks as ``f, P``: ``f`` (n_f,) in Hz; ``P`` (n_p, n_f), or (n_rep, n_p, n_f) for ``"all"``, in
+        (m/s)^2/Hz for ``"density"`` and (m/s)^2 for ``"spectrum"``, its rows following
+        ``surface_map.particles``. It also keeps ``particles`` and plots itself (:meth:`FrequencyMap.plot`).
 
     Notes
     -----
@@ -467,16 +462,10 @@ def wavenumber_map(surface_map, *, mode="mixed", window="hann", nfft=None, scali
     Returns
     -------
     WavenumberMap
-        Unpacks as ``t, k, P``:
-
-        t : ndarray, shape (n_t,), s
-            The map's times (every ``frame_step``-th).
-        k : ndarray, shape (n_k,), rad/particle
-        P : ndarray, shape (n_k, n_t) or (n_rep, n_k, n_t)
-            Power per wavenumber and time (time last, DESIGN.md); units as in
-            :func:`wavenumber_spectrum`.
-
-        It also keeps ``mode`` and ``particles`` and plots itself (:meth:`WavenumberMap.plot`).
+        Unpacks as ``t, k, P``: ``t`` (n_t,) in s, the map's times (every ``frame_step``-th); ``k`` (n_k,) in
+        rad/particle; ``P`` (n_k, n_t), or (n_rep, n_k, n_t) for ``"all"``, the power per wavenumber and time
+        (time last, DESIGN.md; units as in :func:`wavenumber_spectrum`). It also keeps ``mode`` and
+        ``particles`` and plots itself (:meth:`WavenumberMap.plot`).
 
     Notes
     -----

@@ -55,7 +55,7 @@ class SynthConfig:
     lowpass_order : int
         Butterworth order.
     ldv_noise : float
-        White noise std on the LDV channel, as a fraction of the particle's peak |velocity| in the
+        White noise std on the LDV channel, as a fraction of the particle's peak ``|velocity|`` in the
         record (0.003 = 0.3 %).
     adc_bits : int
         ADC resolution (both channels).
