@@ -197,7 +197,8 @@ class SurfaceMap:
         v0 = f"{self.v0_nominal:.4g} m/s" if np.isfinite(self.v0_nominal) else "unknown"
         return {
             "shape": f"{self.n_rep} repetitions x {self.n_p} particles x {self.n_t} samples",
-            "particles": f"{_int_range(self.particles)} ({int(self.heavy.sum())} heavy, {int((~self.heavy).sum())} light)",
+            "particles": f"{_int_range(self.particles)} ({int(self.heavy.sum())} heavy, "
+                         f"{int((~self.heavy).sum())} light)",
             "repetitions": _int_range(self.repetitions),
             "time": f"{self.t[0] * 1e3:.4g}..{self.t[-1] * 1e3:.4g} ms at {rate}" if self.n_t else "none",
             "stitching": self.stitching,

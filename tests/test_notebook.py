@@ -4,6 +4,7 @@ import dataclasses
 import inspect
 import json
 import pickle
+import re
 import shutil
 from pathlib import Path
 
@@ -110,7 +111,7 @@ def test_html_tables_count_rejections_by_reason_and_escape_text(measured):
     assert ">1</td>" in bad and ">2</td>" in bad                 # one shot, of particle 2
     never = next(r for r in rows if "never recorded" in r)
     assert ">1</td>" in never and ">3</td>" in never              # particle 3's repetition 3
-    ok = next(r for r in rows if r.startswith('<td style="text-align:left;padding:1px 10px 1px 0;vertical-align:top">ok<'))
+    ok = next(r for r in rows if re.match(r'<td style="[^"]*">ok</td>', r))
     assert f">{len(processed.ok)}</td>" in ok and len(processed.ok) == 16
     hs = shots._repr_html_()
     assert "&lt;part&gt;" in hs and "<part>" not in hs            # the folder's name, escaped

@@ -274,11 +274,11 @@ class Processed:
         from .._html import table
         ok = self.ok
         rows = [("ok", len(ok), ", ".join(str(p) for p in sorted({r.particle for r in ok if r.particle}))[:200])]
-        by = Counter(str(r.reason_code) if r.reason_code is not None else (r.reason or "rejected")
-                     for r in self.rejected)
+        def why(r):
+            return str(r.reason_code) if r.reason_code is not None else (r.reason or "rejected")
+        by = Counter(why(r) for r in self.rejected)
         for reason, n in by.most_common():
-            parts = sorted({r.particle for r in self.rejected if r.particle is not None
-                            and (str(r.reason_code) if r.reason_code is not None else (r.reason or "rejected")) == reason})
+            parts = sorted({r.particle for r in self.rejected if r.particle is not None and why(r) == reason})
             rows.append((f"rejected: {reason}", n, ", ".join(str(p) for p in parts)[:200]))
         n_miss = sum(len(v) for v in self.unrecorded.values())
         if n_miss:

@@ -9,8 +9,8 @@ from ._fft import fft_backend, release_plans
 from ._tracking import leading_peak, noise_sigma
 from .energy import (N_PARTICLES, N_PARTICLES_R1, EnergyCurve, contact_forces, displacement, leading_pulse_energy,
                      particle_energy, pulse_energy_particles)
-from .spectra import (MODES, SCALINGS, FrequencyMap, WavenumberMap, WavenumberReading, frequency_map, frequency_spectrum,
-                      true_wavenumbers, wavenumber_map, wavenumber_spectrum)
+from .spectra import (MODES, SCALINGS, FrequencyMap, WavenumberMap, WavenumberReading, frequency_map,
+                      frequency_spectrum, true_wavenumbers, wavenumber_map, wavenumber_spectrum)
 from .waves import (PulseSpeed, PulseTrack, SpeedForceFit, WidthResult, fit_speed_force, nesterenko_speed,
                     pulse_speed, solitary_wave_width, speed_force_relation, track_pulse)
 

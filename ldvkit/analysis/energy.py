@@ -339,7 +339,8 @@ def _energy_repr(e):
         i = int(np.flatnonzero(n == n.max())[-1])
         head = (f"; E/E0 = {_pm(e.mean[i], e.std[i], '.3g')} (n = {int(n[i])}) at {e.t_s[i] * 1e3:.3g} ms, "
                 f"the last time all {int(n.max())} contribute")
-    return (f"EnergyCurve({e.n_particles} particles, {_count(np.shape(e.curves)[0], 'repetition')} x {np.size(e.t_s)} times "
+    reps = _count(np.shape(e.curves)[0], "repetition")
+    return (f"EnergyCurve({e.n_particles} particles, {reps} x {np.size(e.t_s)} times "
             f"{_finite_range(e.t_s, 1e3, '.3g', 'ms')}, n = {_int_range(n[n > 0]) if (n > 0).any() else 0}{head})")
 
 
