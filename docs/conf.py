@@ -42,7 +42,6 @@ exclude_patterns = ["_build", "**/.ipynb_checkpoints", "tutorial", "examples",
 # ---- API reference: autosummary pages from the numpydoc docstrings ----
 autosummary_generate = True
 autosummary_imported_members = False
-autodoc_default_options = {"members": False}
 autodoc_typehints = "none"              # the numpydoc Parameters sections carry types and units
 numpydoc_show_class_members = False     # the class template lists the members
 numpydoc_class_members_toctree = False

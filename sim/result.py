@@ -270,7 +270,7 @@ class Result:
         return out
 
     def energy_error(self):
-        """max |E(t) - E(0)| / E(0) over the samples (dimensionless; nan when E(0) = 0)."""
+        """``max |E(t) - E(0)| / E(0)`` over the samples (dimensionless; nan when E(0) = 0)."""
         if self._energy_error is None:
             e = self.total_energy()
             e0 = e[0]
