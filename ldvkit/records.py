@@ -133,6 +133,9 @@ class ShotRecord:
         Height of the trigger (sensor-bead force) pulse above its baseline, polarity applied.
     trigger_peak_std_V : float or None, V
         Standard uncertainty of `trigger_peak_V` from the trigger noise (not in JSON).
+    ldv_peak_m_s, ldv_peak_time_s : float or None
+        Largest LDV speed (m/s, converted) after the impact, and the span after the impact it was taken
+        over (s); not in JSON.
     opposite_peak_V : float or None, V
         When no impact was found: the height of the trigger pulse of the opposite polarity, if it stands
         clear of the noise (a wrong ``[trigger] polarity``; not in JSON).
@@ -159,6 +162,8 @@ class ShotRecord:
     v0_estimated_std_m_s: float | None = None
     trigger_peak_V: float | None = None
     trigger_peak_std_V: float | None = None
+    ldv_peak_m_s: float | None = None
+    ldv_peak_time_s: float | None = None
     opposite_peak_V: float | None = None
     notes: str | None = None
 

@@ -207,3 +207,73 @@ def test_shots_without_v0_are_estimated_and_all_kept(folder, tmp_path):
     assert np.nanmax(np.abs(diff)) < 0.02 * np.nanmax(np.abs(ref.v))
     n_e, n_ref = (np.isfinite(q.meas.energy["mean"]).sum() for q in (fa, ldvkit.check_folder(ref_dir)))
     assert n_e >= 0.99 * n_ref > 0
+
+
+def _merge(a, b, dst, *, drop_v0=True):
+    """Folder `a` plus folder `b`'s shots as further repetitions (b's files renamed), one manifest."""
+    dst.mkdir()
+    shutil.copy(a / "experiment.toml", dst / "experiment.toml")
+    rows_a = (a / "shots.csv").read_text().splitlines()
+    rows_b = (b / "shots.csv").read_text().splitlines()[1:]
+    n_rep = max(int(r.split(",")[2]) for r in rows_a[1:])
+    out = [rows_a[0]]
+    for r in rows_a[1:]:
+        shutil.copy(a / r.split(",")[0], dst / r.split(",")[0])
+        out.append(r)
+    for r in rows_b:
+        c = r.split(",")
+        name = "b_" + c[0]
+        shutil.copy(b / c[0], dst / name)
+        out.append(",".join([name, c[1], str(int(c[2]) + n_rep)] + c[3:]))
+    if drop_v0:
+        out = [",".join(r.split(",")[:3]) for r in out]
+    (dst / "shots.csv").write_text("\n".join(out) + "\n")
+    return dst
+
+
+def test_two_velocity_groups_without_the_column(folder, tmp_path):
+    # the same sensor and amplifier: the trigger's gain (V/N) is the slow group's, so its peak grows as v0^(6/5)
+    cfg = synth.SynthConfig(v0_m_s=1.5, trigger_peak_V=4.0 * (1.5 / 0.94) ** 1.2)
+    fast = synth.make_folder("R1", tmp_path / "fast", repetitions=2, particles=list(range(1, 15)), seed=6,
+                             format="keysight", config=cfg)
+    gains = [json.loads((f / "truth.json").read_text())["trigger_gain_V_per_N"] for f in (folder, fast)]
+    assert gains[1] == pytest.approx(gains[0], rel=1e-3)
+    d = _merge(folder, fast, tmp_path / "both")
+    fa = ldvkit.check_folder(d)
+    recs = fa.processed.records
+    assert all(r.ok for r in recs), [r.reason for r in recs if not r.ok]
+    groups = fa.processed.options["v0_estimate"]["groups"]
+    assert [g["n"] for g in groups] == [28, 28]
+    fast_v0 = [r.v0_estimated_m_s for r in recs if r.file.startswith("b_")]
+    slow_v0 = [r.v0_estimated_m_s for r in recs if not r.file.startswith("b_")]
+    assert np.exp(np.mean(np.log(slow_v0))) == pytest.approx(0.94, rel=1e-9)   # the nominal anchors its group
+    assert np.mean(fast_v0) == pytest.approx(1.5, rel=0.02)
+    assert not [c for c in fa.checks if c.severity == "error"]
+
+
+def test_one_file_saved_twice_is_read_once(folder, tmp_path):
+    d = _variant(folder, tmp_path / "f")
+    shutil.copy(d / "p03_r2.csv", d / "p03_r2 - Copy.csv")
+    rows = (d / "shots.csv").read_text().splitlines()
+    row = next(r for r in rows if r.startswith("p03_r2.csv"))
+    rows.append(row.replace("p03_r2.csv", "p03_r2 - Copy.csv").replace(",3,2,", ",4,3,"))
+    (d / "shots.csv").write_text("\n".join(rows) + "\n")
+    fa = ldvkit.check_folder(d)
+    dup = [c for c in fa.checks if c.code == "duplicate_content"]
+    assert dup and dup[0].severity == "warning" and "p03_r2 - Copy.csv" in dup[0].message
+    assert {r.file for r in fa.processed.records} == {r.split(",")[0] for r in rows[1:-1]}
+
+
+@pytest.mark.parametrize("case, fmt, reps", [("AR1", "native", 1), ("AR2", "tektronix", 3), ("R2", "picoscope", 1),
+                                            ("R1", "native", 5)])
+def test_no_false_alarm_on_synth_cases(tmp_path, case, fmt, reps):
+    d = synth.make_folder(case, tmp_path / case, repetitions=reps, particles=list(range(1, 13)), seed=11,
+                          format=fmt)
+    checks = ldvkit.check_folder(d).checks
+    assert [c.to_json() for c in checks if c.severity in ("error", "warning")] == []
+
+
+@pytest.mark.parametrize("name", ["R1"] + [pytest.param(n, marks=pytest.mark.slow) for n in ("AR1", "AR2", "R2")])
+def test_no_false_alarm_on_sample_data(name):
+    checks = ldvkit.check_folder(ROOT / "sample_data" / name).checks
+    assert [c.to_json() for c in checks if c.severity in ("error", "warning")] == []

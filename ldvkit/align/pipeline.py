@@ -526,6 +526,11 @@ def _first_stage_held(shot: Shot, opts: dict, keep_velocity: bool = False):
     except ValueError as e:
         rec.reject(ReasonCode.CONVERSION, str(e))
         return rec, None
+    after = built.time >= t_imp
+    if after.any():
+        v_after = np.abs(built.ldv[after])
+        rec.ldv_peak_m_s = float(np.max(v_after))
+        rec.ldv_peak_time_s = float(built.time[after][-1] - t_imp)      # the span it was taken over
     if keep_velocity:
         conv.velocity = built.ldv
     return rec, conv
@@ -702,7 +707,7 @@ def _short_of_legacy(rule, t_window) -> bool:
 def process(shotset, *, method: str = "hertz", t_window="records", dt: float | None = None,
             tolerance_samples: float = 2.0, xcorr_check: bool = True, xcorr_span: str = "signal",
             progress: bool = False, jobs: int = 1, polarity: int | None = None, threshold: float | None = None,
-            v0_nominal: float | None = None) -> Processed:
+            v0_nominal: float | None = None, v0_reference=None) -> Processed:
     """Find every shot's impact, convert the LDV channel to velocity and align the shots on one grid.
 
     Parameters
@@ -749,6 +754,11 @@ def process(shotset, *, method: str = "hertz", t_window="records", dt: float | N
     v0_nominal : float, optional, m/s
         Nominal striker velocity the traces are Hertz-rescaled to (default
         ``experiment.striker.velocity_m_s``, else the mean of the shots' known v0).
+    v0_reference : callable, optional
+        ``v0_reference(particle, t_max)`` -> the model's peak speed (m/s) of that particle within
+        ``t_max`` s of an impact at the nominal v0 (the report passes its simulation's).  Used only when
+        shots without a stated v0 fall into several velocity groups: the group the LDV traces say was
+        struck at the nominal anchors the scale (:func:`ldvkit.align.v0.estimate_v0`).
 
     Returns
     -------
@@ -845,7 +855,7 @@ def process(shotset, *, method: str = "hertz", t_window="records", dt: float | N
             seen[key] = rec.file
     ok = [(rec, conv) for rec, conv in results if rec.ok]
     # shots without a stated striker velocity: estimated from their trigger peaks (ldvkit.align.v0)
-    v0_estimate = estimate_v0([rec for rec, _ in ok], v0_nominal)
+    v0_estimate = estimate_v0([rec for rec, _ in ok], v0_nominal, reference=v0_reference)
     if not ok and (need_grid or rule == "records (fallback)" or not shots):
         lines = "; ".join(f"{r.file}: {r.reason}" for r in records[:10])
         raise ValueError(f"no shot could be aligned ({len(records)} shots) and t_window=None leaves no grid: {lines}")

@@ -11,7 +11,11 @@ trigger peaks alone; the gain (the absolute scale) is fixed by
   :data:`MIN_ANCHORS` of them: ``g`` is the median of ``P / v0^(6/5)`` over those shots; else
 * the nominal velocity (``[striker] velocity_m_s``): the shots fall into velocity groups (a gap of
   more than :data:`GROUP_GAP` in ``ln v0`` between neighbours separates groups), and the geometric
-  mean of the largest group (ties: the group nearest the folder's median) is set to the nominal.
+  mean of one group is set to the nominal: with one group, that group; with several, the group the
+  LDV traces say was struck at the nominal (each shot's largest LDV speed against the model's for its
+  particle at the nominal v0, when a ``reference`` is given: the group whose LDV-implied v0 is nearest
+  the nominal), else the largest group (ties: the slower).  The LDV traces only choose the group:
+  they depend on the decoder scale, the angle and losses, the trigger's ratios do not.
 
 The estimate's standard uncertainty combines the trigger noise on the peak (propagated with the
 exponent 5/6) with the anchor's uncertainty (the scatter of ``ln v0`` over the anchoring shots over
@@ -125,7 +129,19 @@ def _groups(x):
     return [order[a:b] for a, b in zip(np.r_[0, cuts], np.r_[cuts, xs.size])]
 
 
-def estimate_v0(records, v0_nominal) -> V0Estimate:
+def _ldv_implied(todo, x, v0_nominal, reference):
+    """ln v0 - x per shot from its LDV peak against the model's (NaN where not known)."""
+    out = np.full(len(todo), np.nan)
+    for i, r in enumerate(todo):
+        if r.ldv_peak_m_s is None or r.ldv_peak_time_s is None or r.particle is None:
+            continue
+        ref = reference(int(r.particle), float(r.ldv_peak_time_s))
+        if ref is not None and ref > 0 and r.ldv_peak_m_s > 0:
+            out[i] = math.log(v0_nominal * r.ldv_peak_m_s / ref) - x[i]
+    return out
+
+
+def estimate_v0(records, v0_nominal, reference=None) -> V0Estimate:
     """Estimate the impact velocity of every ok record whose striker velocity is unknown.
 
     Sets ``v0_estimated_m_s`` and ``v0_estimated_std_m_s`` on those records and replaces their
@@ -138,6 +154,9 @@ def estimate_v0(records, v0_nominal) -> V0Estimate:
         The ok shots' records, with ``trigger_peak_V`` and ``trigger_peak_std_V`` measured.
     v0_nominal : float or None, m/s
         The nominal velocity (anchors the scale when fewer than :data:`MIN_ANCHORS` shots have a known v0).
+    reference : callable, optional
+        ``reference(particle, t_max)`` -> the model's peak speed (m/s) at the nominal v0 (see
+        :func:`ldvkit.align.process`): picks the anchored group when there are several.
 
     Returns
     -------
@@ -173,17 +192,24 @@ def estimate_v0(records, v0_nominal) -> V0Estimate:
             return out
         x = np.array([x_of(r) for r in todo])
         groups = _groups(x)
-        med = float(np.median(x))
-        big = max(len(g) for g in groups)
-        cand = [g for g in groups if len(g) == big]
-        ref = min(cand, key=lambda g: abs(float(np.mean(x[g])) - med))
+        ref = None
+        how = "the largest of"
+        if len(groups) > 1 and reference is not None:
+            c = _ldv_implied(todo, x, v0_nominal, reference)
+            if np.isfinite(c).sum() >= 3:
+                c0 = float(np.nanmedian(c))
+                ref = min(groups, key=lambda g: abs(float(np.mean(x[g])) + c0 - math.log(v0_nominal)))
+                how = "the one the LDV traces place at the nominal, of"
+        if ref is None:
+            big = max(len(g) for g in groups)
+            ref = [g for g in groups if len(g) == big][0]          # (sorted by velocity: ties go to the slower)
         shift = math.log(v0_nominal) - float(np.mean(x[ref]))
         spread = float(np.std(x[ref], ddof=1)) if len(ref) > 1 else 0.0
         anchor_var = spread ** 2 / len(ref)
         out.anchor = "nominal"
         out.rule = (f"v0 of {len(todo)} shot(s) estimated from the trigger peak (force ~ v0^(6/5)); the scale is "
                     f"anchored on the nominal {v0_nominal:g} m/s as the mean of "
-                    + ("the shots" if len(groups) == 1 else f"the largest of {len(groups)} velocity groups")
+                    + ("the shots" if len(groups) == 1 else f"{how} {len(groups)} velocity groups")
                     + " (no shot of known v0)")
         xs = x + shift
     for r, xi in zip(todo, xs):

@@ -261,10 +261,12 @@ def _analyse(folder, *, compare_sim, rescale, method, t_window, jobs, progress, 
     notes = []
     sim_args = _sim_args(experiment, shotset, compare_sim, folder, notes)
     sim_future = executor.submit(simulate_chain, *sim_args) if executor is not None and sim_args is not None else None
+    model = _Model(sim_args, sim_future)
     # align
     t0 = time.perf_counter()
     align_kw = {} if t_window is None else {"t_window": t_window}
-    processed = align.process(shotset, method=method, progress=progress, jobs=jobs, **align_kw)
+    processed = align.process(shotset, method=method, progress=progress, jobs=jobs,
+                              v0_reference=model.peak if sim_args is not None else None, **align_kw)
     entries = shot_entries(processed.records)
     window = time_window(processed, t_window)
     # every report states the window it used and why (issue 9), first among the notes
@@ -289,13 +291,13 @@ def _analyse(folder, *, compare_sim, rescale, method, t_window, jobs, progress, 
     if sim_args is not None:
         t0 = time.perf_counter()
         try:
-            sim_full = sim_future.result() if sim_future is not None else simulate_chain(*sim_args)
+            sim_full = model.result()
         except ValueError as e:         # a chain the simulator refuses (e.g. contacts too stiff for its step)
             if compare_sim:
                 raise ValueError(f"--compare-sim: the chain in {folder}/experiment.toml cannot be simulated: "
                                  f"{e}") from e
             notes.append(f"simulation comparison and model checks skipped: the simulation failed ({e})")
-    sim_future = None
+    sim_future = model = None
     if sim_full is not None:
         # the same particles as measured (the chain may be longer than the measured stretch)
         span = (int(smap.particles[0]), int(smap.particles[-1]))
@@ -382,6 +384,38 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
         if executor is not None:
             executor.shutdown(cancel_futures=True)
     return json_safe(summary)
+
+
+class _Model:
+    """The simulation of the described chain at the nominal v0, run once when first needed (or the pool's
+    future of it): its map for the report, and :meth:`peak` for :func:`ldvkit.align.process`'s
+    ``v0_reference``."""
+
+    def __init__(self, sim_args, future=None):
+        self._args, self._future, self._map, self._error = sim_args, future, None, None
+
+    def result(self):
+        if self._map is None and self._error is None:
+            try:
+                self._map = self._future.result() if self._future is not None else simulate_chain(*self._args)
+            except ValueError as e:
+                self._error = e
+            self._future = None
+        if self._error is not None:
+            raise self._error
+        return self._map
+
+    def peak(self, particle, t_max):
+        """The model's largest speed (m/s) of `particle` within `t_max` s of the impact (None: not known)."""
+        try:
+            m = self.result()
+        except ValueError:
+            return None
+        i = np.flatnonzero(m.particles == particle)
+        if i.size == 0:
+            return None
+        v = np.abs(m.v[0, i[0], (m.t >= 0) & (m.t <= t_max)])
+        return float(v.max()) if v.size else None
 
 
 def _check_window(t_window, shotset, folder):
