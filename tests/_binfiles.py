@@ -62,13 +62,14 @@ def isf(path, codes, *, xincr=1e-6, xzero=-1e-4, pt_off=0, ymult=1e-3, yoff=0.0,
 
 # ------------------------------------------------------------------------------------ UFF58 (pyuff writer)
 def uff58_set(data, *, dt, t0=0.0, node=1, direction=3, id1="Vib", unit="m/s", spec=11, func_type=1, binary=0,
-              rsp_ent_name="point"):
-    """One UFF58 dataset dict for pyuff (real double data, evenly spaced)."""
+              rsp_ent_name="point", ref_node=0, ref_dir=0):
+    """One UFF58 dataset dict for pyuff (real double data, evenly spaced); `ref_node`/`ref_dir` the reference DOF
+    (0: none)."""
     import pyuff
     data = np.asarray(data, dtype=np.float64)
     return pyuff.prepare_58(binary=binary, id1=id1, id2="ldvkit test", id3="NONE", id4="NONE", id5="NONE",
                             func_type=func_type, ver_num=0, load_case_id=0, rsp_ent_name=rsp_ent_name,
-                            rsp_node=node, rsp_dir=direction, ref_ent_name="NONE", ref_node=0, ref_dir=0,
+                            rsp_node=node, rsp_dir=direction, ref_ent_name="NONE", ref_node=ref_node, ref_dir=ref_dir,
                             ord_data_type=4, num_pts=data.size, abscissa_spacing=1, abscissa_min=t0,
                             abscissa_inc=dt, z_axis_value=0.0, abscissa_spec_data_type=17,
                             abscissa_axis_units_lab="s", ordinate_spec_data_type=spec,

@@ -149,10 +149,11 @@ def test_uff58_points_and_reference_channels(tmp_path):
     t = np.arange(200) * 1e-6
     sets = []
     for node in (7, 8):
+        # the vibrometer names the reference channel's DOF (node 100 +x) as its reference: one acquisition
         sets.append(B.uff58_set(np.sin(t * 1e4 * node), dt=1e-6, t0=-5e-5, node=node, id1="Vib", unit="m/s", spec=11,
-                                binary=1))
-        sets.append(B.uff58_set(np.cos(t * 1e4), dt=1e-6, t0=-5e-5, node=node, id1="Ref1", unit="V", spec=0,
-                                binary=1))
+                                binary=1, ref_node=100, ref_dir=1))
+        sets.append(B.uff58_set(np.cos(t * 1e4), dt=1e-6, t0=-5e-5, node=100, direction=1, id1="Ref1", unit="V",
+                                spec=0, binary=1))
     p = B.uff58(tmp_path / "scan.uff", sets)
     recs = read_records(p)
     assert len(recs) == 2 and [r.meta.header["point"] for r in recs] == [7, 8]

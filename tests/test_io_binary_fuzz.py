@@ -23,7 +23,9 @@ def _built(tmp: Path) -> dict:
         dict(label=c, data=rng.normal(size=64), x_origin=-1e-5, x_increment=1e-7, segment=s, time_tag=0.1 * s)
         for s in (1, 2) for c in ("1", "2")]).read_bytes()
     out["a.isf"] = B.isf(tmp / "a.isf", rng.integers(-3000, 3000, 128)).read_bytes()
-    sets = [B.uff58_set(rng.normal(size=64), dt=1e-6, node=n, id1=i, binary=b)
+    sets = [B.uff58_set(rng.normal(size=64), dt=1e-6, binary=b,
+                        **(dict(node=n, id1="Vib", ref_node=100, ref_dir=1) if i == "Vib" else
+                           dict(node=100, direction=1, id1="Ref1")))
             for n, b in ((1, 0), (2, 1)) for i in ("Vib", "Ref1")]
     out["a.uff"] = B.uff58(tmp / "a.uff", sets).read_bytes()
     out["a.mat"] = B.picoscope_mat(tmp / "a.mat", {"A": rng.normal(size=64), "B": rng.normal(size=64)}, t0=0.0,

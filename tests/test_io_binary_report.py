@@ -64,8 +64,10 @@ def test_uff58_velocity_channel_round_trip(src, tmp_path):
                                   start=1):
         shot = lio.read_shot(src / name)
         dt, t0 = shot.sample_interval, float(shot.time[0])
-        sets.append(B.uff58_set(shot.ldv * scale, dt=dt, t0=t0, node=k, id1="Vib", unit="m/s", spec=11, binary=1))
-        sets.append(B.uff58_set(shot.trigger, dt=dt, t0=t0, node=k, id1="Ref1", unit="V", spec=0, binary=1))
+        sets.append(B.uff58_set(shot.ldv * scale, dt=dt, t0=t0, node=k, id1="Vib", unit="m/s", spec=11, binary=1,
+                                ref_node=100, ref_dir=1))     # paired with the reference channel (node 100 +x)
+        sets.append(B.uff58_set(shot.trigger, dt=dt, t0=t0, node=100, direction=1, id1="Ref1", unit="V", spec=0,
+                                binary=1))
         rows.append(f"scan.uff#{k},{t['particle']},{t['repetition']},{t['striker_velocity_m_s']}")
         new_truth[f"scan.uff#{k}"] = t
     B.uff58(folder / "scan.uff", sets)

@@ -74,7 +74,11 @@ def uniform_time(path, n: int, t0: float, dt: float, what: str = "record") -> np
                                   "and a positive interval")
     if n < 1:
         raise ShotReadError(path, f"{what}: no samples (header or data empty; truncated file?)")
-    return t0 + np.arange(n, dtype=np.float64) * dt
+    t = t0 + np.arange(n, dtype=np.float64) * dt
+    if n > 1 and not np.all(np.diff(t) > 0):
+        raise ShotReadError(path, f"{what}: header start {t0!r} s, interval {dt!r} s; the interval is below the "
+                                  "float64 resolution at that start (damaged header?)")
+    return t
 
 
 def make_shot(path, fmt, t, channels, units, header, record, n_records) -> Shot:

@@ -13,6 +13,7 @@ from ._util import _meta, _num, _seconds, time_factor, _volts
 # ---------------------------------------------------------------------------------------- Rigol
 _RIGOL_CHANNEL_RE = re.compile(r"^(CH\d+|MATH\d*|M\d+|D\d+|REF\d*|R\d+)\((?P<u>[^)]*)\)$")
 _RIGOL_KEY_RE = re.compile(r'^\s*"[^"]*=\s*"\s*,')
+_RIGOL_SPACED_RE = re.compile(r"^CH\s*(?P<n>\d+)\s*\((?P<u>[^)]*)\)$")    # DS1000D 'CH 1 (V)'
 _RIGOL_MEMORY_RE = re.compile(r"^\s*(?P<k>t0|tInc)\s*=\s*(?P<v>\S+?)\s*$", re.IGNORECASE)
 
 
@@ -20,7 +21,8 @@ def rigol_layout(first: str, second: str | None) -> str | None:
     """Which Rigol CSV layout the first two lines show (None when none).
 
     ``"start-increment"`` (``X,CH1,..,Start,Increment``), ``"x-second"`` (DS1000E ``X,CH1`` / ``Second,Volt``),
-    ``"alternate"`` (``X(CH1),CH1,X(CH2),CH2``), ``"time-column"`` (``Time(s),CH1(V)``), ``"memory"``
+    ``"alternate"`` (``X(CH1),CH1,X(CH2),CH2``), ``"x-unit"`` (DS1000D ``X,CH 1 (V),CH 2 (V)`` then data rows:
+    the unit in each column's name, no second header line), ``"time-column"`` (``Time(s),CH1(V)``), ``"memory"``
     (``CH1(V),t0 = -25s, tInc = 2e-06s,``), ``"key-block"`` (DS1000E/D as the scope writes it:
     ``"Number of Data points =",8192,`` rows, then ``"Time (s)","Voltage (V)",..``).
     """
@@ -39,6 +41,8 @@ def rigol_layout(first: str, second: str | None) -> str | None:
     if (f[0] == "X" or (f[0] == "" and all(re.match(r"^CH\d+$", c) for c in f[1:]))) and len(f) >= 2 and sec \
             and sec[0] in ("second", "seconds", "s"):
         return "x-second"           # DS1000E 'X,CH1' and DS1000B/C ',CH1,CH2,CH3,CH4' over 'Second,Volt,..'
+    if f[0] == "X" and len(f) >= 2 and all(_RIGOL_SPACED_RE.match(c) for c in f[1:]) and sec and _is_number(sec[0]):
+        return "x-unit"             # DS1000D 'X,CH 1 (V),CH 2 (V)' then data rows
 
     rest = [c for c in f[1:] if not _RIGOL_MEMORY_RE.match(c)]
     if f[0].lower() in ("time(s)", "time(ms)", "time(us)", "time(ns)") and rest and \
@@ -48,6 +52,14 @@ def rigol_layout(first: str, second: str | None) -> str | None:
             all(_RIGOL_CHANNEL_RE.match(c) for c in rest):
         return "memory"
     return None
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
 
 
 def _rigol_fields(path, names, skip=0):
@@ -188,7 +200,8 @@ def read_rigol(path, text, **options) -> list[Shot]:
     ``CH1(V),..,t0 = -25s, tInc = 2e-06s,`` ('Save Memory'): values only, t = t0 + n * tInc.
     Time columns printed with too few digits are rebuilt by :func:`uniform_from_rounded` (noted in
     ``meta.header["time_axis"]``).  Channels are named ``CH1``.. with the unit given (``Volt``, ``Voltage``,
-    ``(V)`` -> V).  The alternate-trigger layout (``X(CH1),CH1,X(CH2),CH2``, one time axis per channel) is
+    ``(V)`` -> V).  ``X,CH 1 (V),CH 2 (V)`` (DS1000D, no second header line): X is the time in s,
+    channels ``CH1``, ``CH2`` with the unit in the parentheses.  The alternate-trigger layout (``X(CH1),CH1,X(CH2),CH2``, one time axis per channel) is
     refused.
     """
     lines = split_lines(text)
@@ -234,6 +247,22 @@ def read_rigol(path, text, **options) -> list[Shot]:
             check_interval(path, t, tinc, what="tInc", line=1)
             header.update({"t0": repr(t0), "tInc": repr(tinc)})
         vals = data[:, 1:]
+    elif layout == "x-unit":
+        fields = [_RIGOL_SPACED_RE.match(c) for c in names[1:]]
+        chans = [f"CH{m.group('n')}" for m in fields]
+        if len(set(chans)) < len(chans):
+            raise ShotReadError(path, f"header {lines[0][:60]!r} names a channel twice; expected one column per "
+                                      "channel", line=1)
+        units = [m.group("u") or "V" for m in fields]
+        ncol = 1 + len(chans)
+        n_fields = max(lines[1].count(",") + 1, ncol)
+        data = parse_block(path, lines[1:], 2, n_fields, range(ncol), names=["X"] + chans, named=ncol)
+        t, note = uniform_from_rounded(path, data[:, 0], 2)
+        if note:
+            header["time_axis"] = note
+        check_time(path, t, 2)
+        vals = data[:, 1:]
+        header["columns"] = names
     elif layout in ("start-increment", "x-second"):
         i_end = names.index("Start") if layout == "start-increment" else len(names)
         chans = names[1:i_end]

@@ -2,10 +2,10 @@
 
 A UFF file is a sequence of datasets, each framed by ``-1`` lines; dataset 58 (``58`` ascii, ``58b``
 binary) holds one function of one measured point and direction.  ldvkit reads the *time responses*
-(function type 1) and groups them by measured point: one record per point (``rsp_node``), holding
-that point's channels (the vibrometer channel and any reference channels exported with it, e.g. the
-piezo trigger), each in the unit the file states.  Spectra, FRFs, PSDs and the other function types
-are refused, as are Polytec's own ``.svd``/``.pvd`` files (readable only through Polytec's software).
+(function type 1), each in the unit the file states, and makes one record per dataset unless the file says
+that datasets were acquired together (the grouping rule in :func:`read_uff58`).  Spectra, FRFs, PSDs and
+the other function types are refused, as are Polytec's own ``.svd``/``.pvd`` files (readable only through
+Polytec's software).
 """
 from __future__ import annotations
 
@@ -32,7 +32,6 @@ FUNC_TYPES = {0: "general or unknown", 1: "time response", 2: "auto spectrum", 3
 #: SI unit of a UFF data characteristic (``ordinate_spec_data_type``), used when the file gives no unit label.
 _SPEC_UNITS = {8: "m", 11: "m/s", 12: "m/s^2", 15: "Pa", 17: "s", 21: "Pa", 9: "N", 13: "N"}
 
-_TAIL_RE = re.compile(rb"[ \t\n]-1[ \t\r\n]*$")
 _HEAD_RE = re.compile(rb"^\s*-1\s*\r?\n\s*(\d+)", re.MULTILINE)
 
 
@@ -48,27 +47,45 @@ def _label(v) -> str:
 
 
 def read_uff58(src, **options) -> list[Shot]:
-    """UFF dataset 58 time records, one record per measured point (see the module notes).
+    """UFF dataset 58 time records: one record per acquisition (the grouping rule below).
+
+    **Grouping.** Datasets form one record only when the file says they were acquired together: they
+    share the time axis (``num_pts``, ``abscissa_min``, ``abscissa_inc``) *and* a reference/response
+    pairing links them.  A dataset is a *response* when it names a reference DOF other than its own
+    (``ref_node`` != 0 and (``ref_node``, ``ref_dir``) != (``rsp_node``, ``rsp_dir``)); a *reference* is a
+    dataset that is not a response and whose response DOF (``rsp_node``, ``rsp_dir``) is the reference DOF
+    a response names.  A record is one reference and the responses (same time axis) that name it.  The
+    file's order says which responses belong to which copy of a reference (a scan re-records its
+    reference channel at every point): when the first response naming it comes before its first copy,
+    the file writes a reference after its responses and each response pairs with the nearest copy after
+    it (none after it: a record of its own); otherwise each pairs with the nearest copy before it.
+    Every other dataset is a record of its own, whatever its node: two datasets at the same response node
+    are *not* two channels of one acquisition for that reason alone (a multi-point set re-measuring node
+    1 gives two records).  Records come in the order of their first dataset.
 
     Channels are named by the dataset's first id string (``id1``), else its response entity name, else
-    ``node<N>:<dir>``; a name repeated within a point gets ``_2``, ``_3``.  Every id string, the node,
-    direction and data characteristic go to ``meta.header["channels"]``.  Units come from the file's
-    ordinate unit label (``m/s`` for a Polytec velocity channel: no decoder scale applies downstream), else
-    from the SI unit of its data characteristic (11 velocity -> m/s).  t = abscissa_min + k abscissa_inc.
+    ``node<N>:<dir>``; a name repeated within a record gets ``_2``, ``_3`` (every channel of a record has its
+    own name).  Every id string, the dataset number, node, direction, reference DOF and data characteristic
+    go to ``meta.header["channels"]``; ``meta.header["point"]`` is the response node of the record's first
+    response (of its only dataset for a one-dataset record), ``meta.header["datasets"]`` the datasets'
+    numbers in the file.  Units come from the file's ordinate unit label (``m/s`` for a Polytec velocity
+    channel: no decoder scale applies downstream), else from the SI unit of its data characteristic
+    (11 velocity -> m/s).  t = abscissa_min + k abscissa_inc.  The closing ``-1`` line may be padded with
+    blanks (fixed-width lines are often padded to 80 columns).
 
     Raises
     ------
     ShotReadError
         No dataset 58; a dataset that is not a time response (func_type != 1: spectra, FRFs, PSDs, ...);
-        complex or unevenly spaced data; a time unit other than s; a point whose channels differ in their
-        time axes; fewer values than ``num_pts`` (a truncated file).
+        complex or unevenly spaced data; a time unit other than s; fewer values than ``num_pts`` (a truncated
+        file); a file that does not end with the ``-1`` closing a dataset (a cut dataset).
     """
     import pyuff
 
     from ._binary import make_shot, quiet, real_file, uniform_time
 
     path = src.path
-    if not _TAIL_RE.search(src.raw[-64:]):
+    if not _closed(src.raw):
         raise ShotReadError(path, "UFF file does not end with the '    -1' line that closes a dataset: the last "
                                   "dataset is cut (truncated file?)")
     with real_file(src) as fname, quiet(path, "reading the UFF file (pyuff)") as notes:
@@ -79,7 +96,7 @@ def read_uff58(src, **options) -> list[Shot]:
     if not idx58:
         raise ShotReadError(path, f"UFF file holds datasets {sorted(set(types))} but no dataset 58 (function at "
                                   "nodal DOF); export the time signals as UFF58")
-    points: dict = {}
+    dsets = []
     for j, (i, d) in enumerate(zip(idx58, sets), start=1):
         where = f"dataset {i + 1} (UFF58 #{j}, '{_label(d.get('id1')) or _label(d.get('rsp_ent_name'))}')"
         ft = int(d.get("func_type", -1))
@@ -104,38 +121,96 @@ def read_uff58(src, **options) -> list[Shot]:
         if y.ndim != 1 or y.size != n:
             raise ShotReadError(path, f"{where} declares {n} points, {y.size} values read (truncated file?)")
         node, direction = int(d.get("rsp_node", 0)), int(d.get("rsp_dir", 0))
+        ref = (_int(d.get("ref_node")), _int(d.get("ref_dir")))
         name = _label(d.get("id1")) or _label(d.get("rsp_ent_name")) or f"node{node}:{direction}"
         unit = _label(d.get("ordinate_axis_units_lab")) or _SPEC_UNITS.get(int(d.get("ordinate_spec_data_type", 0)),
                                                                           "")
         axis = (n, float(d.get("abscissa_min", 0.0)) * tf, float(d.get("abscissa_inc", 0.0)) * tf)
         info = {"dataset": i + 1, "name": name, "node": node, "direction": direction,
+                "ref_node": ref[0], "ref_dir": ref[1],
                 "ordinate_spec_data_type": int(d.get("ordinate_spec_data_type", 0)), "unit": unit,
                 **{k: _label(d.get(k)) for k in ("id1", "id2", "id3", "id4", "id5", "rsp_ent_name", "ref_ent_name",
                                                   "ordinate_axis_lab")}}
-        points.setdefault(node, []).append((name, y.astype(np.float64), unit, axis, info, where))
+        dsets.append({"name": name, "y": y.astype(np.float64), "unit": unit, "axis": axis, "info": info,
+                      "rsp": (node, direction), "ref": ref})
     shots = []
-    n_rec = len(points)
-    for k, (node, chans) in enumerate(points.items(), start=1):
+    groups = acquisitions(dsets)
+    n_rec = len(groups)
+    for k, members in enumerate(groups, start=1):
+        chans = [dsets[m] for m in members]
         channels, units, infos = {}, {}, []
-        n, t0, dt = chans[0][3]
-        for name, y, unit, axis, info, where in chans:
-            if axis != (n, t0, dt):
-                raise ShotReadError(path, f"{where}: {axis[0]} points from {axis[1]!r} s every {axis[2]!r} s, the "
-                                          f"first channel of point {node} {n} from {t0!r} s every {dt!r} s; "
-                                          "expected one time axis per point")
-            base, m = name, 2
+        n, t0, dt = chans[0]["axis"]
+        for c in chans:
+            name = base = c["name"]
+            m = 2
             while name in channels:
                 name, m = f"{base}_{m}", m + 1
-            info["name"] = name
-            channels[name] = y
-            units[name] = unit
+            info = dict(c["info"], name=name)
+            channels[name] = c["y"]
+            units[name] = c["unit"]
             infos.append(info)
-        header = {"point": node, "channels": infos}
+        resp = [c for c in chans if _is_response(c)]
+        node = (resp or chans)[0]["rsp"][0]
+        header = {"point": node, "datasets": [c["info"]["dataset"] for c in chans], "channels": infos}
+        if len(chans) > 1:
+            header["reference"] = "node {} dir {}".format(*resp[0]["ref"])
         if notes:
             header["library_notes"] = list(notes)
-        t = uniform_time(path, n, t0, dt, f"point {node}")
+        t = uniform_time(path, n, t0, dt, f"record {k} (datasets {', '.join(map(str, header['datasets']))})")
         shots.append(make_shot(path, "uff58", t, channels, units, header, k, n_rec))
     return shots
+
+
+def _int(v) -> int:
+    try:
+        return int(v)
+    except (TypeError, ValueError):
+        return 0
+
+
+def _closed(raw: bytes) -> bool:
+    """`raw` ends with the ``-1`` that closes a dataset, then only blanks and line ends (UFF lines are often padded
+    to 80 columns; pyuff writes a binary dataset's ``    -1`` right after its data bytes)."""
+    tail = raw[-4096:].rstrip()
+    return tail.endswith(b"-1") and len(tail) > 2 and tail[-3:-2] in (b" ", b"\t", b"\n", b"\r")
+
+
+def _is_response(d) -> bool:
+    """A dataset that names a reference DOF other than its own (see :func:`read_uff58`)."""
+    return d["ref"][0] != 0 and d["ref"] != d["rsp"]
+
+
+def acquisitions(dsets: list[dict]) -> list[list[int]]:
+    """Group datasets into records by the rule of :func:`read_uff58`.
+
+    Parameters
+    ----------
+    dsets : list of dict
+        One per dataset, in file order, with ``axis`` (n, t0 [s], dt [s]), ``rsp`` and ``ref``
+        ((node, direction) tuples).
+
+    Returns
+    -------
+    list of list of int
+        The datasets' indices of each record, in file order, records in the order of their first dataset.
+    """
+    owner = list(range(len(dsets)))
+    resp = [_is_response(d) for d in dsets]
+    for key in {(d["ref"], d["axis"]) for d, r in zip(dsets, resp) if r}:
+        ref, axis = key
+        copies = [j for j, d in enumerate(dsets) if not resp[j] and d["rsp"] == ref and d["axis"] == axis]
+        answers = [j for j, d in enumerate(dsets) if resp[j] and d["ref"] == ref and d["axis"] == axis]
+        if not copies:
+            continue
+        after = answers[0] < copies[0]         # the file writes the reference after its responses
+        for q in answers:
+            p = next((c for c in copies if c > q), None) if after else max(c for c in copies if c < q)
+            if p is not None:
+                owner[q] = p
+    groups: dict[int, list[int]] = {}
+    for j, o in enumerate(owner):
+        groups.setdefault(o, []).append(j)
+    return sorted(groups.values(), key=lambda g: g[0])
 
 
 # ---------------------------------------------------------------------------------------- Polytec refusals
