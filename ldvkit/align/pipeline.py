@@ -579,12 +579,12 @@ def _run_first_stage(shots, opts, *, progress, jobs):
                 if bar is not None:
                     bar.update(1)
         else:
-            from concurrent.futures import ProcessPoolExecutor
+            from .._pool import process_pool
             # chunks of at most _CHUNK_SHOTS: what comes back (each ok shot's kept samples) is copied into
             # the arena chunk by chunk, so few records are in flight at once
             size = max(1, min(len(shots) // (4 * jobs), _CHUNK_SHOTS))
             chunks = [(shots[i:i + size], opts) for i in range(0, len(shots), size)]
-            with ProcessPoolExecutor(max_workers=jobs) as ex:
+            with process_pool(jobs, fork=False) as ex:
                 for res in ex.map(_chunk_first_stage, chunks):
                     for rec, conv in res:
                         if conv is not None:

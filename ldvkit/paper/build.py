@@ -71,10 +71,8 @@ def _executor(jobs, scheduler):
         with dask_executor(scheduler, n_workers=jobs) as ex:
             yield ex, f"dask {scheduler}"
         return
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
-    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() and os.name == "posix" else None
-    ex = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
+    from .._pool import process_pool
+    ex = process_pool(jobs)
     try:
         yield ex, f"process pool, {jobs} workers"
     finally:

@@ -25,7 +25,6 @@ import shlex
 import shutil
 import time
 import warnings
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +32,7 @@ import numpy as np
 from .. import align, io
 from .. import stitch as _stitch
 from .._files import default_permissions
+from .._pool import process_pool
 from .._version import __version__
 from ..io import hdf5
 from . import figures as _figs
@@ -196,7 +196,7 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
     if jobs > 1:
         # one pool for the simulation (its first run compiles the kernel: start it now) and the figures
         _figs.warm_up()
-        executor = ProcessPoolExecutor(max_workers=jobs, mp_context=_figs._pool_context())
+        executor = process_pool(jobs)
         if sim_args is not None:
             sim_future = executor.submit(simulate_chain, *sim_args)
     try:

@@ -8,7 +8,6 @@ when ``jobs > 1``.
 from __future__ import annotations
 
 import gc
-import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -175,12 +174,6 @@ def warm_up():
         plot.figure_png(fig)
 
 
-def _pool_context():
-    import multiprocessing as mp
-    # fork shares the already-imported matplotlib/numpy (workers start in ms); elsewhere the default
-    return mp.get_context("fork") if "fork" in mp.get_all_start_methods() and os.name == "posix" else None
-
-
 #: A task whose arrays exceed this many bytes is rendered in this process, not in a worker: sending it
 #: would pickle a copy (in this process, then in the worker) of data that drawing only reads.
 LOCAL_TASK_BYTES = 16 * 2 ** 20
@@ -231,11 +224,13 @@ def render_all(tasks, *, jobs: int = 1, dpi: float = DPI, progress: bool = False
                 out[task.name] = render_one(task, dpi)
                 bar.update()
         else:
-            from concurrent.futures import ProcessPoolExecutor, as_completed
+            from concurrent.futures import as_completed
+
+            from .._pool import process_pool        # fork: shares the imported matplotlib/numpy; ends with us
             here = [t for t in tasks if task_bytes(t) > LOCAL_TASK_BYTES]
             sent = [t for t in tasks if task_bytes(t) <= LOCAL_TASK_BYTES]
             own = executor is None and bool(sent)
-            ex = executor or (ProcessPoolExecutor(max_workers=jobs, mp_context=_pool_context()) if sent else None)
+            ex = executor or (process_pool(jobs) if sent else None)
             try:
                 futs = [ex.submit(_render_worker, (task, dpi)) for task in sent]
                 for task in here:                  # while the workers draw the others

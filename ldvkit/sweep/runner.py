@@ -7,7 +7,6 @@ task list: what is done (resumable from OUT), what failed, and a killed worker's
 """
 from __future__ import annotations
 
-import concurrent.futures as cf
 import contextlib
 import dataclasses
 import os
@@ -18,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._pool import process_pool
 from . import metrics as _metrics
 from . import outputs as _out
 from .grid import PARAMETERS, GridError, resolve_points
@@ -27,11 +27,6 @@ __all__ = ["run", "run_task", "warm_worker", "dask_executor", "describe_executor
 #: Least seconds between checkpoints of OUT while a sweep runs (more when writing takes long: at most ~10 % of
 #: the time); OUT is also written at the end, interruption included.
 CHECKPOINT_S = 2.0
-
-
-def _pool_context():
-    import multiprocessing as mp
-    return mp.get_context("fork") if os.name == "posix" and "fork" in mp.get_all_start_methods() else None
 
 
 def warm_worker():
@@ -415,9 +410,8 @@ def _run_own_pool(tasks, mspec, store_maps, jobs, book):
     from concurrent.futures.process import BrokenProcessPool
     warm_worker()
     todo = list(range(len(tasks)))
-    ctx = _pool_context()
     while todo:
-        pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
+        pool = process_pool(jobs)
         lost = []
         try:
             futs = {pool.submit(run_task, tasks[t][0], mspec, tasks[t][1], store_maps): t for t in todo}
@@ -445,7 +439,7 @@ def _run_own_pool(tasks, mspec, store_maps, jobs, book):
         lost.sort(key=order.get)
         suspects, todo = lost[:jobs + 1], lost[jobs + 1:]
         for t in suspects:
-            with cf.ProcessPoolExecutor(max_workers=1, mp_context=ctx) as solo:
+            with process_pool(1) as solo:
                 try:
                     rows = solo.submit(run_task, tasks[t][0], mspec, tasks[t][1], store_maps).result()
                 except BrokenProcessPool:
