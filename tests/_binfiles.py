@@ -1,6 +1,7 @@
 """Binary instrument files built for the tests: with the libraries' writers where they exist (pyuff for UFF58,
-scipy.io.savemat for PicoScope's MAT v4), else byte by byte from the format specifications (Keysight AGxx
-``.bin``, Tektronix ``.isf``), so that the readers are checked against files whose every number is known.
+through the package's :mod:`ldvkit.io._writers`; scipy.io.savemat for PicoScope's MAT v4), else byte by byte from
+the format specifications (Keysight AGxx ``.bin``, also the package's writer; Tektronix ``.isf``), so that the
+readers are checked against files whose every number is known.
 """
 from __future__ import annotations
 
@@ -8,38 +9,14 @@ import struct
 
 import numpy as np
 
+from ldvkit.io._writers import keysight_bin_bytes, uff58_bytes, uff58_set  # noqa: F401  (uff58_set: B.uff58_set)
+
 
 # ------------------------------------------------------------------------------------ Keysight .bin (AGxx)
 def keysight_bin(path, records, *, version="10", n_declared=None):
-    """Write a Keysight/Agilent ``.bin``.
-
-    records : list of dict with ``label``, ``data`` (float32 values), ``x_origin``, ``x_increment`` and optionally
-        ``segment`` (0), ``time_tag`` (0.0), ``waveform_type`` (1 normal, 2 peak detect, 6 logic), ``y_units`` (1 V),
-        ``x_units`` (2 s), ``buffers`` (list of (buffer_type, bytes_per_point, bytes)) to override the one float32
-        buffer.
-    Layout: file header ``AG10`` + u4 file size + u4 n_waveforms; per waveform a 140-byte header (u4 size, u4 type,
-    u4 n_buffers, u4 n_pts, u4 count, f4 x_display_range, f8 x_display_origin, f8 x_increment, f8 x_origin,
-    u4 x_units, u4 y_units, 16s date, 16s time, 24s frame, 16s label, f8 time_tag, u4 segment_index), then per
-    buffer a 12-byte header (u4 size, u2 buffer_type, u2 bytes_per_point, u4 buffer_size) and the data.
-    """
-    body = b""
-    for r in records:
-        data = np.asarray(r.get("data", []), dtype="<f4")
-        bufs = r.get("buffers") or [(1, 4, data.tobytes())]
-        n_pts = int(r.get("n_pts", data.size))
-        hdr = struct.pack("<IIIIIfddd II16s16s24s16sdI", 140, int(r.get("waveform_type", 1)), len(bufs), n_pts, 1,
-                          float(n_pts * r["x_increment"]), float(r["x_origin"]), float(r["x_increment"]),
-                          float(r["x_origin"]), int(r.get("x_units", 2)), int(r.get("y_units", 1)),
-                          b"15 DEC 2026", b"06:00:00:00", b"DSO-X 1102G:CN00000000", r["label"].encode(),
-                          float(r.get("time_tag", 0.0)), int(r.get("segment", 0)))
-        assert len(hdr) == 140
-        body += hdr
-        for btype, bpp, raw in bufs:
-            body += struct.pack("<IHHI", 12, btype, bpp, len(raw)) + raw
-    n = len(records) if n_declared is None else n_declared
-    size = 12 + len(body)
-    data = b"AG" + version.encode() + struct.pack("<II", size, n) + body
-    path.write_bytes(data)
+    """Write a Keysight/Agilent ``.bin`` with the package's writer (:func:`ldvkit.io._writers.keysight_bin_bytes`:
+    the records' keys and the layout are documented there)."""
+    path.write_bytes(keysight_bin_bytes(records, version=version, n_declared=n_declared))
     return path
 
 
@@ -61,33 +38,9 @@ def isf(path, codes, *, xincr=1e-6, xzero=-1e-4, pt_off=0, ymult=1e-3, yoff=0.0,
 
 
 # ------------------------------------------------------------------------------------ UFF58 (pyuff writer)
-def uff58_set(data, *, dt, t0=0.0, node=1, direction=3, id1="Vib", unit="m/s", spec=11, func_type=1, binary=0,
-              rsp_ent_name="point", ref_node=0, ref_dir=0):
-    """One UFF58 dataset dict for pyuff (real double data, evenly spaced); `ref_node`/`ref_dir` the reference DOF
-    (0: none)."""
-    import pyuff
-    data = np.asarray(data, dtype=np.float64)
-    return pyuff.prepare_58(binary=binary, id1=id1, id2="ldvkit test", id3="NONE", id4="NONE", id5="NONE",
-                            func_type=func_type, ver_num=0, load_case_id=0, rsp_ent_name=rsp_ent_name,
-                            rsp_node=node, rsp_dir=direction, ref_ent_name="NONE", ref_node=ref_node, ref_dir=ref_dir,
-                            ord_data_type=4, num_pts=data.size, abscissa_spacing=1, abscissa_min=t0,
-                            abscissa_inc=dt, z_axis_value=0.0, abscissa_spec_data_type=17,
-                            abscissa_axis_units_lab="s", ordinate_spec_data_type=spec,
-                            ordinate_axis_units_lab=unit, ordinate_len_unit_exp=0, ordinate_force_unit_exp=0,
-                            ordinate_temp_unit_exp=0, abscissa_len_unit_exp=0, abscissa_force_unit_exp=0,
-                            abscissa_temp_unit_exp=0, orddenom_spec_data_type=0, orddenom_len_unit_exp=0,
-                            orddenom_force_unit_exp=0, orddenom_temp_unit_exp=0, orddenom_axis_units_lab="NONE",
-                            z_axis_spec_data_type=0, z_axis_len_unit_exp=0, z_axis_force_unit_exp=0,
-                            z_axis_temp_unit_exp=0, z_axis_axis_units_lab="NONE", data=data,
-                            x=t0 + np.arange(data.size) * dt)
-
-
 def uff58(path, sets):
-    """Write dataset dicts with pyuff's writer."""
-    import pyuff
-    if path.exists():
-        path.unlink()
-    pyuff.UFF(str(path)).write_sets(sets, mode="add")
+    """Write dataset dicts (:func:`uff58_set`, the package's) with pyuff's writer."""
+    path.write_bytes(uff58_bytes(sets))
     return path
 
 

@@ -50,7 +50,9 @@ def add_parser(subparsers):
     p.add_argument("--repetitions", type=int, default=5, help="shots per particle (default 5)")
     p.add_argument("-o", "--out", required=True, help="output folder (must not exist or be empty)")
     p.add_argument("--format", default="native", choices=FORMATS,
-                   help="shot file format (default native)")
+                   help="shot file format (default native); tektronix-tds writes one file per channel (joined "
+                        "with '+' in shots.csv), keysight-bin (.bin) and uff58 (.uff) are binary, to rehearse "
+                        "those readers")
     p.add_argument("--gzip", action="store_true", help="gzip the shot files (.csv.gz, deterministic)")
     p.add_argument("--seed", type=int, default=None, help="random seed (same seed -> identical files)")
     p.add_argument("--v0", type=float, default=_D.v0_m_s,

@@ -10,7 +10,7 @@ from ._common import ShotReadError, open_bytes
 from .formats._registry import REGISTRY, WRITERS, Source, by_name, writer
 from .native import read_native, format_native
 from ._writers import (format_keysight, format_picoscope, format_tektronix, format_tektronix_tds, tds_paths,
-                       write_text)
+                       write_bytes, write_text)
 
 __all__ = ["FORMATS", "WRITE_FORMATS", "detect_format", "read_records", "read_shot", "write_shot"]
 
@@ -215,11 +215,12 @@ def write_shot(shot: Shot, path, *, format="native", digits=None) -> list[Path]:
     ----------
     shot : Shot
     path : str or Path
-    format : {"native", "keysight", "tektronix", "tektronix-tds", "picoscope"}
+    format : {"native", "keysight", "tektronix", "tektronix-tds", "picoscope", "keysight-bin", "uff58"}
         ``tektronix`` writes the 4/5/6-series (MSO) CSV: one file per shot with every channel.
         ``tektronix-tds`` writes one TDS file per channel: `path` ``F0000.CSV`` becomes
         ``F0000CH1.CSV`` (LDV), ``F0000CH2.CSV`` (trigger), ...; all paths are returned, LDV first
-        (join them with ``+`` in a manifest ``file`` cell).
+        (join them with ``+`` in a manifest ``file`` cell).  ``keysight-bin`` (a Keysight/Agilent
+        ``.bin``, float32 records) and ``uff58`` (UFF58b, one acquisition) are binary; `path` is used as given.
         Instrument formats put the LDV channel first and the trigger second and name them the
         instrument's way (see :mod:`ldvkit.io._writers`).
     digits : int, optional
@@ -246,5 +247,7 @@ def write_shot(shot: Shot, path, *, format="native", digits=None) -> list[Path]:
         if w.per_channel:
             texts = w.format(shot)
             return [write_text(p, x) for p, x in zip(tds_paths(path, len(texts)), texts)]
+        if w.binary:
+            return [write_bytes(path, w.format(shot))]
         text = w.format(shot)
     return [write_text(path, text)]

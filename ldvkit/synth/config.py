@@ -25,7 +25,7 @@ TRUTH_FILE = "truth.json"
 #: Version of the truth.json schema (key ``ldvkit_synth_truth``).
 TRUTH_VERSION = 1
 #: Output formats of :func:`write_folder`.
-FORMATS = ("native", "keysight", "tektronix", "picoscope")
+FORMATS = ("native", "keysight", "tektronix", "tektronix-tds", "picoscope", "keysight-bin", "uff58")
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ import numpy as np
 
 from .._files import default_permissions
 from ..io import CHANNEL_NAMES, write_shot
+from ..io.formats._registry import writer
 from .acquisition import generate
 from .config import FORMATS, TRUTH_FILE, SynthRun
 
@@ -89,11 +90,13 @@ def write_folder(run: SynthRun, folder, *, format="native", gzip=False, digits="
         From :func:`generate`.
     folder : str or Path
         Output folder; must not exist or be empty, unless `force`.
-    format : {"native", "keysight", "tektronix", "picoscope"}
+    format : {"native", "keysight", "tektronix", "tektronix-tds", "picoscope", "keysight-bin", "uff58"}
         Shot file format (:func:`ldvkit.io.write_shot`). Native files are named ``pNN_rM.csv``;
-        instrument files ``pNN_rM.csv`` in that instrument's layout, listed in shots.csv with the
-        experiment.toml channels set to the instrument's names (``1``/``2``, ``CH1``/``CH2``,
-        ``Channel A``/``Channel B``).
+        instrument files ``pNN_rM.csv`` in that instrument's layout (``tektronix-tds``: one file per
+        channel, ``pNN_rMCH1.csv`` + ``pNN_rMCH2.csv``, joined with ``+`` in shots.csv; the binary formats
+        ``pNN_rM.bin`` (Keysight/Agilent) and ``pNN_rM.uff`` (UFF58b), for rehearsing those readers),
+        listed in shots.csv with the experiment.toml channels set to the instrument's names (``1``/``2``,
+        ``CH1``/``CH2``, ``Channel A``/``Channel B``, ``Vib``/``Ref1``).
     gzip : bool
         Compress shot files (``.csv.gz``, deterministic: no name, mtime 0).
     digits : "auto", int or None
@@ -146,8 +149,9 @@ def write_folder(run: SynthRun, folder, *, format="native", gzip=False, digits="
         wr = max(1, len(str(max(s.meta.repetition for s in shots))))
         lsb = run.config.adc_lsb_V
         rows = ["file,particle,repetition,striker_velocity_m_s"]
+        suffix = writer(format).suffix
         for shot, entry in zip(shots, truth["shots"]):
-            name = _shot_name(shot.meta.particle, shot.meta.repetition, wp, wr) + ".csv" + (".gz" if gzip else "")
+            name = _shot_name(shot.meta.particle, shot.meta.repetition, wp, wr) + suffix + (".gz" if gzip else "")
             kw = {}
             if format == "native":
                 kw["digits"] = _native_digits(shot, lsb) if digits == "auto" else digits

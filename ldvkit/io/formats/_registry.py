@@ -135,13 +135,18 @@ class Writer:
     name : str
         The ``write_shot(format=...)`` name.
     format : callable
-        ``format(shot) -> str`` (one file), or ``-> list[str]`` (one file per channel) when `per_channel`.
+        ``format(shot) -> str`` (one file), ``-> list[str]`` (one file per channel) when `per_channel`, or
+        ``-> bytes`` when `binary`.
     reader : str
         The reader format that reads the file back.
     channel_name : callable or None
         i (0-based, LDV first) -> channel name; None for the native format (channels ``ldv``, ``trigger``).
     per_channel : bool
         One file per channel (Tektronix TDS).
+    binary : bool
+        A binary file (`format` returns bytes).
+    suffix : str
+        The file name ending the instrument gives the format (``.bin``, ``.uff``; ``.csv`` for the text ones).
     """
 
     name: str
@@ -149,11 +154,13 @@ class Writer:
     reader: str
     channel_name: Callable | None = None
     per_channel: bool = False
+    binary: bool = False
+    suffix: str = ".csv"
 
 
 def _build_writers():
     from ..native import format_native
-    from . import keysight, picoscope, tektronix
+    from . import keysight, picoscope, tektronix, uff
 
     return [
         Writer("native", format_native, "native"),
@@ -162,6 +169,9 @@ def _build_writers():
         Writer("tektronix-tds", tektronix.format_tektronix_tds, "tektronix-tds", lambda i: f"CH{i + 1}",
                per_channel=True),
         Writer("picoscope", picoscope.format_picoscope, "picoscope", picoscope._letter),
+        Writer("keysight-bin", keysight.format_keysight_bin, "keysight-bin", lambda i: str(i + 1), binary=True,
+               suffix=".bin"),
+        Writer("uff58", uff.format_uff58, "uff58", uff.uff_channel_name, binary=True, suffix=".uff"),
     ]
 
 

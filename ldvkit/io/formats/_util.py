@@ -81,6 +81,13 @@ def write_text(path, text: str) -> Path:
     return atomic_write(path, data)
 
 
+def write_bytes(path, data: bytes) -> Path:
+    """Write `data` to `path` atomically, gzipped when the name ends in ``.gz``."""
+    if str(path).lower().endswith(".gz"):
+        data = gzip.compress(data, compresslevel=6, mtime=0)
+    return atomic_write(path, data)
+
+
 def ordered_channels(shot: Shot) -> list[str]:
     """Channel names of `shot`, LDV first and trigger second (when set), then the others in order."""
     names = list(shot.channels)

@@ -276,3 +276,80 @@ def read_bin(src, **options) -> list[Shot]:
         t = uniform_time(path, w0["n_pts"], w0["x_origin"], w0["x_increment"], f"segment {seg}" if seg else "record")
         shots.append(make_shot(path, "keysight-bin", t, channels, units, header, k, len(keys)))
     return shots
+
+
+# ---------------------------------------------------------------------------------------- Keysight .bin (writer)
+def keysight_bin_bytes(records, *, version: str = "10", n_declared: int | None = None, date: str = "15 DEC 2026",
+                       time: str = "06:00:00:00", frame: str = "DSO-X 1102G:CN00000000") -> bytes:
+    """The bytes of a Keysight/Agilent ``.bin`` holding `records` (the layout :func:`read_bin` reads).
+
+    Parameters
+    ----------
+    records : list of dict
+        One per waveform record: ``label``, ``data`` (values, written as float32), ``x_origin`` [s],
+        ``x_increment`` [s] and optionally ``segment`` (0), ``time_tag`` (0.0 s), ``waveform_type`` (1 normal,
+        2 peak detect, 6 logic), ``y_units`` (1 V), ``x_units`` (2 s), ``n_pts`` (the data's length) and
+        ``buffers`` (list of (buffer_type, bytes_per_point, bytes)) to override the one float32 buffer.
+    version : str
+        File version after the ``AG`` cookie (``"01"``, ``"03"``, ``"10"``).
+    n_declared : int, optional
+        Waveform count written in the file header (default: ``len(records)``).
+    date, time, frame : str
+        The header's date, time and frame (model:serial) strings.
+
+    Notes
+    -----
+    Layout: file header ``AG10`` + u4 file size + u4 n_waveforms; per waveform a 140-byte header (u4 size,
+    u4 type, u4 n_buffers, u4 n_pts, u4 count, f4 x_display_range, f8 x_display_origin, f8 x_increment,
+    f8 x_origin, u4 x_units, u4 y_units, 16s date, 16s time, 24s frame, 16s label, f8 time_tag,
+    u4 segment_index), then per buffer a 12-byte header (u4 size, u2 buffer_type, u2 bytes_per_point,
+    u4 buffer_size) and the data.
+    """
+    import struct
+    body = b""
+    for r in records:
+        data = np.asarray(r.get("data", []), dtype="<f4")
+        bufs = r.get("buffers") or [(1, 4, data.tobytes())]
+        n_pts = int(r.get("n_pts", data.size))
+        hdr = struct.pack("<IIIIIfddd II16s16s24s16sdI", 140, int(r.get("waveform_type", 1)), len(bufs), n_pts, 1,
+                          float(n_pts * r["x_increment"]), float(r["x_origin"]), float(r["x_increment"]),
+                          float(r["x_origin"]), int(r.get("x_units", 2)), int(r.get("y_units", 1)),
+                          date.encode(), time.encode(), frame.encode(), str(r["label"]).encode(),
+                          float(r.get("time_tag", 0.0)), int(r.get("segment", 0)))
+        body += hdr
+        for btype, bpp, raw in bufs:
+            body += struct.pack("<IHHI", 12, btype, bpp, len(raw)) + raw
+    n = len(records) if n_declared is None else n_declared
+    return b"AG" + version.encode() + struct.pack("<II", 12 + len(body), n) + body
+
+
+def format_keysight_bin(shot: Shot) -> bytes:
+    """A Keysight/Agilent ``.bin`` of `shot`: one float32 waveform record per channel, labelled ``1``, ``2``, ..
+    (LDV first, trigger second), x_origin = the first sample's time, x_increment = the mean sample interval.
+
+    float32 keeps ~7 significant digits of each value (an ADC code of a 12-bit record is kept exactly);
+    +-inf (over-range) is written as +-inf.  Raises ValueError for NaN samples or an uneven time axis.
+    """
+    names = ordered_channels(shot)
+    dt = _even_interval(shot)
+    units = {u: k for k, u in _AG_UNITS.items() if u}
+    recs = []
+    for i, n in enumerate(names):
+        y = np.asarray(shot.channels[n], dtype=np.float64)
+        if np.isnan(y).any():
+            raise ValueError(f"channel {n}: NaN at sample {int(np.argmax(np.isnan(y)))}; instrument files hold "
+                             "numbers")
+        recs.append(dict(label=str(i + 1), data=y, x_origin=float(shot.time[0]), x_increment=dt,
+                         y_units=units.get(shot.units.get(n, ""), 0)))
+    return keysight_bin_bytes(recs, date="", time="", frame="ldvkit")
+
+
+def _even_interval(shot: Shot) -> float:
+    """The sample interval of an evenly sampled shot (binary formats store t0 and dt, not a time column)."""
+    t = np.asarray(shot.time, dtype=np.float64)
+    if t.size < 2:
+        raise ValueError("a binary waveform needs at least 2 samples")
+    dt = (t[-1] - t[0]) / (t.size - 1)
+    if np.max(np.abs(t - (t[0] + np.arange(t.size) * dt))) > 1e-6 * dt:
+        raise ValueError("uneven time axis: binary waveform formats store a start and an interval only")
+    return float(dt)

@@ -17,7 +17,8 @@ from ...shot import Shot
 from .._common import ShotReadError
 from ._util import time_factor
 
-__all__ = ["sniff", "read_uff58", "sniff_polytec", "read_polytec", "FUNC_TYPES"]
+__all__ = ["sniff", "read_uff58", "sniff_polytec", "read_polytec", "FUNC_TYPES", "uff58_set", "uff58_bytes",
+           "format_uff58", "acquisitions"]
 
 #: UFF58 function types (record 6, field 1), by code.
 FUNC_TYPES = {0: "general or unknown", 1: "time response", 2: "auto spectrum", 3: "cross spectrum",
@@ -211,6 +212,88 @@ def acquisitions(dsets: list[dict]) -> list[list[int]]:
     for j, o in enumerate(owner):
         groups.setdefault(o, []).append(j)
     return sorted(groups.values(), key=lambda g: g[0])
+
+
+# ---------------------------------------------------------------------------------------- writer
+def uff58_set(data, *, dt, t0=0.0, node=1, direction=3, id1="Vib", unit="m/s", spec=11, func_type=1, binary=0,
+              rsp_ent_name="point", ref_node=0, ref_dir=0, id2="ldvkit test") -> dict:
+    """One UFF58 dataset for pyuff's writer: real double values, evenly spaced from `t0` [s] every `dt` [s].
+
+    `node`/`direction` are the response DOF, `ref_node`/`ref_dir` the reference DOF (0: none), `spec` the
+    ordinate's data characteristic (11 velocity, 0 unknown), `unit` its unit label, `binary` 1 for 58b.
+    """
+    import pyuff
+    data = np.asarray(data, dtype=np.float64)
+    return pyuff.prepare_58(binary=binary, id1=id1, id2=id2, id3="NONE", id4="NONE", id5="NONE",
+                            func_type=func_type, ver_num=0, load_case_id=0, rsp_ent_name=rsp_ent_name,
+                            rsp_node=node, rsp_dir=direction, ref_ent_name="NONE", ref_node=ref_node,
+                            ref_dir=ref_dir, ord_data_type=4, num_pts=data.size, abscissa_spacing=1,
+                            abscissa_min=t0, abscissa_inc=dt, z_axis_value=0.0, abscissa_spec_data_type=17,
+                            abscissa_axis_units_lab="s", ordinate_spec_data_type=spec,
+                            ordinate_axis_units_lab=unit, ordinate_len_unit_exp=0, ordinate_force_unit_exp=0,
+                            ordinate_temp_unit_exp=0, abscissa_len_unit_exp=0, abscissa_force_unit_exp=0,
+                            abscissa_temp_unit_exp=0, orddenom_spec_data_type=0, orddenom_len_unit_exp=0,
+                            orddenom_force_unit_exp=0, orddenom_temp_unit_exp=0, orddenom_axis_units_lab="NONE",
+                            z_axis_spec_data_type=0, z_axis_len_unit_exp=0, z_axis_force_unit_exp=0,
+                            z_axis_temp_unit_exp=0, z_axis_axis_units_lab="NONE", data=data,
+                            x=t0 + np.arange(data.size) * dt)
+
+
+def uff58_bytes(sets: list[dict]) -> bytes:
+    """The bytes pyuff writes for the datasets `sets` (:func:`uff58_set`), in order."""
+    import os
+    import tempfile
+
+    import pyuff
+    fd, name = tempfile.mkstemp(suffix=".uff")
+    os.close(fd)
+    try:
+        os.unlink(name)                      # pyuff's "add" mode creates the file
+        pyuff.UFF(name).write_sets(sets, mode="add")
+        with open(name, "rb") as f:
+            return f.read()
+    finally:
+        if os.path.exists(name):
+            os.unlink(name)
+
+
+#: id1 of the datasets :func:`format_uff58` writes: the LDV channel, the trigger; further channels ``Ch3``..
+UFF_NAMES = ("Vib", "Ref1")
+
+
+def uff_channel_name(i: int) -> str:
+    """The name :func:`read_uff58` gives the i-th (0-based, LDV first) channel :func:`format_uff58` writes."""
+    return UFF_NAMES[i] if i < len(UFF_NAMES) else f"Ch{i + 1}"
+
+
+def format_uff58(shot: Shot) -> bytes:
+    """A UFF58b file of `shot` (one acquisition, as a Polytec point export): one binary dataset per channel.
+
+    The trigger (second channel) is the reference: ``Ref1`` at response DOF (node 1, scalar direction 0); the
+    LDV channel ``Vib`` and any further channels (``Ch3``..) are responses at node = the shot's particle
+    (1 if unknown), direction +x (1), naming (1, 0) as their reference, so that :func:`read_uff58` reads the
+    file back as one record.  Values in the shot's units (``V`` for a decoder voltage: the experiment's
+    scale applies); t = abscissa_min + k abscissa_inc from the shot's first time and mean interval.
+    Raises ValueError for NaN samples or an uneven time axis.
+    """
+    from .keysight import _even_interval
+    from ._util import ordered_channels
+    names = ordered_channels(shot)
+    dt = _even_interval(shot)
+    t0 = float(shot.time[0])
+    point = int(shot.meta.particle) if shot.meta.particle else 1
+    sets = []
+    for i, n in enumerate(names):
+        y = np.asarray(shot.channels[n], dtype=np.float64)
+        if np.isnan(y).any():
+            raise ValueError(f"channel {n}: NaN at sample {int(np.argmax(np.isnan(y)))}; instrument files hold "
+                             "numbers")
+        unit = shot.units.get(n, "") or "NONE"
+        spec = {"m/s": 11, "m": 8, "m/s^2": 12}.get(unit, 0)
+        dof = dict(node=1, direction=0) if i == 1 else dict(node=point, direction=1, ref_node=1, ref_dir=0)
+        sets.append(uff58_set(y, dt=dt, t0=t0, id1=uff_channel_name(i), unit=unit, spec=spec, binary=1,
+                              id2=f"ldvkit channel {n}", **dof))
+    return uff58_bytes(sets)
 
 
 # ---------------------------------------------------------------------------------------- Polytec refusals
