@@ -5,7 +5,9 @@ Lines: one object per file, or per record for files holding several records (seg
 segments, TDMS groups; those objects add ``record``, 1-based, and ``file`` is ``FILE#k``), with
 keys ``file``, ``format``, ``n_samples``, ``sample_interval_s``, ``t0_s``, ``channels`` (names),
 ``units`` (one per channel) and ``saturated`` (and ``notes`` when the reader noted something, e.g. an
-LVM ``Samples`` count that differs from the rows); an unreadable file gives ``{"file", "error"}``.
+LVM ``Samples`` count that differs from the rows, and ``aliases``: {channel: [the names another export of the
+same record gives it]}, e.g. a Tek MSO CSV's ``REF7`` is ``CH1`` in its ``.wfm``); an unreadable file gives
+``{"file", "error"}``.
 ``sample_interval_s`` is the interval the file states when its reader reports one (LVM ``Delta_X``), null
 for irregular sampling, else the mean step of the time axis.  Binary formats: ``rigol-wfm``,
 ``rigol-bin``, ``tektronix-wfm``, ``tektronix-isf``, ``lecroy-trc``, ``keysight-bin``, ``uff58``,
@@ -72,6 +74,8 @@ def inspect_file(spec: str, fmt: str | None = None) -> list[dict]:
             d["record"] = s.meta.record
         if hdr.get("notes"):
             d["notes"] = list(hdr["notes"])
+        if isinstance(hdr.get("channel_aliases"), dict) and hdr["channel_aliases"]:
+            d["aliases"] = {c: list(a) for c, a in hdr["channel_aliases"].items()}
         out.append(d)
     return out
 
@@ -144,7 +148,9 @@ def _text(d: dict) -> str:
         return f"{d['file']}: {what}" + (f"; ERROR {d['error']}" if "error" in d else "")
     if "error" in d:
         return f"{d['file']}: ERROR {d['error']}"
-    chans = ", ".join(f"{c} [{u}]" for c, u in zip(d["channels"], d["units"]))
+    al = d.get("aliases", {})
+    chans = ", ".join(f"{c} [{u}]" + (f" (another export: {' / '.join(al[c])})" if al.get(c) else "")
+                      for c, u in zip(d["channels"], d["units"]))
     dt = d["sample_interval_s"]
     sat = "; saturated (over-range samples)" if d["saturated"] else ""
     sat += "".join(f"; note: {n}" for n in d.get("notes", ()))

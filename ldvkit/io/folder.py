@@ -166,14 +166,39 @@ def _all_files(folder: Path) -> list[str]:
     return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
 
 
-def _role_channel(shot_names, exp_name, role, file):
+def _aliases(shot: Shot) -> dict:
+    """``meta.header["channel_aliases"]``: {the file's channel name: [names or fnmatch patterns another export of
+    the same record gives it]} (see the Tektronix readers)."""
+    h = shot.meta.header if isinstance(shot.meta.header, dict) else {}
+    a = h.get("channel_aliases")
+    return a if isinstance(a, dict) else {}
+
+
+def _by_alias(names, aliases: dict, wanted: str) -> list[str]:
+    """The channels of `names` that another export of the same record calls `wanted`."""
+    from fnmatch import fnmatchcase
+    return [c for c in names if any(fnmatchcase(str(wanted), str(p)) for p in aliases.get(c, ()))]
+
+
+def _alias_text(aliases: dict) -> str:
+    """'; REF7 is 'CH1' in another export of the same record' (empty without aliases), for error messages."""
+    if not aliases:
+        return ""
+    said = [f"{c} is {' / '.join(repr(a) for a in al)}" for c, al in aliases.items()]
+    return f"; in another export of the same record {', '.join(said)}"
+
+
+def _role_channel(shot_names, exp_name, role, file, aliases=None):
     if len(shot_names) == 1:
         return shot_names[0][1]
     for orig, new in shot_names:
         if orig == exp_name:
             return new
+    hits = _by_alias([o for o, _ in shot_names], aliases or {}, exp_name)
+    if len(hits) == 1:
+        return dict(shot_names)[hits[0]]
     raise ValueError(f"{file} holds channels {[o for o, _ in shot_names]}; cannot tell which is the {role} "
-                     f"(experiment.toml names it {exp_name!r})")
+                     f"(experiment.toml names it {exp_name!r}{_alias_text(aliases or {})})")
 
 
 def _fill(shot: Shot, experiment, *, particle, repetition, v0, source, names_per_file, disagree) -> Shot:
@@ -189,16 +214,26 @@ def _fill(shot: Shot, experiment, *, particle, repetition, v0, source, names_per
     if v0 is not None:
         m.striker_velocity_m_s = v0
     if names_per_file is not None:          # '+' joined per-channel files: order wins over names
-        m.ldv_channel = _role_channel(names_per_file[0][1], experiment.ldv.channel, "LDV", names_per_file[0][0])
+        m.ldv_channel = _role_channel(names_per_file[0][1], experiment.ldv.channel, "LDV", names_per_file[0][0],
+                                      names_per_file[0][2])
         m.trigger_channel = _role_channel(names_per_file[1][1], experiment.trigger.channel, "trigger",
-                                          names_per_file[1][0])
+                                          names_per_file[1][0], names_per_file[1][2])
     elif m.format != "native":
         m.ldv_channel, m.trigger_channel = experiment.ldv.channel, experiment.trigger.channel
-    for role, name, key in (("LDV", m.ldv_channel, "[ldv] channel"),
-                            ("trigger", m.trigger_channel, "[trigger] channel")):
-        if name not in shot.channels:
-            raise ValueError(f"{source}: {role} channel {name!r} ({key} in experiment.toml) not in the file; "
-                             f"channels are {list(shot.channels)}")
+    aliases = _aliases(shot) if names_per_file is None else {}
+    for role, attr, key in (("LDV", "ldv_channel", "[ldv] channel"), ("trigger", "trigger_channel",
+                                                                     "[trigger] channel")):
+        name = getattr(m, attr)
+        if name in shot.channels:
+            continue
+        # the file's own name is kept; experiment.toml may use the name another export of the record gives it
+        other = m.trigger_channel if attr == "ldv_channel" else m.ldv_channel
+        hits = [c for c in _by_alias(list(shot.channels), aliases, name) if c != other]
+        if len(hits) == 1:
+            setattr(m, attr, hits[0])
+            continue
+        raise ValueError(f"{source}: {role} channel {name!r} ({key} in experiment.toml) not in the file; "
+                         f"channels are {list(shot.channels)}{_alias_text(aliases)}")
     for key, exp_value in (("angle_deg", experiment.ldv.angle_deg),
                            ("scale_m_s_per_V", experiment.ldv.scale_m_s_per_V)):
         mine = getattr(m, key)
@@ -292,7 +327,11 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
     * particle/repetition: the manifest wins over a native header (a difference is warned).
     * LDV/trigger channels: native files by column role (``ldv``, ``trigger``); ``+`` joined
       files by order (first file LDV, second trigger; a file with several channels picks the one
-      experiment.toml names); other files by ``[ldv] channel`` / ``[trigger] channel``.
+      experiment.toml names); other files by ``[ldv] channel`` / ``[trigger] channel``.  A channel keeps
+      the file's own name; where experiment.toml uses the name another export of the same record gives it
+      (a reader's ``meta.header["channel_aliases"]``: a Tek MSO CSV's ``REF7`` is ``CH1`` in the record's
+      ``.wfm``), that alias picks it when it picks exactly one channel; the error for a name not found says
+      the aliases.
     * ``angle_deg`` / ``scale_m_s_per_V``: a value in the native header wins (it was recorded with
       that shot); a difference from experiment.toml is warned.  Otherwise experiment.toml's.  This
       is the one place that decides: :func:`ldvkit.align.process` uses the shot's metadata as filled here.
@@ -393,6 +432,6 @@ def _merge_named(parts, per):
             new = n if n not in taken else f"{n}_{k}"
             taken.add(new)
             pairs.append((n, new))
-        names.append((p, pairs))
+        names.append((p, pairs, _aliases(s)))
     merged.meta.format = "+".join(dict.fromkeys(s.meta.format for s in per))
     return merged, names

@@ -91,6 +91,9 @@ def read_tektronix_mso(path, text, **options) -> list[Shot]:
     its unit.  ``Record Length`` and ``Sample Interval`` are checked; a ``FastFrame Count`` N > 1 splits the
     rows into N records (frames) of ``Record Length`` rows.  ``Zero Index`` (fractional) is kept in
     ``meta.header`` (t0 = -Zero Index * Sample Interval for a record that starts before the trigger).
+    Channels keep the column's name (``REF7``); ``meta.header["channel_aliases"]`` gives the name the record's
+    ``.wfm`` export is read with when it differs (from the column's label; ``CH1`` for an unlabelled ``REFn`` or
+    ``MATHn`` column), which an experiment.toml may use instead (:func:`ldvkit.io.folder.read_folder`).
     """
     lines = split_lines(text)
     header, where, values = {}, {}, {}
@@ -141,6 +144,15 @@ def read_tektronix_mso(path, text, **options) -> list[Shot]:
         u, k = _volts(vu[j])
         channels[c] = data[:, j + 1] * k
         units[c] = u
+    # the name a .wfm of the same record gets (from its label; CH1 without one), when it is not the column's;
+    # an unlabelled CHn column gets none (CHn is what a user means by that name)
+    labels = next(([x.strip().strip('"') for x in ln.split(",")[1:]] for ln in lines[:hdr]
+                   if ln.split(",")[0].strip() in ("Labels", "Label")), [])
+    labels += [""] * (len(chans) - len(labels))
+    aliases = {c: [_tek_channel(lb)] for c, lb in zip(chans, labels)
+               if _tek_channel(lb) != c and (lb or not re.match(r"^CH\d+$", c))}
+    if aliases:
+        header["channel_aliases"] = aliases
     return _tek_records(path, "tektronix-mso", t, channels, units, header, where, record_length=one("Record Length"),
                         interval=one("Sample Interval"), frames=one("FastFrame Count"), first_line=hdr + 2)
 
@@ -212,6 +224,18 @@ def format_tektronix_tds(shot: Shot) -> list[str]:
 _TEK_NAME_RE = re.compile(r"^\s*(CH|MATH|REF|M|R)\s*(\d+)\s*$", re.IGNORECASE)
 
 
+#: What another export of the same record may call a channel whose file does not say its source: a ``.wfm``/``.isf``
+#: whose label names no channel is read as ``CH1``, while the CSV of that record names it by its source (fnmatch
+#: patterns, matched case-sensitively).
+TEK_SOURCES = ("CH[1-8]", "REF[1-8]", "MATH[1-8]")
+
+
+def _tek_aliases(label: str, name: str) -> dict:
+    """``{name: [aliases]}`` for ``meta.header["channel_aliases"]`` of a one-channel Tek binary record."""
+    return {name: list(TEK_SOURCES)} if _TEK_NAME_RE.match((label or "").split(",")[0].strip().strip('"')) is None \
+        else {}
+
+
 def _tek_channel(label: str, default: str = "CH1") -> str:
     """``CH1``, ``MATH1``, ``REF1`` from a label such as ``Ch1``/``Math 1``/``Ref1`` (its first comma field)."""
     m = _TEK_NAME_RE.match((label or "").split(",")[0].strip().strip('"'))
@@ -267,6 +291,8 @@ def read_tek_wfm(src, **options) -> list[Shot]:
     (t = x_origin + k x_increment) with the frame's trigger time relative to frame 1 in
     ``meta.header["trigger_time_s"]``.  A .wfm holds one channel: named ``CH1``, or the channel its
     waveform label names (``CH2``, ``MATH1``, ``REF1``); the label is kept in ``meta.header["label"]``.
+    A file whose label names no channel does not say its source: its ``CH1`` accepts any Tek source name
+    (:data:`TEK_SOURCES`, in ``meta.header["channel_aliases"]``), the name its CSV export uses (``REF7``).
     t0 is the header's dim_offset (as RigolWFM reads it); the trigger's sub-sample position
     (``tt_offset``, which Tektronix's CSV export adds to every time) is kept in
     ``meta.header["tt_offset_samples"]``.  Digital (logic) and IQ records are refused.
@@ -304,6 +330,9 @@ def read_tek_wfm(src, **options) -> list[Shot]:
             name = _tek_channel(label)
             header = {"label": label, "model": str(h.model), "frame_count": n_frames,
                       "x_origin": repr(float(h.x_origin)), "x_increment": repr(float(h.x_increment))}
+            aliases = _tek_aliases(label, name)
+            if aliases:
+                header["channel_aliases"] = aliases
             if k < len(tt):
                 header["tt_offset_samples"] = tt[k]
             if n_frames > 1:
@@ -359,6 +388,8 @@ def read_tek_isf(src, **options) -> list[Shot]:
     name = _tek_channel(wfid)
     unit = get.get("yunit", "V") or "V"
     header = {k.upper(): v for k, v in get.items()}
+    if _tek_aliases(wfid, name):
+        header["channel_aliases"] = _tek_aliases(wfid, name)
     if notes:
         header["library_notes"] = list(notes)
     t = uniform_time(path, nr_pt, w.header.x_origin, w.header.x_increment)
