@@ -135,3 +135,35 @@ def test_rigol_ds1000d_csv_millivolt_unit(tmp_path):
     s = read_shot(p)
     assert list(s.channels) == ["CH1", "CH2"] and s.units == {"CH1": "V", "CH2": "V"}
     np.testing.assert_allclose(s.channels["CH1"], [0.25, 0.5, 0.75])
+
+
+def test_uff_unpaired_records_can_be_joined_in_the_manifest(tmp_path):
+    """A file that writes the vibrometer and the reference channel of each point at one node without a reference
+    DOF: two records per point (the file does not pair them), a note saying so, and shots.csv joining them
+    (``scan.uff#1+scan.uff#2``) makes one shot of them."""
+    from ldvkit import synth
+    from ldvkit.io import read_folder
+    run = synth.generate("AR2", repetitions=1, particles=[1, 2], n_beads=4, seed=2)
+    folder = synth.write_folder(run, tmp_path / "d", format="uff58")
+    sets, rows = [], ["file,particle,repetition,striker_velocity_m_s"]
+    for k, shot in enumerate(run.shots):
+        dt, t0 = shot.sample_interval, float(shot.time[0])
+        sets.append(B.uff58_set(shot.ldv, dt=dt, t0=t0, node=k + 1, id1="Vib", unit="V", spec=0, binary=1))
+        sets.append(B.uff58_set(shot.trigger, dt=dt, t0=t0, node=k + 1, id1="Ref1", unit="V", spec=0, binary=1))
+        rows.append(f"scan.uff#{2 * k + 1}+scan.uff#{2 * k + 2},{shot.meta.particle},{shot.meta.repetition},"
+                    f"{shot.meta.striker_velocity_m_s!r}")
+    for p in folder.glob("p*.uff"):
+        p.unlink()
+    B.uff58(folder / "scan.uff", sets)
+    (folder / "shots.csv").write_text("\n".join(rows) + "\n")
+    recs = read_records(folder / "scan.uff")
+    assert [list(r.channels) for r in recs] == [["Vib"], ["Ref1"], ["Vib"], ["Ref1"]]
+    assert "join them in shots.csv as FILE#1+FILE#2" in recs[0].meta.header["notes"][0]
+    back = read_folder(folder)
+    assert back.errors == [] and len(back) == 2
+    for orig, got in zip(run.shots, back):
+        assert got.meta.source.startswith("scan.uff#") and list(got.channels) == ["Vib", "Ref1"]
+        np.testing.assert_array_equal(got.ldv, orig.ldv)
+        np.testing.assert_array_equal(got.trigger, orig.trigger)
+    lazy = read_folder(folder, lazy=True)                     # the loader reads both records again
+    np.testing.assert_array_equal(lazy.shots[1].ldv, run.shots[1].ldv)

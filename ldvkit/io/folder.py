@@ -39,7 +39,12 @@ class ManifestRow:
     parts : list of str
         The per-channel files (``+`` joined in the cell), LDV first, relative to the folder.
     record : int or None
-        The ``#k`` record number, when given.
+        The ``#k`` record number, when every part gives the same one (None when none is given or the parts
+        give different ones: see `records`).
+    records : list of (int or None)
+        Each part's ``#k`` record number (None: the file's only record).  Parts may name different records,
+        also of one file (``scan.uff#1+scan.uff#2``: two records the file does not say were acquired together
+        but the experimenter knows were).
     particle, repetition : int
     striker_velocity_m_s : float or None
     """
@@ -51,6 +56,11 @@ class ManifestRow:
     particle: int
     repetition: int
     striker_velocity_m_s: float | None
+    records: list | None = None
+
+    def __post_init__(self):
+        if self.records is None:
+            self.records = [self.record] * len(self.parts)
 
 
 def _positive_int(path, line, col, value) -> int:
@@ -64,7 +74,7 @@ def _positive_int(path, line, col, value) -> int:
     return v
 
 
-def _split_file_cell(path, line, cell) -> tuple[list[str], int | None]:
+def _split_file_cell(path, line, cell) -> tuple[list[str], list]:
     parts, records = [], []
     for raw in cell.split("+"):
         p = raw.strip().replace("\\", "/")
@@ -79,10 +89,9 @@ def _split_file_cell(path, line, cell) -> tuple[list[str], int | None]:
             raise ShotReadError(path, f"file {p!r} must be a relative path inside the folder", line=line)
         parts.append(str(pp))
         records.append(rec)
-    if len(set(records)) != 1:
-        raise ShotReadError(path, f"file {cell!r}: every '+' joined part needs the same #k record number",
-                            line=line)
-    return parts, records[0]
+    if len(set(zip(parts, records))) != len(parts):
+        raise ShotReadError(path, f"file {cell!r}: a '+' joined part is given twice", line=line)
+    return parts, records
 
 
 def read_manifest(path) -> list[ManifestRow]:
@@ -133,7 +142,8 @@ def read_manifest(path) -> list[ManifestRow]:
         cell = cells[idx["file"]].strip()
         if not cell:
             raise ShotReadError(path, "empty file cell, expected a path relative to the folder", line=lineno)
-        parts, rec = _split_file_cell(path, lineno, cell)
+        parts, recs = _split_file_cell(path, lineno, cell)
+        rec = recs[0] if len(set(recs)) == 1 else None
         particle = _positive_int(path, lineno, "particle", cells[idx["particle"]])
         rep = _positive_int(path, lineno, "repetition", cells[idx["repetition"]])
         v0 = None
@@ -148,7 +158,8 @@ def read_manifest(path) -> list[ManifestRow]:
                 if not (math.isfinite(v0) and v0 > 0):
                     raise ShotReadError(path, f"striker_velocity_m_s {s!r}, expected a positive finite "
                                               "velocity in m/s", line=lineno)
-        norm = "+".join(parts) + (f"#{rec}" if rec is not None else "")
+        label = "+".join(p + (f"#{r}" if r is not None else "") for p, r in zip(parts, recs))
+        norm = label
         if (particle, rep) in seen_pr:
             raise ShotReadError(path, f"particle {particle} repetition {rep} already given on line "
                                       f"{seen_pr[(particle, rep)]}; expected one row per shot", line=lineno)
@@ -157,8 +168,7 @@ def read_manifest(path) -> list[ManifestRow]:
                                       "file (record) once", line=lineno)
         seen_pr[(particle, rep)] = lineno
         seen_file[norm] = lineno
-        label = "+".join(p + (f"#{rec}" if rec is not None else "") for p in parts)
-        rows.append(ManifestRow(lineno, label, parts, rec, particle, rep, v0))
+        rows.append(ManifestRow(lineno, label, parts, rec, particle, rep, v0, list(recs)))
     return rows
 
 
@@ -273,20 +283,21 @@ class _ShotLoader:
     """Reads one folder shot's samples again (:meth:`ldvkit.shot.Shot.release`): its file(s), its record,
     the per-channel merge, exactly as :func:`read_folder` did.  Module-level and small, so it pickles."""
 
-    __slots__ = ("folder", "parts", "record", "options", "last")
+    __slots__ = ("folder", "parts", "records", "options", "last")
 
-    def __init__(self, folder, parts, record, options, last):
-        self.folder, self.parts, self.record, self.options, self.last = folder, list(parts), record, options, last
+    def __init__(self, folder, parts, records, options, last):
+        self.folder, self.parts, self.records, self.options, self.last = folder, list(parts), list(records), \
+            options, last
 
     def __call__(self):
         per = []
-        for p in self.parts:
+        for p, record in zip(self.parts, self.records):
             recs = self.last.read(self.folder / p, self.options)
-            k = 0 if self.record is None else self.record - 1
+            k = 0 if record is None else record - 1
             if k >= len(recs):
                 raise ShotReadError(self.folder / p, f"record #{k + 1} no longer in the file ({len(recs)} records)")
             per.append(recs[k])
-        shot = _merge_named(self.parts, per)[0] if len(per) > 1 else per[0]
+        shot = _merge_named(_part_labels(self.parts, self.records), per)[0] if len(per) > 1 else per[0]
         return shot.time, shot.channels, shot.units
 
 
@@ -358,9 +369,9 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
     shots, errors, used, disagree = [], [], set(), []
     if man_path.is_file():
         rows = read_manifest(man_path)
-        jobs = [(r.file, r.parts, r.record, r.particle, r.repetition, r.striker_velocity_m_s) for r in rows]
+        jobs = [(r.file, r.parts, r.records, r.particle, r.repetition, r.striker_velocity_m_s) for r in rows]
     else:
-        jobs = [(f, [f], None, None, None, None) for f in files if f.lower().endswith((".csv", ".csv.gz"))]
+        jobs = [(f, [f], [None], None, None, None) for f in files if f.lower().endswith((".csv", ".csv.gz"))]
     try:
         from tqdm.auto import tqdm
         it = tqdm(jobs, desc=f"reading {folder.name}", unit="shot", disable=not progress)
@@ -374,14 +385,14 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
     left = dict(uses)                    # rows still to read per file: a file's records are dropped after its last
     manifest = man_path.is_file()
     last = _LastFile()
-    for label, parts, record, particle, rep, v0 in it:
+    for label, parts, records, particle, rep, v0 in it:
         used.update(parts)
         try:
             missing = [p for p in parts if not (folder / p).is_file()]
             if missing:
                 raise FileNotFoundError(f"{', '.join(missing)}: listed in {MANIFEST} but no such file")
             per = []
-            for p in parts:
+            for p, record in zip(parts, records):
                 if p not in cache:
                     cache[p] = _read_one(folder / p, **options)
                 recs = cache[p]
@@ -400,12 +411,12 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
                                  f"files in {MANIFEST} with their particle and repetition")
             names = None
             if len(per) > 1:
-                shot, names = _merge_named(parts, per)
+                shot, names = _merge_named(_part_labels(parts, records), per)
             else:
                 shot = per[0]
             shot = _fill(shot, experiment, particle=particle, repetition=rep, v0=v0, source=label,
                          names_per_file=names, disagree=disagree)
-            shot.attach_loader(_ShotLoader(folder, parts, record, options, last))
+            shot.attach_loader(_ShotLoader(folder, parts, records, options, last))
             shots.append(shot.release() if lazy else shot)
         except (ValueError, OSError, KeyError) as e:
             # the shot keeps its identity (the manifest's particle, repetition, v0) in the inventory
@@ -420,6 +431,11 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
         warnings.warn(f"{folder}: {disagree[0]}{more}", stacklevel=2)
     ignored = sorted(f for f in files if f not in used)
     return ShotSet(shots, experiment, str(folder), ignored, errors)
+
+
+def _part_labels(parts, records):
+    """``file#k`` per part (``file`` for a file's only record): distinct names for two records of one file."""
+    return [p + (f"#{r}" if r is not None else "") for p, r in zip(parts, records)]
 
 
 def _merge_named(parts, per):

@@ -183,6 +183,23 @@ def sniff_bin(raw: bytes, path) -> bool:
 _AG_UNITS = {0: "", 1: "V", 2: "s", 3: "", 4: "A", 5: "dB", 6: "Hz"}
 
 
+def _agxx_waves(f) -> tuple[int, list[dict]]:
+    """The declared waveform count and each waveform record's header fields and buffers, from the parsed file."""
+    n_declared = int(f.file_header.n_waveforms)
+    waves = []
+    for wv in f.waveforms:
+        h = wv.wfm_header
+        bufs = [(b.data_header.buffer_type, int(b.data_header.bytes_per_point), bytes(b.data_raw))
+                for b in wv.buffers]
+        waves.append(dict(label=str(h.waveform_label).strip(), wtype=int(h.waveform_type), n_pts=int(h.n_pts),
+                          x_origin=float(h.x_origin), x_increment=float(h.x_increment),
+                          y_units=int(getattr(h.y_units, "value", h.y_units)),
+                          x_units=int(getattr(h.x_units, "value", h.x_units)),
+                          segment=int(h.segment_index), time_tag=float(h.time_tag),
+                          frame=str(h.frame_string).strip(), bufs=bufs))
+    return n_declared, waves
+
+
 def read_bin(src, **options) -> list[Shot]:
     """Keysight/Agilent binary waveform (``.bin``, AG01/AG03/AG10 headers), parsed by RigolWFM's AGxx parser.
 
@@ -201,18 +218,10 @@ def read_bin(src, **options) -> list[Shot]:
     A = _ag.AgilentAgxxBin
     with real_file(src) as fname, quiet(path, "reading the Keysight waveform (RigolWFM AGxx parser)") as notes:
         f = A.from_file(fname)
-        n_declared = int(f.file_header.n_waveforms)
-        waves = []
-        for wv in f.waveforms:
-            h = wv.wfm_header
-            bufs = [(b.data_header.buffer_type, int(b.data_header.bytes_per_point), bytes(b.data_raw))
-                    for b in wv.buffers]
-            waves.append(dict(label=str(h.waveform_label).strip(), wtype=int(h.waveform_type), n_pts=int(h.n_pts),
-                              x_origin=float(h.x_origin), x_increment=float(h.x_increment),
-                              y_units=int(getattr(h.y_units, "value", h.y_units)),
-                              x_units=int(getattr(h.x_units, "value", h.x_units)),
-                              segment=int(h.segment_index), time_tag=float(h.time_tag),
-                              frame=str(h.frame_string).strip(), bufs=bufs))
+        try:
+            n_declared, waves = _agxx_waves(f)
+        finally:
+            f.close()                       # kaitaistruct's from_file leaves its file open
     if len(waves) != n_declared:
         raise ShotReadError(path, f"file header declares {n_declared} waveform records, {len(waves)} found "
                                   "(truncated file?)")

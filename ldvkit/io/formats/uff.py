@@ -62,7 +62,9 @@ def read_uff58(src, **options) -> list[Shot]:
     it (none after it: a record of its own); otherwise each pairs with the nearest copy before it.
     Every other dataset is a record of its own, whatever its node: two datasets at the same response node
     are *not* two channels of one acquisition for that reason alone (a multi-point set re-measuring node
-    1 gives two records).  Records come in the order of their first dataset.
+    1 gives two records; ``meta.header["notes"]`` then says how to join such records in a manifest,
+    ``FILE#1+FILE#4``, when the experimenter knows they were one acquisition).  Records come in the order of
+    their first dataset.
 
     Channels are named by the dataset's first id string (``id1``), else its response entity name, else
     ``node<N>:<dir>``; a name repeated within a record gets ``_2``, ``_3`` (every channel of a record has its
@@ -137,6 +139,20 @@ def read_uff58(src, **options) -> list[Shot]:
     shots = []
     groups = acquisitions(dsets)
     n_rec = len(groups)
+    # one-dataset records at one node on one time axis: say how to join them if the experimenter knows they were
+    # acquired together (the file does not say so)
+    alone: dict = {}
+    for k, g in enumerate(groups, start=1):
+        if len(g) == 1:
+            alone.setdefault((dsets[g[0]]["rsp"][0], dsets[g[0]]["axis"]), []).append(k)
+    hint = {}
+    for (node, _), ks in alone.items():
+        if len(ks) > 1:
+            for k in ks:
+                hint[k] = (f"records {', '.join(f'#{j}' for j in ks)} are datasets at node {node} on one time axis "
+                           "that the file does not pair (no reference/response DOF): read as separate records; "
+                           "if they are one acquisition, join them in shots.csv as "
+                           f"{'+'.join(f'FILE#{j}' for j in ks)}")
     for k, members in enumerate(groups, start=1):
         chans = [dsets[m] for m in members]
         channels, units, infos = {}, {}, []
@@ -155,6 +171,8 @@ def read_uff58(src, **options) -> list[Shot]:
         header = {"point": node, "datasets": [c["info"]["dataset"] for c in chans], "channels": infos}
         if len(chans) > 1:
             header["reference"] = "node {} dir {}".format(*resp[0]["ref"])
+        if k in hint:
+            header["notes"] = [hint[k]]
         if notes:
             header["library_notes"] = list(notes)
         t = uniform_time(path, n, t0, dt, f"record {k} (datasets {', '.join(map(str, header['datasets']))})")
