@@ -158,7 +158,7 @@ def test_uff_unpaired_records_can_be_joined_in_the_manifest(tmp_path):
     (folder / "shots.csv").write_text("\n".join(rows) + "\n")
     recs = read_records(folder / "scan.uff")
     assert [list(r.channels) for r in recs] == [["Vib"], ["Ref1"], ["Vib"], ["Ref1"]]
-    assert "join them in shots.csv as FILE#1+FILE#2" in recs[0].meta.header["notes"][0]
+    assert "join them in shots.csv as scan.uff#1+scan.uff#2" in recs[0].meta.header["notes"][0]
     back = read_folder(folder)
     assert back.errors == [] and len(back) == 2
     for orig, got in zip(run.shots, back):

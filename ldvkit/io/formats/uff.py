@@ -63,7 +63,7 @@ def read_uff58(src, **options) -> list[Shot]:
     Every other dataset is a record of its own, whatever its node: two datasets at the same response node
     are *not* two channels of one acquisition for that reason alone (a multi-point set re-measuring node
     1 gives two records; ``meta.header["notes"]`` then says how to join such records in a manifest,
-    ``FILE#1+FILE#4``, when the experimenter knows they were one acquisition).  Records come in the order of
+    ``scan.uff#1+scan.uff#4``, when the experimenter knows they were one acquisition).  Records come in the order of
     their first dataset.
 
     Channels are named by the dataset's first id string (``id1``), else its response entity name, else
@@ -145,14 +145,14 @@ def read_uff58(src, **options) -> list[Shot]:
     for k, g in enumerate(groups, start=1):
         if len(g) == 1:
             alone.setdefault((dsets[g[0]]["rsp"][0], dsets[g[0]]["axis"]), []).append(k)
-    hint = {}
+    hint, file_name = {}, path.replace("\\", "/").rsplit("/", 1)[-1]
     for (node, _), ks in alone.items():
         if len(ks) > 1:
             for k in ks:
                 hint[k] = (f"records {', '.join(f'#{j}' for j in ks)} are datasets at node {node} on one time axis "
                            "that the file does not pair (no reference/response DOF): read as separate records; "
                            "if they are one acquisition, join them in shots.csv as "
-                           f"{'+'.join(f'FILE#{j}' for j in ks)}")
+                           f"{'+'.join(f'{file_name}#{j}' for j in ks)}")
     for k, members in enumerate(groups, start=1):
         chans = [dsets[m] for m in members]
         channels, units, infos = {}, {}, []
