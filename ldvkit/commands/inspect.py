@@ -116,7 +116,8 @@ def inspect_folder(folder, fmt: str | None = None) -> list[dict]:
             notes.append(str(e))
         for r in rows:
             listed.update(r.parts)
-            if len(r.parts) > 1 and all(q in files for q in r.parts):
+            if len(set(r.parts)) == len(r.parts) > 1 and all(q in files for q in r.parts) and \
+                    all(k is None for k in r.records):        # per-channel files (records: listed one by one)
                 joined.setdefault(r.parts[0], "+".join(r.parts))
     in_pair = {q for spec in joined.values() for q in spec.split("+")}
     out = []
