@@ -201,8 +201,8 @@ def read_rigol(path, text, **options) -> list[Shot]:
     Time columns printed with too few digits are rebuilt by :func:`uniform_from_rounded` (noted in
     ``meta.header["time_axis"]``).  Channels are named ``CH1``.. with the unit given (``Volt``, ``Voltage``,
     ``(V)`` -> V).  ``X,CH 1 (V),CH 2 (V)`` (DS1000D, no second header line): X is the time in s,
-    channels ``CH1``, ``CH2`` with the unit in the parentheses.  The alternate-trigger layout (``X(CH1),CH1,X(CH2),CH2``, one time axis per channel) is
-    refused.
+    channels ``CH1``, ``CH2`` with the unit in the parentheses.  The alternate-trigger layout
+    (``X(CH1),CH1,X(CH2),CH2``, one time axis per channel) is refused.
     """
     lines = split_lines(text)
     if not lines:
