@@ -44,7 +44,12 @@ class ManifestRow:
     parts : list of str
         The per-channel files (``+`` joined in the cell), LDV first, relative to the folder.
     record : int or None
-        The ``#k`` record number, when given.
+        The ``#k`` record number, when every part gives the same one (None when none is given or the parts
+        give different ones: see `records`).
+    records : list of (int or None)
+        Each part's ``#k`` record number (None: the file's only record).  Parts may name different records,
+        also of one file (``scan.uff#1+scan.uff#2``: two records the file does not say were acquired together
+        but the experimenter knows were).
     particle, repetition : int
     striker_velocity_m_s : float or None
     notes : str or None
@@ -63,6 +68,11 @@ class ManifestRow:
     striker_velocity_m_s: float | None
     notes: str | None = None
     exclude: bool = False
+    records: list | None = None
+
+    def __post_init__(self):
+        if self.records is None:
+            self.records = [self.record] * len(self.parts)
 
 
 def _positive_int(path, line, col, value, column=None) -> int:
@@ -103,7 +113,7 @@ def _decode(raw: bytes) -> str:
         return raw.decode("latin-1")
 
 
-def _split_file_cell(path, line, cell) -> tuple[list[str], int | None]:
+def _split_file_cell(path, line, cell) -> tuple[list[str], list]:
     parts, records = [], []
     for raw in cell.split("+"):
         p = raw.strip().replace("\\", "/")
@@ -118,10 +128,9 @@ def _split_file_cell(path, line, cell) -> tuple[list[str], int | None]:
             raise ShotReadError(path, f"file {p!r} must be a relative path inside the folder", line=line)
         parts.append(str(pp))
         records.append(rec)
-    if len(set(records)) != 1:
-        raise ShotReadError(path, f"file {cell!r}: every '+' joined part needs the same #k record number",
-                            line=line)
-    return parts, records[0]
+    if len(set(zip(parts, records))) != len(parts):
+        raise ShotReadError(path, f"file {cell!r}: a '+' joined part is given twice", line=line)
+    return parts, records
 
 
 def read_manifest(path) -> list[ManifestRow]:
@@ -174,7 +183,8 @@ def read_manifest(path) -> list[ManifestRow]:
         cell = cells[idx["file"]].strip()
         if not cell:
             raise ShotReadError(path, "empty file cell, expected a path relative to the folder", line=lineno)
-        parts, rec = _split_file_cell(path, lineno, cell)
+        parts, recs = _split_file_cell(path, lineno, cell)
+        rec = recs[0] if len(set(recs)) == 1 else None
         particle = _positive_int(path, lineno, "particle", cells[idx["particle"]], idx["particle"] + 1)
         rep = _positive_int(path, lineno, "repetition", cells[idx["repetition"]], idx["repetition"] + 1)
         v0 = None
@@ -199,7 +209,8 @@ def read_manifest(path) -> list[ManifestRow]:
                 raise ShotReadError(path, f"exclude {cells[idx['exclude']]!r}, expected true/1/yes or false/0/no "
                                           "(or an empty cell)", line=lineno, column=idx["exclude"] + 1)
             exclude = x in _TRUE
-        norm = "+".join(parts) + (f"#{rec}" if rec is not None else "")
+        label = "+".join(p + (f"#{r}" if r is not None else "") for p, r in zip(parts, recs))
+        norm = label
         if (particle, rep) in seen_pr:
             raise ShotReadError(path, f"particle {particle} repetition {rep} already given on line "
                                       f"{seen_pr[(particle, rep)]}; expected one row per shot", line=lineno)
@@ -208,8 +219,7 @@ def read_manifest(path) -> list[ManifestRow]:
                                       "file (record) once", line=lineno)
         seen_pr[(particle, rep)] = lineno
         seen_file[norm] = lineno
-        label = "+".join(p + (f"#{rec}" if rec is not None else "") for p in parts)
-        rows.append(ManifestRow(lineno, label, parts, rec, particle, rep, v0, notes or None, exclude))
+        rows.append(ManifestRow(lineno, label, parts, rec, particle, rep, v0, notes or None, exclude, list(recs)))
     return rows
 
 
@@ -301,7 +311,7 @@ def _collapse_rows(folder: Path, rows: list, hashes: dict) -> tuple[list, list]:
             canon[f] = g[0]
     seen, kept, dups = {}, [], []
     for r in rows:
-        key = (tuple(canon.get(p, p) for p in r.parts), r.record)
+        key = (tuple(canon.get(p, p) for p in r.parts), tuple(r.records))
         if key in seen:
             dups.append((seen[key], r))
             continue
@@ -343,14 +353,39 @@ def _did_you_mean(name, channels) -> str:
     return f"; did you mean {near[0]!r}?" if len(near) == 1 else ""
 
 
-def _role_channel(shot_names, exp_name, role, file):
+def _aliases(shot: Shot) -> dict:
+    """``meta.header["channel_aliases"]``: {the file's channel name: [names or fnmatch patterns another export of
+    the same record gives it]} (see the Tektronix readers)."""
+    h = shot.meta.header if isinstance(shot.meta.header, dict) else {}
+    a = h.get("channel_aliases")
+    return a if isinstance(a, dict) else {}
+
+
+def _by_alias(names, aliases: dict, wanted: str) -> list[str]:
+    """The channels of `names` that another export of the same record calls `wanted`."""
+    from fnmatch import fnmatchcase
+    return [c for c in names if any(fnmatchcase(str(wanted), str(p)) for p in aliases.get(c, ()))]
+
+
+def _alias_text(aliases: dict) -> str:
+    """'; REF7 is 'CH1' in another export of the same record' (empty without aliases), for error messages."""
+    if not aliases:
+        return ""
+    said = [f"{c} is {' / '.join(repr(a) for a in al)}" for c, al in aliases.items()]
+    return f"; in another export of the same record {', '.join(said)}"
+
+
+def _role_channel(shot_names, exp_name, role, file, aliases=None):
     if len(shot_names) == 1:
         return shot_names[0][1]
     for orig, new in shot_names:
         if orig == exp_name:
             return new
+    hits = _by_alias([o for o, _ in shot_names], aliases or {}, exp_name)
+    if len(hits) == 1:
+        return dict(shot_names)[hits[0]]
     raise ValueError(f"{file} holds channels {[o for o, _ in shot_names]}; cannot tell which is the {role} "
-                     f"(experiment.toml names it {exp_name!r})")
+                     f"(experiment.toml names it {exp_name!r}{_alias_text(aliases or {})})")
 
 
 def _fill(shot: Shot, experiment, *, particle, repetition, v0, source, names_per_file, disagree) -> Shot:
@@ -366,16 +401,26 @@ def _fill(shot: Shot, experiment, *, particle, repetition, v0, source, names_per
     if v0 is not None:
         m.striker_velocity_m_s = v0
     if names_per_file is not None:          # '+' joined per-channel files: order wins over names
-        m.ldv_channel = _role_channel(names_per_file[0][1], experiment.ldv.channel, "LDV", names_per_file[0][0])
+        m.ldv_channel = _role_channel(names_per_file[0][1], experiment.ldv.channel, "LDV", names_per_file[0][0],
+                                      names_per_file[0][2])
         m.trigger_channel = _role_channel(names_per_file[1][1], experiment.trigger.channel, "trigger",
-                                          names_per_file[1][0])
+                                          names_per_file[1][0], names_per_file[1][2])
     elif m.format != "native":
         m.ldv_channel, m.trigger_channel = experiment.ldv.channel, experiment.trigger.channel
-    for role, name, key in (("LDV", m.ldv_channel, "[ldv] channel"),
-                            ("trigger", m.trigger_channel, "[trigger] channel")):
-        if name not in shot.channels:
-            raise ValueError(f"{source}: {role} channel {name!r} ({key} in experiment.toml) not in the file; "
-                             f"channels are {list(shot.channels)}{_did_you_mean(name, shot.channels)}")
+    aliases = _aliases(shot) if names_per_file is None else {}
+    for role, attr, key in (("LDV", "ldv_channel", "[ldv] channel"), ("trigger", "trigger_channel",
+                                                                     "[trigger] channel")):
+        name = getattr(m, attr)
+        if name in shot.channels:
+            continue
+        # the file's own name is kept; experiment.toml may use the name another export of the record gives it
+        other = m.trigger_channel if attr == "ldv_channel" else m.ldv_channel
+        hits = [c for c in _by_alias(list(shot.channels), aliases, name) if c != other]
+        if len(hits) == 1:
+            setattr(m, attr, hits[0])
+            continue
+        raise ValueError(f"{source}: {role} channel {name!r} ({key} in experiment.toml) not in the file; "
+                         f"channels are {list(shot.channels)}{_alias_text(aliases)}{_did_you_mean(name, shot.channels)}")
     for key, exp_value in (("angle_deg", experiment.ldv.angle_deg),
                            ("scale_m_s_per_V", experiment.ldv.scale_m_s_per_V)):
         mine = getattr(m, key)
@@ -415,20 +460,21 @@ class _ShotLoader:
     """Reads one folder shot's samples again (:meth:`ldvkit.shot.Shot.release`): its file(s), its record,
     the per-channel merge, exactly as :func:`read_folder` did.  Module-level and small, so it pickles."""
 
-    __slots__ = ("folder", "parts", "record", "options", "last")
+    __slots__ = ("folder", "parts", "records", "options", "last")
 
-    def __init__(self, folder, parts, record, options, last):
-        self.folder, self.parts, self.record, self.options, self.last = folder, list(parts), record, options, last
+    def __init__(self, folder, parts, records, options, last):
+        self.folder, self.parts, self.records, self.options, self.last = folder, list(parts), list(records), \
+            options, last
 
     def __call__(self):
         per = []
-        for p in self.parts:
+        for p, record in zip(self.parts, self.records):
             recs = self.last.read(self.folder / p, self.options)
-            k = 0 if self.record is None else self.record - 1
+            k = 0 if record is None else record - 1
             if k >= len(recs):
                 raise ShotReadError(self.folder / p, f"record #{k + 1} no longer in the file ({len(recs)} records)")
             per.append(recs[k])
-        shot = _merge_named(self.parts, per)[0] if len(per) > 1 else per[0]
+        shot = _merge_named(_part_labels(self.parts, self.records), per)[0] if len(per) > 1 else per[0]
         return shot.time, shot.channels, shot.units
 
 
@@ -479,7 +525,11 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
     * particle/repetition: the manifest wins over a native header (a difference is warned).
     * LDV/trigger channels: native files by column role (``ldv``, ``trigger``); ``+`` joined
       files by order (first file LDV, second trigger; a file with several channels picks the one
-      experiment.toml names); other files by ``[ldv] channel`` / ``[trigger] channel``.
+      experiment.toml names); other files by ``[ldv] channel`` / ``[trigger] channel``.  A channel keeps
+      the file's own name; where experiment.toml uses the name another export of the same record gives it
+      (a reader's ``meta.header["channel_aliases"]``: a Tek MSO CSV's ``REF7`` is ``CH1`` in the record's
+      ``.wfm``), that alias picks it when it picks exactly one channel; the error for a name not found says
+      the aliases.
     * ``angle_deg`` / ``scale_m_s_per_V``: a value in the native header wins (it was recorded with
       that shot); a difference from experiment.toml is warned.  Otherwise experiment.toml's.  This
       is the one place that decides: :func:`ldvkit.align.process` uses the shot's metadata as filled here.
@@ -517,12 +567,12 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
         duplicates = [(kept.file, dropped.file) for kept, dropped in pairs]
         for _, dropped in pairs:
             used.update(dropped.parts)
-        jobs = [(r.file, r.parts, r.record, r.particle, r.repetition, r.striker_velocity_m_s, r.notes)
+        jobs = [(r.file, r.parts, r.records, r.particle, r.repetition, r.striker_velocity_m_s, r.notes)
                 for r in rows]
     else:
         csvs, duplicates = collapse_copies(folder, [f for f in files if f.lower().endswith((".csv", ".csv.gz"))])
         used.update(d for _, d in duplicates)
-        jobs = [(f, [f], None, None, None, None, None) for f in csvs]
+        jobs = [(f, [f], [None], None, None, None, None) for f in csvs]
     try:
         from tqdm.auto import tqdm
         it = tqdm(jobs, desc=f"reading {folder.name}", unit="shot", disable=not progress)
@@ -536,14 +586,14 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
     left = dict(uses)                    # rows still to read per file: a file's records are dropped after its last
     manifest = man_path.is_file()
     last = _LastFile()
-    for label, parts, record, particle, rep, v0, notes in it:
+    for label, parts, records, particle, rep, v0, notes in it:
         used.update(parts)
         try:
             missing = [p for p in parts if not (folder / p).is_file()]
             if missing:
                 raise FileNotFoundError(f"{', '.join(missing)}: listed in {MANIFEST} but no such file")
             per = []
-            for p in parts:
+            for p, record in zip(parts, records):
                 if p not in cache:
                     cache[p] = _read_one(folder / p, **options)
                 recs = cache[p]
@@ -563,14 +613,14 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
                                 f"and repetition; `ldvkit init FOLDER` writes one)")
             names = None
             if len(per) > 1:
-                shot, names = _merge_named(parts, per)
+                shot, names = _merge_named(_part_labels(parts, records), per)
             else:
                 shot = per[0]
             shot = _fill(shot, experiment, particle=particle, repetition=rep, v0=v0, source=label,
                          names_per_file=names, disagree=disagree)
             if notes:
                 shot.meta.notes = notes
-            shot.attach_loader(_ShotLoader(folder, parts, record, options, last))
+            shot.attach_loader(_ShotLoader(folder, parts, records, options, last))
             shots.append(shot.release() if lazy else shot)
         except (ValueError, OSError, KeyError) as e:
             if not manifest and (isinstance(e, _NotAShot) or not _looks_native(folder / label)):
@@ -603,6 +653,11 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
                    duplicate_files=duplicates, excluded=excluded)
 
 
+def _part_labels(parts, records):
+    """``file#k`` per part (``file`` for a file's only record): distinct names for two records of one file."""
+    return [p + (f"#{r}" if r is not None else "") for p, r in zip(parts, records)]
+
+
 def _merge_named(parts, per):
     """Merge per-channel shots; also return [(file, [(original name, merged name), ...]), ...]."""
     merged = _merge(parts, per)
@@ -613,6 +668,6 @@ def _merge_named(parts, per):
             new = n if n not in taken else f"{n}_{k}"
             taken.add(new)
             pairs.append((n, new))
-        names.append((p, pairs))
+        names.append((p, pairs, _aliases(s)))
     merged.meta.format = "+".join(dict.fromkeys(s.meta.format for s in per))
     return merged, names

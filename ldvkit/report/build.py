@@ -26,7 +26,6 @@ import shutil
 import time
 import warnings
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,6 +34,7 @@ import numpy as np
 from .. import align, io
 from .. import stitch as _stitch
 from .._files import default_permissions
+from .._pool import process_pool
 from .._version import __version__
 from ..io import hdf5
 from . import figures as _figs
@@ -335,7 +335,7 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
     if jobs > 1:
         # one pool for the simulation (its first run compiles the kernel: start it now) and the figures
         _figs.warm_up()
-        executor = ProcessPoolExecutor(max_workers=jobs, mp_context=_figs._pool_context())
+        executor = process_pool(jobs)
     try:
         fa = _analyse(folder, compare_sim=compare_sim, rescale=rescale, method=method, t_window=t_window, jobs=jobs,
                       progress=progress, min_ok=min_ok, executor=executor, shotset=shotset, timings=timings)
