@@ -102,11 +102,11 @@ def test_records_of_a_multi_record_file_are_parsed_once_when_read_again(tmp_path
     exp = (tmp_path / "experiment.toml")
     exp.write_text('[chain]\nmaterial = "chrome_steel"\nheavy_diameter_mm = 19.05\nlight_diameter_mm = 15.978\n'
                    'n_beads = 34\n[striker]\ndiameter_mm = 19.05\nvelocity_m_s = 0.94\n'
-                   '[ldv]\nangle_deg = 45\nscale_m_s_per_V = 0.25\nchannel = "CH1"\n[trigger]\nchannel = "CH1"\n')
+                   '[ldv]\nangle_deg = 45\nscale_m_s_per_V = 0.25\nchannel = "CH1"\n[trigger]\nchannel = "CH2"\n')
     n_seg = 4
     lec = ["LECROYWR6100A,13017,Waveform", f"Segments,{n_seg},SegmentSize,3", "Segment,TrigTime,TimeSinceSegment1"]
-    lec += [f"#{k},t{k},{k}" for k in range(1, n_seg + 1)] + ["Time,CH1"]
-    lec += [f"{j}e-6,{10 * k + j}" for k in range(n_seg) for j in range(3)]
+    lec += [f"#{k},t{k},{k}" for k in range(1, n_seg + 1)] + ["Time,CH1,CH2"]
+    lec += [f"{j}e-6,{10 * k + j},0" for k in range(n_seg) for j in range(3)]
     (tmp_path / "lec.csv").write_text("\n".join(lec) + "\n")
     (tmp_path / "shots.csv").write_text("file,particle,repetition\n"
                                         + "".join(f"lec.csv#{k},1,{k}\n" for k in range(1, n_seg + 1)))
