@@ -132,10 +132,16 @@ def test_missing_and_unrecorded_without_identity(run):
     assert P.particles == [1, 2, 3, 5, 6] and P.records[-1].particle is None
 
 
+def _no_v0(shot):
+    """A shot whose v0 is neither stated nor estimable (its trigger's top clipped)."""
+    shot.meta.striker_velocity_m_s = None
+    trig = shot.channels["trigger"]
+    shot.channels["trigger"] = np.minimum(trig, 0.8 * trig.max())
+    return shot
+
+
 def test_stitching_states_what_was_done(run):
-    shots = [s.copy() for s in run.shots if s.meta.particle <= 2]
-    for s in shots:
-        s.meta.striker_velocity_m_s = None
+    shots = [_no_v0(s.copy()) for s in run.shots if s.meta.particle <= 2]
     P = align.process(ShotSet(shots, run.experiment))
     assert P.stitching == "raw" and all(r.has_flag(FlagCode.V0_UNKNOWN) for r in P.records)
     with pytest.warns(UserWarning, match="unknown striker velocity"):
@@ -148,7 +154,7 @@ def test_stitching_states_what_was_done(run):
     assert stitch.stitch(known, rescale=False).stitching == "raw"
     # one shot of unknown v0 among known ones: still a rescaled map, that shot listed
     mixed = [s.copy() for s in run.shots if s.meta.particle <= 2]
-    mixed[0].meta.striker_velocity_m_s = None
+    _no_v0(mixed[0])
     with pytest.warns(UserWarning):
         mm = stitch.stitch(align.process(ShotSet(mixed, run.experiment)))
     assert mm.stitching == "rescaled" and mm.provenance["n_rescaled"] == 5

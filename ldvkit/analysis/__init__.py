@@ -7,7 +7,7 @@ FFTs go through :mod:`scipy.fft` with pyFFTW as a scoped backend (:func:`fft_bac
 from ._errors import AnalysisError
 from ._fft import fft_backend, release_plans
 from ._tracking import leading_peak, noise_sigma
-from .energy import (N_PARTICLES, N_PARTICLES_R1, EnergyCurve, contact_forces, displacement, leading_pulse_energy,
+from .energy import (N_PARTICLES, N_PARTICLES_R1, EnergyCurve, EnergyPoint, contact_forces, quote_energy, displacement, leading_pulse_energy,
                      particle_energy, pulse_energy_particles)
 from .spectra import (MODES, SCALINGS, FrequencyMap, WavenumberMap, WavenumberReading, frequency_map,
                       frequency_spectrum, true_wavenumbers, wavenumber_map, wavenumber_spectrum)
@@ -20,7 +20,8 @@ __all__ = [
     "frequency_spectrum", "frequency_map", "wavenumber_spectrum", "wavenumber_map", "true_wavenumbers",
     "WavenumberReading", "FrequencyMap", "WavenumberMap", "SCALINGS", "MODES",
     # energy
-    "displacement", "contact_forces", "particle_energy", "leading_pulse_energy", "EnergyCurve",
+    "displacement", "contact_forces", "particle_energy", "leading_pulse_energy", "EnergyCurve", "EnergyPoint",
+    "quote_energy",
     "pulse_energy_particles", "N_PARTICLES", "N_PARTICLES_R1",
     # waves
     "leading_peak", "noise_sigma", "track_pulse", "PulseTrack", "pulse_speed", "PulseSpeed",

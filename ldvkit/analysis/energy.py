@@ -27,7 +27,7 @@ from ._blocks import block_length, map_view
 from ._tracking import leading_peak, noise_sigma
 
 __all__ = ["displacement", "contact_forces", "particle_energy", "leading_pulse_energy", "EnergyCurve",
-           "pulse_energy_particles", "N_PARTICLES", "N_PARTICLES_R1"]
+           "EnergyPoint", "quote_energy", "pulse_energy_particles", "N_PARTICLES", "N_PARTICLES_R1"]
 
 #: Particles summed for the leading-pulse energy (paper supplement) ...
 N_PARTICLES = 7
@@ -323,12 +323,74 @@ class EnergyCurve(KeyAccess):
             kw.setdefault("sim_energy", se)
         return plot.energy(self.t_s, self.mean, self.std, self.n, ax=plot.notebook_axes(ax), **kw)
 
+    def at(self, t) -> EnergyPoint:
+        """E/E0 (mean, std, n) at the grid time nearest `t` (s)."""
+        i = int(np.argmin(np.abs(np.asarray(self.t_s) - float(t))))
+        return EnergyPoint(float(self.t_s[i]), float(self.mean[i]), float(self.std[i]), int(self.n[i]),
+                           int(self.n[i]))
+
+    def last(self, min_n=None) -> EnergyPoint | None:
+        """E/E0 at the last time where at least `min_n` repetitions contribute (default: all that contribute
+        anywhere); the report quotes this (:func:`quote_energy`)."""
+        return quote_energy(self.t_s, self.mean, self.std, self.n, min_n=min_n)
+
     def to_dict(self):
         """``{t_s, mean, std, n}`` as JSON-ready lists (NaN -> None), the ``energy`` entry of summary.json."""
         def clean(a):
             return [None if not np.isfinite(x) else float(x) for x in np.asarray(a, dtype=float)]
         return {"t_s": clean(self.t_s), "mean": clean(self.mean), "std": clean(self.std),
                 "n": [int(x) for x in self.n]}
+
+
+@dataclass(frozen=True)
+class EnergyPoint:
+    """E/E0 at one time: ``mean``, ``std`` (ddof=1, NaN with fewer than 2 repetitions), ``n`` repetitions, at
+    ``t_s`` (s); ``min_n`` is the repetition count the quote asked for (:func:`quote_energy`)."""
+
+    t_s: float
+    mean: float
+    std: float
+    n: int
+    min_n: int
+
+    def __repr__(self):
+        return f"EnergyPoint(E/E0 = {_pm(self.mean, self.std, '.4g')} (n = {self.n}) at {self.t_s * 1e3:.4g} ms)"
+
+
+def quote_energy(t_s, mean, std, n, *, min_n=None) -> EnergyPoint | None:
+    """The E/E0 a paper can quote: at the last time where at least `min_n` repetitions contribute.
+
+    Parameters
+    ----------
+    t_s, mean, std, n : array_like, shape (n_t,)
+        An energy curve (:class:`EnergyCurve`, or summary.json ``energy``).
+    min_n : int, optional
+        Default: every repetition that contributes anywhere (``max(n)``), and at least 2 when there are 2
+        or more (a quote never rests on 2 of 5 repetitions, nor carries a spread from one).
+
+    Returns
+    -------
+    EnergyPoint or None
+        None when no time has `min_n` contributing repetitions.
+
+    Examples
+    --------
+    >>> p = quote_energy([0.0, 1e-3, 2e-3], [1.0, 0.9, 0.8], [0.01, 0.02, float("nan")], [3, 3, 1])
+    >>> p.t_s, p.mean, p.n
+    (0.001, 0.9, 3)
+    """
+    t = np.asarray(t_s, dtype=float)
+    m = np.asarray([np.nan if x is None else x for x in mean], dtype=float)
+    sd = np.asarray([np.nan if x is None else x for x in std], dtype=float)
+    k = np.asarray(n, dtype=int)
+    if k.size == 0 or k.max() <= 0:
+        return None
+    need = int(k.max()) if min_n is None else int(min_n)
+    idx = np.flatnonzero((k >= need) & np.isfinite(m))
+    if idx.size == 0:
+        return None
+    i = int(idx[-1])
+    return EnergyPoint(float(t[i]), float(m[i]), float(sd[i]), int(k[i]), need)
 
 
 def _energy_repr(e):

@@ -24,6 +24,37 @@ SECTIONS = [
 ]
 
 
+def _finite(x) -> bool:
+    try:
+        return x is not None and math.isfinite(float(x))
+    except (TypeError, ValueError):
+        return False
+
+
+def _pm(x, err, spec) -> str:
+    """``"690.1 +- 2.3"`` (the error left out when unknown)."""
+    if not _finite(x):
+        return "n/a"
+    return f"{float(x):{spec}}" + (f" +- {float(err):{spec}}" if _finite(err) else "")
+
+
+def _comparison_text(mc) -> str:
+    """One line: arrival residual (measured - simulated) over the particles, and E_measured/E_model."""
+    parts = []
+    a = mc.get("arrival") or {}
+    res = np.array([np.nan if r is None else r for r in a.get("residual_s", [])], dtype=float)
+    sc = np.array([np.nan if r is None else r for r in a.get("scatter_s", [])], dtype=float)
+    if np.isfinite(res).any():
+        parts.append(f"arrival time measured - simulated {np.nanmin(res) * 1e6:+.2f} .. {np.nanmax(res) * 1e6:+.2f} us "
+                     f"over particles {a['particle'][0]}..{a['particle'][-1]}"
+                     + (f" (shot scatter {np.nanmedian(sc) * 1e6:.2f} us median)" if np.isfinite(sc).any() else ""))
+    er = mc.get("energy_ratio") or []
+    if er:
+        parts.append("E_measured / E_model " + ", ".join(f"{_pm(r['ratio'], r['std'], '.3f')} at particle {r['particle']}"
+                                                          for r in er))
+    return "; ".join(parts) if parts else "n/a"
+
+
 def _fmt(x, spec=".4g", unit=""):
     if x is None:
         return "n/a"
@@ -68,54 +99,122 @@ def _chain_text(experiment):
     return "; ".join(parts)
 
 
+def _plural(n, word, plural=None) -> str:
+    """``"1 file"``, ``"2 files"``."""
+    return f"{n} {word if n == 1 else (plural or word + 's')}"
+
+
+def _options_text(summary) -> str:
+    """The options in words: what was done to the shots."""
+    o = summary.get("options", {})
+    parts = [f"Hertz-rescaled to {_fmt(summary.get('v0_nominal_m_s'), '.4g', 'm/s')}"
+             + (" (v0 estimated from the trigger peaks where not stated)" if "estimated" in summary["stitching"] else "")
+             if summary["stitching"].startswith("rescaled") else
+             "stitched raw (not rescaled" + ("" if not o.get("rescale") else ": no shot's v0 known") + ")"]
+    parts.append("impact by Hertz-onset fit" if o.get("method", "hertz") == "hertz" else
+                 f"impact by {o.get('method')} crossing")
+    parts.append("simulation compared" if o.get("compare_sim") else "no simulation shown")
+    if isinstance(o.get("t_window"), list):
+        parts.append("window chosen with --window")
+    return ", ".join(parts)
+
+
+def _title(summary, experiment):
+    run = getattr(experiment, "run", None) or {}
+    if run.get("title"):
+        return str(run["title"])
+    from pathlib import PurePath
+    return PurePath(str(summary["provenance"]["source_folder"])).name or "shot folder"
+
+
+def _attention(summary) -> list[str]:
+    """What changes the physics, beside the checks: said at the top, in a visible box."""
+    out = []
+    o = summary.get("options", {})
+    if summary["stitching"] == "raw" and o.get("rescale"):
+        out.append("The map is stitched raw: no shot's striker velocity is known or could be estimated, so shots of "
+                   "different v0 are stacked as recorded and each particle's energy is normalized by the nominal E0.")
+    unknown = sum(1 for x in summary["shots"] if x["status"] == "ok" and "v0 unknown" in (x.get("flags") or []))
+    if unknown:
+        out.append(f"{_plural(unknown, 'ok shot')} with an unknown striker velocity (not rescaled).")
+    est = [x for x in summary["shots"] if x["status"] == "ok" and x.get("v0_estimated_m_s") is not None]
+    if est:
+        out.append(f"{_plural(len(est), 'shot')} without a stated striker velocity: v0 estimated from the trigger peak "
+                   f"(sensor-bead force ~ v0^(6/5)), anchored on the nominal; see the shot table.")
+    for w in summary.get("warnings") or []:
+        if "manifest says" in w or "in the file," in w:
+            out.append(w)
+    return out
+
+
 def render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, processed=None) -> str:
     """The whole HTML document (a string)."""
-    folder_name = summary["provenance"]["source_folder"]
-    page = Page(f"ldvkit report: {folder_name}")
-    page.h1(f"LDV impact experiment report: {folder_name}")
-    opts = ", ".join(f"{k}={v}" for k, v in summary["options"].items())
-    page.p(f"ldvkit {summary['ldvkit_version']}, created {summary['provenance']['created_utc']}; stitching "
-           f"{summary['stitching']}; options: {opts}", "meta")
+    title = _title(summary, experiment)
+    page = Page(f"ldvkit report: {title}")
+    page.h1(f"LDV impact experiment report: {title}")
+    run = getattr(experiment, "run", None) or {}
+    said = [f"{k}: {run[k]}" for k in ("date", "operator", "sample") if run.get(k)]
+    if said:
+        page.p("; ".join(said), "meta")
+    if run.get("notes"):
+        page.p(run["notes"], "meta")
+    page.p(f"{_options_text(summary)}. ldvkit {summary['ldvkit_version']}, created "
+           f"{summary['provenance']['created_utc']}.", "meta")
     checks = summary.get("checks") or []
     for severity, heading in (("error", "The physics checks failed: these numbers are not to be trusted"),
                               ("warning", "Warnings")):
         lines = [f"{c['message']} [{c['code']}]" for c in checks if c["severity"] == severity]
         if lines:
             page.banner(severity, heading, lines)
+    attention = _attention(summary)
+    if attention:
+        page.banner("warning", "What this report rests on", attention)
 
-    # key numbers
+    # key numbers, each with its uncertainty and what it rests on
     n_flagged = sum(1 for s in summary["shots"] if s["status"] == "ok" and s.get("flags"))
-    e = summary["energy"]
-    t_last, e_last = _last_finite(np.asarray(e["t_s"]), e["mean"])
+    q = summary.get("energy_quoted")
+    n_reps = len(summary["repetitions"])
     rows = [
         ("chain", _chain_text(experiment)),
         ("striker", f"{experiment.striker.diameter_mm:g} mm, nominal {experiment.striker.velocity_m_s:g} m/s, "
                     f"E0 = {_fmt(summary['E0_J'], '.4g', 'J')}"),
         ("shots", f"{summary['n_shots']} read: {summary['n_ok']} ok, {summary['n_rejected']} rejected; "
-                  f"{len(summary['ignored_files'])} files ignored"
-                  + (f"; {n_flagged} ok shots flagged (see the shot table)" if n_flagged else "")),
+                  f"{_plural(len(summary['ignored_files']), 'file')} ignored"
+                  + (f"; {_plural(n_flagged, 'ok shot')} flagged (see the shot table)" if n_flagged else "")),
         ("particles measured", _ranges(summary["particles"])),
         ("repetitions", _ranges(summary["repetitions"])),
         ("time window", _window_text(summary.get("time_window_s"))),
-        ("leading-pulse energy E/E0", "n/a" if e_last is None else
-         f"{e_last:.3f} at {t_last * 1e3:.3f} ms (last time the window fits the measured particles)"),
-        ("pulse speed", _fmt(summary["pulse_speed_m_s"], ".1f", "m/s")),
-        ("solitary-wave width", _fmt(summary["wavelength_particles"], ".2f", "particles")),
+        ("leading-pulse energy E/E0", "n/a" if q is None else
+         f"{_pm(q['mean'], q['std'], '.3f')} (n = {q['n']} of {n_reps} repetitions) at {q['t_s'] * 1e3:.3f} ms: the "
+         f"last time every contributing repetition is there"),
+        ("pulse speed", "n/a" if not _finite(summary["pulse_speed_m_s"]) else
+         f"{_pm(summary['pulse_speed_m_s'], summary.get('pulse_speed_stderr_m_s'), '.1f')} m/s (fit of the arrival "
+         f"times over the measured particles, standard error; the profile along the chain is in the speed figure)"),
+        ("solitary-wave width", "n/a" if not _finite(summary["wavelength_particles"]) else
+         f"{_pm(summary['wavelength_particles'], summary.get('wavelength_std_particles'), '.2f')} particles (mean "
+         f"+- std over {summary.get('wavelength_frames', 0)} frames; {summary['width_rule']['measured']})"),
     ]
     sim = summary.get("simulation")
     if sim:
         ts, es = _last_finite(np.asarray(sim["energy"]["t_s"]), sim["energy"]["value"])
         rows += [("simulation", f"{sim['n_beads']} beads, no damping, nominal v0; pulse speed "
                                 f"{_fmt(sim['pulse_speed_m_s'], '.1f', 'm/s')}, width "
-                                f"{_fmt(sim['wavelength_particles'], '.2f', 'particles')}, E/E0 "
+                                f"{_fmt(sim['wavelength_particles'], '.2f', 'particles')} "
+                                f"({summary['width_rule']['simulation']}), E/E0 "
                                 + ("n/a" if es is None else f"{es:.3f} at {ts * 1e3:.3f} ms"))]
+        mc = summary.get("model_comparison") or {}
+        rows += [("measured vs model", _comparison_text(mc))]
     page.table(("quantity", "value"), rows)
     for n in summary["notes"]:
-        page.note(n)
+        if n.startswith("time window") or "one repetition only" in n:
+            page.small(n)                 # trivia: the window rule is in the table, the model has one run
+        else:
+            page.note(n)
     if summary.get("warnings"):
         inner = Page("")
         inner.items(summary["warnings"])
-        page.details(f"{len(summary['warnings'])} warning(s) while reading and processing (click to expand)", inner)
+        page.details(f"{_plural(len(summary['warnings']), 'warning')} while reading and processing (click to expand)",
+                     inner)
 
     by_section = {}
     for t in tasks:
@@ -176,14 +275,27 @@ def _inventory(page, summary, shotset):
 def _inventory_tables(page, summary):
     bad = summary["bad_shots"]
     if bad:
-        page.h3(f"Rejected shots ({len(bad)})")
-        page.table(("file", "reason"), [(b["file"], b["reason"]) for b in bad])
+        page.h3(f"Rejected shots ({len(bad)}): recorded, and refused")
+        groups = {}
+        for b in bad:
+            reason = str(b["reason"] or "rejected")
+            head = "unreadable" if reason.startswith("unreadable") else reason.split(" (")[0].split(": ")[0]
+            groups.setdefault(head, []).append(b)
+        rows = [(head, len(bs), _ranges([b["particle"] for b in bs if b.get("particle") is not None]))
+                for head, bs in sorted(groups.items(), key=lambda kv: -len(kv[1]))]
+        page.table(("reason", "shots", "particles"), rows, numeric=(1,))
+        inner = Page("")
+        inner.table(("file", "reason"), [(b["file"], b["reason"]) for b in bad])
+        page.details(f"every rejected shot with its reason ({len(bad)})", inner)
     else:
         page.p("No shot was rejected.")
-    if summary["missing"]:
-        page.h3("Missing shots")
-        page.table(("particle", "missing repetitions"),
-                   [(m["particle"], ", ".join(map(str, m["repetitions"]))) for m in summary["missing"]])
+    never = summary.get("unrecorded") or []
+    if never:
+        page.h3("Never recorded")
+        page.p("Particle and repetition pairs of the inventory with no file at all (rejected shots are listed above, "
+               "not here).")
+        page.table(("particle", "repetitions never recorded"),
+                   [(m["particle"], ", ".join(map(str, m["repetitions"]))) for m in never])
     exc = summary.get("excluded_shots") or []
     if exc:
         page.h3(f"Excluded shots ({len(exc)})")

@@ -49,9 +49,12 @@ class Quantities:
         Particle range (first, last) each analysis used (:func:`choose_runs`).
     pulse_speed_stderr_m_s : float, m/s
         Standard error of the fitted pulse speed.
+    wavelength_std_particles : float
+        Standard deviation of the width over the frames counted (``wavelength_frames`` of them).
     leading_pulse : dict
-        ``{particle, arrival_s, peak_velocity_m_s}``: the leading pulse's arrival and peak velocity per
-        particle of the speed fit, means over repetitions (NaN where not found); the physics checks
+        ``{particle, arrival_s, arrival_std_s, peak_velocity_m_s}``: the leading pulse's arrival and peak
+        velocity per particle of the speed fit, means over repetitions (the arrival's std, ddof=1, NaN
+        with one repetition; NaN where not found); the physics checks
         compare them with the model (:mod:`ldvkit.report.checks`).
     """
 
@@ -64,6 +67,8 @@ class Quantities:
     notes: list = field(default_factory=list)
     runs: dict = field(default_factory=dict)
     pulse_speed_stderr_m_s: float = float("nan")
+    wavelength_std_particles: float = float("nan")
+    wavelength_frames: int = 0
     leading_pulse: dict = field(default_factory=lambda: {"particle": [], "arrival_s": [], "peak_velocity_m_s": []})
 
 
@@ -137,7 +142,8 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
     en = None if sel is None else attempt("leading-pulse energy",
                                           lambda: analysis.leading_pulse_energy(sel, n_particles=window))
     energy = _nan_energy(smap) if en is None else {"t_s": en.t_s, "mean": en.mean, "std": en.std, "n": en.n,
-                                                   "window": en.n_particles}
+                                                   "window": en.n_particles,
+                                                   "centre": nan_stats(en.centre, axis=0)[0]}
     if en is not None:
         notes += _energy_repetition_notes(what, sel, en)
     q = Quantities(energy=energy, notes=notes)
@@ -170,6 +176,7 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
             q.pulse_speed_stderr_m_s = float(sp["stderr_m_s"])
             tr = sp["track"]
             q.leading_pulse = {"particle": np.asarray(tr.particles), "arrival_s": tr.mean_arrival_s(),
+                               "arrival_std_s": nan_stats(tr.arrival_s, axis=0)[1],
                                "peak_velocity_m_s": nan_stats(tr.peak_velocity_m_s, axis=0)[0]}
             prof = sp["pulse_speed_profile"]
             q.pulse_speed_profile = {"particle": np.asarray(prof["particle"]),
@@ -179,6 +186,8 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
         w = attempt("solitary-wave width", lambda: analysis.solitary_wave_width(sel))
         if w is not None:
             q.wavelength_particles = float(w["wavelength_particles"])
+            q.wavelength_std_particles = float(w["std"])
+            q.wavelength_frames = int(w["n_frames"])
     q.runs = runs
     return q
 

@@ -168,6 +168,73 @@ def time_window(processed, requested=None) -> dict:
     return out
 
 
+#: The width's threshold rule on each side (the noise floor applies to measured maps only).
+WIDTH_RULE = {"measured": "particles above max(0.1 % of the peak velocity, 3 noise sigma), plus one",
+              "simulation": "particles above 0.1 % of the peak velocity (no noise), plus one"}
+
+
+def headline(meas, sim_q=None, smap=None) -> dict:
+    """The headline numbers with their uncertainties, and the measured-vs-model comparison (additive
+    summary.json keys; the contract keys keep their meaning).
+
+    ``pulse_speed_stderr_m_s``
+        Standard error of the fitted speed (of ``pulse_speed_m_s``).
+    ``wavelength_std_particles``, ``wavelength_frames``, ``width_rule``
+        Spread (ddof=1) of the width over the frames counted, their number, and the threshold rule of each side.
+    ``energy_quoted``
+        ``{t_s, mean, std, n, min_n}``: E/E0 at the last time where every repetition contributes (at least 2
+        when there are 2; :func:`ldvkit.analysis.quote_energy`), or null.
+    ``model_comparison`` (with a simulation)
+        ``arrival``: ``{particle, residual_s, scatter_s}``, the leading pulse's measured arrival minus the
+        simulated one per particle and the shot-to-shot scatter of the measured arrival (std over repetitions);
+        ``energy_ratio``: ``[{particle, t_s, ratio, std}]``, E_measured / E_model when the leading pulse is
+        centred on a few particles (quarters of the energy's range), ``std`` from the repetitions' spread.
+    """
+    from ..analysis import quote_energy
+    e = meas.energy
+    q = quote_energy(e["t_s"], e["mean"], e["std"], e["n"], min_n=_quote_n(e["n"]))
+    out = {"pulse_speed_stderr_m_s": meas.pulse_speed_stderr_m_s,
+           "wavelength_std_particles": meas.wavelength_std_particles,
+           "wavelength_frames": meas.wavelength_frames, "width_rule": dict(WIDTH_RULE),
+           "energy_quoted": None if q is None else {"t_s": q.t_s, "mean": q.mean, "std": q.std, "n": q.n,
+                                                    "min_n": q.min_n}}
+    if sim_q is not None:
+        out["model_comparison"] = _model_comparison(meas, sim_q)
+    return out
+
+
+def _quote_n(n):
+    """Repetitions a quoted E/E0 must rest on: all that contribute anywhere (at least 2 when there are 2)."""
+    n = np.asarray(n, dtype=int)
+    return int(n.max()) if n.size else 0
+
+
+def _model_comparison(meas, sim_q) -> dict:
+    lp, sp = meas.leading_pulse, sim_q.leading_pulse
+    pm = np.asarray(lp["particle"], dtype=int)
+    sim_t = dict(zip(np.asarray(sp["particle"], dtype=int).tolist(), np.asarray(sp["arrival_s"], float).tolist()))
+    res = [float(a) - sim_t.get(int(p), math.nan) for p, a in zip(pm, np.asarray(lp["arrival_s"], float))]
+    arrival = {"particle": pm.tolist(), "residual_s": res,
+               "scatter_s": np.asarray(lp.get("arrival_std_s", np.full(pm.size, np.nan)), float).tolist()}
+    ratios = []
+    e, es = meas.energy, sim_q.energy
+    centre = np.asarray(e.get("centre", []), dtype=float)
+    if centre.size and np.isfinite(centre).any():
+        lo, hi = np.nanmin(centre), np.nanmax(centre)
+        for frac in (0.25, 0.5, 0.75, 1.0):
+            p = int(round(lo + frac * (hi - lo)))
+            idx = np.flatnonzero(centre >= p)
+            if idx.size == 0:
+                continue
+            i = int(idx[0])
+            model = float(np.asarray(es["mean"], float)[i]) if i < np.size(es["mean"]) else math.nan
+            m, sd = float(np.asarray(e["mean"], float)[i]), float(np.asarray(e["std"], float)[i])
+            if math.isfinite(model) and model > 0 and math.isfinite(m):
+                ratios.append({"particle": p, "t_s": float(np.asarray(e["t_s"])[i]), "ratio": m / model,
+                               "std": sd / model if math.isfinite(sd) else None})
+    return {"arrival": arrival, "energy_ratio": ratios}
+
+
 def build_summary(*, version, shotset, processed, entries, smap, meas, sim_map=None, sim_q=None, options,
                   notes, provenance, window=None) -> dict:
     """The summary.json document (before ``warnings`` and ``timings_s``, which the build adds).
@@ -233,6 +300,7 @@ def build_summary(*, version, shotset, processed, entries, smap, meas, sim_map=N
         "provenance": provenance,
         "notes": list(notes),
     }
+    s.update(headline(meas, sim_q, smap))
     if sim_q is not None:
         s["simulation"] = {
             "energy": {"t_s": sim_map.t, "value": sim_q.energy["mean"]},
