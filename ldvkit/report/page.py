@@ -171,7 +171,9 @@ def render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, pr
         page.banner("warning", "What this report rests on", attention)
 
     # key numbers, each with its uncertainty and what it rests on
-    n_flagged = sum(1 for s in summary["shots"] if s["status"] == "ok" and s.get("flags"))
+    # (an estimated v0 is said in the box above, not counted as a flag)
+    n_flagged = sum(1 for s in summary["shots"] if s["status"] == "ok"
+                    and any(not f.startswith("v0 estimated") for f in (s.get("flags") or [])))
     q = summary.get("energy_quoted")
     n_reps = len(summary["repetitions"])
     rows = [
