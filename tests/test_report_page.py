@@ -88,3 +88,22 @@ def test_quote_energy_rule():
     assert (p.t_s, p.n, p.min_n) == (2e-4, 5, 5)                     # not at the times resting on 2 of 5
     assert quote_energy(t, mean, std, n, min_n=2).t_s == 4e-4
     assert quote_energy(t, mean, std, [0] * 6) is None
+
+
+def test_vector_figures_exist_and_parse(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    from ldvkit.commands.report import _formats
+    from ldvkit.report.figures import FigureTask, render_all
+    t = np.linspace(0, 1e-3, 50)
+    task = FigureTask("energy", "energy", {"t": t, "mean": np.exp(-t / 1e-3), "std": np.full(50, 0.01),
+                                           "n": np.full(50, 3)}, "E/E0", "energy")
+    vector = {}
+    pngs = render_all([task], formats=("png", "svg", "pdf"), vector=vector)
+    assert pngs["energy"][:8] == b"\x89PNG\r\n\x1a\n"
+    assert ET.fromstring(vector["energy"]["svg"]).tag.endswith("svg")
+    pdf = vector["energy"]["pdf"]
+    assert pdf.startswith(b"%PDF-") and pdf.rstrip().endswith(b"%%EOF")
+    assert _formats("PNG,svg, pdf") == ("png", "svg", "pdf")
+    with pytest.raises(Exception, match="unknown figure format"):
+        _formats("png,eps")

@@ -31,12 +31,23 @@ def add_parser(subparsers):
                    help="worker processes for alignment, simulation and figures (default: the CPUs, at most 4; "
                         "1 runs everything in this process)")
     p.add_argument("--dpi", type=float, default=DPI, help=f"PNG resolution, dots per inch (default {DPI:g})")
+    p.add_argument("--format", dest="formats", type=_formats, default=("png",), metavar="FMT[,FMT]",
+                   help="figure files in OUT/figures: png (always; the page embeds it), svg, pdf, e.g. png,svg,pdf")
     p.add_argument("--min-ok", dest="min_ok", type=_fraction, default=None, metavar="FRACTION",
                    help=f"fewer ok shots than this fraction is an error-severity check (exit 3; default "
                         f"[checks] min_ok, else {CHECKS['min_ok']:g})")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bars, no summary line")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
     return p
+
+
+def _formats(text):
+    names = tuple(dict.fromkeys(x.strip().lower() for x in str(text).split(",") if x.strip()))
+    bad = [n for n in names if n not in ("png", "svg", "pdf")]
+    if bad or not names:
+        raise argparse.ArgumentTypeError(f"unknown figure format(s) {bad or [text]}; use png, svg, pdf "
+                                         f"(comma separated)")
+    return names
 
 
 def _fraction(text):
@@ -88,7 +99,7 @@ def run(args) -> int:
         raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
     summary = build_report(args.folder, args.out, compare_sim=args.compare_sim, rescale=args.rescale,
                            method=args.method, t_window=t_window, jobs=args.jobs, progress=not args.quiet, dpi=args.dpi,
-                           min_ok=args.min_ok)
+                           min_ok=args.min_ok, formats=args.formats)
     checks = summary.get("checks", [])
     errors = [c for c in checks if c["severity"] == "error"]
     if not args.quiet:

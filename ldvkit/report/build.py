@@ -92,7 +92,7 @@ def parse_window(text):
 
 def build_report(folder, out, *, compare_sim: bool | None = None, rescale: bool = True, method: str = "hertz",
                  t_window=None, jobs: int | None = None, progress: bool = False, dpi: float = _figs.DPI,
-                 min_ok: float | None = None) -> dict:
+                 min_ok: float | None = None, formats=("png",)) -> dict:
     """Build the report of a shot folder.
 
     Parameters
@@ -125,6 +125,9 @@ def build_report(folder, out, *, compare_sim: bool | None = None, rescale: bool 
     min_ok : float, optional
         Fraction of ok shots below which the ``most_rejected`` check is an error (default
         ``[checks] min_ok`` of experiment.toml, else 0.5).
+    formats : sequence of str
+        Figure files written to ``OUT/figures``: ``"png"`` (always; the page embeds it), ``"svg"``, ``"pdf"``
+        (vector figures for a paper; :data:`ldvkit.report.figures.FORMATS`).
 
     Returns
     -------
@@ -142,7 +145,7 @@ def build_report(folder, out, *, compare_sim: bool | None = None, rescale: bool 
         warnings.simplefilter("always")
         summary = _build(folder, out, compare_sim=compare_sim, rescale=rescale, method=method,
                          t_window=parse_window(t_window), jobs=jobs, progress=progress, dpi=dpi, caught=caught,
-                         min_ok=min_ok)
+                         min_ok=min_ok, formats=tuple(formats))
     return summary
 
 
@@ -320,7 +323,8 @@ def _analyse(folder, *, compare_sim, rescale, method, t_window, jobs, progress, 
     return FolderAnalysis(shotset, processed, entries, window, smap, meas, sim_map, sim_q, checks, notes, timings)
 
 
-def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progress, dpi, caught, min_ok=None):
+def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progress, dpi, caught, min_ok=None,
+           formats=("png",)):
     t_start = time.perf_counter()
     folder = Path(folder)
     if not folder.is_dir():
@@ -328,6 +332,9 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
     jobs = default_jobs() if jobs is None else int(jobs)
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs}")
+    bad = [f for f in formats if f not in _figs.FORMATS]
+    if bad:
+        raise ValueError(f"figure format(s) {bad}: use {', '.join(_figs.FORMATS)}")
     out_r = check_out(folder, out)
     timings = {}
     shotset = _read(folder, t_window=t_window, progress=progress, timings=timings)
@@ -347,7 +354,9 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
         t0 = time.perf_counter()
         trim_spectra(meas, sim_q)             # only the spectrum rows the figures show are kept
         tasks = early_tasks(entries, smap) + late_tasks(smap, meas, sim_map, sim_q)
-        pngs = _figs.render_all(tasks, jobs=jobs, dpi=dpi, progress=progress, executor=executor)
+        vector = {}
+        pngs = _figs.render_all(tasks, jobs=jobs, dpi=dpi, progress=progress, executor=executor, formats=formats,
+                                vector=vector)
         timings["figures_s"] = time.perf_counter() - t0
 
         # write
@@ -355,8 +364,11 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
         (staged / "figures").mkdir()
         for task in tasks:
             (staged / "figures" / f"{task.name}.png").write_bytes(pngs[task.name])
+            for fmt, data in vector.get(task.name, {}).items():
+                (staged / "figures" / f"{task.name}.{fmt}").write_bytes(data)
         options = {"compare_sim": sim_map is not None, "rescale": bool(rescale), "method": method, "jobs": jobs,
-                   "dpi": dpi, "t_window": list(t_window) if isinstance(t_window, tuple) else t_window}
+                   "dpi": dpi, "t_window": list(t_window) if isinstance(t_window, tuple) else t_window,
+                   "formats": ["png"] + [f for f in formats if f != "png"]}
         command = " ".join(["ldvkit report", shlex.quote(str(folder)), "-o", shlex.quote(str(out))]
                            + ([] if sim_map is not None else ["--no-compare-sim"]) + ([] if rescale else ["--raw"])
                            + ([] if method == "hertz" else ["--method", shlex.quote(method)])

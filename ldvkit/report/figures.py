@@ -8,6 +8,7 @@ when ``jobs > 1``.
 from __future__ import annotations
 
 import gc
+import io as _io
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -137,19 +138,41 @@ FIGURE_FUNCTIONS = {
 }
 
 
+#: Figure file formats the report writes (PNG always: the page embeds it; SVG and PDF for papers).
+FORMATS = ("png", "svg", "pdf")
+
+
 def render_one(task: FigureTask, dpi: float = DPI) -> bytes:
-    """Build ``task``'s figure in the paper style and return its PNG bytes.
+    """Build ``task``'s figure in the paper style and return its PNG bytes (:func:`render_formats`)."""
+    return render_formats(task, dpi, ("png",))["png"]
+
+
+def render_formats(task: FigureTask, dpi: float = DPI, formats=("png",)) -> dict:
+    """Build ``task``'s figure once and return ``{format: bytes}`` for each of `formats` (:data:`FORMATS`).
 
     Memory: the figure is cleared once rendered, so nothing of its data outlives the call (only the
-    PNG bytes are kept)."""
+    files' bytes are kept)."""
     try:
         func = FIGURE_FUNCTIONS[task.kind]
     except KeyError:
         raise ValueError(f"Unknown figure kind: {task.kind!r}; use one of {sorted(FIGURE_FUNCTIONS)}") from None
+    bad = [f for f in formats if f not in FORMATS]
+    if bad:
+        raise ValueError(f"Unknown figure format(s) {bad}; use {list(FORMATS)}")
     with plot.paper_style():
         fig = func(**task.kwargs)
         try:
-            return plot.figure_png(fig, dpi=dpi)
+            out = {}
+            for fmt in formats:
+                if fmt == "png":
+                    out[fmt] = plot.figure_png(fig, dpi=dpi)
+                else:
+                    buf = _io.BytesIO()
+                    # (no creation date in the metadata: the same figure gives the same bytes)
+                    fig.savefig(buf, format=fmt, dpi=dpi,
+                                metadata={"Creator": "ldvkit"} if fmt == "pdf" else {"Date": None})
+                    out[fmt] = buf.getvalue()
+            return out
         finally:
             # a Figure is a web of reference cycles (figure <-> axes <-> artists <-> canvas) that only the
             # cyclic collector frees: clear it and collect now, so its images' data and caches (GBs on big
@@ -160,8 +183,8 @@ def render_one(task: FigureTask, dpi: float = DPI) -> bytes:
 
 
 def _render_worker(args):
-    task, dpi = args
-    return task.name, render_one(task, dpi)
+    task, dpi, formats = args
+    return task.name, render_formats(task, dpi, formats)
 
 
 def warm_up():
@@ -195,7 +218,8 @@ def task_bytes(task: FigureTask) -> int:
     return size(task.kwargs)
 
 
-def render_all(tasks, *, jobs: int = 1, dpi: float = DPI, progress: bool = False, executor=None) -> dict:
+def render_all(tasks, *, jobs: int = 1, dpi: float = DPI, progress: bool = False, executor=None,
+               formats=("png",), vector=None) -> dict:
     """Render every task; returns ``{name: png_bytes}`` in task order.
 
     Parameters
@@ -208,6 +232,10 @@ def render_all(tasks, *, jobs: int = 1, dpi: float = DPI, progress: bool = False
         Show a tqdm bar.
     executor : concurrent.futures.Executor, optional
         An existing pool to use instead of starting one.
+    formats : sequence of str
+        Formats to render (:data:`FORMATS`; PNG is always rendered).
+    vector : dict, optional
+        Filled with ``{name: {format: bytes}}`` for the formats other than PNG.
 
     Notes
     -----
@@ -216,12 +244,19 @@ def render_all(tasks, *, jobs: int = 1, dpi: float = DPI, progress: bool = False
     the whole map to a worker costs two copies of it for data that is only read (issue 9, scale).
     """
     from tqdm.auto import tqdm
+    formats = ("png",) + tuple(f for f in dict.fromkeys(formats) if f != "png")
     out = {}
+
+    def keep(name, files):
+        out[name] = files["png"]
+        if vector is not None and len(files) > 1:
+            vector[name] = {f: b for f, b in files.items() if f != "png"}
+
     bar = tqdm(total=len(tasks), desc="figures", unit="fig", disable=not progress, leave=False)
     try:
         if executor is None and jobs <= 1:
             for task in tasks:
-                out[task.name] = render_one(task, dpi)
+                keep(task.name, render_formats(task, dpi, formats))
                 bar.update()
         else:
             from concurrent.futures import as_completed
@@ -232,13 +267,12 @@ def render_all(tasks, *, jobs: int = 1, dpi: float = DPI, progress: bool = False
             own = executor is None and bool(sent)
             ex = executor or (process_pool(jobs) if sent else None)
             try:
-                futs = [ex.submit(_render_worker, (task, dpi)) for task in sent]
+                futs = [ex.submit(_render_worker, (task, dpi, formats)) for task in sent]
                 for task in here:                  # while the workers draw the others
-                    out[task.name] = render_one(task, dpi)
+                    keep(task.name, render_formats(task, dpi, formats))
                     bar.update()
                 for f in as_completed(futs):
-                    name, png = f.result()
-                    out[name] = png
+                    keep(*f.result())
                     bar.update()
             finally:
                 if own:

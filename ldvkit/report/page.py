@@ -35,6 +35,8 @@ def _pm(x, err, spec) -> str:
     """``"690.1 +- 2.3"`` (the error left out when unknown)."""
     if not _finite(x):
         return "n/a"
+    if abs(float(x)) >= 1e3 and spec.endswith("f"):
+        spec = ".4g"                  # (an absurd value, e.g. a wrong decoder scale: keep it readable)
     return f"{float(x):{spec}}" + (f" +- {float(err):{spec}}" if _finite(err) else "")
 
 
