@@ -107,3 +107,10 @@ def test_vector_figures_exist_and_parse(tmp_path):
     assert _formats("PNG,svg, pdf") == ("png", "svg", "pdf")
     with pytest.raises(Exception, match="unknown figure format"):
         _formats("png,eps")
+
+
+def test_spectrum_captions_state_their_resolution(report):
+    summary, page, _ = report
+    span = summary["time_window_s"]["stop"] - summary["time_window_s"]["start"]
+    assert f"Resolution 1/T = {1 / span:.0f} Hz" in page and "99.9 % of the power" in page
+    assert "resolution 2 pi / 12 = 0.524 rad/particle over particles 1-12" in page

@@ -115,9 +115,13 @@ def late_tasks(smap, meas, sim_map, sim_q):
                            "xlabel": "particle number", "ylabel": "frequency (kHz)", "title": label,
                            "ylim": (0.0, _f_top(meas.frequency if meas.frequency is not None else fr) / 1e3)})
     if panels:
+        span = float(smap.t[-1] - smap.t[0]) if smap.t.size > 1 else float("nan")
+        top = panels[0]["ylim"][1]
         tasks.append(F("frequency_map", "spectra", {"panels": panels, "ncols": len(panels)},
                        "Frequency spectrum of each particle's velocity (power spectral density in dB relative to the maximum)"
-                       + (": measured (left), simulation (right)." if len(panels) > 1 else "."), "frequency"))
+                       + (": measured (left), simulation (right)." if len(panels) > 1 else ".")
+                       + f" Resolution 1/T = {1.0 / span:.0f} Hz for the {span * 1e3:.3g} ms window; the axis stops at "
+                         f"{top:.4g} kHz, below which 99.9 % of the power lies.", "frequency"))
     # wavenumber maps
     panels = []
     for label, q in (("measured", meas), ("simulation", sim_q)):
@@ -138,7 +142,8 @@ def late_tasks(smap, meas, sim_map, sim_q):
                  if sim_q is not None and sim_q.wavenumber else "")
         tasks.append(F("wavenumber_map", "spectra", {"panels": panels, "ncols": per_row if sep else len(panels)},
                        "Spatial wavenumber power spectrum of the particles' velocities at each time (dB relative to the "
-                       "maximum; wavenumber in rad per particle, 0 to pi; Hann window along the chain, zero-padded 4x): "
+                       "maximum; wavenumber in rad per particle, 0 to pi; Hann window along the chain, zero-padded 4x; "
+                       + _k_resolution(meas) + "): "
                        + ("all particles mixed, then heavy and light particles separated (each sub-lattice has "
                           "twice the spacing, so its spectrum is symmetric about pi/2)." if sep else
                           "all particles.") + order, "wavenumber"))
@@ -215,6 +220,17 @@ def _keep_rows(d, key, y_top):
         last = max(last, int(np.unravel_index(np.nanargmax(P), P.shape)[0]) + 1)
     if last < y.size:
         d[key], d["power"] = y[:last].copy(), np.ascontiguousarray(P[:last])
+
+
+def _k_resolution(meas) -> str:
+    """The wavenumber maps' resolution, and why their axis stops at pi, for the caption."""
+    run = (meas.runs or {}).get("spectra") if meas is not None else None
+    if not run:
+        return "the axis stops at pi, the Nyquist wavenumber of one particle spacing"
+    n = int(run[1]) - int(run[0]) + 1
+    return (f"resolution 2 pi / {n} = {2 * np.pi / n:.3g} rad/particle over particles {run[0]}-{run[1]} (twice that "
+            f"on a sub-lattice); the axis stops at pi, the Nyquist wavenumber of one particle spacing: beyond it the "
+            f"mixed map mirrors itself")
 
 
 def _f_top(fr, fraction=0.999, floor_hz=20e3):
