@@ -43,7 +43,7 @@ def _report(folder: Path, out: Path) -> tuple[int, dict | None]:
     assert CONTRACT_KEYS <= set(s)
     assert {"t_s", "mean", "std", "n"} <= set(s["energy"])
     assert {"particle", "speed_m_s"} <= set(s["pulse_speed_profile"])
-    assert s["stitching"] in ("rescaled", "raw")
+    assert s["stitching"] in ("rescaled", "rescaled (estimated v0)", "raw")
     assert s["n_shots"] == len(s["shots"])
     for e in s["shots"]:
         assert SHOT_KEYS <= set(e)

@@ -336,7 +336,8 @@ def test_gap_in_the_measured_particles(tmp_path):
     summary = ldvkit.report(folder, tmp_path / "out", progress=False)
     unknown = summary["shots"][0]
     assert unknown["status"] == "ok" and unknown["striker_velocity_m_s"] is None and unknown["flags"]
-    assert "1 ok shots flagged" in (tmp_path / "out" / "report.html").read_text()
+    assert unknown["v0_estimated_m_s"] == pytest.approx(0.94, rel=0.05)       # estimated from its trigger peak
+    assert "1 shot without a stated striker velocity" in (tmp_path / "out" / "report.html").read_text()
     assert summary["particles"] == [1, 2, 3, 4, 5, 6] + list(range(9, 21))
     assert {m["particle"]: m["repetitions"] for m in summary["missing"]} == {7: [1, 2], 8: [1, 2]}
     assert any("particles 9-20" in n for n in summary["notes"])
