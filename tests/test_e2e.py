@@ -135,7 +135,11 @@ def test_tds_channel_files_windows_manifest_negative_trigger(tmp_path):
     assert bad["reason"].startswith("no impact found")
     assert "notes.bin" in s["ignored_files"]
     ok = [e for e in s["shots"] if e["status"] == "ok"]
-    assert all(e["striker_velocity_m_s"] is None and "v0 unknown" in e["flags"] for e in ok)
+    # no striker velocity: each estimated from its trigger peak (negative polarity handled), none left unknown
+    true_v0 = {c: t["striker_velocity_m_s"] for c, t in new_truth.items()}
+    assert all(e["striker_velocity_m_s"] is None and "v0 unknown" not in e["flags"] for e in ok)
+    err = [e["v0_estimated_m_s"] / true_v0[e["file"]] - 1 for e in ok]
+    assert np.sqrt(np.mean(np.square(err))) < 0.02
 
 
 def test_tdms_records_custom_channel_names(tmp_path):
