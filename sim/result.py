@@ -9,7 +9,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from . import _kernels
 from .chain import Chain, Material
 from .scaling import hertz_factors
 
@@ -265,6 +264,7 @@ class Result:
         dp0 = np.maximum(off, 0.0)
         e_static = float(np.sum(0.4 * beta * dp0 * dp0 * np.sqrt(dp0)))
         out = np.empty(su.shape[1])
+        from . import _kernels      # lazy: numba (~0.4 s to import) only when energies are summed
         _kernels.total_energy(np.ascontiguousarray(su, dtype=np.float64),
                               np.ascontiguousarray(sv, dtype=np.float64), m, beta, off, fext, e_static, out)
         return out

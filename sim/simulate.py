@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 
-from . import _kernels
 from .chain import Chain
 from .result import Result, Striker, _finite, _system
 
@@ -221,6 +220,8 @@ def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, in
     out_v[:, 0] = v[1:-1]
 
     track = not (np.any(off > 0) or np.any(fext != 0))
+
+    from . import _kernels      # lazy: numba (~0.4 s to import) only when a chain is integrated, not for `import sim`
 
     def step(n_samples, col0):
         if damp is not None:

@@ -25,10 +25,7 @@ from __future__ import annotations
 import contextlib
 import threading
 
-import pyfftw
-import pyfftw.interfaces.cache
-import pyfftw.interfaces.scipy_fft as _pyfftw_scipy_fft
-import scipy.fft
+import scipy  # lazy: scipy.fft loads on first use (scipy's lazy submodules); pyFFTW is imported where it is used
 
 __all__ = ["fft_backend", "release_plans", "uses_fftw", "PLANNER_EFFORTS", "CACHE_KEEPALIVE_S", "MAX_PRIME_FACTOR"]
 
@@ -130,6 +127,7 @@ class _PyFFTWBackend:
         self.threads = threads
 
     def __ua_function__(self, method, args, kwargs):
+        import pyfftw.interfaces.scipy_fft as _pyfftw_scipy_fft     # (already loaded by fft_backend)
         fn = getattr(_pyfftw_scipy_fft, getattr(method, "__name__", ""), None)
         if fn is None or fn is method:
             return NotImplemented
@@ -196,6 +194,9 @@ def fft_backend(*, planner_effort: str = "FFTW_ESTIMATE", threads: int = 1):
         raise ValueError(f"Unknown planner_effort: {planner_effort!r}; use one of {', '.join(PLANNER_EFFORTS)}")
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise ValueError(f"threads={threads!r}; need an integer >= 1")
+    # lazy: pyFFTW (0.3-0.8 s: it imports dask.array) only when transforms run, not for `import ldvkit.analysis`
+    import pyfftw.interfaces.cache
+    import pyfftw.interfaces.scipy_fft  # noqa: F401  (the backend's functions)
     with _lock:
         if not pyfftw.interfaces.cache.is_enabled():
             pyfftw.interfaces.cache.enable()
@@ -219,8 +220,10 @@ def release_plans() -> None:
     >>> with fft_backend():
     ...     _ = scipy.fft.rfft(np.ones(64))
     >>> release_plans()
+    >>> import pyfftw.interfaces.cache
     >>> pyfftw.interfaces.cache.is_enabled()
     False
     """
+    import pyfftw.interfaces.cache      # lazy: see fft_backend
     with _lock:
         pyfftw.interfaces.cache.disable()        # removes every cached object; fft_backend enables it again

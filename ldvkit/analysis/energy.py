@@ -11,8 +11,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.integrate
-import scipy.signal
+import scipy  # lazy: scipy.integrate/.signal (~1 s) load on first use (scipy's lazy submodules), only for energies
 
 import sim
 

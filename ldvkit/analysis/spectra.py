@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.signal
+import scipy  # lazy: scipy.signal (~1 s) loads on first use (scipy's lazy submodules), only for spectra
 
 from ._fft import fft_backend
 from .._stats import nan_stats

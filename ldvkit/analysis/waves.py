@@ -12,7 +12,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.stats
+import scipy  # lazy: scipy.stats (~0.3 s) loads on first use (scipy's lazy submodules), only for speed fits
 
 from .._stats import nan_stats
 from ._blocks import block_length, map_view

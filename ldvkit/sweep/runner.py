@@ -35,13 +35,13 @@ def _pool_context():
 
 
 def warm_worker():
-    """Load what a task needs once per process: ``sim.warmup()`` (numba cache) and the analysis imports.
+    """Load what a task needs once per process: ``sim.warmup()`` (numba cache) and the metrics' imports.
 
     Called in the parent before a fork-based pool starts (the workers inherit it) and on each Dask worker.
     """
     import sim
 
-    from .. import analysis, surface  # noqa: F401  (seconds of scipy/pyFFTW imports, once per process)
+    from .. import analysis, surface  # noqa: F401  (light: scipy.signal and pyFFTW load only where used)
     sim.warmup()
 
 
