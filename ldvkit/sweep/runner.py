@@ -458,8 +458,27 @@ def _run_own_pool(tasks, mspec, store_maps, jobs, book):
             book.checkpoint()
 
 
+def _submitter(executor):
+    """``submit(fn, *args)`` for `executor`: a Dask ``ClientExecutor``'s own client, else ``executor.submit``.
+
+    Dask's ``ClientExecutor`` hands a task's outcome to its ``concurrent.futures`` future by reading the Dask
+    future's status *after* awaiting its result (``distributed.cfexecutor._cascade_future``); when the
+    scheduler reports the result lost in between (its worker stopped just after the result was fetched:
+    ``lost-data``), the status is ``"lost"`` and the result itself is unpacked as an exception triple
+    ``typ, exc, tb = result``: a one-point task's rows (a list of one dict) fail with "not enough values to
+    unpack (expected 3, got 1)". The client's own futures have no such step: ``Future.result()`` returns the
+    data or raises the task's error, and waits for a lost result to be recomputed.
+    """
+    client = getattr(executor, "_client", None)
+    if client is not None and type(executor).__module__.startswith("distributed"):
+        kwargs = dict(getattr(executor, "_kwargs", {}) or {})
+        return lambda fn, *args: client.submit(fn, *args, **kwargs)
+    return executor.submit
+
+
 def _run_executor(tasks, mspec, store_maps, executor, book):
-    futs = {executor.submit(run_task, t[0], mspec, t[1], store_maps): k for k, t in enumerate(tasks)}
+    submit = _submitter(executor)
+    futs = {submit(run_task, t[0], mspec, t[1], store_maps): k for k, t in enumerate(tasks)}
     try:
         for f in _as_completed(futs, book):
             k = futs[f]
