@@ -78,7 +78,7 @@ def test_v0_axis_equals_a_resimulation():
         pt = dataclasses.replace(p_ref, v0=v, index=row, t_end=t_end_ref * f.t)
         direct = {}
         for fn in M.METRICS.values():
-            direct.update(fn(res, pt))
+            direct.update({k: v for k, v in fn(res, pt).items() if k not in (M.BEADS_KEY, M.NOTES_KEY)})
         got = df.iloc[row]
         for k, val in direct.items():
             if k == "peak_forces_N":

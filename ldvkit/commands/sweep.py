@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import shlex
 import sys
+import warnings
 
 __all__ = ["add_parser", "run"]
 
@@ -53,7 +54,21 @@ def add_parser(subparsers):
 
 
 def run(args) -> int:
-    from ..sweep import GridError, dask_executor
+    from ..sweep import GridError, SweepWarning, dask_executor
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", SweepWarning)
+        default_show = warnings.showwarning
+
+        def show(message, category, *rest, **kw):
+            if issubclass(category, SweepWarning):     # a sweep's own warning: one line, before the run
+                print(f"ldvkit sweep: warning: {message}", file=sys.stderr)
+            else:
+                default_show(message, category, *rest, **kw)
+        warnings.showwarning = show
+        return _run(args, GridError, dask_executor)
+
+
+def _run(args, GridError, dask_executor) -> int:
     from ..sweep import run as run_sweep
 
     command = "ldvkit sweep " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if sys.argv[1:2] == ["sweep"] \

@@ -14,11 +14,11 @@ metric registry, computed in the worker from a ``sim.Result``), :mod:`.runner` (
 resume, fault tolerance), :mod:`.outputs` (the files in OUT). ``sim`` knows nothing of this package or
 of Dask.
 """
-from .grid import PARAMETERS, GridError, Point, parse_grid, parse_values, resolve_points
+from .grid import PARAMETERS, GridError, Point, SweepWarning, parse_grid, parse_values, resolve_points
 from .metrics import DEFAULT_METRICS, METRICS, default_t_end, first_passage, register_metric
 from .outputs import load, read_runs
 from .runner import dask_executor, run, run_task
 
-__all__ = ["run", "dask_executor", "load", "read_runs", "run_task", "PARAMETERS", "GridError", "Point",
+__all__ = ["run", "dask_executor", "load", "read_runs", "run_task", "PARAMETERS", "GridError", "SweepWarning", "Point",
            "parse_grid", "parse_values", "resolve_points", "METRICS", "DEFAULT_METRICS", "register_metric",
            "default_t_end", "first_passage"]

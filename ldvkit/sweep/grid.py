@@ -34,6 +34,10 @@ class GridError(ValueError):
     """A sweep grid or setting that cannot be valid (refused before anything runs)."""
 
 
+class SweepWarning(UserWarning):
+    """A sweep setting that runs but cannot give every requested metric (e.g. a record too short for it)."""
+
+
 def _number(text, name):
     try:
         x = float(text)
@@ -150,6 +154,10 @@ class Point:
         Integration step at this point's ``v0``.
     method : str
         Integrator (``sim.simulate``'s ``method``).
+    horizon : float or None, s
+        The part of the record (``t <= horizon``, at this point's ``v0``) that every point of its ``v0`` axis
+        covers: the metrics use only what the leading pulse did inside it, so the axis's points use the same
+        beads (set by the runner; None: the whole record).
     """
 
     index: int
@@ -166,6 +174,7 @@ class Point:
     sample_rate: float = 250e3
     dt: float = 1e-7
     method: str = "rk4"
+    horizon: float | None = None
 
     @property
     def params(self):

@@ -12,15 +12,24 @@ values are stored per point in ``runs.h5``. The built-in metrics (:data:`METRICS
     normalised by ``E0 = 1/2 M0 v0^2`` (the striker's kinetic energy).
 ``speed_m_s``
     Leading-pulse speed, m/s: straight-line fit of the first-passage peak times against bead
-    positions for the beads between 20 % and 80 % of the chain.
+    positions for the beads between 20 % and 80 % of the chain that the leading pulse has passed.
 ``width_particles``
     Solitary-wave width by the supplement's n + 1 rule at 0.1 % of the peak velocity
     (:func:`ldvkit.analysis.solitary_wave_width`), mean over the frames in which the pulse is in the
-    middle half of the chain.
+    middle half of the chain (the part of it the pulse has passed).
 ``n_pulses``
     Number of peaks of the solitary-wave train above 0.2 N at the contact at 3/4 of the chain,
     counted until the leading pulse's wall reflection can return there; the peak forces themselves
     go to ``runs.h5`` as ``peak_forces_N`` (supplement Fig. 7(a)).
+
+What a metric may use (issue 21): a bead counts as *passed* when the tracked leading peak has moved more
+than two beads beyond it inside the *horizon*: the record, or with ``point.horizon`` the part of it that
+every point of the point's ``v0`` axis covers (the runner sets it, so a Hertz-rescaled ``v0`` axis uses
+the same beads at every point and its speeds scale exactly as ``v0^(1/5)``). ``speed_m_s`` and
+``width_particles`` use only passed beads of their range, ``E_lead_p{P}`` needs P passed and
+``n_pulses`` needs its contact passed and its counting window inside the horizon. The beads each column
+used are returned under :data:`BEADS_KEY` (``{column: [first, last]}``, 1-based) and the reason of a NaN
+under :data:`NOTES_KEY` (``{column: reason}``); the runner writes both to ``sweep.json``.
 
 User metrics are module-level (picklable) functions of the same signature, passed to
 :func:`ldvkit.sweep.run` by object or registered by name with :func:`register_metric`.
@@ -33,12 +42,18 @@ import weakref
 import numpy as np
 
 __all__ = ["METRICS", "parabolic_vertex", "DEFAULT_METRICS", "register_metric", "resolve_metrics", "metric_name", "first_passage",
-           "default_t_end", "share_rescaled", "FORCE_THRESHOLD_N", "WIDTH_THRESHOLD"]
+           "default_t_end", "share_rescaled", "FORCE_THRESHOLD_N", "WIDTH_THRESHOLD", "passed_beads", "BEADS_KEY",
+           "NOTES_KEY", "record_needs"]
 
 #: Peak-force threshold of the solitary-wave train (supplement IV), N.
 FORCE_THRESHOLD_N = 0.2
 #: Velocity threshold of the n + 1 width rule, fraction of the peak velocity (supplement V).
 WIDTH_THRESHOLD = 1e-3
+
+#: Key of a metric's dict holding ``{column: [first bead, last bead]}`` (1-based, inclusive): what it used.
+BEADS_KEY = "_beads"
+#: Key of a metric's dict holding ``{column: reason}`` for each column it left NaN.
+NOTES_KEY = "_notes"
 
 _CACHE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
@@ -90,6 +105,7 @@ def first_passage(result):
         v_pk = np.full(n, np.nan)
         lo = np.searchsorted(idx, np.arange(n) - 2, side="left")
         hi = np.searchsorted(idx, np.arange(n) + 2, side="right")
+        _CACHE.setdefault(result, {})["passage_end"] = hi     # (see passed_beads)
         for j in range(n):
             a, b = int(lo[j]), int(hi[j])
             if b <= a:
@@ -106,6 +122,44 @@ def first_passage(result):
     return _cached(result, "first_passage", compute)
 
 
+def _horizon_samples(result, point):
+    """Samples of `result` the metrics may use: ``t <= point.horizon`` (s), or the whole record."""
+    h = getattr(point, "horizon", None)
+    if h is None:
+        return int(result.n_t)
+    return int(min(result.n_t, np.searchsorted(result.t, h * (1 + 1e-9), side="right")))
+
+
+def passed_beads(result, point=None):
+    """Number m of beads (1..m) whose first passage the leading pulse completed inside the horizon.
+
+    Bead j is passed when the tracked leading peak (:func:`first_passage`) is more than two beads beyond
+    it at a sample inside the horizon, so the interval in which its first-passage peak is searched lies
+    wholly inside it. The horizon is ``t <= point.horizon`` (s; the part of the record that every point of
+    the point's ``v0`` axis covers) or, without one, the whole record. The tracked peak only moves
+    forward: the passed beads are always 1..m.
+
+    Parameters
+    ----------
+    result : sim.Result
+    point : Point, optional
+
+    Returns
+    -------
+    int
+    """
+    first_passage(result)
+    end = _CACHE[result]["passage_end"]             # sample at which the peak is past bead j + 2 (n_t: never)
+    return int(np.searchsorted(end, _horizon_samples(result, point), side="left"))
+
+
+def _horizon_text(result, point):
+    k = _horizon_samples(result, point)
+    t = float(result.t[k - 1]) if k > 0 else 0.0
+    common = " (the part of the record every point of this v0 axis covers)" if k < result.n_t else ""
+    return f"{t:.4g} s{common}"
+
+
 def _e0(result):
     return 0.5 * result.striker.mass * result.striker.velocity ** 2
 
@@ -119,8 +173,14 @@ def leading_energy(result, point):
     """``{"E_lead_p{P}": E/E0}`` for each P of ``point.energy_at`` (DESIGN.md's 7-particle recipe)."""
     i_pk, _, _ = first_passage(result)
     n = result.chain.n_beads
-    want = {p: int(i_pk[p - 1]) for p in point.energy_at if 4 <= p <= n - 3 and i_pk[p - 1] >= 0}
+    m = passed_beads(result, point)
+    want = {p: int(i_pk[p - 1]) for p in point.energy_at if 4 <= p <= n - 3 and p <= m and i_pk[p - 1] >= 0}
     out = {f"E_lead_p{p}": float("nan") for p in point.energy_at}
+    out[BEADS_KEY] = {f"E_lead_p{p}": [p - 3, p + 3] for p in want}
+    notes = {f"E_lead_p{p}": f"the leading pulse passed only beads 1-{m} within {_horizon_text(result, point)}; "
+                             f"E_lead_p{p} needs particle {p} passed" for p in point.energy_at if p not in want}
+    if notes:
+        out[NOTES_KEY] = notes
     if not want:
         return out
     cols = sorted(set(want.values()))
@@ -162,12 +222,19 @@ def _contact_force(result, k):
 
 
 def pulse_speed(result, point=None):
-    """``{"speed_m_s": V}``: fit of first-passage peak times over the beads at 20-80 % of the chain."""
+    """``{"speed_m_s": V}``: fit of first-passage peak times over the passed beads at 20-80 % of the chain.
+
+    Only beads the leading pulse has passed inside the horizon (:func:`passed_beads`) are fitted; with
+    fewer than 3 of them the speed is NaN, with the reason under :data:`NOTES_KEY`.
+    """
+    n = result.chain.n_beads
+    a, b = max(int(math.ceil(0.2 * n)), 1), int(math.floor(0.8 * n))
+    m = passed_beads(result, point)
+    last = min(b, m)
+
     def compute():
         _, t_pk, _ = first_passage(result)
-        n = result.chain.n_beads
-        a, b = int(math.ceil(0.2 * n)), int(math.floor(0.8 * n))
-        sel = slice(max(a - 1, 0), b)
+        sel = slice(a - 1, last)
         x = result.chain.positions[sel]
         t = t_pk[sel]
         ok = np.isfinite(t)
@@ -175,21 +242,47 @@ def pulse_speed(result, point=None):
             return float("nan")
         slope = np.polyfit(x[ok], t[ok], 1)[0]        # t = x / V + t0: the error is in time
         return float(1.0 / slope) if slope > 0 else float("nan")
-    return {"speed_m_s": _cached(result, "speed", compute)}
+    V = _cached(result, ("speed", _horizon_samples(result, point)), compute) if last - a + 1 >= 3 else float("nan")
+    out = {"speed_m_s": V}
+    if np.isfinite(V):
+        out[BEADS_KEY] = {"speed_m_s": [a, last]}
+    elif last - a + 1 < 3:
+        out[NOTES_KEY] = {"speed_m_s": f"the leading pulse passed only beads 1-{m} within "
+                                       f"{_horizon_text(result, point)}; the fit needs 3 of beads {a}-{b}"}
+    else:
+        out[NOTES_KEY] = {"speed_m_s": f"no forward-moving leading peak over beads {a}-{last}"}
+    return out
 
 
 def wave_width(result, point=None):
-    """``{"width_particles": n + 1}`` at 0.1 % of the peak, pulse in the middle half of the chain."""
-    return {"width_particles": _cached(result, "width", lambda: _width(result))}
+    """``{"width_particles": n + 1}`` at 0.1 % of the peak, pulse in the middle half of the chain.
+
+    Only the passed part of the middle half (:func:`passed_beads`) is used; NaN, with the reason under
+    :data:`NOTES_KEY`, when it spans fewer than 3 beads.
+    """
+    n = result.chain.n_beads
+    lo, hi = n // 4 + 1, (3 * n) // 4
+    m = passed_beads(result, point)
+    last = min(hi, m)
+    w = float("nan")
+    if last - lo >= 2:
+        w = _cached(result, ("width", _horizon_samples(result, point)), lambda: _width(result, lo, last))
+    out = {"width_particles": w}
+    if np.isfinite(w):
+        out[BEADS_KEY] = {"width_particles": [lo, last]}
+    elif last - lo < 2:
+        out[NOTES_KEY] = {"width_particles": f"the leading pulse passed only beads 1-{m} within "
+                                             f"{_horizon_text(result, point)}; the width needs beads {lo}-{hi}"}
+    else:
+        out[NOTES_KEY] = {"width_particles": f"no frame with the pulse inside beads {lo}-{last}"}
+    return out
 
 
-def _width(result):
+def _width(result, lo, hi):
+    """Mean n + 1 width while the leading pulse crosses beads lo..hi (1-based; hi passed)."""
     from ..analysis import solitary_wave_width
     from ..surface import SurfaceMap
     n = result.chain.n_beads
-    lo, hi = n // 4 + 1, (3 * n) // 4
-    if hi - lo < 2:
-        return float("nan")
     # only the beads and samples that can matter: the middle half (+ a margin wider than any wave) while the
     # leading pulse crosses it
     _, t_pk, _ = first_passage(result)
@@ -223,10 +316,13 @@ def share_rescaled(source, target, factors):
     if "first_passage" in d:
         i, t, v = d["first_passage"]
         out.setdefault("first_passage", (i, t * factors.t, v * factors.v))
-    if "speed" in d:
-        out.setdefault("speed", d["speed"] / factors.t)
-    if "width" in d:
-        out.setdefault("width", d["width"])
+    if "passage_end" in d:
+        out.setdefault("passage_end", d["passage_end"])          # sample indices: the same
+    for key, value in d.items():                                # keyed by the horizon's sample count
+        if isinstance(key, tuple) and key[0] == "speed":
+            out.setdefault(key, value / factors.t)
+        elif isinstance(key, tuple) and key[0] == "width":
+            out.setdefault(key, value)
 
 
 def force_train(result, point=None):
@@ -237,30 +333,46 @@ def force_train(result, point=None):
     refined by a parabola (a diatomic chain's wave has two humps at one contact: one pulse). Pulses are
     counted while they start before ``t_k + 1.8 (x_wall - x_k) / V`` (``t_k``: bead k's first-passage peak
     time, ``V``: the leading-pulse speed), so the leading pulse's reflection from the wall, due back at
-    about ``t_k + 2 (x_wall - x_k) / V``, is not counted (no cut when the speed is unknown).
+    about ``t_k + 2 (x_wall - x_k) / V``, is not counted.
+
+    NaN (no peak forces), with the reason under :data:`NOTES_KEY`, when bead k is not passed inside the
+    horizon (:func:`passed_beads`), the speed is unknown (no cut can be placed) or the counting window
+    (or a pulse in it) runs past the horizon: a count cut short by the record is not reported.
     """
     chain = result.chain
     n = chain.n_beads
     k = min(max(int(round(0.75 * n)), 1), n - 1) if n > 1 else 0
     if k < 1:
         return {"n_pulses": 0, "peak_forces_N": np.zeros(0)}
-    F = _contact_force(result, k)
+    nan = {"n_pulses": float("nan"), "peak_forces_N": np.zeros(0)}
+    m = passed_beads(result, point)
+    k_h = _horizon_samples(result, point)
+    if k > m:
+        return dict(nan, **{NOTES_KEY: {"n_pulses": f"the leading pulse passed only beads 1-{m} within "
+                                                    f"{_horizon_text(result, point)}; the count needs bead {k}"}})
     _, t_pk, _ = first_passage(result)
-    V = pulse_speed(result)["speed_m_s"]
+    V = pulse_speed(result, point)["speed_m_s"]
+    if not np.isfinite(V):
+        return dict(nan, **{NOTES_KEY: {"n_pulses": "no leading-pulse speed to place the wall reflection's return"}})
     x_wall = chain.positions[-1] + chain.radii[-1]
-    t_cut = np.inf
-    if np.isfinite(V) and np.isfinite(t_pk[k - 1]):
-        t_cut = t_pk[k - 1] + 1.8 * (x_wall - chain.positions[k - 1]) / V
+    t_cut = t_pk[k - 1] + 1.8 * (x_wall - chain.positions[k - 1]) / V
+    if t_cut > result.t[k_h - 1]:
+        return dict(nan, **{NOTES_KEY: {"n_pulses": f"the count runs to {t_cut:.4g} s, past "
+                                                    f"{_horizon_text(result, point)}"}})
+    F = _contact_force(result, k)[:k_h]
     above = np.concatenate([[False], F > FORCE_THRESHOLD_N, [False]])
     edges = np.flatnonzero(np.diff(above.astype(np.int8)))
     peaks = []
     for a, b in zip(edges[::2], edges[1::2]):          # F[a:b] > threshold
         if result.t[a] >= t_cut:
             break
+        if b >= k_h:
+            return dict(nan, **{NOTES_KEY: {"n_pulses": f"a pulse at {result.t[a]:.4g} s runs past "
+                                                        f"{_horizon_text(result, point)}"}})
         i = a + int(np.argmax(F[a:b]))
         peaks.append(parabolic_vertex(F[i - 1], F[i], F[i + 1])[1] if 0 < i < F.size - 1 else F[i])
     arr = np.asarray(peaks, dtype=float)
-    return {"n_pulses": int(arr.size), "peak_forces_N": arr}
+    return {"n_pulses": int(arr.size), "peak_forces_N": arr, BEADS_KEY: {"n_pulses": [k, k + 1]}}
 
 
 #: Registry of named metrics: name -> function(result, point) -> dict.
@@ -338,6 +450,40 @@ def _hertz_peak_force(point):
     mstar = st.mass * m1 / (st.mass + m1)
     dm = (5.0 * mstar * point.v0 ** 2 / (4.0 * beta)) ** 0.4
     return beta * dm ** 1.5
+
+
+#: Fraction of the chain length the leading pulse must cover inside the record, per metric (see record_needs).
+_NEEDS = {"speed_m_s": 0.8, "width_particles": 0.75, "n_pulses": 0.75 + 1.8 * 0.25}
+
+
+def record_needs(point, names):
+    """Least record length (s) each of the metrics `names` needs at `point`, estimated before simulating.
+
+    The leading pulse is taken at the speed of :func:`default_t_end`'s estimate (Nesterenko's speed in
+    heavy beads at the striker's Hertz peak force: an upper bound, diatomic chains are slower), so a
+    record shorter than this is certainly too short: ``speed_m_s`` needs the pulse past 80 % of the chain,
+    ``width_particles`` past 3/4, ``n_pulses`` its counting window (3/4 of the chain, then 1.8 times the
+    rest), ``E_lead`` past its furthest particle P (+ 2 beads).
+
+    Parameters
+    ----------
+    point : Point
+    names : iterable of str
+        Metric names; names without a known need are left out.
+
+    Returns
+    -------
+    dict of {str: float}
+    """
+    crossing = default_t_end(point, margin=1.0)          # L / V_est
+    n = int(point.n_beads)
+    out = {}
+    for name in names:
+        if name in _NEEDS:
+            out[name] = _NEEDS[name] * crossing + (2.0 / n) * crossing * (name != "n_pulses")
+        elif name == "E_lead" and point.energy_at:
+            out[name] = min(1.0, (max(point.energy_at) + 2) / n) * crossing
+    return out
 
 
 def default_t_end(point, margin=1.6):

@@ -6,7 +6,9 @@
     written with full precision (they read back bit for bit).
 ``sweep.json``
     ``grid``, ``settings`` (everything else that defines the sweep), ``command``, ``versions``,
-    ``executor``, counts, ``complete``.
+    ``executor``, counts, ``complete``; ``metric_beads`` (``{column: [{"beads": [first, last], "points":
+    [index, ...]}, ...]}``: the beads, 1-based, each metric column used at which points) and ``notes``
+    (``{"index": {column: reason}}``: why an ok point's metric is NaN, e.g. a record too short for it).
 ``runs.h5``
     The arrays the metrics returned (at least ``peak_forces_N``, N), ragged: ``/row``, ``/params/<name>``,
     ``/status``, ``/arrays/<name>/{values,offsets,shapes,present}`` (:func:`write_runs`). Root attributes

@@ -14,13 +14,14 @@ import os
 import queue
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from . import metrics as _metrics
 from . import outputs as _out
-from .grid import PARAMETERS, GridError, resolve_points
+from .grid import PARAMETERS, GridError, SweepWarning, resolve_points
 
 __all__ = ["run", "run_task", "warm_worker", "dask_executor", "describe_executor"]
 
@@ -116,7 +117,7 @@ def run_task(points, metrics, ref_v0, store_maps=False):
     donor = None                                   # a whole-record result whose covariant metrics are known
     for p in sorted(points, key=lambda q: q.v0 != ref.v0):       # the simulated v0 first
         t1 = time.perf_counter()
-        row = dict(index=p.index, values={}, arrays={}, status="ok", error="")
+        row = dict(index=p.index, values={}, arrays={}, status="ok", error="", beads={}, notes={})
         try:
             if p.v0 == ref.v0:
                 r = res
@@ -137,6 +138,9 @@ def run_task(points, metrics, ref_v0, store_maps=False):
                 out = fn(r, pe)
                 if not isinstance(out, dict):
                     raise TypeError(f"metric {name} returned {type(out).__name__}; need a dict")
+                out = dict(out)
+                row["beads"].update(out.pop(_metrics.BEADS_KEY, None) or {})   # what each column used
+                row["notes"].update(out.pop(_metrics.NOTES_KEY, None) or {})   # why a column is NaN
                 for k, v in out.items():
                     if np.ndim(v) == 0:
                         row["values"][k] = _scalar(v)
@@ -145,7 +149,7 @@ def run_task(points, metrics, ref_v0, store_maps=False):
             if store_maps:
                 row["result"] = r
         except Exception as e:
-            row.update(values={}, arrays={}, status="failed", error=f"{type(e).__name__}: {e}")
+            row.update(values={}, arrays={}, status="failed", error=f"{type(e).__name__}: {e}", beads={}, notes={})
         row["wall_s"] = t_sim + time.perf_counter() - t1
         rows.append(row)
     return sorted(rows, key=lambda q: q["index"])
@@ -242,6 +246,8 @@ class _Book:
         self.points = points
         self.rows = {}
         self.arrays = {}
+        self.beads = {}                            # point index -> {column: [first, last]} (ok points)
+        self.notes = {}                            # point index -> {column: why it is NaN} (ok points)
         self.columns = list(metric_columns)
         self.out = None if out is None else Path(out)
         self.info = info
@@ -265,6 +271,9 @@ class _Book:
         row.update(status=r["status"], error=r["error"], wall_s=float(r.get("wall_s", float("nan"))))
         self.rows[p.index] = row
         self.arrays[p.index] = r.get("arrays", {}) if r["status"] == "ok" else {}
+        ok = r["status"] == "ok"
+        self.beads[p.index] = dict(r.get("beads") or {}) if ok else {}
+        self.notes[p.index] = dict(r.get("notes") or {}) if ok else {}
         if r["status"] != "ok":
             self.n_failed += 1
         if self.bar is not None:
@@ -297,7 +306,8 @@ class _Book:
         n_ok = sum(1 for r in self.rows.values() if r["status"] == "ok")
         self.info.update(n_points=len(self.points), n_done=len(self.rows), n_ok=n_ok,
                          n_failed=len(self.rows) - n_ok, complete=bool(complete),
-                         columns=list(PARAMETERS) + self.columns + ["status", "error", "wall_s"])
+                         columns=list(PARAMETERS) + self.columns + ["status", "error", "wall_s"],
+                         metric_beads=_bead_groups(self.beads), notes=_notes_json(self.notes))
         _out.write_json(self.out / _out.JSON_NAME, self.info)
         self._last = time.monotonic()
         # at most ~10 % of the time goes to checkpoints, however large the sweep grows
@@ -306,6 +316,28 @@ class _Book:
     def close(self):
         if self.bar is not None:
             self.bar.close()
+
+
+def _bead_groups(beads):
+    """``{column: [{"beads": [first, last], "points": [index, ...]}, ...]}``: the beads each column used, with
+    the points that used them (one entry when every point used the same)."""
+    out = {}
+    for i in sorted(beads):
+        for col, rng in beads[i].items():
+            groups = out.setdefault(col, [])
+            rng = [int(rng[0]), int(rng[1])]
+            for g in groups:
+                if g["beads"] == rng:
+                    g["points"].append(int(i))
+                    break
+            else:
+                groups.append({"beads": rng, "points": [int(i)]})
+    return out
+
+
+def _notes_json(notes):
+    """``{"index": {column: reason}}`` for the ok points with a NaN metric."""
+    return {str(i): dict(n) for i, n in sorted(notes.items()) if n}
 
 
 def _resume(out, settings, points, book):
@@ -349,6 +381,10 @@ def _resume(out, settings, points, book):
         rec["n_beads"] = int(rec["n_beads"])
         book.rows[i] = rec
         book.arrays[i] = arrays.get(key, {})
+        # the same sweep (settings and grid checked above): the same point indices as when it was written
+        book.beads[i] = {c: g["beads"] for c, gs in (prev.get("metric_beads") or {}).items() for g in gs
+                         if i in g["points"]}
+        book.notes[i] = dict((prev.get("notes") or {}).get(str(i), {}))
     if book.bar is not None:
         book.bar.update(len(book.rows))
 
@@ -361,10 +397,49 @@ def _tasks(points, todo):
     tasks = []
     for g in groups.values():
         ref_v0 = max(p.v0 for p in g)            # the same reference, whatever is left to do
-        left = [p for p in g if p.index in todo]
+        v0_min = min(p.v0 for p in g)
+        # an explicit t_end is the same at every v0, but the pulse goes less far at a lower v0 (t ~ v0^-1/5):
+        # every point's metrics use only the part of the record that the slowest point of the axis covers,
+        # at the point's own time scale, so the axis uses the same beads (with the default t_end, which
+        # scales like v0^-1/5 itself, that is every point's whole record)
+        left = [p if p.t_end is None else dataclasses.replace(p, horizon=p.t_end * (v0_min / p.v0) ** 0.2)
+                for p in g if p.index in todo]
         if left:
             tasks.append((left, ref_v0))
     return tasks
+
+
+_WHAT = {"speed_m_s": "pass 80 % of the chain", "width_particles": "pass 3/4 of the chain",
+         "n_pulses": "count the train at 3/4 of the chain until the wall reflection", "E_lead": "pass its particles"}
+
+
+def _warn_short_record(points, names):
+    """A :class:`SweepWarning` per metric, before anything runs, when the record is certainly too short for it
+    at some points (:func:`~ldvkit.sweep.metrics.record_needs`; checked at the slowest point of each ``v0``
+    axis, whose record every point of the axis is limited to)."""
+    groups = {}
+    for p in points:
+        groups.setdefault(p.group_key() if p.damping == 0 else ("damped", p.index), []).append(p)
+    short = {}
+    for g in groups.values():
+        slow = min(g, key=lambda q: q.v0)
+        try:
+            needs = _metrics.record_needs(slow, names)
+        except Exception:                           # noqa: BLE001 - only a warning; the point fails in its task
+            continue
+        for name, need in needs.items():
+            if slow.t_end < need:
+                s = short.setdefault(name, [0, slow, need])
+                s[0] += len(g)
+                if need / slow.t_end > s[2] / s[1].t_end:
+                    s[1:] = [slow, need]
+    for name, (count, p, need) in short.items():
+        where = ", ".join(f"{k}={v:g}" for k, v in p.params.items())
+        then = {"n_pulses": "give NaN", "E_lead": "give NaN for the particles not passed"}.get(
+            name, "use fewer beads (the same along each v0 axis: metric_beads in sweep.json) or give NaN")
+        warnings.warn(f"t_end = {p.t_end:.4g} s is too short for {name} at {count} of {len(points)} points: the "
+                      f"leading pulse needs more than {need:.3g} s (estimated) to {_WHAT[name]} at {where}; those "
+                      f"points {then} (the reason in sweep.json's notes)", SweepWarning, stacklevel=3)
 
 
 def _cost(task):
@@ -601,6 +676,8 @@ def run(grid, *, case="R1", n_beads=300, t_end=None, v0=0.94, damping=0.0, energ
     known = {"energy_error": ["energy_error"], "E_lead": [f"E_lead_p{p}" for p in points[0].energy_at],
              "speed_m_s": ["speed_m_s"], "width_particles": ["width_particles"], "n_pulses": ["n_pulses"]}
     columns = [c for name, fn in mspec if _metrics.METRICS.get(name) is fn for c in known.get(name, [])]
+    if t_end is not None:
+        _warn_short_record(points, [name for name, fn in mspec if _metrics.METRICS.get(name) is fn])
     jobs = int(jobs) if jobs is not None else (os.cpu_count() or 1)
     settings = dict(case=points[0].case, n_beads=int(n_beads), t_end=t_end, v0=float(v0), damping=float(damping),
                     energy_at=list(points[0].energy_at), metrics=[n for n, _ in mspec], sample_rate=float(sample_rate),
@@ -636,6 +713,7 @@ def run(grid, *, case="R1", n_beads=300, t_end=None, v0=0.94, damping=0.0, energ
             book.checkpoint(force=True, complete=completed and len(book.rows) == len(points))
     finally:
         book.close()
+    info.update(metric_beads=_bead_groups(book.beads), notes=_notes_json(book.notes))
     df = book.frame(list(range(len(points))))
     df.attrs["arrays"] = {i: book.arrays.get(i, {}) for i in range(len(points))}
     df.attrs["info"] = info
