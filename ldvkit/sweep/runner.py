@@ -97,7 +97,8 @@ def run_task(points, metrics, ref_v0, store_maps=False):
     -------
     list of dict
         One per point: ``index``, ``values`` (scalars), ``arrays``, ``status``, ``error``, ``wall_s``,
-        and ``result`` with `store_maps`.
+        ``beads`` (``{column: [first, last]}``: the beads each metric used) and ``notes`` (``{column: reason}``
+        for each NaN a metric explained), and ``result`` with `store_maps`.
     """
     import sim
 
@@ -321,18 +322,11 @@ class _Book:
 def _bead_groups(beads):
     """``{column: [{"beads": [first, last], "points": [index, ...]}, ...]}``: the beads each column used, with
     the points that used them (one entry when every point used the same)."""
-    out = {}
+    groups = {}                                     # column -> {(first, last): [index, ...]} (insertion order)
     for i in sorted(beads):
         for col, rng in beads[i].items():
-            groups = out.setdefault(col, [])
-            rng = [int(rng[0]), int(rng[1])]
-            for g in groups:
-                if g["beads"] == rng:
-                    g["points"].append(int(i))
-                    break
-            else:
-                groups.append({"beads": rng, "points": [int(i)]})
-    return out
+            groups.setdefault(col, {}).setdefault((int(rng[0]), int(rng[1])), []).append(int(i))
+    return {col: [{"beads": list(rng), "points": pts} for rng, pts in g.items()] for col, g in groups.items()}
 
 
 def _notes_json(notes):
@@ -370,6 +364,11 @@ def _resume(out, settings, points, book):
             raise GridError(f"{h5}: cannot be read ({e}); remove it or use another output folder") from e
         arrays = {keys[r]: a for r, a in by_row.items()}
     index_of = {_out.param_key(p.params): p.index for p in points}
+    prev_beads = {}                                 # the same sweep (settings and grid checked above): the
+    for col, gs in (prev.get("metric_beads") or {}).items():     # same point indices as when it was written
+        for g in gs:
+            for i in g["points"]:
+                prev_beads.setdefault(int(i), {})[col] = list(g["beads"])
     for c in frame.columns:
         if c not in PARAMETERS and c not in ("status", "error", "wall_s") and c not in book.columns:
             book.columns.append(c)
@@ -381,9 +380,7 @@ def _resume(out, settings, points, book):
         rec["n_beads"] = int(rec["n_beads"])
         book.rows[i] = rec
         book.arrays[i] = arrays.get(key, {})
-        # the same sweep (settings and grid checked above): the same point indices as when it was written
-        book.beads[i] = {c: g["beads"] for c, gs in (prev.get("metric_beads") or {}).items() for g in gs
-                         if i in g["points"]}
+        book.beads[i] = prev_beads.get(i, {})
         book.notes[i] = dict((prev.get("notes") or {}).get(str(i), {}))
     if book.bar is not None:
         book.bar.update(len(book.rows))
