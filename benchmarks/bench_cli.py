@@ -16,7 +16,9 @@ run, so both see the same machine load). Best of ``--repeat`` each. Targets (iss
   ``total_s`` its own ``summary.json`` reports (skipped with ``--quick``).
 
 The machine's load average is printed before and after: on a shared machine single numbers scatter; the
-ratios of interleaved best times are the figures to read.
+ratios of interleaved best times are the figures to read. Beside each wall time, the CPU seconds (user +
+system) of the command and of its waited-for children (the pool's workers): much less sensitive to the
+load of other processes than the wall time, so they show the fixed cost on a busy machine.
 """
 from __future__ import annotations
 
@@ -24,6 +26,7 @@ import argparse
 import csv
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -41,16 +44,22 @@ def _env(tree):
     return dict(os.environ, PYTHONPATH=str(tree))
 
 
+def _children_cpu():
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def run(tree, args, *, module=True):
-    """Wall seconds of ``python -m ldvkit ARGS`` (or ``python -c ARGS[0]``) in a fresh process."""
+    """(wall, CPU) seconds of ``python -m ldvkit ARGS`` (or ``python -c ARGS[0]``) in a fresh process."""
     cmd = [sys.executable, "-m", "ldvkit", *args] if module else [sys.executable, "-c", args[0]]
+    c = _children_cpu()
     t = time.perf_counter()
     p = subprocess.run(cmd, env=_env(tree), cwd=tree, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                        text=True)
     wall = time.perf_counter() - t
     if p.returncode not in (0,):
         raise SystemExit(f"{' '.join(cmd)} (PYTHONPATH={tree}) failed with {p.returncode}:\n{p.stderr[-2000:]}")
-    return wall
+    return wall, _children_cpu() - c
 
 
 def sweep_work_s(out):
@@ -73,11 +82,13 @@ def main(argv=None):
     if a.baseline is not None:
         trees["baseline"] = a.baseline.resolve()
     tmp = Path(tempfile.mkdtemp(prefix="bench_cli_"))
-    best = {}
+    best, cpu = {}, {}
 
     def note(name, tree_name, value):
         key = (name, tree_name)
-        best[key] = min(best.get(key, float("inf")), value)
+        wall, c = value if isinstance(value, tuple) else (value, float("nan"))
+        best[key] = min(best.get(key, float("inf")), wall)
+        cpu[key] = min(cpu.get(key, float("inf")), c)
 
     print(f"{os.cpu_count()} cores, {load()} (before); best of {repeat}, trees: "
           + ", ".join(f"{k}={v}" for k, v in trees.items()))
@@ -104,9 +115,9 @@ def main(argv=None):
                      run(tree, [*SWEEP, "-o", str(tmp / f"sw_{name}_1_{k}"), "--jobs", "1"]))
                 if not a.quick:
                     out = tmp / f"report_{name}_{k}"
-                    wall = run(tree, ["report", str(REPORT_FOLDER), "-o", str(out), "-q"])
+                    wall, c = run(tree, ["report", str(REPORT_FOLDER), "-o", str(out), "-q"])
                     total = json.loads((out / "summary.json").read_text())["timings_s"]["total_s"]
-                    note("report R1 (warm)", name, wall)
+                    note("report R1 (warm)", name, (wall, c))
                     note("report R1 wall - total_s", name, wall - total)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -115,12 +126,14 @@ def main(argv=None):
                "ldvkit inspect CSV": ("<", 0.8), "sweep re-run (finished)": ("<", 0.6),
                "report R1 wall - total_s": ("<", 1.0)}
     names = list(dict.fromkeys(n for n, _ in best))
-    head = f"{'command':28s}" + "".join(f"{t:>12s}" for t in trees) + ("   ratio" if len(trees) > 1 else "") \
-        + "   target"
+    head = f"{'command (wall, CPU)':28s}" + "".join(f"{t:>20s}" for t in trees) \
+        + ("   ratio" if len(trees) > 1 else "") + "   target"
     print(head)
     for n in names:
         vals = [best.get((n, t), float("nan")) for t in trees]
-        line = f"{n:28s}" + "".join(f"{v:10.3f} s" for v in vals)
+        cpus = [cpu.get((n, t), float("nan")) for t in trees]
+        line = f"{n:28s}" + "".join(f"{v:9.3f} s ({c:6.3f} s)" if c == c else f"{v:9.3f} s" + " " * 11
+                                    for v, c in zip(vals, cpus))
         if len(trees) > 1:
             line += f"  {vals[1] / vals[0]:5.2f}x"
         if n in targets:
@@ -131,7 +144,7 @@ def main(argv=None):
         s1, s2 = best[("sweep --jobs 1", t)], best[("sweep --jobs 2", t)]
         print(f"[{t}] sweep --jobs 1 / --jobs 2 = {s1 / s2:.2f}x (target >= 1.5x: "
               f"{'ok' if s1 / s2 >= 1.5 else 'MISSED'}); rows' wall_s sum {work[(t, 1)]:.2f} s (jobs 1), "
-              f"{work[(t, 2)]:.2f} s (jobs 2); fixed part of --jobs 1: {s1 - work[(t, 1)]:.2f} s")
+              f"{work[(t, 2)]:.2f} s (jobs 2); wall outside the rows with --jobs 1: {s1 - work[(t, 1)]:.2f} s")
     print(load() + " (after)")
 
 
