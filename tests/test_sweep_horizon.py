@@ -106,3 +106,14 @@ class warnings_as_errors:
 
     def __exit__(self, *exc):
         return self._cm.__exit__(*exc)
+
+
+def test_cli_prints_the_warning_as_one_line_before_the_run(tmp_path, capsys):
+    from ldvkit.cli import main
+    code = main(["sweep", "v0=0.5,1.5", "mass_ratio=1", "--beads", "60", "--t-end", "6e-4", "--energy-at", "10",
+                 "--jobs", "1", "-q", "-o", str(tmp_path / "sw")])
+    err = capsys.readouterr().err
+    assert code == 0
+    lines = [x for x in err.splitlines() if x.startswith("ldvkit sweep: warning: t_end = 0.0006 s is too short for ")]
+    assert {x.split(" too short for ")[1].split(" ")[0] for x in lines} >= {"speed_m_s", "n_pulses"}
+    assert "SweepWarning" not in err                          # one line each, no Python warning format
