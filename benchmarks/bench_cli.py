@@ -88,7 +88,8 @@ def main(argv=None):
         key = (name, tree_name)
         wall, c = value if isinstance(value, tuple) else (value, float("nan"))
         best[key] = min(best.get(key, float("inf")), wall)
-        cpu[key] = min(cpu.get(key, float("inf")), c)
+        if c == c:                                  # (a difference of walls has no CPU figure)
+            cpu[key] = min(cpu.get(key, float("inf")), c)
 
     print(f"{os.cpu_count()} cores, {load()} (before); best of {repeat}, trees: "
           + ", ".join(f"{k}={v}" for k, v in trees.items()))
