@@ -541,11 +541,17 @@ def _submitter(executor):
     unpack (expected 3, got 1)". The client's own futures have no such step: ``Future.result()`` returns the
     data or raises the task's error, and waits for a lost result to be recomputed.
     """
-    client = getattr(executor, "_client", None)
-    if client is not None and type(executor).__module__.startswith("distributed"):
+    client = _dask_client(executor)
+    if client is not None:
         kwargs = dict(getattr(executor, "_kwargs", {}) or {})
         return lambda fn, *args: client.submit(fn, *args, **kwargs)
     return executor.submit
+
+
+def _dask_client(executor):
+    """The ``distributed.Client`` of a Dask ``ClientExecutor``, else None."""
+    client = getattr(executor, "_client", None)
+    return client if client is not None and type(executor).__module__.startswith("distributed") else None
 
 
 def _run_executor(tasks, mspec, store_maps, executor, book):
@@ -565,8 +571,13 @@ def _run_executor(tasks, mspec, store_maps, executor, book):
             for r in rows:
                 book.add(r)
     finally:
-        for f in futs:
-            f.cancel()
+        left = [f for f in futs if not f.done()]     # (a finished Dask future's cancel is a scheduler round trip)
+        client = _dask_client(executor)
+        if left and client is not None:
+            client.cancel(left)                      # one message for all of them
+        else:
+            for f in left:
+                f.cancel()
 
 
 def run(grid, *, case="R1", n_beads=300, t_end=None, v0=0.94, damping=0.0, energy_at=(40, 80), metrics=None,
