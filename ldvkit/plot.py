@@ -453,8 +453,12 @@ def energy(t, mean, std=None, n=None, ax=None, *, sim_t=None, sim_energy=None, n
                     label="one repetition (no error bar)")
             ok = ok & ~single
         nn = nn_all[ok]
-        if nn.size:
-            lab += f" (n = {int(nn.min())})" if nn.min() == nn.max() else f" (n = {int(nn.min())}-{int(nn.max())})"
+        if nn.size and nn.min() == nn.max():
+            lab += f" (n = {int(nn.min())})"
+        elif nn.size:
+            # where n drops: the last time every contributing repetition is there (the quoted E/E0's time)
+            full = t[ok][nn == nn.max()]
+            lab += f" (n = {int(nn.min())}-{int(nn.max())}; n = {int(nn.max())} up to {full[-1]:.3g} ms)"
     ax.plot(t, np.where(ok, mean, np.nan), color=MEASURED, ls="--", label=lab)
     if std is not None and ok.any():
         std = np.asarray(std, dtype=float)

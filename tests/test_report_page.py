@@ -114,3 +114,11 @@ def test_spectrum_captions_state_their_resolution(report):
     span = summary["time_window_s"]["stop"] - summary["time_window_s"]["start"]
     assert f"Resolution 1/T = {1 / span:.0f} Hz" in page and "99.9 % of the power" in page
     assert "resolution 2 pi / 12 = 0.524 rad/particle over particles 1-12" in page
+
+
+def test_energy_legend_says_where_n_drops():
+    from ldvkit import plot
+    t = np.arange(5) * 1e-4
+    ax = plot.energy(t, [1.0, 0.9, 0.8, 0.7, 0.6], [0.01] * 5, [3, 3, 3, 2, 2])
+    labels = [h.get_label() for h in ax.get_legend().legend_handles]
+    assert any("n = 2-3; n = 3 up to 0.2 ms" in lab for lab in labels), labels
