@@ -142,8 +142,9 @@ def test_render_all_draws_big_tasks_here_and_the_same(monkeypatch):
     assert F.task_bytes(F.FigureTask("s", "spectra", {"panels": panels, "ncols": 2})) == 8 * (4 + 40 + 8)
     serial = F.render_all(tasks, jobs=1, dpi=60)
     drawn_here = []
-    real = F.render_one
-    monkeypatch.setattr(F, "render_one", lambda t, dpi=F.DPI: drawn_here.append(t.name) or real(t, dpi))
+    real = F.render_formats
+    monkeypatch.setattr(F, "render_formats", lambda t, dpi=F.DPI, formats=("png",): drawn_here.append(t.name)
+                        or real(t, dpi, formats))
     monkeypatch.setattr(F, "LOCAL_TASK_BYTES", m.v.nbytes // 2)       # the surface task is big, the overlay not
     mixed = F.render_all(tasks, jobs=2, dpi=60)
     assert drawn_here == ["surface"] and mixed == serial
