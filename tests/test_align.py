@@ -376,16 +376,24 @@ def test_saturated_ldv_rejected_both_ways(overrange):
     cfg = synth.SynthConfig(scale_m_s_per_V=0.05, overrange=overrange)      # peaks beyond +-10 V
     run = synth.generate("R1", repetitions=2, particles=[1, 9], config=cfg, seed=1)
     lsb = run.truth["adc_lsb_V"]
-    truth = {(s["particle"], s["repetition"]): s["peak_velocity_m_s"] * math.cos(math.pi / 4) / 0.05 > 10.0 - 2 * lsb
-             for s in run.truth["shots"]}
+    peak_V = {(s["particle"], s["repetition"]): s["peak_velocity_m_s"] * math.cos(math.pi / 4) / 0.05
+              for s in run.truth["shots"]}
+    noise_V = {(s["particle"], s["repetition"]): s["ldv_noise_V"] for s in run.truth["shots"]}
+    truth = {k: v > 10.0 - 2 * lsb for k, v in peak_V.items()}
     P = align.process(run.shots)
     n_rejected = 0
     for r in P.records:
         sat = bool(truth[(r["particle"], r["repetition"])])
         if overrange == "inf" or r["status"] == "rejected":
             assert (r["status"] == "rejected") == sat
-        else:   # a clip within the noise (the pulse only just touched the rail) is flagged, not rejected
-            assert any("possible LDV clipping" in f for f in r["flags"]) == sat
+        else:
+            # a clip within the noise is flagged, not rejected; a pulse that only just touches the rail (within
+            # an ADC step and the noise) looks like a quantized peak and is not flagged: never a flag without a rail
+            key = (r["particle"], r["repetition"])
+            flagged = any("possible LDV clipping" in f for f in r["flags"])
+            assert sat or not flagged
+            if peak_V[key] > 10.0 + 4 * noise_V[key]:
+                assert flagged
         if sat and r["status"] == "rejected":
             assert r["reason"].startswith("saturated LDV")
             n_rejected += 1
@@ -443,3 +451,12 @@ def test_auto_window_falls_back_when_no_record_covers_the_default():
     assert all(r["reason"].startswith("trigger at the record's edge") for r in fixed.records)
     with pytest.raises(ValueError, match="t_window"):
         align.process(run.shots, t_window="largest")
+
+
+def test_no_clipping_flag_on_unclipped_synth_shots():
+    """A quantized slow peak (several equal samples at the top, far from the ADC rail) is no clip."""
+    n = 0
+    for case in ("R1", "AR1", "R2"):
+        P = align.process(synth.generate(case, repetitions=5, seed=3).shots)
+        n += sum(r.has_flag(align.FlagCode.POSSIBLE_CLIPPING) for r in P.records)
+    assert n == 0

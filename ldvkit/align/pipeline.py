@@ -563,7 +563,10 @@ def _flat_extreme(x, noise: float, rest: float = 0.0, min_run: int = 4, flank: i
     chance at a slow, quantized peak, so the run counts as clipped only when a parabola fitted to
     the `flank` samples on each side rises above the run by more than 3 x `noise` (the pulse would
     have gone beyond the rail); otherwise ``clipped`` is False (a possible, harmless clip: within
-    the noise).  A run at the record's start or end has no flank to tell by: possible, not clipped.
+    the noise), unless the run is no longer than a smooth peak of the flanks' curvature stays within one
+    ADC step and one noise sigma of its top (``2 sqrt(tol / curvature) + 1`` samples): that is a quantized
+    peak, not a clip, and no candidate.  A run at the record's start or end has no flank to tell by:
+    possible, not clipped.
     """
     levels = np.unique(x)
     step = float(np.min(np.diff(levels))) if levels.size > 1 else 0.0
@@ -591,6 +594,11 @@ def _flat_extreme(x, noise: float, rest: float = 0.0, min_run: int = 4, flank: i
             else:
                 c = np.polyfit(idx - a, y[idx], 2)
                 excess = float(np.max(np.polyval(c, np.arange(length))) - val)
+                # a smooth peak stays within one ADC step (and the noise) of its top for about
+                # 2 sqrt(tol / curvature) samples: a run no longer than that is the quantized peak, no clip
+                tol = step + noise
+                if c[0] < 0 and excess <= 3.0 * noise and length <= 2.0 * math.sqrt(tol / -c[0]) + 1.0:
+                    continue
             clipped = bool(excess > 3.0 * noise)
             if best is None or (clipped, length) > (best[3], best[0]):
                 best = (length, float(sign * val), int(a), clipped)
