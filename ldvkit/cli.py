@@ -13,6 +13,7 @@ import sys
 COMMANDS = ("simulate", "synth", "inspect", "report")
 COMMANDS += ("sweep",)                     # issue 10: ldvkit.commands.sweep
 COMMANDS += ("paper",)                     # issue 11: ldvkit.commands.paper
+COMMANDS += ("fit",)                       # issue 18: ldvkit.commands.fit
 
 
 def build_parser() -> argparse.ArgumentParser:

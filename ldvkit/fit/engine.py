@@ -1,0 +1,239 @@
+"""The optimiser: ``scipy.optimize.least_squares`` on the simulator, its Jacobian and bootstrap as executor tasks.
+
+One evaluation is a list of simulations (:meth:`~ldvkit.fit.model.Problem.sim_jobs`); a forward-difference
+Jacobian is one evaluation per free parameter, all submitted at once; a bootstrap replicate (repetitions
+resampled with replacement within each particle of each v0 group) is a whole refit, one task each. Tasks run on
+the sweep's executors (:mod:`ldvkit.sweep.runner`): in this process (``jobs=1``), a local process pool, or Dask.
+"""
+from __future__ import annotations
+
+import math
+import warnings
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import scipy.optimize
+
+from . import model as _model
+
+__all__ = ["Executor", "fit_problem", "evaluate", "bootstrap", "CORRELATION_WARN"]
+
+#: Correlations above this (in absolute value) are reported as warnings.
+CORRELATION_WARN = 0.95
+
+
+class Executor:
+    """Where tasks run: serial (``jobs=1``), a local process pool (``jobs > 1``) or a Dask scheduler.
+
+    Parameters
+    ----------
+    jobs : int
+    scheduler : str, optional
+        A Dask scheduler address or ``"local"`` (:func:`ldvkit.sweep.runner.dask_executor`).
+    """
+
+    def __init__(self, jobs=1, scheduler=None):
+        from ..sweep import runner
+        self.jobs = max(1, int(jobs))
+        self._pool = None
+        self._client = None
+        if scheduler:
+            self._pool = runner.dask_executor(scheduler)
+            self.workers = max(self.jobs, 2)
+        elif self.jobs > 1:
+            runner.warm_worker()
+            self._pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=runner._pool_context())
+            self.workers = self.jobs
+        else:
+            self.workers = 1
+
+    @property
+    def parallel(self) -> bool:
+        return self._pool is not None
+
+    def map(self, fn, items):
+        items = list(items)
+        if self._pool is None or len(items) <= 1:
+            return [fn(i) for i in items]
+        return list(self._pool.map(fn, items))
+
+    def close(self):
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def _chunks(jobs, n):
+    """Split ``jobs`` into ``n`` chunks of about equal simulated time (longest first, greedy)."""
+    n = max(1, min(n, len(jobs)))
+    cost = [j[3] for j in jobs]
+    order = np.argsort(cost)[::-1]
+    bins = [[] for _ in range(n)]
+    load = np.zeros(n)
+    for i in order:
+        k = int(np.argmin(load))
+        bins[k].append(int(i))
+        load[k] += cost[i]
+    return [b for b in bins if b]
+
+
+def evaluate(problem, xs, executor=None, *, law=None, lossless=False):
+    """The model prediction (m/s, at every data sample) at each parameter vector of ``xs``."""
+    per = [problem.sim_jobs(x, law, lossless=lossless) for x in xs]
+    flat = [(k, i) for k, jobs in enumerate(per) for i in range(len(jobs))]
+    jobs = [per[k][i][1] for k, i in flat]
+    if executor is not None and executor.parallel:
+        groups = _chunks(jobs, 2 * executor.workers)
+        outs = executor.map(_model.run_jobs, [[jobs[i] for i in g] for g in groups])
+        result = [None] * len(jobs)
+        for g, out in zip(groups, outs):
+            for i, o in zip(g, out):
+                result[i] = o
+    else:
+        result = [_model.run_job(j) for j in jobs]
+    preds = []
+    for k, x in enumerate(xs):
+        idx = [n for n, (kk, _i) in enumerate(flat) if kk == k]
+        preds.append(problem.assemble(x, [per[k][flat[n][1]][0] for n in idx], [result[n] for n in idx]))
+    return preds
+
+
+class _Objective:
+    """Residuals and forward-difference Jacobian of a problem; the last evaluation is cached."""
+
+    def __init__(self, problem, executor):
+        self.p, self.ex = problem, executor
+        self.steps = np.array([q.step for q in problem.params])
+        self.lo, self.hi = problem.bounds()
+        self._x = self._r = None
+        self.nfev = 0
+
+    def fun(self, x):
+        if self._x is not None and np.array_equal(x, self._x):
+            return self._r
+        pred = evaluate(self.p, [x], self.ex)[0]
+        self.nfev += 1
+        r = self.p.residuals(x, pred)
+        bad = ~np.isfinite(r)
+        if bad.any():
+            r = np.where(bad, 1e3, r)        # a simulation shorter than a window: a large, finite penalty
+        self._x, self._r = np.array(x, dtype=float), r
+        return r
+
+    def jac(self, x):
+        r0 = self.fun(x)
+        xs, hs = [], []
+        for j in range(x.size):
+            h = self.steps[j]
+            if x[j] + h > self.hi[j]:
+                h = -h
+            xj = np.array(x, dtype=float)
+            xj[j] += h
+            xs.append(xj)
+            hs.append(h)
+        preds = evaluate(self.p, xs, self.ex)
+        self.nfev += len(xs)
+        J = np.empty((r0.size, x.size))
+        for j, (xj, pj, h) in enumerate(zip(xs, preds, hs)):
+            rj = self.p.residuals(xj, pj)
+            rj = np.where(np.isfinite(rj), rj, 1e3)
+            J[:, j] = (rj - r0) / h
+        self.J, self.Jx = J, np.array(x, dtype=float)
+        return J
+
+
+def fit_problem(problem, executor=None, *, x0=None, max_nfev=None):
+    """Least-squares fit of ``problem``.
+
+    Returns
+    -------
+    dict
+        ``x`` (internal), ``values``, ``cov`` (physical units; scaled by chi2_reduced when that exceeds 1),
+        ``stderr``, ``correlation``, ``chi2``, ``chi2_reduced``, ``n_points``, ``aic`` (chi2 + 2 k),
+        ``converged``, ``message``, ``nfev``, ``warnings``, ``residuals`` (data part), ``prediction``.
+    """
+    obj = _Objective(problem, executor)
+    lo, hi = problem.bounds()
+    x0 = problem.x0() if x0 is None else np.clip(np.asarray(x0, dtype=float), lo, hi)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        sol = scipy.optimize.least_squares(obj.fun, x0, jac=obj.jac, bounds=(lo, hi), method="trf", x_scale=1.0,
+                                           ftol=1e-10, xtol=1e-10, gtol=1e-10,
+                                           max_nfev=max_nfev or 30 * (x0.size + 1))
+    x = sol.x
+    r = obj.fun(x)
+    J = obj.J if obj.Jx is not None and np.array_equal(obj.Jx, x) else obj.jac(x)
+    n_pts = problem.t.size if problem.counts is None else int(problem.counts[problem.trace].sum())
+    k = x.size
+    chi2 = float(np.sum(r ** 2))
+    dof = max(n_pts - k, 1)
+    chi2_red = chi2 / dof
+    typ = np.array([q.typical for q in problem.params])
+    try:
+        cov_i = np.linalg.pinv(J.T @ J)
+    except np.linalg.LinAlgError:
+        cov_i = np.full((k, k), np.nan)
+    scaled = chi2_red > 1
+    cov = cov_i * np.outer(typ, typ) * (chi2_red if scaled else 1.0)
+    se = np.sqrt(np.clip(np.diag(cov), 0, None))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(se, se)
+    notes = []
+    names = problem.names
+    for a in range(k):
+        for b in range(a + 1, k):
+            if abs(corr[a, b]) > CORRELATION_WARN:
+                notes.append(f"correlation of {names[a]} and {names[b]} is {corr[a, b]:+.3f} (above "
+                             f"{CORRELATION_WARN}): the data hardly separate them")
+    converged = bool(sol.status > 0)
+    return {"x": x, "values": problem.values(x), "cov": cov, "stderr": se, "correlation": corr, "chi2": chi2,
+            "chi2_reduced": chi2_red, "n_points": int(n_pts), "aic": chi2 + 2 * k, "converged": converged,
+            "message": str(sol.message), "nfev": obj.nfev, "warnings": notes, "cov_scaled": bool(scaled),
+            "residuals": r[:problem.t.size], "J": J}
+
+
+def resample_counts(problem, rng):
+    """Bootstrap multiplicity of each trace: within each (folder, v0 group, particle), its traces (one per
+    repetition) drawn with replacement."""
+    counts = np.zeros(problem.tr_folder.size)
+    cells = {}
+    for j in range(problem.tr_folder.size):
+        cells.setdefault((problem.tr_folder[j], problem.tr_group[j], problem.tr_particle[j]), []).append(j)
+    for members in cells.values():
+        pick = rng.integers(0, len(members), len(members))
+        np.add.at(counts, np.asarray(members)[pick], 1)
+    return counts
+
+
+def _replicate(args):
+    """One bootstrap replicate (a worker task): the refit of the resampled problem, serial."""
+    problem, x_best, counts = args
+    p = _model.Problem(**{**problem.__dict__, "counts": counts})
+    out = fit_problem(p, None, x0=x_best, max_nfev=8 * (x_best.size + 1))
+    return out["x"], out["converged"]
+
+
+def bootstrap(problem, x_best, n, executor=None, *, seed=0):
+    """``n`` bootstrap replicates of the fit (module docstring); returns the internal vectors (n, k) and
+    the number that converged."""
+    rng = np.random.default_rng(seed)
+    tasks = [(problem, np.asarray(x_best, dtype=float), resample_counts(problem, rng)) for _ in range(n)]
+    outs = executor.map(_replicate, tasks) if executor is not None else [_replicate(t) for t in tasks]
+    xs = np.array([o[0] for o in outs])
+    return xs, int(sum(o[1] for o in outs))
+
+
+def ci95_from(value, se, samples=None):
+    """95 % interval: the bootstrap percentiles when ``samples`` are given, else value +- 1.96 stderr."""
+    if samples is not None and len(samples) >= 10:
+        lo, hi = np.percentile(samples, [2.5, 97.5])
+        return [float(lo), float(hi)]
+    if not math.isfinite(se):
+        return [float("nan"), float("nan")]
+    return [float(value - 1.96 * se), float(value + 1.96 * se)]
