@@ -357,3 +357,148 @@ def total_energy(su, sv, m, beta, off, fext, e_static, out):
             out[t] = y
     for t in range(nt):
         out[t] += comp[t]
+
+
+# Dissipative contact laws (integer codes of :data:`sim.dissipation.LAWS`, in that order).
+LAW_NONE = 0         # drag only (or nothing): elastic Hertz contacts
+LAW_DASHPOT = 1      # beta d^1.5 + c d'                        (c1 = c)
+LAW_KK = 2           # beta (d^1.5 + 3/2 A d^0.5 d')            (c1 = 3/2 beta A)
+LAW_HC = 3           # beta d^1.5 (1 + 3/2 alpha d')            (c1 = 3/2 alpha)
+LAW_POWER = 4        # beta d^1.5 + gamma |d'|^p sign(d')       (c1 = gamma, pw = p)
+LAW_HYSTERETIC = 5   # beta d^1.5 (1 - (1 - eps) [unloading])   (c1 = 1 - eps)
+
+
+@njit(cache=True, inline="always")
+def _lossy(d, dd, beta, law, c1, pw, unl):
+    """Contact force (N, >= 0) and dissipated power (W) of one contact.
+
+    ``d`` compression (m), ``dd`` its rate (m/s, > 0 approaching), ``unl`` 1.0 on an unloading step of the
+    hysteretic law (else 0.0). The law acts only while ``d > 0``; the total force is clipped at zero and
+    the power is ``(F - F_hertz) d'``: the non-conservative part of the force times the compression rate.
+    """
+    if d > 0.0:
+        s = math.sqrt(d)
+        fe = beta * d * s
+        if law == LAW_DASHPOT:
+            f = fe + c1 * dd
+        elif law == LAW_KK:
+            f = fe + c1 * s * dd
+        elif law == LAW_HC:
+            f = fe * (1.0 + c1 * dd)
+        elif law == LAW_POWER:
+            f = fe + c1 * math.copysign(abs(dd) ** pw, dd)
+        elif law == LAW_HYSTERETIC:
+            f = fe - c1 * unl * fe
+        else:
+            f = fe
+        if f < 0.0:
+            f = 0.0
+        return f, (f - fe) * dd
+    return 0.0, 0.0
+
+
+@njit(cache=True)
+def run_rk4_lossy(u, v, work, beta, off, law, c1, pw, g, gm, fext, invm, h, n_sub, n_samples, out_u, out_v,
+                  out_w, col0, track, drag):
+    """Classical RK4 on (u, v, W) with a dissipative contact law and on-site drag.
+
+    ``law`` is a ``LAW_*`` code, ``c1`` (K+1,) its per-contact coefficient (0 on a missing wall), ``pw``
+    the power-law exponent; ``g`` (K+2,) the drag rates 1/tau (1/s) and ``gm`` = m g (kg/s) per body,
+    applied when ``drag``. Body ``i`` feels ``(F_{i-1} - F_i + fext_i) / m_i - g_i v_i``.
+
+    The dissipated work ``W`` (J, ``work[0]``, advanced in place) is a third state integrated with the
+    same four stages: ``W' = sum_j (F_j - F_hertz,j) d'_j + sum_i m_i g_i v_i^2``, so that
+    ``E_mech + W`` is conserved to the integrator's accuracy; its samples go to ``out_w``. The stages are
+    those of :func:`run_rk4_damped` (the same floating-point operations for the dashpot without drag)::
+
+        k1 = f(u, v);  k2 = f(u + h/2 v, v + h/2 a1);  k3 = f(u + h/2 v2, v + h/2 a2);  k4 = f(u + h v3, v + h a3)
+
+    The hysteretic law decides loading or unloading once per step, from ``d'`` at the step's start, so
+    that no force jumps inside a step (a jump inside a step costs RK4 its order and the ledger ~1e-8 of E0
+    per contact cycle); the switch lags the exact turning point by less than one step.
+    """
+    k = u.shape[0] - 2
+    buf_u = np.empty((_BLOCK, k))
+    buf_v = np.empty((_BLOCK, k))
+    p = u.copy()
+    w = v.copy()
+    au = np.zeros_like(u)
+    av = np.zeros_like(u)
+    unl = np.zeros(k + 1)
+    hyst = law == LAW_HYSTERETIC
+    hh = 0.5 * h
+    h2_6 = h * h / 6.0
+    h_6 = h / 6.0
+    wk = work[0]
+    front = _start_front(u, v, off, fext, track)
+    for s in range(n_samples):
+        for _ in range(n_sub):
+            hi = min(k, front + _AHEAD)
+            # stage 1 at (u, v); the hysteretic branch of each contact is frozen for the step here
+            d = u[0] - u[1] + off[0]
+            dd = v[0] - v[1]
+            if hyst:
+                unl[0] = 1.0 if dd < 0.0 else 0.0
+            fl, pw1 = _lossy(d, dd, beta[0], law, c1[0], pw, unl[0])
+            for i in range(1, hi + 1):
+                d = u[i] - u[i + 1] + off[i]
+                dd = v[i] - v[i + 1]
+                if hyst:
+                    unl[i] = 1.0 if dd < 0.0 else 0.0
+                fr, pj = _lossy(d, dd, beta[i], law, c1[i], pw, unl[i])
+                pw1 += pj
+                a = (fl - fr + fext[i]) * invm[i]
+                if drag:
+                    a -= g[i] * v[i]
+                    pw1 += gm[i] * v[i] * v[i]
+                fl = fr
+                au[i] = a
+                av[i] = a
+                p[i] = u[i] + hh * v[i]
+                w[i] = v[i] + hh * a
+            # stage 2 at (u + h/2 v, v + h/2 a1)
+            fl, pw2 = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], law, c1[0], pw, unl[0])
+            for i in range(1, hi + 1):
+                fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], law, c1[i], pw, unl[i])
+                pw2 += pj
+                a = (fl - fr + fext[i]) * invm[i]
+                if drag:
+                    a -= g[i] * w[i]
+                    pw2 += gm[i] * w[i] * w[i]
+                fl = fr
+                au[i] += a
+                av[i] = av[i] + 2.0 * a
+                p[i] = u[i] + hh * w[i]
+                w[i] = v[i] + hh * a
+            # stage 3 at (u + h/2 v2, v + h/2 a2)
+            fl, pw3 = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], law, c1[0], pw, unl[0])
+            for i in range(1, hi + 1):
+                fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], law, c1[i], pw, unl[i])
+                pw3 += pj
+                a = (fl - fr + fext[i]) * invm[i]
+                if drag:
+                    a -= g[i] * w[i]
+                    pw3 += gm[i] * w[i] * w[i]
+                fl = fr
+                au[i] += a
+                av[i] += 2.0 * a
+                p[i] = u[i] + h * w[i]
+                w[i] = v[i] + h * a
+            # stage 4 at (u + h v3, v + h a3), then the step
+            fl, pw4 = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], law, c1[0], pw, unl[0])
+            for i in range(1, hi + 1):
+                fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], law, c1[i], pw, unl[i])
+                pw4 += pj
+                a = (fl - fr + fext[i]) * invm[i]
+                if drag:
+                    a -= g[i] * w[i]
+                    pw4 += gm[i] * w[i] * w[i]
+                fl = fr
+                u[i] = u[i] + h * v[i] + h2_6 * au[i]
+                v[i] = v[i] + h_6 * (av[i] + a)
+            wk += h_6 * (pw1 + 2.0 * pw2 + 2.0 * pw3 + pw4)
+            if front < k:
+                front = max(front, _front(u, v, front + 1, hi))
+        _store(u, v, buf_u, buf_v, out_u, out_v, col0, s, n_samples)
+        out_w[col0 + s] = wk
+    work[0] = wk

@@ -11,6 +11,7 @@ import numpy as np
 
 from . import _kernels
 from .chain import Chain, Material
+from .dissipation import LAWS, Dissipation, contact_forces
 from .scaling import hertz_factors
 
 __all__ = ["Striker", "Result", "load_result", "FORMAT_VERSION"]
@@ -157,7 +158,10 @@ class Result:
     v0 : float or None, m/s
         Striker velocity.
     damping : None, float or ndarray, N s/m
-        Dashpot coefficient per contact (DESIGN order) or one for all; None when off.
+        Dashpot coefficient per contact (DESIGN order) or one for all; None when off (and for the other laws).
+    dissipation : Dissipation or None
+        The contact law and drag of the run (a scalar ``damping`` is ``Dissipation("dashpot", c=damping)``;
+        a per-contact ``damping`` array has ``dissipation`` None).
     dt : float, s
         Integration step actually used (it divides ``1 / sample_rate``).
     method : str
@@ -167,7 +171,13 @@ class Result:
     """
 
     def __init__(self, t, u, v, striker_u, striker_v, chain, striker, *, dt, method, sample_rate,
-                 damping=None, initial_gap=None, precompression=None):
+                 damping=None, initial_gap=None, precompression=None, dissipation=None, dissipated=None):
+        if dissipation is not None and not isinstance(dissipation, Dissipation):
+            raise ValueError(f"dissipation must be a sim.Dissipation or None, got {type(dissipation).__name__}")
+        if dissipation is None and damping is not None and np.ndim(damping) == 0:
+            dissipation = Dissipation("dashpot", c=float(damping))
+        if damping is None and dissipation is not None and dissipation.law == "dashpot":
+            damping = dissipation.c
         self.t = t
         self.u = u
         self.v = v
@@ -181,6 +191,8 @@ class Result:
         self.damping = damping
         self.initial_gap = None if initial_gap is None else np.asarray(initial_gap, dtype=float)
         self.precompression = None if not precompression else float(precompression)
+        self.dissipation = dissipation
+        self._dissipated = None if dissipated is None else np.asarray(dissipated, dtype=float)
         self._energy_error = None
 
     # ------------------------------------------------------------------ derived
@@ -192,6 +204,34 @@ class Result:
     @property
     def n_t(self):
         return self.t.size
+
+    @property
+    def dissipative(self):
+        """True for a run with a dissipation law, drag or damping (even with zero coefficients)."""
+        return self.damping is not None or self.dissipation is not None
+
+    def dissipated_energy(self):
+        """Work dissipated since t = 0, J, integrated in the kernel with the RK4 stages of the motion.
+
+        ``W(t) = int_0^t [sum_contacts (F - F_hertz) d' + sum_bodies m v^2 / tau] dt``, so that
+        ``total_energy() + dissipated_energy()`` stays at E(0) (see :meth:`energy_error`).
+
+        Returns
+        -------
+        W : ndarray, shape (n_t,), J
+            Zeros for a lossless run.
+
+        Raises
+        ------
+        ValueError
+            For a dissipative Result built without its recorded work (e.g. by hand from arrays).
+        """
+        if self._dissipated is not None:
+            return self._dissipated
+        if self.dissipative:
+            raise ValueError("this dissipative Result carries no recorded dissipated work (it was built without "
+                             "dissipated=); re-run sim.simulate")
+        return np.zeros(self.n_t)
 
     def _system(self):
         return _system(self.chain, self.striker, self.initial_gap, self.precompression, self.damping)
@@ -220,16 +260,18 @@ class Result:
         F : ndarray, shape (n_contacts, n_t), N
             Rows in DESIGN order: left wall (if any), striker-bead 1 (if a striker), bead 1-2, ...,
             bead N-right wall (if any). ``beta * [d]_+**1.5`` plus, with damping, the dashpot
-            ``c * (relative velocity)`` on closed contacts, the total clipped at zero.
+            ``c * (relative velocity)`` on closed contacts, the total clipped at zero; with another
+            law, its force (:mod:`sim.dissipation`; the hysteretic law unloads where the sampled
+            compression rate is negative).
         """
         d, su, sv, m, beta, off, fext, c, mask = self._compressions()
-        dp = np.maximum(d, 0.0)
-        f = beta[:, None] * dp * np.sqrt(dp)
-        if self.damping is not None:
-            padv = np.zeros((su.shape[0] + 2, su.shape[1]))
-            padv[1:-1] = sv
-            fd = c[:, None] * (padv[:-1] - padv[1:])
-            f = np.where(d > 0, np.maximum(f + fd, 0.0), 0.0)
+        if not self.dissipative:
+            dp = np.maximum(d, 0.0)
+            return (beta[:, None] * dp * np.sqrt(dp))[mask]
+        padv = np.zeros((su.shape[0] + 2, su.shape[1]))
+        padv[1:-1] = sv
+        dd = padv[:-1] - padv[1:]
+        f = contact_forces(self.dissipation, d, dd, beta[:, None], damping=c[:, None])
         return f[mask]
 
     def particle_energy(self):
@@ -270,9 +312,15 @@ class Result:
         return out
 
     def energy_error(self):
-        """max |E(t) - E(0)| / E(0) over the samples (dimensionless; nan when E(0) = 0)."""
+        """The energy ledger's error: max |E(t) + W(t) - E(0)| / E(0) over the samples.
+
+        ``E`` is :meth:`total_energy`, ``W`` :meth:`dissipated_energy` (zero for a lossless run). Dimensionless;
+        nan when E(0) = 0.
+        """
         if self._energy_error is None:
             e = self.total_energy()
+            if self.dissipative:
+                e = e + self.dissipated_energy()
             e0 = e[0]
             self._energy_error = float(np.max(np.abs(e - e0)) / e0) if e0 > 0 else float("nan")
         return self._energy_error
@@ -300,9 +348,10 @@ class Result:
             If the result is damped, has no striker, or has initial gaps or precompression (which
             set a length scale and break the self-similarity), or ``v0`` is not > 0.
         """
-        if self.damping is not None:
-            raise ValueError("rescale refuses a damped result: a dashpot scales like v0, not v0^(6/5); "
-                             "simulate each impact velocity instead")
+        if self.dissipative:
+            raise ValueError("rescale refuses a damped (dissipative) result: a dissipative law breaks the Hertz "
+                             "self-similarity (a dashpot scales like v0, not v0^(6/5)); simulate each impact "
+                             "velocity instead")
         if self.striker is None:
             raise ValueError("rescale needs a striker result (striker=None has no impact velocity)")
         if self.precompression or (self.initial_gap is not None and np.any(self.initial_gap != 0)):
@@ -329,7 +378,10 @@ class Result:
         ``material`` (E, nu, rho), ``wall_left``, ``wall_right``, ``damping`` (0.0 when off; a
         scalar or one value per contact, N s/m), ``energy_error``, ``format_version``,
         ``ldvkit_version``. Extras: root ``has_striker``, ``precompression`` (N, 0 when none),
-        ``chain_name``; ``/chain/initial_gap`` (contact order, m) when gaps were given.
+        ``chain_name``; ``/chain/initial_gap`` (contact order, m) when gaps were given; for a dissipative run
+        ``/dissipation/work`` (n_t, J: :meth:`dissipated_energy`) and, with a law, ``/dissipation``
+        attributes ``law`` ("" for drag only) and one per coefficient (``c``, ``A``, ``alpha``, ``gamma``,
+        ``p``, ``eps``, ``drag_tau``, in the units of :data:`sim.LAWS`).
         Without a striker there is no ``/striker`` group and ``has_striker`` is False.
 
         Parameters
@@ -361,6 +413,13 @@ class Result:
                     s.attrs["radius"] = self.striker.radius
                     s.attrs["beta"] = self.chain.contact_beta(self.striker)[int(self.chain.wall_left)]
                     s.attrs["velocity"] = self.striker.velocity
+                if self._dissipated is not None:
+                    dg = f.create_group("dissipation")
+                    dg.create_dataset("work", data=self._dissipated)
+                    if self.dissipation is not None:
+                        dg.attrs["law"] = self.dissipation.law or ""
+                        for key, val in self.dissipation.parameters.items():
+                            dg.attrs[key] = val
                 a = f.attrs
                 a["dt"] = self.dt
                 a["method"] = self.method
@@ -430,8 +489,19 @@ def load_result(path):
         damping = None if not np.any(damp) else (float(damp) if damp.ndim == 0 else damp)
         gap = f["chain/initial_gap"][()] if "initial_gap" in f["chain"] else None
         pre = float(a.get("precompression", 0.0)) or None
+        dissipation = work = None
+        if "dissipation" in f:
+            dg = f["dissipation"]
+            work = dg["work"][()] if "work" in dg else None
+            if "law" in dg.attrs:
+                law = str(dg.attrs["law"]) or None
+                if law is not None and law not in LAWS:
+                    raise ValueError(f"{path}: /dissipation law {law!r} is not one this reader knows "
+                                     f"({', '.join(LAWS)})")
+                kw = {key: float(dg.attrs[key]) for key in dg.attrs if key != "law"}
+                dissipation = Dissipation(law, **kw)
         res = Result(f["t"][()], f["u"][()], f["v"][()], su, sv, chain, striker, dt=float(a["dt"]),
                      method=str(a["method"]), sample_rate=float(a["sample_rate"]), damping=damping,
-                     initial_gap=gap, precompression=pre)
+                     initial_gap=gap, precompression=pre, dissipation=dissipation, dissipated=work)
         res._energy_error = float(a["energy_error"])
     return res

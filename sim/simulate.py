@@ -8,6 +8,7 @@ import numpy as np
 
 from . import _kernels
 from .chain import Chain
+from .dissipation import Dissipation, kernel_arguments
 from .result import Result, Striker, _finite, _system
 
 __all__ = ["simulate", "warmup", "contact_time", "METHODS", "DT_FRACTION"]
@@ -70,7 +71,8 @@ def _per_contact(x, n, name, unit):
 
 
 def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, initial_gap=None,
-             precompression=None, dt=1e-7, method="rk4", sample_rate=1e6, damping=None, progress=False):
+             precompression=None, dt=1e-7, method="rk4", sample_rate=1e6, damping=None, dissipation=None,
+             progress=False):
     """Simulate a Hertzian chain, by default struck at bead 1.
 
     Equations of motion (paper supplement eq. S1), bodies counted from the impact end:
@@ -106,7 +108,13 @@ def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, in
     damping : float or array_like (n_contacts,), N s/m, optional
         Dashpot per contact: while a contact is closed its force is
         ``beta d^{3/2} + c (v_n - v_{n+1})``, clipped at zero (a contact never pulls). Only with
-        ``method="rk4"``. Off (None) by default.
+        ``method="rk4"``. Off (None) by default. The shorthand of
+        ``dissipation=Dissipation("dashpot", c=damping)`` (bit for bit the same result).
+    dissipation : Dissipation, optional
+        A dissipative contact law on every contact and/or on-site drag (:class:`sim.Dissipation`); only with
+        ``method="rk4"``, not with ``damping``. The dissipated work is integrated with the same RK4 stages
+        (``Result.dissipated_energy()``), so ``Result.energy_error()`` checks the ledger
+        ``E_mech + W = E0``.
     progress : bool
         Show a tqdm bar (the integration runs in chunks).
 
@@ -119,7 +127,8 @@ def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, in
     ValueError
         For a bad value (named, with its valid range): unknown method, non-positive t_end or
         sample_rate, sample_rate > 1/dt, dt above 1/50 of the contact time, wrong-length arrays,
-        a striker with a left wall, nothing moving.
+        a striker with a left wall, nothing moving, ``damping`` and ``dissipation`` together, a
+        dissipative run with a method other than "rk4".
 
     Notes
     -----
@@ -188,6 +197,17 @@ def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, in
         if method != "rk4":
             raise ValueError(f"damping is only implemented for method='rk4', not {method!r}")
         damp = float(damping) if np.ndim(damping) == 0 else damp_arr
+    if dissipation is not None:
+        if damping is not None:
+            raise ValueError("give damping (the dashpot shorthand) or dissipation, not both")
+        if not isinstance(dissipation, Dissipation):
+            raise ValueError(f"dissipation must be a sim.Dissipation or None, got {type(dissipation).__name__}")
+        if method != "rk4":
+            raise ValueError(f"dissipation is only implemented for method='rk4', not {method!r}")
+        if dissipation.law == "dashpot":
+            damp = dissipation.c
+    elif damp is not None and np.ndim(damp) == 0:
+        dissipation = Dissipation("dashpot", c=damp)
     vmax = np.max(np.abs(v_init)) if n else 0.0
     if striker is None and vmax == 0 and precompression is None:
         raise ValueError("nothing moves: give a striker or a nonzero initial_velocity")
@@ -221,10 +241,20 @@ def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, in
     out_v[:, 0] = v[1:-1]
 
     track = not (np.any(off > 0) or np.any(fext != 0))
+    lossy = damp is not None or dissipation is not None
+    out_w = work = None
+    if lossy:
+        if dissipation is not None:
+            law, c1, pw, g, gm, drag = kernel_arguments(dissipation, beta, m)
+        else:                                   # damping per contact (array): the dashpot, c from _system
+            law, c1, pw, g, gm, drag = _kernels.LAW_DASHPOT, c, 1.0, np.zeros(k + 2), np.zeros(k + 2), False
+        out_w = np.zeros(n_t)
+        work = np.zeros(1)
 
     def step(n_samples, col0):
-        if damp is not None:
-            _kernels.run_rk4_damped(u, v, beta, off, c, fext_p, invm, h, n_sub, n_samples, out_u, out_v, col0)
+        if lossy:
+            _kernels.run_rk4_lossy(u, v, work, beta, off, law, c1, pw, g, gm, fext_p, invm, h, n_sub, n_samples,
+                                   out_u, out_v, out_w, col0, track, drag)
         else:
             kern = {"rk4": _kernels.run_rk4, "rkn4": _kernels.run_rkn4, "verlet": _kernels.run_verlet}[method]
             kern(u, v, beta, off, fext_p, invm, h, n_sub, n_samples, out_u, out_v, col0, track)
@@ -251,7 +281,7 @@ def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, in
         su = sv = None
         bu, bv = out_u, out_v
     return Result(t, bu, bv, su, sv, chain, striker, dt=h, method=method, sample_rate=fs, damping=damp,
-                  initial_gap=gap, precompression=precompression)
+                  initial_gap=gap, precompression=precompression, dissipation=dissipation, dissipated=out_w)
 
 
 def warmup():
@@ -266,3 +296,4 @@ def warmup():
         simulate(ch, t_end=2e-6, method=meth, dt=1e-7)
     res = simulate(ch, t_end=2e-6, damping=1.0)
     res.total_energy()
+    simulate(ch, t_end=2e-6, dissipation=Dissipation("hysteretic", eps=0.9, drag_tau=1.0))
