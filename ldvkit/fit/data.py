@@ -29,7 +29,7 @@ from .. import stitch as _stitch
 from ..analysis import noise_sigma
 from . import laws as _laws
 
-__all__ = ["FolderData", "FitData", "load", "WINDOW_BEFORE_S", "WINDOW_AFTER_S", "ARRIVAL_FRACTION",
+__all__ = ["FolderData", "FitData", "load", "from_map", "combine", "WINDOW_BEFORE_S", "WINDOW_AFTER_S", "ARRIVAL_FRACTION",
            "GROUP_GAP", "MIN_WINDOW_S"]
 
 #: The window opens this long before the arrival (s) ...
@@ -163,6 +163,24 @@ def _load_folder(folder, label, *, jobs, progress):
     if not processed.ok:
         raise ValueError(f"{folder}: no usable shot (all {len(processed.records)} rejected)")
     smap = _stitch.stitch(processed, exp, rescale=False)
+    return from_map(smap, exp, label, path=str(folder), chain=chain)
+
+
+def from_map(smap, exp, label, *, path="", chain=None) -> FolderData:
+    """A folder's fit data from its raw-stitched map (each trace at its own v0) and its experiment.
+
+    Parameters
+    ----------
+    smap : SurfaceMap
+        t = 0 at the impact, pre-impact samples (t < 0) for the noise; ``striker_velocity_m_s`` each trace's v0.
+    exp : ldvkit.experiment.Experiment
+    label : str
+    path : str
+    chain : sim.Chain, optional
+        Default ``exp.chain.to_sim()``.
+    """
+    folder = path or label
+    chain = exp.chain.to_sim() if chain is None else chain
     notes = []
     v0 = np.array(smap.striker_velocity_m_s, dtype=float)
     have = ~smap.missing
@@ -218,7 +236,7 @@ def _load_folder(folder, label, *, jobs, progress):
     for k, m in enumerate(means):
         groups.append({"label": f"{label}@{m:.3g}", "v0_m_s": m})
     t_end = max(float(t[tr["i1"] - 1]) for tr in traces) * 1.02 + 20e-6
-    return FolderData(label, str(folder), exp, chain, smap, traces, groups, t_end, notes)
+    return FolderData(label, str(path), exp, chain, smap, traces, groups, t_end, notes)
 
 
 def load(folders, *, jobs=1, progress=False) -> FitData:
@@ -249,6 +267,12 @@ def load(folders, *, jobs=1, progress=False) -> FitData:
         seen[name] = k + 1
         label = name if k == 0 else f"{name}-{k + 1}"
         out.append(_load_folder(f, label, jobs=jobs, progress=progress))
+    return combine(out)
+
+
+def combine(folder_data) -> FitData:
+    """Flatten the fitted windows of some :class:`FolderData` into one :class:`FitData`."""
+    out = list(folder_data)
     ts, ds, ws, tid, index = [], [], [], [], []
     for fi, fd in enumerate(out):
         for ti, tr in enumerate(fd.traces):

@@ -229,6 +229,29 @@ def run_jobs(jobs):
     return [run_job(j) for j in jobs]
 
 
+def check_free(free) -> list:
+    """Validate a ``--free`` set; returns it without duplicates.
+
+    Raises
+    ------
+    DegenerateError
+        ``v0``, ``scale`` and ``E`` together (the exact Hertz degeneracy, explained).
+    ValueError
+        An unknown name (the valid ones listed).
+    """
+    free = list(dict.fromkeys(free))
+    for n in free:
+        if n not in FREE_NAMES:
+            raise ValueError(f"--free {n!r}: unknown parameter; use some of {', '.join(FREE_NAMES)}")
+    if {"v0", "scale", "E"} <= set(free):
+        raise DegenerateError(
+            "--free v0,scale,E: not identifiable together. A Hertz chain is exactly self-similar: velocities scale "
+            "as v0 and times as (m/beta)^(2/5) v0^(-1/5), so the traces fix only scale x v0 and E x v0^(1/2); "
+            "the direction (dln v0, dln scale, dln E) = (1, -1, -1/2) leaves every trace unchanged. Fix one of "
+            "them (v0 from the striker measurement, or the LDV scale from its calibration).")
+    return free
+
+
 def build_problem(data, law, *, drag=False, free=(), diameter_tol_mm=0.0025, v0_grid_rel=V0_GRID_REL):
     """The :class:`Problem` of fitting ``law`` to ``data``.
 
@@ -253,16 +276,7 @@ def build_problem(data, law, *, drag=False, free=(), diameter_tol_mm=0.0025, v0_
     ValueError
         An unknown free name, a law the simulator lacks, ``light_diameter`` on chains without light beads.
     """
-    free = list(dict.fromkeys(free))
-    for n in free:
-        if n not in FREE_NAMES:
-            raise ValueError(f"--free {n!r}: unknown parameter; use some of {', '.join(FREE_NAMES)}")
-    if {"v0", "scale", "E"} <= set(free):
-        raise DegenerateError(
-            "--free v0,scale,E: not identifiable together. A Hertz chain is exactly self-similar: velocities scale "
-            "as v0 and times as (m/beta)^(2/5) v0^(-1/5), so the traces fix only scale x v0 and E x v0^(1/2); "
-            "the direction (dln v0, dln scale, dln E) = (1, -1, -1/2) leaves every trace unchanged. Fix one of "
-            "them (v0 from the striker measurement, or the LDV scale from its calibration).")
+    free = check_free(free)
     params = []
     if law is not None:
         for lp in _laws.law_params(law):

@@ -215,6 +215,7 @@ def fit_folders(folders, out, *, law="dashpot", drag=False, free=(), bootstrap=0
     laws = list(_laws.available_laws()) if law == "all" else [law]
     for name in laws:
         _laws.law_params(name)                     # validate before reading anything
+    free = _model.check_free(free)
     if int(bootstrap) < 0:
         raise ValueError(f"--bootstrap {bootstrap}: need >= 0")
     out_r = check_out(folders, out)

@@ -1,0 +1,200 @@
+"""ldvkit fit: truth recovery on maps of known law, the v0-grid error, law selection, the energy budget, the CLI."""
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+
+import sim
+from _fitdata import experiment, fit_data, truth_map
+from ldvkit.cli import main
+from ldvkit.fit import DegenerateError, build_problem, fit_folders
+from ldvkit.fit import budget as fbudget
+from ldvkit.fit import engine, laws, model
+from ldvkit.fit.run import _budget_entry
+from ldvkit.surface import SurfaceMap
+
+V0S = (0.94, 0.925, 0.957)                    # one impact per repetition, around the paper's 0.94 m/s
+
+
+@pytest.fixture(scope="module")
+def ar1_dashpot():
+    return fit_data(experiment("AR1", 16), sim.Dissipation("dashpot", c=4.449), V0S, seed=0)
+
+
+def test_restitution_matches_reference_numbers():
+    # /work/shared/physics/dissipation.md: two 19.05 mm chrome-steel beads, c = 6 N s/m
+    e = laws.restitution("dashpot", {"c": 6.0}, [0.94, 0.1], radius_m=9.525e-3, material=sim.CHROME_STEEL)
+    assert e == pytest.approx([0.9866, 0.9791], abs=6e-5)
+    # hysteretic: e = sqrt(eps) at every speed
+    e = laws.restitution("hysteretic", {"eps": 0.9801}, [0.2, 1.5], radius_m=9.525e-3, material=sim.CHROME_STEEL)
+    assert e == pytest.approx([0.99, 0.99], abs=1e-4)
+
+
+def test_degenerate_free_set_is_refused(tmp_path):
+    data = fit_data(experiment("AR1", 8), None, (0.94,), t_end=300e-6)
+    with pytest.raises(DegenerateError, match=r"scale x v0 and E x v0\^\(1/2\)"):
+        build_problem(data, "dashpot", free=["v0", "scale", "E"])
+    with pytest.raises(ValueError, match="unknown parameter"):
+        build_problem(data, "dashpot", free=["mass"])
+    with pytest.raises(ValueError, match="no folder's chain has light beads"):
+        build_problem(data, "dashpot", free=["light_diameter"])
+    # the command refuses it before reading anything: exit 2
+    assert main(["fit", str(tmp_path), "-o", str(tmp_path / "out"), "--free", "v0,scale,E", "-q"]) == 2
+    assert main(["fit", str(tmp_path), "-o", str(tmp_path / "out"), "--free", "speed", "-q"]) == 2
+
+
+def test_shared_v0_grid_error_is_far_below_the_noise():
+    # shots 0.2 % apart share one simulation, Hertz-rescaled: the dissipative part's own v0 dependence is the error
+    data = fit_data(experiment("AR1", 12), sim.Dissipation("dashpot", c=6.0), (0.94, 0.9421, 0.9447, 0.9376))
+    exact = build_problem(data, "dashpot", v0_grid_rel=0)
+    grid = build_problem(data, "dashpot")
+    assert len(set(grid.tr_vgrid)) < len(set(exact.tr_vgrid))
+    x = exact.x0() * np.r_[6.0 / 4.449, 1.0]
+    p0, p1 = engine.evaluate(exact, [x])[0], engine.evaluate(grid, [x])[0]
+    err = np.abs(p1 - p0) * exact.w                       # in units of each trace's noise sigma
+    assert np.max(err) < 0.05
+    assert np.sqrt(np.mean(err ** 2)) < 0.01
+
+
+def test_dashpot_coefficient_recovered_with_v0_known(ar1_dashpot):
+    res = engine.fit_problem(build_problem(ar1_dashpot, "dashpot"))
+    c, se = res["values"][0], res["stderr"][0]
+    assert res["converged"]
+    assert c == pytest.approx(4.449, rel=0.05)
+    assert c - 1.96 * se <= 4.449 <= c + 1.96 * se
+    assert 0.9 < res["chi2_reduced"] < 1.15
+    assert abs(res["values"][1]) < 3 * res["stderr"][1]        # no time offset in these maps
+
+
+def test_lossless_map_gives_a_coefficient_consistent_with_zero():
+    data = fit_data(experiment("AR1", 16), None, V0S, seed=4)
+    res = engine.fit_problem(build_problem(data, "dashpot"))
+    c, se = res["values"][0], res["stderr"][0]
+    assert c - 1.96 * se <= 0.0 <= c + 1.96 * se
+    assert se < 0.1                                        # and the data do constrain it (e = 0.99 is c = 4.4)
+
+
+def test_parallel_jacobian_and_bootstrap_match_serial(ar1_dashpot):
+    pb = build_problem(ar1_dashpot, "dashpot")
+    serial = engine.fit_problem(pb)
+    with engine.Executor(2) as ex:
+        par = engine.fit_problem(pb, ex)
+        xs, n_conv = engine.bootstrap(pb, par["x"], 4, ex, seed=1)
+    np.testing.assert_allclose(par["values"], serial["values"], rtol=1e-12)
+    xs_serial, _ = engine.bootstrap(pb, serial["x"], 4, None, seed=1)
+    np.testing.assert_allclose(xs, xs_serial, rtol=1e-9)
+    # replicates scatter about the fit by about its standard error
+    spread = np.std(xs[:, 0] * pb.params[0].typical)
+    assert 0.2 * serial["stderr"][0] < spread < 5 * serial["stderr"][0]
+
+
+def test_true_law_has_the_lowest_aic_across_three_v0_groups():
+    rng = np.random.default_rng(2)
+    v0s = np.repeat([0.47, 0.94, 1.88], 2) * (1 + 0.015 * rng.standard_normal(6))
+    data = fit_data(experiment("AR1", 12), sim.Dissipation("kuwabara-kono", A=1.05e-7), v0s, seed=3)
+    assert len(data.folders[0].groups) == 3
+    aic = {law: engine.fit_problem(build_problem(data, law))["aic"]
+           for law in ("dashpot", "kuwabara-kono", "hunt-crossley")}
+    assert min(aic, key=aic.get) == "kuwabara-kono"
+    assert sorted(aic.values())[1] - aic["kuwabara-kono"] > 10
+
+
+def test_budget_matches_the_truth():
+    exp = experiment("AR1", 16)
+    truth = sim.Dissipation("kuwabara-kono", A=1.05e-7)
+    data = fit_data(exp, truth, V0S, seed=5)
+    pb = build_problem(data, "kuwabara-kono")
+    res = engine.fit_problem(pb)
+    b, _sim = _budget_entry(pb, data, 0, res, None)
+    assert len(b["particles"]) >= 8
+    chain = exp.chain.to_sim()
+    st = sim.Striker(velocity=0.94, radius=exp.striker.radius_m)
+    e = {}
+    for name, d in (("lossless", None), ("true", truth)):
+        r = sim.simulate(chain, 900e-6, st, sample_rate=2e6, dissipation=d)
+        e[name] = fbudget.energy_at_peaks(SurfaceMap.from_result(r), b["particles"])[0]
+    np.testing.assert_allclose(b["redistribution"]["value"], 1 - e["lossless"], atol=0.02)
+    np.testing.assert_allclose(b["dissipation"]["value"], e["lossless"] - e["true"], atol=0.01)
+    # the truth's dissipation is real (not a test passed by zeros), and inside the interval at most particles
+    d_true = e["lossless"] - e["true"]
+    assert np.max(d_true) > 0.03
+    lo, hi = (np.array(x, dtype=float) for x in b["dissipation"]["ci95"])
+    assert np.mean((lo - 1e-4 <= d_true) & (d_true <= hi + 1e-4)) >= 0.7
+    # measured: the map's own leading-pulse energy, near the fitted one
+    m = np.array(b["measured"]["mean"], dtype=float)
+    assert np.nanmax(np.abs(m - np.array(b["fitted"]["value"]))) < 0.03
+
+
+def test_v0_scale_and_E_pairs_are_determined_but_the_triple_is_degenerate(ar1_dashpot):
+    # any two of them are well determined (no warning) ...
+    pair = engine.fit_problem(build_problem(ar1_dashpot, "dashpot", free=["v0", "scale"]))
+    assert pair["warnings"] == []
+    assert pair["values"][-1] == pytest.approx(1.0, abs=5 * pair["stderr"][-1])
+    # ... all three (forced past the refusal) lie along the exact null direction: every correlation warned
+    pb = build_problem(ar1_dashpot, "dashpot", free=["v0", "scale"])
+    e0 = 210e9
+    pb.params.append(model.Param("E", "Pa", "E", None, e0, 0.5 * e0, 2 * e0, e0, 1e-4))
+    res = engine.fit_problem(pb, max_nfev=6)
+    names = " ".join(res["warnings"])
+    assert "v0_m_s" in names and "scale" in names and "E" in names
+    iv, isc, ie = (pb.names.index(n) for n in ("v0_m_s[truth@0.941]", "scale", "E"))
+    assert res["correlation"][iv, isc] < -0.95 and res["correlation"][iv, ie] < -0.95
+
+
+@pytest.fixture(scope="module")
+def synth_folder(tmp_path_factory):
+    from ldvkit.synth import SynthConfig, make_folder
+    folder = tmp_path_factory.mktemp("fit") / "ar1"
+    make_folder("AR1", folder, repetitions=2, n_beads=12, seed=3,
+                config=SynthConfig(damping=4.449, post_trigger_s=0.7e-3))
+    return folder
+
+
+def test_cli_writes_fit_json_html_h5(synth_folder, tmp_path):
+    out = tmp_path / "fit"
+    assert main(["fit", str(synth_folder), "-o", str(out), "-q"]) == 0
+    doc = json.loads((out / "fit.json").read_text())
+    law = doc["laws"]["dashpot"]
+    assert set(law) >= {"law", "parameters", "correlation", "chi2_reduced", "n_points", "aic", "converged", "message"}
+    c = law["parameters"]["c"]
+    assert set(c) == {"value", "stderr", "ci95", "unit"} and c["unit"] == "N s/m"
+    assert c["value"] == pytest.approx(4.449, rel=0.05)
+    assert doc["best_law"] == "dashpot"
+    b = doc["energy_budget"]
+    assert set(b) >= {"particles", "measured", "lossless", "fitted", "redistribution", "dissipation"}
+    assert set(b["measured"]) >= {"mean", "std", "n"}
+    for k in ("lossless", "fitted", "redistribution", "dissipation"):
+        assert len(b[k]["value"]) == len(b["particles"]) and len(b[k]["ci95"]) == 2
+    html = (out / "fit.html").read_text()
+    assert html.count("<script>") == 1 and "data:image/png;base64," in html
+    with h5py.File(out / "fit.h5") as h:
+        assert h.attrs["best_law"] == "dashpot"
+        assert h["dashpot/v"].shape[0] == 12
+        assert h["dashpot"].attrs["c"] == pytest.approx(c["value"])
+    # a second run replaces the fit; a folder that is not a fit is refused (exit 1)
+    assert main(["fit", str(synth_folder), "-o", str(out), "-q"]) == 0
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "keep.txt").write_text("x")
+    assert main(["fit", str(synth_folder), "-o", str(other), "-q"]) == 1
+    assert (other / "keep.txt").exists()
+
+
+def test_cli_nothing_usable_exits_1(tmp_path, synth_folder):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    (empty / "experiment.toml").write_text((synth_folder / "experiment.toml").read_text())
+    assert main(["fit", str(empty), "-o", str(tmp_path / "out"), "-q"]) == 1
+
+
+def test_html_escapes_text_from_files(tmp_path, synth_folder):
+    import shutil
+    folder = tmp_path / "<i>x&y"
+    shutil.copytree(synth_folder, folder)
+    out = tmp_path / "o"
+    fit_folders([folder], out)
+    html = (out / "fit.html").read_text()
+    assert "<i>x&y" not in html and "&lt;i&gt;x&amp;y" in html
