@@ -108,7 +108,7 @@ def test_budget_matches_the_truth():
     data = fit_data(exp, truth, V0S, seed=5)
     pb = build_problem(data, "kuwabara-kono")
     res = engine.fit_problem(pb)
-    b, _sim = _budget_entry(pb, data, 0, res, None)
+    b, _sim = _budget_entry(pb, data.folders[0], 0, res, None)
     assert len(b["particles"]) >= 8
     chain = exp.chain.to_sim()
     st = sim.Striker(velocity=0.94, radius=exp.striker.radius_m)

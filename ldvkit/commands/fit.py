@@ -23,6 +23,9 @@ def add_parser(subparsers):
     p.add_argument("--free", default="", metavar="NAME,...",
                    help="also fit some of E, light_diameter, v0 (one per v0 group), scale (not v0, scale and E "
                         "together: the Hertz degeneracy)")
+    p.add_argument("--budget", action="append", default=[], metavar="FOLDER",
+                   help="also give the energy budget of this folder (not fitted: simulated with each fitted law), "
+                        "e.g. a resonant chain after calibrating on a monomer one; repeatable")
     p.add_argument("--diameter-tol-mm", type=float, default=0.0025, metavar="MM",
                    help="prior width of the light-bead diameter with --free light_diameter (default 0.0025 mm)")
     p.add_argument("--bootstrap", type=int, default=0, metavar="N",
@@ -49,7 +52,7 @@ def run(args) -> int:
     log = None if args.quiet else (lambda s: print(f"ldvkit fit: {s}", file=sys.stderr))
     try:
         doc = fit_folders(args.folders, args.out, law=args.law, drag=args.drag, free=free, bootstrap=args.bootstrap,
-                          jobs=args.jobs, scheduler=args.scheduler, diameter_tol_mm=args.diameter_tol_mm,
+                          jobs=args.jobs, scheduler=args.scheduler, budget_folders=args.budget, diameter_tol_mm=args.diameter_tol_mm,
                           seed=args.seed, log=log)
     except DegenerateError as e:
         print(f"ldvkit fit: error: {e}", file=sys.stderr)

@@ -29,6 +29,10 @@ def add_parser(subparsers):
                    help="worker processes for alignment, simulation and figures (default: the CPUs, at most 4; "
                         "1 runs everything in this process)")
     p.add_argument("--dpi", type=float, default=DPI, help=f"PNG resolution, dots per inch (default {DPI:g})")
+    p.add_argument("--fit", metavar="LAW", default=None,
+                   choices=("dashpot", "kuwabara-kono", "hunt-crossley", "power", "hysteretic", "all"),
+                   help="also fit a dissipative contact law (ldvkit fit) and add its section: the energy budget "
+                        "(redistribution vs dissipation) and the fitted model beside the lossless one")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bars, no summary line")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
     return p
@@ -41,7 +45,8 @@ def run(args) -> int:
     if args.jobs is not None and args.jobs < 1:
         raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
     summary = build_report(args.folder, args.out, compare_sim=args.compare_sim, rescale=args.rescale,
-                           method=args.method, t_window=t_window, jobs=args.jobs, progress=not args.quiet, dpi=args.dpi)
+                           method=args.method, t_window=t_window, jobs=args.jobs, progress=not args.quiet, dpi=args.dpi,
+                           fit=args.fit)
     if not args.quiet:
         print(f"ldvkit report: {summary['n_ok']} of {summary['n_shots']} shots ok "
               f"({summary['n_rejected']} rejected); wrote {args.out}/report.html")

@@ -229,6 +229,12 @@ def run_jobs(jobs):
     return [run_job(j) for j in jobs]
 
 
+def folder_entry(fd) -> dict:
+    """What a :class:`Problem` keeps of a :class:`~ldvkit.fit.data.FolderData` (its chain and striker)."""
+    return {"label": fd.label, "chainspec": fd.experiment.chain, "striker_radius_m": fd.striker_radius_m,
+            "t_end": fd.t_end, "light": fd.light_beads(), "v_nominal": fd.v0_nominal}
+
+
 def check_free(free) -> list:
     """Validate a ``--free`` set; returns it without duplicates.
 
@@ -291,8 +297,7 @@ def build_problem(data, law, *, drag=False, free=(), diameter_tol_mm=0.0025, v0_
     folders = []
     multi = len(data.folders) > 1
     for fi, fd in enumerate(data.folders):
-        folders.append({"label": fd.label, "chainspec": fd.experiment.chain, "striker_radius_m": fd.striker_radius_m,
-                        "t_end": fd.t_end, "light": fd.light_beads(), "v_nominal": fd.v0_nominal})
+        folders.append(folder_entry(fd))
         params.append(Param(f"t_offset_s[{fd.label}]" if multi else "t_offset_s", "s", "t_offset", fi, 0.0, -20e-6,
                             20e-6, 1e-6, 0.01))
     if "E" in free:

@@ -206,3 +206,28 @@ def render(doc, data, problems, results, fitted_sims) -> str:
     page.section("residuals", "Residuals")
     page.figure(_residual_figure(pb, res), f"normalized residuals of the {best} fit")
     return page.render()
+
+
+def report_section(page, doc):
+    """The section ``ldvkit report --fit LAW`` adds to the report page: the fitted parameters, the energy budget
+    as a stacked figure and its table."""
+    best = doc["best_law"]
+    page.section("fit", f"Dissipation fit ({best})")
+    page.p(f"ldvkit fit on this folder: each shot at its own v0 against the simulation over the leading-pulse "
+           f"windows ({doc['data']['n_traces']} traces, {doc['data']['n_points']} samples, weights "
+           f"{doc['data']['weights']}). Full results in fit.json.")
+    for w in doc["warnings"]:
+        page.note(w)
+    rows = [[name, k, _fmt(v["value"]), _fmt(v["stderr"], 3), f"[{_fmt(v['ci95'][0])}, {_fmt(v['ci95'][1])}]",
+             v["unit"], _fmt(e["chi2_reduced"]), _fmt(e["aic"], 8)]
+            for name, e in doc["laws"].items() for k, v in e["parameters"].items()]
+    page.table(["law", "parameter", "value", "stderr", "95 % interval", "unit", "chi2 reduced", "AIC"], rows,
+               numeric=(2, 3, 6, 7))
+    page.figure(_stack_figure(doc["energy_budget_by_law"]), "energy budget of the leading pulse: what stays, what "
+                "is dissipated (lossless - fitted), what is redistributed (1 - lossless)", name="fit_budget")
+    b = doc["energy_budget"]
+    page.table(["particle", "measured", "lossless", "fitted", "redistribution", "dissipation"],
+               [[p, _fmt(b["measured"]["mean"][j], 4), _fmt(b["lossless"]["value"][j], 4),
+                 _fmt(b["fitted"]["value"][j], 4), _fmt(b["redistribution"]["value"][j], 4),
+                 _fmt(b["dissipation"]["value"][j], 4)] for j, p in enumerate(b["particles"])],
+               numeric=(0, 1, 2, 3, 4, 5), caption=f"budget ({best}) at v0 = {b['v0_m_s']:g} m/s")

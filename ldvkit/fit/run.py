@@ -1,6 +1,7 @@
 """``fit_folders``: data -> one fit per law -> energy budget -> fit.json, fit.h5, fit.html in OUT (atomically)."""
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import json
 import math
@@ -18,7 +19,7 @@ from . import engine as _engine
 from . import laws as _laws
 from . import model as _model
 
-__all__ = ["fit_folders", "check_out", "FIT_FILES"]
+__all__ = ["fit_folders", "compute", "check_out", "FIT_FILES"]
 
 FIT_FILES = ("fit.json", "fit.html", "fit.h5")
 #: Impact speeds (m/s) at which the page and fit.json give the fitted law's restitution e(v).
@@ -67,9 +68,8 @@ def _num(x):
     return x if math.isfinite(x) else None
 
 
-def _budget_entry(problem, data, fi, res, boot):
-    """The energy budget of folder ``fi`` for one fitted law (module budget)."""
-    fd = data.folders[fi]
+def _budget_entry(problem, fd, fi, res, boot):
+    """The energy budget of folder ``fd`` (``problem.folders[fi]``) for one fitted law (:mod:`ldvkit.fit.budget`)."""
     st = problem.state(res["x"])
     # particles whose leading-pulse window is centred (not clipped at bead 1)
     half = _budget.window_half(fd.smap)
@@ -165,22 +165,24 @@ def _restitution(problem, res, boot, fd):
             "pair": f"two beads of {2e3 * radius:g} mm"}
 
 
-def fit_folders(folders, out, *, law="dashpot", drag=False, free=(), bootstrap=0, jobs=1, scheduler=None,
-                diameter_tol_mm=0.0025, v0_grid_rel=_model.V0_GRID_REL, seed=0, progress=False, log=None):
-    """Fit dissipative contact laws to shot folders and write OUT/fit.json, fit.html, fit.h5.
+def compute(folders, *, law="dashpot", drag=False, free=(), bootstrap=0, jobs=1, scheduler=None,
+                budget_folders=(), diameter_tol_mm=0.0025, v0_grid_rel=_model.V0_GRID_REL, seed=0, progress=False, log=None):
+    """Fit dissipative contact laws to shot folders (nothing written; :func:`fit_folders` writes OUT).
 
     Parameters
     ----------
     folders : sequence of path
         Shot folders (any chains, any striker velocities).
-    out : path
-        Output folder (not inside a FOLDER; replaced atomically when it holds an earlier fit).
     law : str
         One of :data:`ldvkit.fit.laws.LAW_NAMES`, or ``"all"`` (every law the simulator integrates).
     drag : bool
         Also fit on-site drag.
     free : sequence of str
         Extra free parameters (:data:`ldvkit.fit.model.FREE_NAMES`).
+    budget_folders : sequence of path
+        Folders not fitted whose energy budget is computed with each fitted law (calibrate on a monomer chain,
+        split redistribution from dissipation on a resonant one); the first is ``energy_budget``'s folder
+        (default: the first FOLDER).
     bootstrap : int
         Bootstrap replicates (0: uncertainties from the Jacobian).
     jobs : int
@@ -198,8 +200,13 @@ def fit_folders(folders, out, *, law="dashpot", drag=False, free=(), bootstrap=0
 
     Returns
     -------
-    dict
+    doc : dict
         The content of fit.json.
+    data : FitData
+    problems, results : dict
+        Per law, the :class:`~ldvkit.fit.model.Problem` and the :func:`~ldvkit.fit.engine.fit_problem` result.
+    fitted_sims : dict
+        Per law, the fitted simulation (sim.Result) of the first folder at its nominal v0.
 
     Raises
     ------
@@ -218,7 +225,7 @@ def fit_folders(folders, out, *, law="dashpot", drag=False, free=(), bootstrap=0
     free = _model.check_free(free)
     if int(bootstrap) < 0:
         raise ValueError(f"--bootstrap {bootstrap}: need >= 0")
-    out_r = check_out(folders, out)
+    budget_folders = [str(f) for f in budget_folders]
     t_start = time.perf_counter()
     timings = {}
     with _engine.Executor(jobs, scheduler) as ex:
@@ -252,16 +259,28 @@ def fit_folders(folders, out, *, law="dashpot", drag=False, free=(), bootstrap=0
                 f"({res['nfev']} evaluations, {timings[f'fit_{name}_s']:.1f} s)")
         best = min(laws, key=lambda n: results[n]["aic"])
         t0 = time.perf_counter()
-        budgets, fitted_sims, restit = {}, {}, {}
+        # the budget of every fitted folder and of every --budget folder (simulated with the fitted law, not fitted)
+        extra = _data.load(budget_folders, progress=progress).folders if budget_folders else []
+        taken = {fd.label for fd in data.folders}
+        for fd in extra:
+            while fd.label in taken:
+                fd.label += "-budget"
+            taken.add(fd.label)
+        targets = list(data.folders) + list(extra)
+        budgets_all = {fd.label: {} for fd in targets}
+        fitted_sims, restit = {}, {}
         for name in laws:
-            budgets[name], fitted_sims[name] = _budget_entry(problems[name], data, 0, results[name], boots[name])
-            restit[name] = _restitution(problems[name], results[name], boots[name], data.folders[0])
+            pb = problems[name]
+            pbx = dataclasses.replace(pb, folders=pb.folders + [_model.folder_entry(fd) for fd in extra])
+            for fi, fd in enumerate(targets):
+                b, res_sim = _budget_entry(pbx, fd, fi, results[name], boots[name])
+                budgets_all[fd.label][name] = b
+                if fi == 0:
+                    fitted_sims[name] = res_sim
+            restit[name] = _restitution(pb, results[name], boots[name], data.folders[0])
             entries[name]["restitution"] = restit[name]
+        primary = (extra[0] if extra else data.folders[0]).label
         timings["budget_s"] = time.perf_counter() - t0
-        other_budgets = {}
-        for fi in range(1, len(data.folders)):
-            other_budgets[data.folders[fi].label] = _budget_entry(problems[best], data, fi, results[best],
-                                                                  boots[best])[0]
     warnings_all = [w for n in laws for w in entries[n]["warnings"]]
     notes = [n for fd in data.folders for n in fd.notes]
     doc = {
@@ -269,6 +288,7 @@ def fit_folders(folders, out, *, law="dashpot", drag=False, free=(), bootstrap=0
         "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "folders": [{"label": fd.label, "path": str(Path(fd.path).resolve()), "n_traces": len(fd.traces),
                      "v0_groups": fd.groups, "v0_nominal_m_s": fd.v0_nominal} for fd in data.folders],
+        "budget_folders": [str(Path(f).resolve()) for f in budget_folders],
         "options": {"law": law, "drag": bool(drag), "free": list(free), "bootstrap": int(bootstrap), "jobs": int(jobs),
                     "scheduler": scheduler, "diameter_tol_mm": diameter_tol_mm, "v0_grid_rel": v0_grid_rel,
                     "seed": seed},
@@ -280,12 +300,29 @@ def fit_folders(folders, out, *, law="dashpot", drag=False, free=(), bootstrap=0
                  "v0": "each shot at its own v0 (manifest striker_velocity_m_s); shots within "
                        f"{100 * v0_grid_rel:g} % share one simulation, Hertz-rescaled to each shot"},
         "laws": entries, "best_law": best,
-        "energy_budget": budgets[best], "energy_budget_by_law": budgets,
-        "energy_budget_other_folders": other_budgets,
+        "energy_budget": budgets_all[primary][best], "energy_budget_by_law": budgets_all[primary],
+        "energy_budgets": budgets_all,
         "warnings": warnings_all, "notes": notes,
     }
     timings["total_s"] = time.perf_counter() - t_start
     doc["timings_s"] = {k: round(v, 3) for k, v in timings.items()}
+    return doc, data, problems, results, fitted_sims
+
+
+def fit_folders(folders, out, **options):
+    """Fit dissipative contact laws to shot folders and write OUT/fit.json, fit.html, fit.h5 (atomically).
+
+    ``options`` are those of :func:`compute`; OUT must not be (inside) a FOLDER nor contain one, and may only
+    replace an earlier fit.
+
+    Returns
+    -------
+    dict
+        The content of fit.json.
+    """
+    folders = [str(f) for f in folders]
+    out_r = check_out(folders + [str(f) for f in options.get("budget_folders", ())], out)
+    doc, data, problems, results, fitted_sims = compute(folders, **options)
     from ..report.outdir import staging_dir, swap_in
     from . import page as _page
     staged = staging_dir(out_r)
@@ -326,3 +363,36 @@ def _write_h5(path, sims, doc):
             g.attrs["sample_rate"] = float(res.sample_rate)
             for k, v in doc["laws"][name]["parameters"].items():
                 g.attrs[k] = v["value"]
+
+
+def report_fit(folder, law, smap, *, jobs=1):
+    """The fit ``ldvkit report --fit LAW`` adds: fit.json's content, the fitted simulation on the report's map
+    grid and its leading-pulse energy.
+
+    Parameters
+    ----------
+    folder : path
+    law : str
+    smap : SurfaceMap
+        The report's stitched map (its time grid and particles are those of the fitted map).
+    jobs : int
+
+    Returns
+    -------
+    dict
+        ``doc`` (fit.json), ``summary`` (best law, its parameters, the budget: for summary.json), ``label``,
+        ``map`` (SurfaceMap, one repetition), ``energy_t_s``, ``energy`` (leading-pulse energy / E0).
+    """
+    from ..analysis import leading_pulse_energy, pulse_energy_particles
+    from ..report.quantities import sim_on_grid
+    from ..surface import SurfaceMap
+    doc, _data_, _pbs, _res, sims = compute([folder], law=law, jobs=jobs)
+    best = doc["best_law"]
+    full = sim_on_grid(SurfaceMap.from_result(sims[best]), smap.t)
+    span = (int(smap.particles[0]), int(smap.particles[-1]))
+    fmap = full.select(particles=span) if (int(full.particles[0]), int(full.particles[-1])) != span else full
+    e = leading_pulse_energy(fmap, n_particles=pulse_energy_particles(fmap))
+    summary = {"best_law": best, "parameters": doc["laws"][best]["parameters"],
+               "chi2_reduced": doc["laws"][best]["chi2_reduced"], "energy_budget": doc["energy_budget"]}
+    return {"doc": doc, "summary": summary, "label": f"fitted {best}", "map": fmap, "energy_t_s": e.t_s,
+            "energy": e.mean}

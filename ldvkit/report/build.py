@@ -88,7 +88,8 @@ def parse_window(text):
 
 
 def build_report(folder, out, *, compare_sim: bool | None = None, rescale: bool = True, method: str = "hertz",
-                 t_window=None, jobs: int | None = None, progress: bool = True, dpi: float = _figs.DPI) -> dict:
+                 t_window=None, jobs: int | None = None, progress: bool = True, dpi: float = _figs.DPI,
+                 fit: str | None = None) -> dict:
     """Build the report of a shot folder.
 
     Parameters
@@ -117,6 +118,9 @@ def build_report(folder, out, *, compare_sim: bool | None = None, rescale: bool 
         Progress bars (tqdm) while shots are read and processed.
     dpi : float
         PNG resolution.
+    fit : str, optional
+        A law of :mod:`ldvkit.fit` (or ``"all"``): fit it to this folder and add its section (budget figure and
+        table; OUT/fit.json); the measured-vs-model figures then show the fitted model beside the lossless one.
 
     Returns
     -------
@@ -133,7 +137,8 @@ def build_report(folder, out, *, compare_sim: bool | None = None, rescale: bool 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         summary = _build(folder, out, compare_sim=compare_sim, rescale=rescale, method=method,
-                         t_window=parse_window(t_window), jobs=jobs, progress=progress, dpi=dpi, caught=caught)
+                         t_window=parse_window(t_window), jobs=jobs, progress=progress, dpi=dpi, caught=caught,
+                         fit=fit)
     return summary
 
 
@@ -166,7 +171,7 @@ def _sim_args(experiment, shotset, compare_sim, folder, notes):
     return sim_chain, experiment.striker.radius_m, experiment.striker.velocity_m_s, t_end, fs
 
 
-def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progress, dpi, caught):
+def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progress, dpi, caught, fit=None):
     t_start = time.perf_counter()
     folder = Path(folder)
     if not folder.is_dir():
@@ -241,10 +246,17 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
             timings["sim_analysis_s"] = time.perf_counter() - t0
             notes += sim_q.notes
 
+        fit_part = None
+        if fit is not None:                   # --fit LAW (issue 18): ldvkit.fit on this folder
+            from ..fit.run import report_fit
+            t0 = time.perf_counter()
+            fit_part = report_fit(folder, fit, smap, jobs=jobs)
+            timings["fit_s"] = time.perf_counter() - t0
+
         # figures
         t0 = time.perf_counter()
         trim_spectra(meas, sim_q)             # only the spectrum rows the figures show are kept
-        tasks = early_tasks(entries, smap) + late_tasks(smap, meas, sim_map, sim_q)
+        tasks = early_tasks(entries, smap) + late_tasks(smap, meas, sim_map, sim_q, fit=fit_part)
         pngs = _figs.render_all(tasks, jobs=jobs, dpi=dpi, progress=progress, executor=executor)
         timings["figures_s"] = time.perf_counter() - t0
 
@@ -267,10 +279,14 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
                                 smap=smap, meas=meas, sim_map=sim_map, sim_q=sim_q, options=options, notes=notes,
                                 provenance=provenance, window=window)
         summary["warnings"] = _warning_lines(caught)
+        if fit_part is not None:
+            summary["fit"] = fit_part["summary"]
+            write_json(fit_part["doc"], staged / "fit.json")
         timings["total_s"] = time.perf_counter() - t_start
         summary["timings_s"] = {k: round(v, 3) for k, v in timings.items()}
         write_json(summary, staged / "summary.json")
-        page = render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, processed)
+        page = render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, processed,
+                           fit=None if fit_part is None else fit_part["doc"])
         (staged / "report.html").write_text(page, encoding="utf-8")
         default_permissions(staged)
         swap_in(staged, out_r)

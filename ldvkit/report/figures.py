@@ -106,9 +106,13 @@ def fig_spectra(panels, ncols=None):
     return fig
 
 
-def fig_energy(t, mean, std, n, sim_t=None, sim_energy=None):
+def fig_energy(t, mean, std, n, sim_t=None, sim_energy=None, fit_t=None, fit_energy=None, fit_label=None):
     fig = plot.new_figure(4.8, 3.0)
-    plot.energy(t, mean, std, n, ax=fig.add_subplot(), sim_t=sim_t, sim_energy=sim_energy)
+    ax = fig.add_subplot()
+    plot.energy(t, mean, std, n, ax=ax, sim_t=sim_t, sim_energy=sim_energy)
+    if fit_t is not None:              # ldvkit report --fit LAW
+        ax.plot(np.asarray(fit_t) * 1e3, fit_energy, color="black", ls=":", lw=1.0, label=fit_label)
+        ax.legend(loc="best")
     return fig
 
 
@@ -119,10 +123,16 @@ def fig_speed(particle, speed_m_s, fitted, sim_particle=None, sim_speed_m_s=None
     return fig
 
 
-def fig_triplet(smap, first, sim_map=None, t_window=None):
+def fig_triplet(smap, first, sim_map=None, t_window=None, fit_map=None, fit_label=None):
     fig = plot.new_figure(4.8, 4.6)
     axes = fig.subplots(3, 1, sharex=True)
     plot.heavy_light_triplet(smap, first, axes, sim_map=sim_map, t_window=t_window)
+    if fit_map is not None:            # ldvkit report --fit LAW: the fitted model beside the lossless one
+        for k, ax in enumerate(axes):
+            j = np.flatnonzero(fit_map.particles == first + k)
+            if j.size:
+                ax.plot(fit_map.t * 1e3, fit_map.v[0, j[0]], color="black", ls=":", lw=1.0, label=fit_label)
+        axes[0].legend(loc="upper right")
     return fig
 
 

@@ -68,7 +68,7 @@ def _chain_text(experiment):
     return "; ".join(parts)
 
 
-def render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, processed=None) -> str:
+def render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, processed=None, fit=None) -> str:
     """The whole HTML document (a string)."""
     folder_name = summary["provenance"]["source_folder"]
     page = Page(f"ldvkit report: {folder_name}")
@@ -144,6 +144,9 @@ def render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, pr
     page.h3("Provenance")
     page.table(("key", "value"), [(k, v) for k, v in summary["provenance"].items()] +
                [("timings (s)", summary.get("timings_s", {}))])
+    if fit is not None:                # ldvkit report --fit LAW (issue 18)
+        from ..fit.page import report_section
+        report_section(page, fit)
     return page.render()
 
 

@@ -98,7 +98,7 @@ def early_tasks(entries, smap):
     return tasks
 
 
-def late_tasks(smap, meas, sim_map, sim_q):
+def late_tasks(smap, meas, sim_map, sim_q, fit=None):
     """The figures of the analysis and the simulation, in page order."""
     F = FigureTask
     tasks = []
@@ -147,6 +147,8 @@ def late_tasks(smap, meas, sim_map, sim_q):
     kw = {"t": e["t_s"], "mean": e["mean"], "std": e["std"], "n": e["n"]}
     if sim_q is not None:
         kw.update(sim_t=sim_q.energy["t_s"], sim_energy=sim_q.energy["mean"])
+    if fit is not None:            # ldvkit report --fit LAW: {"label", "map", "energy_t_s", "energy"}
+        kw.update(fit_t=fit["energy_t_s"], fit_energy=fit["energy"], fit_label=fit["label"])
     tasks.append(F("energy", "energy", kw,
                    "Energy carried by the leading pulse (sum over the "
                    + (f"{e['window']} " if e.get("window") else "") +
@@ -170,6 +172,8 @@ def late_tasks(smap, meas, sim_map, sim_q):
         tw = _pulse_window(smap, trip)
         kw = {"smap": smap.select(particles=trip), "first": first, "t_window": tw,
               "sim_map": None if sim_map is None else sim_map.select(particles=trip)}
+        if fit is not None:
+            kw.update(fit_map=fit["map"].select(particles=trip), fit_label=fit["label"])
         tasks.append(F("traces_hlh", "triplet", kw,
                        f"Velocity of three successive particles {first}, {first + 1}, {first + 2}: measured (mean over "
                        "repetitions, dashed red, band one standard deviation)"
