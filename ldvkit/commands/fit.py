@@ -58,7 +58,7 @@ def run(args) -> int:
         print(f"ldvkit fit: error: {e}", file=sys.stderr)
         return 2
     except ValueError as e:
-        if "--free" in str(e) or "--diameter-tol-mm" in str(e) or "needs sim.Dissipation" in str(e):
+        if any(k in str(e) for k in ("--free", "--diameter-tol-mm", "needs sim.Dissipation", "Unknown law")):
             print(f"ldvkit fit: error: {e}", file=sys.stderr)
             return 2
         raise

@@ -16,7 +16,7 @@ import scipy.optimize
 
 from . import model as _model
 
-__all__ = ["Executor", "fit_problem", "evaluate", "bootstrap", "CORRELATION_WARN"]
+__all__ = ["Executor", "fit_problem", "evaluate", "bootstrap", "resample_counts", "CORRELATION_WARN", "BOOTSTRAP_STEPS"]
 
 #: Correlations above this (in absolute value) are reported as warnings.
 CORRELATION_WARN = 0.95
@@ -211,22 +211,77 @@ def resample_counts(problem, rng):
     return counts
 
 
-def _replicate(args):
-    """One bootstrap replicate (a worker task): the refit of the resampled problem, serial."""
-    problem, x_best, counts = args
-    p = _model.Problem(**{**problem.__dict__, "counts": counts})
-    out = fit_problem(p, None, x0=x_best, max_nfev=8 * (x_best.size + 1))
-    return out["x"], out["converged"]
+def _replicates(args):
+    """Some bootstrap replicates (one worker task): each refits the resampled problem by Gauss-Newton steps
+    with the full fit's Jacobian held fixed (rows weighted by the resampling), the residuals simulated anew at
+    every step, from the full fit's optimum; returns the optima and whether each converged."""
+    problem, x_best, J, counts_list = args
+    lo, hi = problem.bounds()
+    n_data = problem.t.size
+    out = []
+    for counts in counts_list:
+        p = _model.Problem(**{**problem.__dict__, "counts": counts})
+        wrow = np.ones(J.shape[0])
+        wrow[:n_data] = np.sqrt(counts[problem.trace])
+        Jb = J * wrow[:, None]
+        x = np.array(x_best, dtype=float)
+        ok = False
+        for _ in range(BOOTSTRAP_STEPS):
+            r = p.residuals(x, evaluate(p, [x])[0])
+            r = np.where(np.isfinite(r), r, 1e3)
+            dx = np.linalg.lstsq(Jb, -r, rcond=None)[0]
+            x_new = np.clip(x + dx, lo, hi)
+            step = np.max(np.abs(x_new - x))
+            x = x_new
+            if step < 1e-6:
+                ok = True
+                break
+        out.append((x, ok))
+    return out
 
 
-def bootstrap(problem, x_best, n, executor=None, *, seed=0):
-    """``n`` bootstrap replicates of the fit (module docstring); returns the internal vectors (n, k) and
-    the number that converged."""
+#: Gauss-Newton steps at most per bootstrap replicate (each one evaluation; 2-3 suffice near a good fit).
+BOOTSTRAP_STEPS = 4
+
+
+def bootstrap(problem, x_best, n, executor=None, *, J=None, seed=0):
+    """``n`` bootstrap replicates of the fit: repetitions resampled with replacement within each particle of
+    each v0 group (:func:`resample_counts`), each refitted from the optimum (:func:`_replicates`); replicates run
+    as tasks on ``executor``, a few per task.
+
+    Parameters
+    ----------
+    problem : Problem
+    x_best : ndarray
+        The full fit's optimum (internal units).
+    n : int
+    executor : Executor, optional
+    J : ndarray, optional
+        The full fit's Jacobian at ``x_best`` (:func:`fit_problem`'s ``"J"``; computed when None).
+    seed : int
+
+    Returns
+    -------
+    xs : ndarray, shape (n, k)
+        The replicates' optima (internal units).
+    n_converged : int
+    """
     rng = np.random.default_rng(seed)
-    tasks = [(problem, np.asarray(x_best, dtype=float), resample_counts(problem, rng)) for _ in range(n)]
-    outs = executor.map(_replicate, tasks) if executor is not None else [_replicate(t) for t in tasks]
-    xs = np.array([o[0] for o in outs])
-    return xs, int(sum(o[1] for o in outs))
+    x_best = np.asarray(x_best, dtype=float)
+    if J is None:
+        J = _Objective(problem, executor).jac(x_best)
+    counts = [resample_counts(problem, rng) for _ in range(n)]
+    n_tasks = 1 if executor is None or not executor.parallel else min(n, 2 * executor.workers)
+    parts = [counts[k::n_tasks] for k in range(n_tasks)]
+    tasks = [(problem, x_best, J, part) for part in parts if part]
+    outs = executor.map(_replicates, tasks) if executor is not None else [_replicates(t) for t in tasks]
+    xs = np.empty((n, x_best.size))
+    conv = 0
+    for k, part in enumerate(outs):
+        for i, (x, ok) in enumerate(part):
+            xs[k + i * n_tasks] = x
+            conv += int(ok)
+    return xs, conv
 
 
 def ci95_from(value, se, samples=None):

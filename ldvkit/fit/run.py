@@ -243,15 +243,18 @@ def compute(folders, *, law="dashpot", drag=False, free=(), bootstrap=0, jobs=1,
             res = _engine.fit_problem(pb, ex)
             boot = None
             if bootstrap:
-                boot, n_conv = _engine.bootstrap(pb, res["x"], int(bootstrap), ex, seed=seed)
+                boot, n_conv = _engine.bootstrap(pb, res["x"], int(bootstrap), ex, J=res["J"], seed=seed)
                 if n_conv < len(boot):
-                    res["warnings"].append(f"{len(boot) - n_conv} of {len(boot)} bootstrap replicates stopped at "
-                                           f"their evaluation limit (kept)")
+                    res["warnings"].append(f"{len(boot) - n_conv} of {len(boot)} bootstrap replicates took "
+                                           f"{_engine.BOOTSTRAP_STEPS} Gauss-Newton steps without settling "
+                                           f"below 1e-6 (kept)")
             results[name], boots[name] = res, boot
             entries[name] = _law_entry(pb, res, boot)
             if bootstrap:
                 entries[name]["bootstrap"] = {"replicates": int(bootstrap), "converged": n_conv, "seed": seed,
-                                              "resampling": "repetitions within each particle of each v0 group"}
+                                              "resampling": "repetitions within each particle of each v0 group",
+                                              "refit": "Gauss-Newton steps from the optimum, the full fit's "
+                                                       "Jacobian held fixed, residuals simulated at each step"}
             timings[f"fit_{name}_s"] = time.perf_counter() - t0
             vals = ", ".join(f"{k}={v['value']:.5g}+-{v['stderr']:.2g}" for k, v in entries[name]["parameters"].items()
                              if not k.startswith("t_offset"))
@@ -321,6 +324,10 @@ def fit_folders(folders, out, **options):
         The content of fit.json.
     """
     folders = [str(f) for f in folders]
+    _model.check_free(options.get("free", ()))          # a bad command line is refused before anything else
+    law = options.get("law", "dashpot")
+    for name in (_laws.available_laws() if law == "all" else [law]):
+        _laws.law_params(name)
     out_r = check_out(folders + [str(f) for f in options.get("budget_folders", ())], out)
     doc, data, problems, results, fitted_sims = compute(folders, **options)
     from ..report.outdir import staging_dir, swap_in
