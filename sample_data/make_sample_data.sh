@@ -10,3 +10,6 @@ ldvkit synth --case AR1 --repetitions 5 --seed 1 --gzip --force -q -o sample_dat
 ldvkit synth --case R1  --repetitions 5 --seed 2 --gzip --force -q -o sample_data/R1
 ldvkit synth --case AR2 --repetitions 5 --seed 3 --gzip --force -q -o sample_data/AR2
 ldvkit synth --case R2  --repetitions 5 --seed 4 --gzip --force -q -o sample_data/R2
+# a dissipative AR1 chain for `ldvkit fit` (dashpot 4.449 N s/m: e = 0.99 for two beads at 0.94 m/s); every particle,
+# two repetitions, records to 1 ms (the leading pulse has reached the wall): small enough to bundle
+ldvkit synth --case AR1 --repetitions 2 --seed 5 --damping 4.449 --post-trigger 1e-3 --gzip --force -q -o sample_data/AR1_dissipative
