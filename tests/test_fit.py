@@ -147,7 +147,7 @@ def test_v0_scale_and_E_pairs_are_determined_but_the_triple_is_degenerate(ar1_da
 @pytest.fixture(scope="module")
 def synth_folder(tmp_path_factory):
     from ldvkit.synth import SynthConfig, make_folder
-    folder = tmp_path_factory.mktemp("fit") / "ar1"
+    folder = tmp_path_factory.mktemp("fit") / "<i>x&y"          # text from files reaches the page escaped
     make_folder("AR1", folder, repetitions=2, n_beads=12, seed=3,
                 config=SynthConfig(damping=4.449, post_trigger_s=0.7e-3))
     return folder
@@ -155,7 +155,11 @@ def synth_folder(tmp_path_factory):
 
 def test_cli_writes_fit_json_html_h5(synth_folder, tmp_path):
     out = tmp_path / "fit"
+    out.mkdir()                                   # an earlier fit is replaced as a whole
+    (out / "fit.json").write_text("{}")
+    (out / "stale.txt").write_text("old")
     assert main(["fit", str(synth_folder), "-o", str(out), "-q"]) == 0
+    assert not (out / "stale.txt").exists()
     doc = json.loads((out / "fit.json").read_text())
     law = doc["laws"]["dashpot"]
     assert set(law) >= {"law", "parameters", "correlation", "chi2_reduced", "n_points", "aic", "converged", "message"}
@@ -170,12 +174,12 @@ def test_cli_writes_fit_json_html_h5(synth_folder, tmp_path):
         assert len(b[k]["value"]) == len(b["particles"]) and len(b[k]["ci95"]) == 2
     html = (out / "fit.html").read_text()
     assert html.count("<script>") == 1 and "data:image/png;base64," in html
+    assert "<i>x&y" not in html and "&lt;i&gt;x&amp;y" in html
     with h5py.File(out / "fit.h5") as h:
         assert h.attrs["best_law"] == "dashpot"
         assert h["dashpot/v"].shape[0] == 12
         assert h["dashpot"].attrs["c"] == pytest.approx(c["value"])
-    # a second run replaces the fit; a folder that is not a fit is refused (exit 1)
-    assert main(["fit", str(synth_folder), "-o", str(out), "-q"]) == 0
+    # a folder that is not a fit is refused (exit 1), before anything is computed, and left alone
     other = tmp_path / "other"
     other.mkdir()
     (other / "keep.txt").write_text("x")
@@ -190,11 +194,14 @@ def test_cli_nothing_usable_exits_1(tmp_path, synth_folder):
     assert main(["fit", str(empty), "-o", str(tmp_path / "out"), "-q"]) == 1
 
 
-def test_html_escapes_text_from_files(tmp_path, synth_folder):
-    import shutil
-    folder = tmp_path / "<i>x&y"
-    shutil.copytree(synth_folder, folder)
-    out = tmp_path / "o"
-    fit_folders([folder], out)
-    html = (out / "fit.html").read_text()
-    assert "<i>x&y" not in html and "&lt;i&gt;x&amp;y" in html
+@pytest.mark.slow
+def test_report_with_fit_section(synth_folder, tmp_path):
+    from ldvkit.report.build import build_report
+    out = tmp_path / "rep"
+    summary = build_report(synth_folder, out, fit="dashpot", jobs=1, progress=False)
+    assert summary["fit"]["best_law"] == "dashpot"
+    assert summary["fit"]["parameters"]["c"]["value"] == pytest.approx(4.449, rel=0.05)
+    html = (out / "report.html").read_text()
+    assert "Dissipation fit (dashpot)" in html and 'id="fig-fit_budget"' in html
+    doc = json.loads((out / "fit.json").read_text())
+    assert doc["energy_budget"]["particles"] == summary["fit"]["energy_budget"]["particles"]
