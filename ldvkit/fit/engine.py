@@ -164,7 +164,7 @@ def fit_problem(problem, executor=None, *, x0=None, max_nfev=None):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         sol = scipy.optimize.least_squares(obj.fun, x0, jac=obj.jac, bounds=(lo, hi), method="trf", x_scale=1.0,
-                                           ftol=1e-8, xtol=1e-8, gtol=1e-8,
+                                           ftol=1e-7, xtol=1e-7, gtol=1e-8,
                                            max_nfev=max_nfev or 30 * (x0.size + 1))
     x = sol.x
     r = obj.fun(x)

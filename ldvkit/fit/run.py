@@ -237,10 +237,14 @@ def compute(folders, *, law="dashpot", drag=False, free=(), bootstrap=0, jobs=1,
         problems = {name: _model.build_problem(data, name, drag=drag, free=free, diameter_tol_mm=diameter_tol_mm,
                                                v0_grid_rel=v0_grid_rel) for name in laws}
         results, entries, boots = {}, {}, {}
+        first = None
         for name in laws:
             t0 = time.perf_counter()
             pb = problems[name]
-            res = _engine.fit_problem(pb, ex)
+            x0 = None if first is None else _matched_start(pb, *first, data.folders[0])
+            res = _engine.fit_problem(pb, ex, x0=x0)
+            if first is None:
+                first = (problems[name], res)
             boot = None
             if bootstrap:
                 boot, n_conv = _engine.bootstrap(pb, res["x"], int(bootstrap), ex, J=res["J"], seed=seed)
@@ -310,6 +314,30 @@ def compute(folders, *, law="dashpot", drag=False, free=(), bootstrap=0, jobs=1,
     timings["total_s"] = time.perf_counter() - t_start
     doc["timings_s"] = {k: round(v, 3) for k, v in timings.items()}
     return doc, data, problems, results, fitted_sims
+
+
+def _matched_start(pb, pb_first, res_first, fd):
+    """Starting point of a law after a first one was fitted: the same restitution of two heavy beads at the
+    nominal v0 (the small-loss ``1 - e`` is proportional to each law's coefficient; /work/shared/physics/
+    dissipation.md pins the laws this way), the other parameters (time offsets, free ones) as fitted."""
+    x = pb.x0()
+    st = pb_first.state(res_first["x"])
+    radius = float(np.max(fd.experiment.chain.diameters_mm)) * 0.5e-3
+    v = [fd.v0_nominal]
+    loss1 = 1.0 - float(_laws.restitution(pb_first.law, st["coeffs"], v, radius_m=radius, material=fd.chain.material)[0])
+    coeffs0 = {p.name: p.start for p in pb.params if p.kind == "law"}
+    loss0 = 1.0 - float(_laws.restitution(pb.law, coeffs0, v, radius_m=radius, material=fd.chain.material)[0])
+    ratio = loss1 / loss0 if loss0 > 0 and loss1 > 0 else 1.0
+    lo, hi = pb.bounds()
+    named = dict(zip(pb_first.names, res_first["x"]))
+    for j, p in enumerate(pb.params):
+        if p.kind == "law" and p.name != "p":
+            zero = 1.0 if p.name == "eps" else 0.0          # the lossless value
+            val = zero + (p.start - zero) * ratio
+            x[j] = val / p.typical
+        elif p.kind != "law" and p.name in named:
+            x[j] = named[p.name]
+    return np.clip(x, lo, hi)
 
 
 def fit_folders(folders, out, **options):
