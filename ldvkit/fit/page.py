@@ -191,6 +191,11 @@ def render(doc, data, problems, results, fitted_sims) -> str:
     page.figure(_energy_figure(b), f"leading-pulse energy against particle ({best})")
     page.figure(_stack_figure(doc["energy_budget_by_law"]), "budget: what stays in the leading pulse, what is "
                 "dissipated, what is redistributed (the laws side by side)")
+    dep = doc.get("budget_law_dependence")
+    if dep and dep.get("relative_spread") is not None:
+        page.p(f"Dependence on the law at particle {dep['particle']} of {dep['folder']}: dissipation "
+               + ", ".join(f"{n} {_fmt(v, 4)}" for n, v in dep["dissipation"].items())
+               + f"; spread (max - min) / mean = {100 * dep['relative_spread']:.1f} %.")
     rows = []
     for name, bb in doc["energy_budget_by_law"].items():
         for j, p in enumerate(bb["particles"]):

@@ -288,6 +288,18 @@ def compute(folders, *, law="dashpot", drag=False, free=(), bootstrap=0, jobs=1,
             entries[name]["restitution"] = restit[name]
         primary = (extra[0] if extra else data.folders[0]).label
         timings["budget_s"] = time.perf_counter() - t0
+    # how much the split depends on the law (issue 18: up to ~30 % in the literature on R1): at the last particle
+    # every law's budget has
+    by_law = budgets_all[primary]
+    common = sorted(set.intersection(*(set(b["particles"]) for b in by_law.values())))
+    dependence = None
+    if common:
+        pl = common[-1]
+        d = {n: b["dissipation"]["value"][b["particles"].index(pl)] for n, b in by_law.items()}
+        vals = [v for v in d.values() if v is not None]
+        mean = float(np.mean(vals)) if vals else float("nan")
+        dependence = {"folder": primary, "particle": pl, "dissipation": d,
+                      "relative_spread": _num((max(vals) - min(vals)) / mean) if len(vals) > 1 and mean > 0 else None}
     warnings_all = [w for n in laws for w in entries[n]["warnings"]]
     notes = [n for fd in data.folders for n in fd.notes]
     doc = {
@@ -308,7 +320,7 @@ def compute(folders, *, law="dashpot", drag=False, free=(), bootstrap=0, jobs=1,
                        f"{100 * v0_grid_rel:g} % share one simulation, Hertz-rescaled to each shot"},
         "laws": entries, "best_law": best,
         "energy_budget": budgets_all[primary][best], "energy_budget_by_law": budgets_all[primary],
-        "energy_budgets": budgets_all,
+        "energy_budgets": budgets_all, "budget_law_dependence": dependence,
         "warnings": warnings_all, "notes": notes,
     }
     timings["total_s"] = time.perf_counter() - t_start
