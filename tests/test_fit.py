@@ -14,6 +14,7 @@ from ldvkit.fit import DegenerateError, build_problem, fit_folders
 from ldvkit.fit import budget as fbudget
 from ldvkit.fit import engine, laws, model
 from ldvkit.fit.run import _budget_entry
+from ldvkit.fit.run import compute as run_compute
 from ldvkit.surface import SurfaceMap
 
 V0S = (0.94, 0.925, 0.957)                    # one impact per repetition, around the paper's 0.94 m/s
@@ -205,3 +206,22 @@ def test_report_with_fit_section(synth_folder, tmp_path):
     assert "Dissipation fit (dashpot)" in html and 'id="fig-fit_budget"' in html
     doc = json.loads((out / "fit.json").read_text())
     assert doc["energy_budget"]["particles"] == summary["fit"]["energy_budget"]["particles"]
+
+
+@pytest.mark.slow
+def test_pipeline_three_v0_folders_recover_the_law_and_its_coefficient(tmp_path):
+    # the whole pipeline (synth shots: trigger, 45 deg LDV, low-pass, ADC, alignment) at three striker velocities
+    from ldvkit.synth import SynthConfig, make_folder
+    folders = []
+    for k, v0 in enumerate((0.47, 0.94, 1.88)):
+        f = tmp_path / f"ar1_{v0:g}"
+        make_folder("AR1", f, repetitions=2, n_beads=16, seed=10 + k,
+                    config=SynthConfig(v0_m_s=v0, v0_std_m_s=0.018 * v0, damping=4.449, post_trigger_s=0.8e-3))
+        folders.append(f)
+    doc, data, problems, results, _sims = run_compute(folders, law=["dashpot", "kuwabara-kono", "hunt-crossley"])
+    aic = {n: doc["laws"][n]["aic"] for n in ("dashpot", "kuwabara-kono", "hunt-crossley")}
+    assert min(aic, key=aic.get) == "dashpot"
+    assert sorted(aic.values())[1] - aic["dashpot"] > 10
+    c = doc["laws"]["dashpot"]["parameters"]["c"]
+    assert c["value"] == pytest.approx(4.449, rel=0.05)
+    assert len(data.folders) == 3 and all(len(f.groups) == 1 for f in data.folders)

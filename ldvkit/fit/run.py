@@ -173,8 +173,8 @@ def compute(folders, *, law="dashpot", drag=False, free=(), bootstrap=0, jobs=1,
     ----------
     folders : sequence of path
         Shot folders (any chains, any striker velocities).
-    law : str
-        One of :data:`ldvkit.fit.laws.LAW_NAMES`, or ``"all"`` (every law the simulator integrates).
+    law : str or sequence of str
+        One of :data:`ldvkit.fit.laws.LAW_NAMES`, ``"all"`` (every law the simulator integrates), or a list of laws.
     drag : bool
         Also fit on-site drag.
     free : sequence of str
@@ -219,7 +219,7 @@ def compute(folders, *, law="dashpot", drag=False, free=(), bootstrap=0, jobs=1,
     folders = [str(f) for f in folders]
     if not folders:
         raise ValueError("ldvkit fit needs at least one FOLDER")
-    laws = list(_laws.available_laws()) if law == "all" else [law]
+    laws = list(_laws.available_laws()) if law == "all" else [law] if isinstance(law, str) else list(law)
     for name in laws:
         _laws.law_params(name)                     # validate before reading anything
     free = _model.check_free(free)
@@ -308,7 +308,7 @@ def compute(folders, *, law="dashpot", drag=False, free=(), bootstrap=0, jobs=1,
         "folders": [{"label": fd.label, "path": str(Path(fd.path).resolve()), "n_traces": len(fd.traces),
                      "v0_groups": fd.groups, "v0_nominal_m_s": fd.v0_nominal} for fd in data.folders],
         "budget_folders": [str(Path(f).resolve()) for f in budget_folders],
-        "options": {"law": law, "drag": bool(drag), "free": list(free), "bootstrap": int(bootstrap), "jobs": int(jobs),
+        "options": {"law": law if isinstance(law, str) else list(law), "drag": bool(drag), "free": list(free), "bootstrap": int(bootstrap), "jobs": int(jobs),
                     "scheduler": scheduler, "diameter_tol_mm": diameter_tol_mm, "v0_grid_rel": v0_grid_rel,
                     "seed": seed},
         "data": {"n_traces": len(data.index), "n_points": data.n_points,
@@ -366,7 +366,7 @@ def fit_folders(folders, out, **options):
     folders = [str(f) for f in folders]
     _model.check_free(options.get("free", ()))          # a bad command line is refused before anything else
     law = options.get("law", "dashpot")
-    for name in (_laws.available_laws() if law == "all" else [law]):
+    for name in (_laws.available_laws() if law == "all" else [law] if isinstance(law, str) else law):
         _laws.law_params(name)
     out_r = check_out(folders + [str(f) for f in options.get("budget_folders", ())], out)
     doc, data, problems, results, fitted_sims = compute(folders, **options)
