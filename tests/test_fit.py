@@ -225,3 +225,14 @@ def test_pipeline_three_v0_folders_recover_the_law_and_its_coefficient(tmp_path)
     c = doc["laws"]["dashpot"]["parameters"]["c"]
     assert c["value"] == pytest.approx(4.449, rel=0.05)
     assert len(data.folders) == 3 and all(len(f.groups) == 1 for f in data.folders)
+
+
+@pytest.mark.slow
+def test_dask_executor_gives_the_serial_fit(ar1_dashpot):
+    pytest.importorskip("distributed")
+    pb = build_problem(ar1_dashpot, "dashpot")
+    serial = engine.fit_problem(pb)
+    with engine.Executor(scheduler="local") as ex:
+        assert ex.parallel and ex.workers >= 1
+        res = engine.fit_problem(pb, ex)
+    np.testing.assert_allclose(res["values"], serial["values"], rtol=1e-12)

@@ -36,10 +36,15 @@ class Executor:
         from ..sweep import runner
         self.jobs = max(1, int(jobs))
         self._pool = None
-        self._client = None
+        self._cm = None
         if scheduler:
-            self._pool = runner.dask_executor(scheduler)
-            self.workers = max(self.jobs, 2)
+            # the sweep's Dask executor (a context: a local cluster lives as long as this Executor)
+            self._cm = runner.dask_executor(scheduler)
+            self._pool = self._cm.__enter__()
+            try:
+                self.workers = max(1, len(self._pool._client.scheduler_info()["workers"]))
+            except Exception:                     # noqa: BLE001 - only the chunking depends on it
+                self.workers = max(self.jobs, 2)
         elif self.jobs > 1:
             runner.warm_worker()
             self._pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=runner._pool_context())
@@ -58,9 +63,12 @@ class Executor:
         return list(self._pool.map(fn, items))
 
     def close(self):
-        if self._pool is not None:
+        if self._cm is not None:
+            self._cm.__exit__(None, None, None)
+            self._cm = None
+        elif self._pool is not None:
             self._pool.shutdown()
-            self._pool = None
+        self._pool = None
 
     def __enter__(self):
         return self
