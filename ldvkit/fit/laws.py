@@ -123,8 +123,8 @@ def simulate(chain, striker_radius_m, v0, t_end, *, law=None, coeffs=None, drag_
 def restitution(law, coeffs, v, *, radius_m, material):
     """Coefficient of restitution of two equal spheres colliding at relative speed ``v`` under ``law``.
 
-    Simulated here (a one-bead chain, no wall, struck by an identical sphere): ``e = (v_2 - v_1) / v``
-    once the contact has opened, so it works for every law the simulator integrates.
+    ``sim.restitution`` where the simulator has it; otherwise (the dashpot through ``damping=``) simulated here:
+    a one-bead chain without walls struck by an identical sphere, ``e = (v_2 - v_1) / v`` once the contact opened.
 
     Parameters
     ----------
@@ -139,9 +139,13 @@ def restitution(law, coeffs, v, *, radius_m, material):
     ndarray
         ``e(v)``, dimensionless.
     """
+    v = np.atleast_1d(np.asarray(v, dtype=float))
+    if _has_dissipation() and hasattr(sim, "restitution"):
+        return np.atleast_1d(np.asarray(sim.restitution(sim.Dissipation(law, **coeffs), v, r1=radius_m, r2=radius_m,
+                                                        material=material), dtype=float))
     chain = sim.Chain(np.array([radius_m]), material=material, wall_left=False, wall_right=False)
     out = []
-    for vi in np.atleast_1d(np.asarray(v, dtype=float)):
+    for vi in v:
         tc = 2.0 * sim.contact_time(chain, sim.Striker(velocity=vi).resolved(chain))
         res = simulate(chain, radius_m, vi, 3.0 * tc, law=law, coeffs=coeffs, sample_rate=1e7, dt=min(tc / 1000, 1e-7))
         out.append((res.v[0, -1] - res.striker_v[-1]) / vi)
