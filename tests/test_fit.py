@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import sim
-from _fitdata import experiment, fit_data, truth_map
+from _fitdata import experiment, fit_data
 from ldvkit.cli import main
-from ldvkit.fit import DegenerateError, build_problem, fit_folders
+from ldvkit.fit import DegenerateError, build_problem
 from ldvkit.fit import budget as fbudget
 from ldvkit.fit import engine, laws, model
 from ldvkit.fit.run import _budget_entry

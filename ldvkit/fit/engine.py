@@ -120,6 +120,7 @@ class _Objective:
         self.steps = np.array([q.step for q in problem.params])
         self.lo, self.hi = problem.bounds()
         self._x = self._r = None
+        self.J = self.Jx = None
         self.nfev = 0
 
     def fun(self, x):
@@ -176,7 +177,7 @@ def fit_problem(problem, executor=None, *, x0=None, max_nfev=None):
                                            max_nfev=max_nfev or 30 * (x0.size + 1))
     x = sol.x
     r = obj.fun(x)
-    J = obj.J if obj.Jx is not None and np.array_equal(obj.Jx, x) else obj.jac(x)
+    J = obj.J if obj.J is not None and np.array_equal(obj.Jx, x) else obj.jac(x)
     n_pts = problem.t.size if problem.counts is None else int(problem.counts[problem.trace].sum())
     k = x.size
     chi2 = float(np.sum(r ** 2))
