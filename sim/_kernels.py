@@ -361,61 +361,76 @@ def total_energy(su, sv, m, beta, off, fext, e_static, out):
 
 # Dissipative contact laws (integer codes of :data:`sim.dissipation.LAWS`, in that order).
 LAW_NONE = 0         # drag only (or nothing): elastic Hertz contacts
-LAW_DASHPOT = 1      # beta d^1.5 + c d'                        (c1 = c)
-LAW_KK = 2           # beta (d^1.5 + 3/2 A d^0.5 d')            (c1 = 3/2 beta A)
-LAW_HC = 3           # beta d^1.5 (1 + 3/2 alpha d')            (c1 = 3/2 alpha)
-LAW_POWER = 4        # beta d^1.5 + gamma |d'|^p sign(d')       (c1 = gamma, pw = p)
-LAW_HYSTERETIC = 5   # beta d^1.5 (1 - (1 - eps) [unloading])   (c1 = 1 - eps)
+LAW_DASHPOT = 1      # beta d^1.5 + c d'
+LAW_KK = 2           # beta (d^1.5 + 3/2 A d^0.5 d')
+LAW_HC = 3           # beta d^1.5 (1 + 3/2 alpha d')
+LAW_POWER = 4        # beta d^1.5 + gamma |d'|^p sign(d')
+LAW_HYSTERETIC = 5   # beta d^1.5 (1 - (1 - eps) [unloading])
 
 
 @njit(cache=True, inline="always")
-def _lossy(d, dd, beta, law, c1, pw, unl):
-    """Contact force (N, >= 0) and dissipated power (W) of one contact.
+def _lossy(d, dd, beta, clin, kkk, khc, khy, unl, power, pw):
+    """Contact force (N, >= 0) and dissipated power (W) of one contact, branch-free (the loops vectorise).
 
-    ``d`` compression (m), ``dd`` its rate (m/s, > 0 approaching), ``unl`` 1.0 on an unloading step of the
-    hysteretic law (else 0.0). The law acts only while ``d > 0``; the total force is clipped at zero and
-    the power is ``(F - F_hertz) d'``: the non-conservative part of the force times the compression rate.
+    ``d`` compression (m), ``dd`` its rate (m/s, > 0 approaching). The non-conservative part is
+    ``clin r + (kkk beta d^0.5 + khc beta d^1.5) d' - khy unl beta d^1.5`` with ``r = d'`` (or
+    ``|d'|^pw sign(d')`` when ``power``), ``unl`` 1.0 on an unloading step of the hysteretic law. It acts only
+    while ``d > 0``; the total is clipped at zero; the power is ``(F - F_hertz) d'``: the non-conservative part
+    of the force times the compression rate.
     """
-    if d > 0.0:
-        s = math.sqrt(d)
-        fe = beta * d * s
-        if law == LAW_DASHPOT:
-            f = fe + c1 * dd
-        elif law == LAW_KK:
-            f = fe + c1 * s * dd
-        elif law == LAW_HC:
-            f = fe * (1.0 + c1 * dd)
-        elif law == LAW_POWER:
-            f = fe + c1 * math.copysign(abs(dd) ** pw, dd)
-        elif law == LAW_HYSTERETIC:
-            f = fe - c1 * unl * fe
-        else:
-            f = fe
-        if f < 0.0:
-            f = 0.0
-        return f, (f - fe) * dd
-    return 0.0, 0.0
+    dp = max(d, 0.0)
+    s = math.sqrt(dp)
+    fe = beta * dp * s
+    r = dd
+    if power and d > 0.0:  # a compile-time constant in each kernel: the lossy one vectorises, this one cannot
+        r = math.copysign(abs(dd) ** pw, dd)
+    f = fe + (clin * r + (kkk * beta * s + khc * fe) * dd - khy * unl * fe)
+    f = max(f, 0.0) * (1.0 if d > 0.0 else 0.0)  # this form vectorises; a ternary around max does not
+    return f, (f - fe) * dd
 
 
 @njit(cache=True)
-def run_rk4_lossy(u, v, work, beta, off, law, c1, pw, g, gm, fext, invm, h, n_sub, n_samples, out_u, out_v,
-                  out_w, col0, track, drag):
+def run_rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, g, gm, fext, invm, h, n_sub, n_samples, out_u, out_v,
+                  out_w, col0, track):
+    """Classical RK4 on (u, v, W) with a dissipative contact law (all but the power law) and drag.
+
+    See :func:`_rk4_lossy`; the contact loops vectorise (packed square roots) like :func:`run_rk4`.
+    """
+    _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, False, 1.0, g, gm, fext, invm, h, n_sub, n_samples,
+               out_u, out_v, out_w, col0, track)
+
+
+@njit(cache=True)
+def run_rk4_power(u, v, work, beta, off, clin, pw, g, gm, fext, invm, h, n_sub, n_samples, out_u, out_v, out_w, col0,
+                  track):
+    """:func:`run_rk4_lossy` for the power law ``gamma |d'|^pw sign(d')`` (``clin = gamma``); scalar ``pow`` calls."""
+    _rk4_lossy(u, v, work, beta, off, clin, 0.0, 0.0, 0.0, True, pw, g, gm, fext, invm, h, n_sub, n_samples,
+               out_u, out_v, out_w, col0, track)
+
+
+@njit(cache=True, inline="always")
+def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, power, pw, g, gm, fext, invm, h, n_sub, n_samples,
+               out_u, out_v, out_w, col0, track):
     """Classical RK4 on (u, v, W) with a dissipative contact law and on-site drag.
 
-    ``law`` is a ``LAW_*`` code, ``c1`` (K+1,) its per-contact coefficient (0 on a missing wall), ``pw``
-    the power-law exponent; ``g`` (K+2,) the drag rates 1/tau (1/s) and ``gm`` = m g (kg/s) per body,
-    applied when ``drag``. Body ``i`` feels ``(F_{i-1} - F_i + fext_i) / m_i - g_i v_i``.
+    The law's non-conservative force on a closed contact (:func:`_lossy`) is
+    ``clin[j] r + (kkk beta_j d^0.5 + khc beta_j d^1.5) d' - khy unl beta_j d^1.5``: the dashpot is ``clin = c``;
+    Kuwabara-Kono ``kkk = 3/2 A``; Hunt-Crossley ``khc = 3/2 alpha``; the power law ``clin = gamma`` with
+    ``power`` and exponent ``pw``; the hysteretic law ``khy = 1 - eps``. ``clin`` (K+1,) is 0 on a missing wall.
+    ``g`` (K+2,) are drag rates 1/tau (1/s) and ``gm = m g`` (kg/s) per body: body ``i`` feels
+    ``(F_{i-1} - F_i + fext_i) / m_i - g_i v_i``.
 
-    The dissipated work ``W`` (J, ``work[0]``, advanced in place) is a third state integrated with the
-    same four stages: ``W' = sum_j (F_j - F_hertz,j) d'_j + sum_i m_i g_i v_i^2``, so that
-    ``E_mech + W`` is conserved to the integrator's accuracy; its samples go to ``out_w``. The stages are
-    those of :func:`run_rk4_damped` (the same floating-point operations for the dashpot without drag)::
+    The dissipated work is a third state integrated with the same four stages, per contact (``work``, (K+1,),
+    J, advanced in place; body ``i``'s drag is booked on contact ``i``):
+    ``W' = sum_j (F_j - F_hertz,j) d'_j + sum_i m_i g_i v_i^2``, so ``E_mech + W`` is conserved to the
+    integrator's accuracy; ``out_w[col0 + s]`` receives ``sum(work)`` after sample ``s``. The stages are those
+    of :func:`run_rk4_damped`, with the same floating-point operations for the dashpot (no drag)::
 
         k1 = f(u, v);  k2 = f(u + h/2 v, v + h/2 a1);  k3 = f(u + h/2 v2, v + h/2 a2);  k4 = f(u + h v3, v + h a3)
 
-    The hysteretic law decides loading or unloading once per step, from ``d'`` at the step's start, so
-    that no force jumps inside a step (a jump inside a step costs RK4 its order and the ledger ~1e-8 of E0
-    per contact cycle); the switch lags the exact turning point by less than one step.
+    The hysteretic law decides loading or unloading once per step, from ``d'`` at the step's start, so that
+    no force jumps inside a step (a jump of (1 - eps) F inside a step costs RK4 its order and the ledger
+    ~1e-7 of E0 on the paper's chain); the switch lags the turning point by less than one step.
     """
     k = u.shape[0] - 2
     buf_u = np.empty((_BLOCK, k))
@@ -424,81 +439,73 @@ def run_rk4_lossy(u, v, work, beta, off, law, c1, pw, g, gm, fext, invm, h, n_su
     w = v.copy()
     au = np.zeros_like(u)
     av = np.zeros_like(u)
+    pa = np.zeros(k + 1)
     unl = np.zeros(k + 1)
-    hyst = law == LAW_HYSTERETIC
     hh = 0.5 * h
     h2_6 = h * h / 6.0
     h_6 = h / 6.0
-    wk = work[0]
     front = _start_front(u, v, off, fext, track)
     for s in range(n_samples):
         for _ in range(n_sub):
             hi = min(k, front + _AHEAD)
+            # force loops repeated per stage on purpose, fused with the stage updates (as run_rk4)
             # stage 1 at (u, v); the hysteretic branch of each contact is frozen for the step here
-            d = u[0] - u[1] + off[0]
             dd = v[0] - v[1]
-            if hyst:
-                unl[0] = 1.0 if dd < 0.0 else 0.0
-            fl, pw1 = _lossy(d, dd, beta[0], law, c1[0], pw, unl[0])
+            unl[0] = 1.0 if dd < 0.0 else 0.0
+            fl, pj = _lossy(u[0] - u[1] + off[0], dd, beta[0], clin[0], kkk, khc, khy, unl[0], power, pw)
+            pa[0] = pj
             for i in range(1, hi + 1):
-                d = u[i] - u[i + 1] + off[i]
                 dd = v[i] - v[i + 1]
-                if hyst:
-                    unl[i] = 1.0 if dd < 0.0 else 0.0
-                fr, pj = _lossy(d, dd, beta[i], law, c1[i], pw, unl[i])
-                pw1 += pj
-                a = (fl - fr + fext[i]) * invm[i]
-                if drag:
-                    a -= g[i] * v[i]
-                    pw1 += gm[i] * v[i] * v[i]
+                unl[i] = 1.0 if dd < 0.0 else 0.0
+                fr, pj = _lossy(u[i] - u[i + 1] + off[i], dd, beta[i], clin[i], kkk, khc, khy, unl[i], power, pw)
+                a = (fl - fr + fext[i]) * invm[i] - g[i] * v[i]
                 fl = fr
+                pa[i] = pj + gm[i] * v[i] * v[i]
                 au[i] = a
                 av[i] = a
                 p[i] = u[i] + hh * v[i]
                 w[i] = v[i] + hh * a
             # stage 2 at (u + h/2 v, v + h/2 a1)
-            fl, pw2 = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], law, c1[0], pw, unl[0])
+            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], power, pw)
+            pa[0] += 2.0 * pj
             for i in range(1, hi + 1):
-                fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], law, c1[i], pw, unl[i])
-                pw2 += pj
-                a = (fl - fr + fext[i]) * invm[i]
-                if drag:
-                    a -= g[i] * w[i]
-                    pw2 += gm[i] * w[i] * w[i]
+                fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], clin[i], kkk, khc, khy, unl[i],
+                                power, pw)
+                a = (fl - fr + fext[i]) * invm[i] - g[i] * w[i]
                 fl = fr
+                pa[i] += 2.0 * (pj + gm[i] * w[i] * w[i])
                 au[i] += a
                 av[i] = av[i] + 2.0 * a
                 p[i] = u[i] + hh * w[i]
                 w[i] = v[i] + hh * a
             # stage 3 at (u + h/2 v2, v + h/2 a2)
-            fl, pw3 = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], law, c1[0], pw, unl[0])
+            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], power, pw)
+            pa[0] += 2.0 * pj
             for i in range(1, hi + 1):
-                fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], law, c1[i], pw, unl[i])
-                pw3 += pj
-                a = (fl - fr + fext[i]) * invm[i]
-                if drag:
-                    a -= g[i] * w[i]
-                    pw3 += gm[i] * w[i] * w[i]
+                fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], clin[i], kkk, khc, khy, unl[i],
+                                power, pw)
+                a = (fl - fr + fext[i]) * invm[i] - g[i] * w[i]
                 fl = fr
+                pa[i] += 2.0 * (pj + gm[i] * w[i] * w[i])
                 au[i] += a
                 av[i] += 2.0 * a
                 p[i] = u[i] + h * w[i]
                 w[i] = v[i] + h * a
             # stage 4 at (u + h v3, v + h a3), then the step
-            fl, pw4 = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], law, c1[0], pw, unl[0])
+            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], power, pw)
+            work[0] += h_6 * (pa[0] + pj)
             for i in range(1, hi + 1):
-                fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], law, c1[i], pw, unl[i])
-                pw4 += pj
-                a = (fl - fr + fext[i]) * invm[i]
-                if drag:
-                    a -= g[i] * w[i]
-                    pw4 += gm[i] * w[i] * w[i]
+                fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], clin[i], kkk, khc, khy, unl[i],
+                                power, pw)
+                a = (fl - fr + fext[i]) * invm[i] - g[i] * w[i]
                 fl = fr
+                work[i] += h_6 * (pa[i] + pj + gm[i] * w[i] * w[i])
                 u[i] = u[i] + h * v[i] + h2_6 * au[i]
                 v[i] = v[i] + h_6 * (av[i] + a)
-            wk += h_6 * (pw1 + 2.0 * pw2 + 2.0 * pw3 + pw4)
             if front < k:
                 front = max(front, _front(u, v, front + 1, hi))
         _store(u, v, buf_u, buf_v, out_u, out_v, col0, s, n_samples)
-        out_w[col0 + s] = wk
-    work[0] = wk
+        tot = 0.0
+        for j in range(k + 1):
+            tot += work[j]
+        out_w[col0 + s] = tot

@@ -14,7 +14,7 @@ law                contact force                                         coeffic
 ``hysteretic``     loading ``beta d^1.5``, unloading ``eps beta d^1.5``  ``eps``, dimensionless
 =================  ====================================================  ==========================
 
-On-site drag ``-m v / tau`` on every moving body (beads and striker: support friction, air) combines with any law
+On-site drag ``-m v / tau`` on every bead (support friction, air; not on the striker) combines with any law
 (``drag_tau``, s). In a binary collision ``1 - e`` scales with the impact speed ``v`` as ``v^(-1/5)`` (dashpot),
 ``v^(1/5)`` (Kuwabara-Kono), ``alpha v`` (Hunt-Crossley, small alpha), ``v^(p - 6/5)`` (power) and not at all
 (hysteretic: ``e = sqrt(eps)``); see docs/DESIGN.md, "Dissipation".
@@ -27,7 +27,6 @@ from dataclasses import KW_ONLY, dataclass, replace
 
 import numpy as np
 
-from . import _kernels
 from .chain import MATERIALS, Chain, Material, hertz_beta
 
 __all__ = ["Dissipation", "LAWS", "restitution"]
@@ -41,8 +40,6 @@ LAWS = {
     "hysteretic": (("eps", "dimensionless"),),
 }
 
-_CODES = {None: _kernels.LAW_NONE, "dashpot": _kernels.LAW_DASHPOT, "kuwabara-kono": _kernels.LAW_KK,
-          "hunt-crossley": _kernels.LAW_HC, "power": _kernels.LAW_POWER, "hysteretic": _kernels.LAW_HYSTERETIC}
 _COEFFS = ("c", "A", "alpha", "gamma", "p", "eps")
 
 
@@ -67,7 +64,7 @@ class Dissipation:
     eps : float, dimensionless
         Unloading / loading force ratio, 0 < eps <= 1, law "hysteretic".
     drag_tau : float, s, optional
-        On-site drag ``-m v / drag_tau`` on every moving body (> 0; ``inf`` is no drag); with any law.
+        On-site drag ``-m v / drag_tau`` on every bead, not the striker (> 0; ``inf`` is no drag); with any law.
 
     Attributes
     ----------
@@ -211,34 +208,36 @@ def _number(x, name, unit):
         raise ValueError(f"Dissipation {name}={x!r} is not a number ({unit})".replace(" ()", "")) from e
 
 
-def kernel_arguments(dissipation, beta, masses):
-    """``(law, c1, pw, g, gm, drag)`` for :func:`sim._kernels.run_rk4_lossy` (private helper).
+def kernel_arguments(dissipation, beta, masses, has_striker):
+    """``(clin, kkk, khc, khy, power, pw, g, gm)`` for :func:`sim._kernels.run_rk4_lossy` (private helper).
 
-    ``beta`` (K+1,) padded contact coefficients (0 on a missing wall), ``masses`` (K,) of the bodies.
+    ``beta`` (K+1,) padded contact coefficients (0 on a missing wall), ``masses`` (K,) of the bodies (the
+    striker first when ``has_striker``: it gets no drag).
     """
-    law = _CODES[dissipation.law]
-    c1 = np.zeros(beta.size)
-    pw = 1.0
+    clin = np.zeros(beta.size)
+    kkk = khc = khy = 0.0
+    power, pw = False, 1.0
     exists = beta > 0
-    if dissipation.law == "dashpot":
-        c1[exists] = dissipation.c
-    elif dissipation.law == "kuwabara-kono":
-        c1 = 1.5 * beta * dissipation.A
-    elif dissipation.law == "hunt-crossley":
-        c1[exists] = 1.5 * dissipation.alpha
-    elif dissipation.law == "power":
-        c1[exists] = dissipation.gamma
-        pw = dissipation.p
-    elif dissipation.law == "hysteretic":
-        c1[exists] = 1.0 - dissipation.eps
+    law = dissipation.law
+    if law == "dashpot":
+        clin[exists] = dissipation.c
+    elif law == "kuwabara-kono":
+        kkk = 1.5 * dissipation.A
+    elif law == "hunt-crossley":
+        khc = 1.5 * dissipation.alpha
+    elif law == "power":
+        clin[exists] = dissipation.gamma
+        power, pw = True, dissipation.p
+    elif law == "hysteretic":
+        khy = 1.0 - dissipation.eps
     k = masses.size
     g = np.zeros(k + 2)
     gm = np.zeros(k + 2)
-    drag = dissipation.has_drag
-    if drag:
-        g[1:-1] = 1.0 / dissipation.drag_tau
-        gm[1:-1] = masses / dissipation.drag_tau
-    return law, c1, float(pw), g, gm, bool(drag)
+    if dissipation.has_drag:
+        first = 1 + int(has_striker)
+        g[first:-1] = 1.0 / dissipation.drag_tau
+        gm[first:-1] = masses[first - 1:] / dissipation.drag_tau
+    return clin, float(kkk), float(khc), float(khy), bool(power), float(pw), g, gm
 
 
 def restitution(dissipation, v, *, r1, r2=None, material="chrome_steel", dt=None):
