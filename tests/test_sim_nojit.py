@@ -11,8 +11,11 @@ import pytest
 
 import sim
 
+LAWS_SRC = """LAWS = {"kk": sim.Dissipation("kuwabara-kono", A=1e-6), "power": sim.Dissipation("power", gamma=5.0, p=1.75),
+        "hyst-drag": sim.Dissipation("hysteretic", eps=0.8, drag_tau=1e-4)}"""
 SCRIPT = r"""
 import json, sys, numpy as np, sim
+""" + LAWS_SRC + r"""
 out = {}
 chain = sim.paper_chain("R2", 3)
 for m in ("rk4", "rkn4", "verlet"):
@@ -20,6 +23,9 @@ for m in ("rk4", "rkn4", "verlet"):
     out[m] = [r.v.tolist(), r.striker_v.tolist(), r.total_energy().tolist()]
 r = sim.simulate(chain, 3e-5, damping=2.0)
 out["damped"] = [r.v.tolist(), r.striker_v.tolist(), r.total_energy().tolist()]
+for name, law in LAWS.items():
+    r = sim.simulate(chain, 3e-5, dissipation=law)
+    out[name] = [r.v.tolist(), r.striker_v.tolist(), r.dissipated_energy().tolist()]
 wc = sim.Chain([9.525e-3] * 3, wall_left=True, wall_right=False)
 r = sim.simulate(wc, 2e-5, striker=None, initial_velocity=[-0.1, 0.0, 0.0], precompression=1.0)
 out["pre"] = [r.v.tolist(), [], r.total_energy().tolist()]
@@ -35,6 +41,11 @@ def _jit_reference():
         out[m] = [r.v, r.striker_v, r.total_energy()]
     r = sim.simulate(chain, 3e-5, damping=2.0)
     out["damped"] = [r.v, r.striker_v, r.total_energy()]
+    ns = {"sim": sim}
+    exec(LAWS_SRC, ns)
+    for name, law in ns["LAWS"].items():
+        r = sim.simulate(chain, 3e-5, dissipation=law)
+        out[name] = [r.v, r.striker_v, r.dissipated_energy()]
     wc = sim.Chain([9.525e-3] * 3, wall_left=True, wall_right=False)
     r = sim.simulate(wc, 2e-5, striker=None, initial_velocity=[-0.1, 0.0, 0.0], precompression=1.0)
     out["pre"] = [r.v, np.zeros(0), r.total_energy()]
