@@ -8,6 +8,9 @@ Run:  python benchmarks/bench_sim.py [--repeat 3] [--quick]
    scaled linearly to 20 ms (stated in the output).
 2. Total-energy error of the four paper chains at dt = 1e-7 s, and the largest tried dt (dividing
    1 us) that brings each below 1e-8.
+3. The dissipative laws (``dissipation=sim.Dissipation(...)``, coefficients giving e_HH = 0.99 at 0.94 m/s)
+   side by side with the lossless rk4 on the same setup, interleaved: time, ratio, the ledger error
+   max|E + W - E0|/E0 and W/E0 at 20 ms. ``--dissipation`` runs only this part.
 """
 
 import argparse
@@ -121,16 +124,53 @@ def kernel_time(chain, method, track, repeat):
     return best(go, repeat)[0]
 
 
+DISSIPATION = {
+    "dashpot c=4.449": sim.Dissipation("dashpot", c=4.449),
+    "kuwabara-kono A=1.05e-7": sim.Dissipation("kuwabara-kono", A=1.05e-7),
+    "hunt-crossley alpha=0.01075": sim.Dissipation("hunt-crossley", alpha=0.01075),
+    "power gamma=5.207 p=1.75": sim.Dissipation("power", gamma=5.207, p=1.75),
+    "hysteretic eps=0.9801": sim.Dissipation("hysteretic", eps=0.9801),
+    "drag tau=20ms": sim.Dissipation(None, drag_tau=0.02),
+    "kuwabara-kono + drag": sim.Dissipation("kuwabara-kono", A=1.05e-7, drag_tau=0.02),
+}
+
+
+def dissipation_table(repeat):
+    """Part 3: each law against the lossless rk4 (sim.simulate, R1, 300 beads, 20 ms, dt = 1e-7 s)."""
+    chain = sim.paper_chain("R1", 300)
+    configs = {"lossless rk4": None, **DISSIPATION}
+    times = {k: [] for k in configs}
+    info = {}
+    for _ in range(repeat):  # interleaved, so load changes hit every variant alike
+        for name, law in configs.items():
+            t = time.perf_counter()
+            res = sim.simulate(chain, T_END, sim.Striker(V0), dt=DT, dissipation=law)
+            times[name].append(time.perf_counter() - t)
+            w = res.dissipated_energy()[-1] / res.total_energy()[0]
+            info[name] = (res.energy_error(), w)
+    ref = min(times["lossless rk4"])
+    print(f"\n== dissipative laws: R1, 300 beads, {T_END * 1e3:g} ms, dt = {DT:g} s, v0 = {V0} m/s; best of {repeat}, "
+          "interleaved ==")
+    print(f"{'law':<30}{'time [s]':>10}{'vs lossless':>13}{'ledger error':>15}{'W/E0 @20ms':>12}")
+    for name, tl in times.items():
+        err, w = info[name]
+        print(f"{name:<30}{min(tl):>10.3f}{min(tl) / ref:>13.2f}{err:>15.2e}{w:>12.3f}   (median {np.median(tl):.3f} s)")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="skip the dt search")
+    ap.add_argument("--dissipation", action="store_true", help="only part 3 (the dissipative laws)")
     args = ap.parse_args()
     print(f"machine: {machine()}")
     print(f"numba {__import__('numba').__version__}, numpy {np.__version__}")
     t = time.perf_counter()
     sim.warmup()
     print(f"sim.warmup() (JIT compile or cache load): {time.perf_counter() - t:.2f} s")
+    if args.dissipation:
+        dissipation_table(args.repeat)
+        return
 
     chain = sim.paper_chain("R1", 300)
     striker = sim.Striker(V0).resolved(chain)
@@ -211,6 +251,7 @@ def main():
             if method in found:
                 line += f"{found[method][0]:>14}{found[method][1]:>10.1e}"
         print(line, flush=True)
+    dissipation_table(args.repeat)
     n, nt = 1000, 50001
     print(f"\nmemory: a {n}-bead, 50 ms run at 1 MHz stores 2 x {n} x {nt} x 8 B = {2 * n * nt * 8 / 1e9:.2f} GB")
 

@@ -173,11 +173,17 @@ class Dissipation:
         body = ", ".join(f"{k}={v:.6g} {units[k]}".replace(" dimensionless", "") for k, v in self.parameters.items())
         return f"{self.law or 'drag'} {body}".strip()
 
+    @property
+    def spec(self):
+        """The text :meth:`parse` reads back: ``"kuwabara-kono:A=1.05e-07,drag_tau=0.02"`` (repr-exact values)."""
+        return f"{self.law or 'none'}:" + ",".join(f"{k}={v!r}" for k, v in self.parameters.items())
+
     @classmethod
     def parse(cls, text, *, drag_tau=None):
         """Parse ``"LAW:NAME=VALUE[,NAME=VALUE...]"`` (e.g. ``"kuwabara-kono:A=1.05e-7"``, ``"power:gamma=5,p=1.75"``).
 
-        ``"none"`` (or an empty string) is no contact law (give ``drag_tau``).
+        ``"none"`` (or an empty string) is no contact law (give ``drag_tau``). ``drag_tau`` may be one of the
+        NAME=VALUE pairs or the keyword (not both).
 
         Raises
         ------
@@ -194,11 +200,15 @@ class Dissipation:
                 raise ValueError(f"dissipation {text!r}: {item!r} is not NAME=VALUE; expected LAW:NAME=VALUE[,...] "
                                  "such as kuwabara-kono:A=1.05e-7")
             kw[name.strip()] = _number(val.strip(), name.strip(), "")
-        unknown = [n for n in kw if n not in _COEFFS]
+        unknown = [n for n in kw if n not in _COEFFS and n != "drag_tau"]
         if unknown:
             raise ValueError(f"dissipation {text!r}: unknown coefficient {', '.join(unknown)}; "
-                             f"the laws take {', '.join(_COEFFS)}")
-        return cls(None if law in ("", "none") else law, drag_tau=drag_tau, **kw)
+                             f"the laws take {', '.join(_COEFFS)} (and drag_tau)")
+        if "drag_tau" in kw and drag_tau is not None:
+            raise ValueError(f"dissipation {text!r}: drag_tau given twice (in the text and as a keyword)")
+        if drag_tau is not None:
+            kw["drag_tau"] = drag_tau
+        return cls(None if law in ("", "none") else law, **kw)
 
 
 def _number(x, name, unit):

@@ -371,6 +371,8 @@ def test_dissipation_spec():
     assert D.parse("kuwabara-kono:A=1.05e-7") == D("kuwabara-kono", A=1.05e-7)
     assert D.parse("power:gamma=5,p=1.75", drag_tau=0.1) == D("power", gamma=5.0, p=1.75, drag_tau=0.1)
     assert D.parse("none", drag_tau=0.1) == D(None, drag_tau=0.1)
+    for law in REALISTIC.values():
+        assert D.parse(law.spec) == law
     assert "A=1.05e-07 s" in D("kuwabara-kono", A=1.05e-7).describe()
     with pytest.raises(Exception):
         d.law = "dashpot"  # frozen

@@ -9,6 +9,7 @@ them from :class:`SynthConfig`.
 from __future__ import annotations
 
 import math
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -88,6 +89,19 @@ class SynthConfig:
         Measured mass of bead 1 (embedded piezo); None: a plain bead.
     striker_diameter_mm : float or None, mm
         None: identical to bead 1 (the paper's striker is a heavy bead).
+    dissipation : sim.Dissipation, str or None
+        A dissipative contact law and/or on-site drag on the simulated chain (:class:`sim.Dissipation`, or its
+        text ``"kuwabara-kono:A=1.05e-7"``, ``"none:drag_tau=0.02"``); then every shot is simulated at its own
+        v0 (a dissipative chain is not self-similar) and truth.json gains the law and the lossless and
+        dissipative leading-pulse energies. Not with ``damping``; needs ``sim_method="rk4"``.
+    v0_groups_m_s : tuple of float or None, m/s
+        Several nominal striker velocities in one folder: each particle gets ``repetitions`` shots per group
+        (repetition numbers run on across the groups), each shot's v0 drawn around its group's nominal
+        (``v0_std_m_s``). None: one group at ``v0_m_s``. ``v0_m_s`` stays the experiment's nominal v0.
+    diameter_tol_mm : float, mm
+        Per-bead diameter scatter: each bead's actual diameter is drawn once (uniform within +- tol, seeded,
+        the same in every shot, like a real chain); experiment.toml keeps the nominal diameters, truth.json
+        the actual ones. 0: none.
     """
 
     v0_m_s: float = _d.V0_M_S
@@ -116,6 +130,9 @@ class SynthConfig:
     sim_method: str = "rk4"
     sensor_mass_g: float | None = None
     striker_diameter_mm: float | None = None
+    dissipation: object = None
+    v0_groups_m_s: tuple | None = None
+    diameter_tol_mm: float = 0.0
 
     def __post_init__(self):
         def num(name, *, lo=None, lo_open=True, hi=None, allow_none=False):
@@ -169,6 +186,35 @@ class SynthConfig:
                              "raise oversample")
         if not isinstance(self.hertz_rescale, bool) or not isinstance(self.clock_phase, bool):
             raise ValueError("SynthConfig.hertz_rescale and clock_phase must be booleans")
+        num("diameter_tol_mm", lo=0, lo_open=False)
+        if self.dissipation is not None:
+            import sim      # only here: SynthConfig() itself must not load numba (the CLI builds one at start-up)
+            d = self.dissipation
+            if isinstance(d, str):
+                d = sim.Dissipation.parse(d)
+            if not isinstance(d, sim.Dissipation):
+                raise ValueError(f"SynthConfig.dissipation = {d!r}: expected a sim.Dissipation, its text "
+                                 "('kuwabara-kono:A=1.05e-7') or None")
+            if self.damping is not None:
+                raise ValueError("SynthConfig: give damping (the dashpot shorthand) or dissipation, not both")
+            if self.sim_method != "rk4":
+                raise ValueError(f"SynthConfig.dissipation needs sim_method='rk4', not {self.sim_method!r}")
+            object.__setattr__(self, "dissipation", d)
+        if self.v0_groups_m_s is not None:
+            g = self.v0_groups_m_s
+            vals = [g] if isinstance(g, (int, float)) and not isinstance(g, bool) else list(g)
+            ok = bool(vals) and all(not isinstance(v, bool) and isinstance(v, (int, float, np.integer, np.floating))
+                                    and math.isfinite(v) and v > 0 for v in vals)
+            if not ok:
+                raise ValueError(f"SynthConfig.v0_groups_m_s = {g!r}: expected one or more finite velocities > 0 "
+                                 "(m/s)")
+            vals = tuple(float(v) for v in vals)
+            if len(set(vals)) != len(vals):
+                raise ValueError(f"SynthConfig.v0_groups_m_s = {g!r}: a velocity repeats")
+            if min(vals) - 6 * self.v0_std_m_s <= 0:
+                raise ValueError(f"SynthConfig.v0_std_m_s = {self.v0_std_m_s!r} m/s is too large for the group at "
+                                 f"{min(vals)!r} m/s; need v0 - 6 std > 0")
+            object.__setattr__(self, "v0_groups_m_s", vals)
 
     @property
     def n_pre(self) -> int:
@@ -187,8 +233,37 @@ class SynthConfig:
 
     @property
     def rescaled(self) -> bool:
-        """True when one nominal simulation serves every shot (no damping and ``hertz_rescale``)."""
-        return self.hertz_rescale and self.damping is None
+        """True when one nominal simulation serves every shot (no damping, no dissipation, ``hertz_rescale``)."""
+        return self.hertz_rescale and self.damping is None and self.dissipation is None
+
+    @property
+    def groups(self) -> tuple:
+        """Nominal striker velocities of the shot groups, m/s (``(v0_m_s,)`` without ``v0_groups_m_s``)."""
+        return self.v0_groups_m_s if self.v0_groups_m_s is not None else (self.v0_m_s,)
+
+    @property
+    def extended(self) -> bool:
+        """True when any of ``dissipation``, ``v0_groups_m_s``, ``diameter_tol_mm`` is set (truth.json then has
+        the extra keys; without them the output is what it always was, byte for byte)."""
+        return self.dissipation is not None or self.v0_groups_m_s is not None or self.diameter_tol_mm > 0
+
+    def as_dict(self) -> dict:
+        """Every field by name, JSON- and TOML-ready: the new fields only when set, ``dissipation`` as its text."""
+        out = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if f.name in _NEW_FIELDS and v == f.default:
+                continue
+            if f.name == "dissipation":
+                v = v.spec
+            elif f.name == "v0_groups_m_s":
+                v = list(v)
+            out[f.name] = v
+        return out
+
+
+#: Fields added with the dissipative synth (left out of truth.json and experiment.toml at their defaults).
+_NEW_FIELDS = ("dissipation", "v0_groups_m_s", "diameter_tol_mm")
 
 
 @dataclass
