@@ -369,47 +369,67 @@ LAW_HYSTERETIC = 5   # beta d^1.5 (1 - (1 - eps) [unloading])
 
 
 @njit(cache=True, inline="always")
-def _lossy(d, dd, beta, clin, kkk, khc, khy, unl, power, pw):
+def _lossy(d, dd, beta, clin, kkk, khc, khy, unl, law, pw):
     """Contact force (N, >= 0) and dissipated power (W) of one contact, branch-free (the loops vectorise).
 
-    ``d`` compression (m), ``dd`` its rate (m/s, > 0 approaching). The non-conservative part is
-    ``clin r + (kkk beta d^0.5 + khc beta d^1.5) d' - khy unl beta d^1.5`` with ``r = d'`` (or
-    ``|d'|^pw sign(d')`` when ``power``), ``unl`` 1.0 on an unloading step of the hysteretic law. It acts only
-    while ``d > 0``; the total is clipped at zero; the power is ``(F - F_hertz) d'``: the non-conservative part
-    of the force times the compression rate.
+    ``d`` compression (m), ``dd`` its rate (m/s, > 0 approaching); ``law`` is a compile-time constant in each
+    loop (the branches fold away). The non-conservative part: dashpot ``clin d'``; Kuwabara-Kono
+    ``kkk beta d^0.5 d'``; Hunt-Crossley ``khc beta d^1.5 d'``; power ``clin |d'|^pw sign(d')``; hysteretic
+    ``-khy unl beta d^1.5`` (``unl`` 1.0 on an unloading step). It acts only while ``d > 0``; the total is
+    clipped at zero; the power is ``(F - F_hertz) d'``: the non-conservative part of the force times the
+    compression rate.
     """
     dp = max(d, 0.0)
     s = math.sqrt(dp)
     fe = beta * dp * s
-    r = dd
-    if power and d > 0.0:  # a compile-time constant in each kernel: the lossy one vectorises, this one cannot
-        r = math.copysign(abs(dd) ** pw, dd)
-    f = fe + (clin * r + (kkk * beta * s + khc * fe) * dd - khy * unl * fe)
+    if law == LAW_DASHPOT:
+        f = fe + clin * dd
+    elif law == LAW_KK:
+        f = fe + kkk * beta * s * dd
+    elif law == LAW_HC:
+        f = fe + khc * fe * dd
+    elif law == LAW_POWER:
+        f = fe
+        if d > 0.0:
+            f = fe + clin * math.copysign(abs(dd) ** pw, dd)
+    elif law == LAW_HYSTERETIC:
+        f = fe - khy * unl * fe
+    else:
+        f = fe
     f = max(f, 0.0) * (1.0 if d > 0.0 else 0.0)  # this form vectorises; a ternary around max does not
     return f, (f - fe) * dd
 
 
 @njit(cache=True)
-def run_rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, g, gm, fext, invm, h, n_sub, n_samples, out_u, out_v,
-                  out_w, col0, track):
-    """Classical RK4 on (u, v, W) with a dissipative contact law (all but the power law) and drag.
+def run_rk4_lossy(u, v, work, beta, off, law, clin, kkk, khc, khy, pw, g, gm, fext, invm, h, n_sub, n_samples, out_u,
+                  out_v, out_w, col0, track):
+    """Classical RK4 on (u, v, W) with a dissipative contact law (``law``, a ``LAW_*`` code) and on-site drag.
 
-    See :func:`_rk4_lossy`; the contact loops vectorise (packed square roots) like :func:`run_rk4`.
+    Dispatches to one compiled loop per law (:func:`_rk4_lossy` with the law a constant, so that each loop
+    vectorises like :func:`run_rk4`; the power law's ``pow`` calls stay scalar).
     """
-    _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, False, 1.0, g, gm, fext, invm, h, n_sub, n_samples,
-               out_u, out_v, out_w, col0, track)
-
-
-@njit(cache=True)
-def run_rk4_power(u, v, work, beta, off, clin, pw, g, gm, fext, invm, h, n_sub, n_samples, out_u, out_v, out_w, col0,
-                  track):
-    """:func:`run_rk4_lossy` for the power law ``gamma |d'|^pw sign(d')`` (``clin = gamma``); scalar ``pow`` calls."""
-    _rk4_lossy(u, v, work, beta, off, clin, 0.0, 0.0, 0.0, True, pw, g, gm, fext, invm, h, n_sub, n_samples,
-               out_u, out_v, out_w, col0, track)
+    if law == LAW_DASHPOT:
+        _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, LAW_DASHPOT, pw, g, gm, fext, invm, h, n_sub,
+                   n_samples, out_u, out_v, out_w, col0, track)
+    elif law == LAW_KK:
+        _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, LAW_KK, pw, g, gm, fext, invm, h, n_sub,
+                   n_samples, out_u, out_v, out_w, col0, track)
+    elif law == LAW_HC:
+        _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, LAW_HC, pw, g, gm, fext, invm, h, n_sub,
+                   n_samples, out_u, out_v, out_w, col0, track)
+    elif law == LAW_POWER:
+        _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, LAW_POWER, pw, g, gm, fext, invm, h, n_sub,
+                   n_samples, out_u, out_v, out_w, col0, track)
+    elif law == LAW_HYSTERETIC:
+        _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, LAW_HYSTERETIC, pw, g, gm, fext, invm, h, n_sub,
+                   n_samples, out_u, out_v, out_w, col0, track)
+    else:
+        _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, LAW_NONE, pw, g, gm, fext, invm, h, n_sub,
+                   n_samples, out_u, out_v, out_w, col0, track)
 
 
 @njit(cache=True, inline="always")
-def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, power, pw, g, gm, fext, invm, h, n_sub, n_samples,
+def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, g, gm, fext, invm, h, n_sub, n_samples,
                out_u, out_v, out_w, col0, track):
     """Classical RK4 on (u, v, W) with a dissipative contact law and on-site drag.
 
@@ -452,12 +472,12 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, power, pw, g, gm, fex
             # stage 1 at (u, v); the hysteretic branch of each contact is frozen for the step here
             dd = v[0] - v[1]
             unl[0] = 1.0 if dd < 0.0 else 0.0
-            fl, pj = _lossy(u[0] - u[1] + off[0], dd, beta[0], clin[0], kkk, khc, khy, unl[0], power, pw)
+            fl, pj = _lossy(u[0] - u[1] + off[0], dd, beta[0], clin[0], kkk, khc, khy, unl[0], law, pw)
             pa[0] = pj
             for i in range(1, hi + 1):
                 dd = v[i] - v[i + 1]
                 unl[i] = 1.0 if dd < 0.0 else 0.0
-                fr, pj = _lossy(u[i] - u[i + 1] + off[i], dd, beta[i], clin[i], kkk, khc, khy, unl[i], power, pw)
+                fr, pj = _lossy(u[i] - u[i + 1] + off[i], dd, beta[i], clin[i], kkk, khc, khy, unl[i], law, pw)
                 a = (fl - fr + fext[i]) * invm[i] - g[i] * v[i]
                 fl = fr
                 pa[i] = pj + gm[i] * v[i] * v[i]
@@ -466,11 +486,11 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, power, pw, g, gm, fex
                 p[i] = u[i] + hh * v[i]
                 w[i] = v[i] + hh * a
             # stage 2 at (u + h/2 v, v + h/2 a1)
-            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], power, pw)
+            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw)
             pa[0] += 2.0 * pj
             for i in range(1, hi + 1):
                 fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], clin[i], kkk, khc, khy, unl[i],
-                                power, pw)
+                                law, pw)
                 a = (fl - fr + fext[i]) * invm[i] - g[i] * w[i]
                 fl = fr
                 pa[i] += 2.0 * (pj + gm[i] * w[i] * w[i])
@@ -479,11 +499,11 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, power, pw, g, gm, fex
                 p[i] = u[i] + hh * w[i]
                 w[i] = v[i] + hh * a
             # stage 3 at (u + h/2 v2, v + h/2 a2)
-            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], power, pw)
+            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw)
             pa[0] += 2.0 * pj
             for i in range(1, hi + 1):
                 fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], clin[i], kkk, khc, khy, unl[i],
-                                power, pw)
+                                law, pw)
                 a = (fl - fr + fext[i]) * invm[i] - g[i] * w[i]
                 fl = fr
                 pa[i] += 2.0 * (pj + gm[i] * w[i] * w[i])
@@ -492,11 +512,11 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, power, pw, g, gm, fex
                 p[i] = u[i] + h * w[i]
                 w[i] = v[i] + h * a
             # stage 4 at (u + h v3, v + h a3), then the step
-            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], power, pw)
+            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw)
             work[0] += h_6 * (pa[0] + pj)
             for i in range(1, hi + 1):
                 fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], clin[i], kkk, khc, khy, unl[i],
-                                power, pw)
+                                law, pw)
                 a = (fl - fr + fext[i]) * invm[i] - g[i] * w[i]
                 fl = fr
                 work[i] += h_6 * (pa[i] + pj + gm[i] * w[i] * w[i])

@@ -27,6 +27,7 @@ from dataclasses import KW_ONLY, dataclass, replace
 
 import numpy as np
 
+from . import _kernels
 from .chain import MATERIALS, Chain, Material, hertz_beta
 
 __all__ = ["Dissipation", "LAWS", "restitution"]
@@ -40,6 +41,8 @@ LAWS = {
     "hysteretic": (("eps", "dimensionless"),),
 }
 
+_CODES = {None: _kernels.LAW_NONE, "dashpot": _kernels.LAW_DASHPOT, "kuwabara-kono": _kernels.LAW_KK,
+          "hunt-crossley": _kernels.LAW_HC, "power": _kernels.LAW_POWER, "hysteretic": _kernels.LAW_HYSTERETIC}
 _COEFFS = ("c", "A", "alpha", "gamma", "p", "eps")
 
 
@@ -219,14 +222,14 @@ def _number(x, name, unit):
 
 
 def kernel_arguments(dissipation, beta, masses, has_striker):
-    """``(clin, kkk, khc, khy, power, pw, g, gm)`` for :func:`sim._kernels.run_rk4_lossy` (private helper).
+    """``(law, clin, kkk, khc, khy, pw, g, gm)`` for :func:`sim._kernels.run_rk4_lossy` (private helper).
 
     ``beta`` (K+1,) padded contact coefficients (0 on a missing wall), ``masses`` (K,) of the bodies (the
     striker first when ``has_striker``: it gets no drag).
     """
     clin = np.zeros(beta.size)
     kkk = khc = khy = 0.0
-    power, pw = False, 1.0
+    code, pw = _CODES[dissipation.law], 1.0
     exists = beta > 0
     law = dissipation.law
     if law == "dashpot":
@@ -237,7 +240,7 @@ def kernel_arguments(dissipation, beta, masses, has_striker):
         khc = 1.5 * dissipation.alpha
     elif law == "power":
         clin[exists] = dissipation.gamma
-        power, pw = True, dissipation.p
+        pw = dissipation.p
     elif law == "hysteretic":
         khy = 1.0 - dissipation.eps
     k = masses.size
@@ -247,7 +250,7 @@ def kernel_arguments(dissipation, beta, masses, has_striker):
         first = 1 + int(has_striker)
         g[first:-1] = 1.0 / dissipation.drag_tau
         gm[first:-1] = masses[first - 1:] / dissipation.drag_tau
-    return clin, float(kkk), float(khc), float(khy), bool(power), float(pw), g, gm
+    return code, clin, float(kkk), float(khc), float(khy), float(pw), g, gm
 
 
 def restitution(dissipation, v, *, r1, r2=None, material="chrome_steel", dt=None):

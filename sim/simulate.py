@@ -245,20 +245,16 @@ def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, in
     out_w = work = None
     if lossy:
         if dissipation is not None:
-            clin, kkk, khc, khy, power, pw, g, gm = kernel_arguments(dissipation, beta, m, striker is not None)
+            args = kernel_arguments(dissipation, beta, m, striker is not None)
         else:                                   # damping per contact (array): the dashpot, c from _system
-            clin, kkk, khc, khy, power, pw, g, gm = c, 0.0, 0.0, 0.0, False, 1.0, np.zeros(k + 2), np.zeros(k + 2)
+            args = (_kernels.LAW_DASHPOT, c, 0.0, 0.0, 0.0, 1.0, np.zeros(k + 2), np.zeros(k + 2))
         out_w = np.zeros(n_t)
         work = np.zeros(k + 1)
 
     def step(n_samples, col0):
         if lossy:
-            if power:
-                _kernels.run_rk4_power(u, v, work, beta, off, clin, pw, g, gm, fext_p, invm, h, n_sub, n_samples,
-                                       out_u, out_v, out_w, col0, track)
-            else:
-                _kernels.run_rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, g, gm, fext_p, invm, h, n_sub,
-                                       n_samples, out_u, out_v, out_w, col0, track)
+            _kernels.run_rk4_lossy(u, v, work, beta, off, *args, fext_p, invm, h, n_sub, n_samples, out_u, out_v,
+                                   out_w, col0, track)
         else:
             kern = {"rk4": _kernels.run_rk4, "rkn4": _kernels.run_rkn4, "verlet": _kernels.run_verlet}[method]
             kern(u, v, beta, off, fext_p, invm, h, n_sub, n_samples, out_u, out_v, col0, track)
@@ -301,4 +297,3 @@ def warmup():
     res = simulate(ch, t_end=2e-6, damping=1.0)
     res.total_energy()
     simulate(ch, t_end=2e-6, dissipation=Dissipation("hysteretic", eps=0.9, drag_tau=1.0))
-    simulate(ch, t_end=2e-6, dissipation=Dissipation("power", gamma=1.0, p=1.5))
