@@ -33,6 +33,19 @@ def _particles(text):
     return out
 
 
+def _velocities(text):
+    """``"0.94"`` -> [0.94]; ``"0.47,0.94,1.88"`` -> three nominal velocity groups (m/s)."""
+    import argparse
+    try:
+        out = [float(x) for x in str(text).split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected velocities in m/s like '0.94' or '0.47,0.94,1.88'") \
+            from None
+    if not out or any(not v > 0 for v in out):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected velocities > 0 (m/s)")
+    return out
+
+
 def add_parser(subparsers):
     """Register ``synth`` and its options (imports nothing heavy)."""
     p = subparsers.add_parser(
@@ -53,8 +66,10 @@ def add_parser(subparsers):
                    help="shot file format (default native)")
     p.add_argument("--gzip", action="store_true", help="gzip the shot files (.csv.gz, deterministic)")
     p.add_argument("--seed", type=int, default=None, help="random seed (same seed -> identical files)")
-    p.add_argument("--v0", type=float, default=_D.v0_m_s,
-                   help=f"nominal striker velocity, m/s (default {_D.v0_m_s:g})")
+    p.add_argument("--v0", type=_velocities, default=[_D.v0_m_s],
+                   help=f"nominal striker velocity, m/s (default {_D.v0_m_s:g}); several ('0.47,0.94,1.88'): one "
+                        "group of --repetitions shots per particle at each, in one folder (experiment.toml's "
+                        "nominal is the first)")
     p.add_argument("--v0-std", type=float, default=_D.v0_std_m_s,
                    help=f"striker velocity scatter, m/s (default {_D.v0_std_m_s:g})")
     p.add_argument("--noise", type=float, default=_D.ldv_noise,
@@ -77,6 +92,15 @@ def add_parser(subparsers):
                    help=f"post-trigger record, s (default {_D.post_trigger_s:g})")
     p.add_argument("--damping", type=float, default=None,
                    help="dashpot on every contact, N s/m (default off; one simulation per shot)")
+    p.add_argument("--dissipation", default=None, metavar="LAW:NAME=VALUE[,...]",
+                   help="dissipative contact law on every contact, e.g. 'kuwabara-kono:A=1.05e-7', 'dashpot:c=4.4', "
+                        "'hunt-crossley:alpha=0.01', 'power:gamma=5.2,p=1.75', 'hysteretic:eps=0.98' (sim.LAWS); "
+                        "each shot is then simulated at its own v0, and truth.json gets the law and the lossless "
+                        "and dissipative leading-pulse energies")
+    p.add_argument("--drag-tau", type=float, default=None, metavar="S",
+                   help="on-site drag -m v / tau on every bead, tau in s (with or without --dissipation)")
+    p.add_argument("--diameter-tol-mm", type=float, default=0.0, metavar="MM",
+                   help="per-bead diameter scatter, uniform within +- MM, fixed per bead (default 0: none)")
     p.add_argument("--digits", type=int, default=None,
                    help="native: significant digits (default: fewest keeping time exact and ADC codes)")
     p.add_argument("--force", action="store_true",
@@ -90,11 +114,27 @@ def run(args) -> int:
     from ..synth import make_folder      # here: loads the simulator (numba) only when synth runs
 
     quiet = bool(getattr(args, "quiet", False))
-    cfg = SynthConfig(v0_m_s=args.v0, v0_std_m_s=args.v0_std, ldv_noise=args.noise,
+    v0 = args.v0 if isinstance(args.v0, list) else [float(args.v0)]
+    extra = {}
+    if len(v0) > 1:
+        extra["v0_groups_m_s"] = tuple(v0)
+    text = getattr(args, "dissipation", None)
+    drag = getattr(args, "drag_tau", None)
+    if text is not None or drag is not None:
+        import sim      # here: loads numba only when a dissipation is asked for
+        try:
+            extra["dissipation"] = sim.Dissipation.parse(text or "none", drag_tau=drag)
+        except ValueError as e:
+            print(f"ldvkit synth: --dissipation/--drag-tau: {e}", file=sys.stderr)
+            return 2
+    if getattr(args, "diameter_tol_mm", 0.0):
+        extra["diameter_tol_mm"] = args.diameter_tol_mm
+    cfg = SynthConfig(v0_m_s=v0[0], v0_std_m_s=args.v0_std, ldv_noise=args.noise,
                       trigger_noise_V=args.trigger_noise, trigger_level_V=args.trigger_level,
                       angle_deg=args.angle, scale_m_s_per_V=args.scale,
                       lowpass_hz=args.lowpass if args.lowpass else None, sample_rate_hz=args.sample_rate,
-                      pre_trigger_s=args.pre_trigger, post_trigger_s=args.post_trigger, damping=args.damping)
+                      pre_trigger_s=args.pre_trigger, post_trigger_s=args.post_trigger, damping=args.damping,
+                      **extra)
     folder = make_folder(args.case, args.out, repetitions=args.repetitions, particles=args.particles, config=cfg,
                          seed=args.seed, n_beads=args.beads, format=args.format, gzip=args.gzip,
                          digits="auto" if args.digits is None else args.digits, force=args.force,
@@ -102,7 +142,9 @@ def run(args) -> int:
     if not quiet:
         import json
         truth = json.loads((folder / "truth.json").read_text(encoding="utf-8"))
+        groups = f" x {len(v0)} v0 groups" if len(v0) > 1 else ""
+        law = f", {cfg.dissipation.describe()}" if cfg.dissipation is not None else ""
         print(f"{args.case}: {len(truth['shots'])} shots ({len(truth['config']['particles'])} particles x "
-              f"{args.repetitions} repetitions), {args.format}{' gzip' if args.gzip else ''}, "
+              f"{args.repetitions} repetitions{groups}){law}, {args.format}{' gzip' if args.gzip else ''}, "
               f"seed {truth['seed']} -> {folder}")
     return 0

@@ -62,7 +62,7 @@ class _Response:
         fs_sim = cfg.oversample * cfg.sample_rate_hz
         res = sim.simulate(chain, t_end, striker=sim.Striker(velocity=v0, radius=striker_radius),
                            dt=min(cfg.sim_dt_s, 1.0 / fs_sim), method=cfg.sim_method, sample_rate=fs_sim,
-                           damping=cfg.damping)
+                           damping=cfg.damping, dissipation=cfg.dissipation)
         self.v0 = float(v0)
         self.t = res.t
         self.t_end = float(res.t[-1])
@@ -210,9 +210,20 @@ def generate(case_or_chain, *, repetitions=5, particles=None, config=None, seed=
     striker_d = cfg.striker_diameter_mm if cfg.striker_diameter_mm is not None else spec.diameters_mm[0]
     striker_r = striker_d * 0.5e-3
 
+    groups = cfg.groups
+    n_shots = len(parts) * repetitions * len(groups)
     ss = np.random.SeedSequence(seed)
-    v0_ss, *shot_ss = ss.spawn(1 + len(parts) * repetitions)
-    v0s = np.random.default_rng(v0_ss).normal(cfg.v0_m_s, cfg.v0_std_m_s, size=len(parts) * repetitions)
+    v0_ss, *shot_ss = ss.spawn(1 + n_shots)
+    if cfg.v0_groups_m_s is None:
+        v0s = np.random.default_rng(v0_ss).normal(cfg.v0_m_s, cfg.v0_std_m_s, size=n_shots)
+    else:           # particle by particle, then group by group, then repetition
+        loc = np.tile(np.repeat(np.asarray(groups, dtype=float), repetitions), len(parts))
+        v0s = np.random.default_rng(v0_ss).normal(loc, cfg.v0_std_m_s)
+    if cfg.diameter_tol_mm > 0:     # drawn once per bead (after the shots' streams: those stay as they were)
+        scatter = np.random.default_rng(ss.spawn(1)[0]).uniform(-cfg.diameter_tol_mm, cfg.diameter_tol_mm,
+                                                                 size=chain.n_beads)
+        actual_mm = [round(d + x, 9) for d, x in zip(spec.diameters_mm, scatter)]
+        chain = dataclasses.replace(spec, diameters_mm=actual_mm).to_sim()      # simulated; spec stays nominal
     if cfg.v0_resolution_m_s > 0:
         v0s = np.round(v0s / cfg.v0_resolution_m_s) * cfg.v0_resolution_m_s
         v0s = np.array([float(f"{v:.12g}") for v in v0s])
@@ -227,6 +238,8 @@ def generate(case_or_chain, *, repetitions=5, particles=None, config=None, seed=
     t_end_nom = span_true / sim.hertz_factors(max(cfg.v0_m_s, float(v0s.max())), cfg.v0_m_s).t
     nominal = _Response(chain, striker_r, cfg.v0_m_s, cfg, t_end_nom, parts)
     gain = cfg.trigger_peak_V / float(np.max(nominal.f_mean))        # V per N
+    if cfg.v0_groups_m_s is not None:   # set on the fastest group (F ~ v0^(6/5)), so no group over-ranges
+        gain /= sim.hertz_factors(max(max(cfg.groups), cfg.v0_m_s), cfg.v0_m_s).F
     sos = decoder_sos(cfg)
     cosa = math.cos(math.radians(cfg.angle_deg))
     N = cfg.oversample
@@ -237,16 +250,23 @@ def generate(case_or_chain, *, repetitions=5, particles=None, config=None, seed=
 
     source = f"ldvkit synth {_version()} seed={ss.entropy}" + (f" case={case}" if case else "")
     shots, entries = [], []
-    it = [(p, r) for p in parts for r in range(1, repetitions + 1)]
+    it = [(p, g, g * repetitions + r) for p in parts for g in range(len(groups)) for r in range(1, repetitions + 1)]
+    cache = {}
     bar = None
     if progress:
         bar = tqdm(total=len(it), unit="shot", desc="synth", leave=False)
-    for k, (p, rep) in enumerate(it):
+    for k, (p, group, rep) in enumerate(it):
         v0 = float(v0s[k])
         if cfg.rescaled:
             resp = nominal
-        else:
+        elif cfg.dissipation is None:
             resp = _Response(chain, striker_r, v0, cfg, span_true, parts)
+        elif cfg.v0_std_m_s == 0:       # the shots of a group share their v0: one simulation serves them all
+            if v0 not in cache:
+                cache[v0] = _Response(chain, striker_r, v0, cfg, span_true, parts)
+            resp = cache[v0]
+        else:                           # one simulation per shot, splined at its own particle only
+            resp = _Response(chain, striker_r, v0, cfg, span_true, [p])
         rng = np.random.default_rng(shot_ss[k])
         phase = float(rng.uniform(0.0, 1.0 / fs)) if cfg.clock_phase else 0.0
         t_cover = resp.t_end * sim.hertz_factors(v0, resp.v0).t      # true time simulated at this v0
@@ -283,7 +303,7 @@ def generate(case_or_chain, *, repetitions=5, particles=None, config=None, seed=
         t_cross = _crossing(level_gap, max(T[ic - 1], 0.0), T[ic]) if clean_seen.any() else float("nan")
 
         # LDV: causal low-pass on the analog grid (from rest, before the impact), then sampled
-        ia = parts.index(p)
+        ia = resp.particles.index(p)
         jf0 = min(j_first, -1)
         nf = (j_last - jf0) * N + 1
         Tf = phase + (jf0 + np.arange(nf) / N) / fs
@@ -310,6 +330,8 @@ def generate(case_or_chain, *, repetitions=5, particles=None, config=None, seed=
                         "clock_phase_s": _r7(phase), "ldv_noise_V": _r7(sigma_ldv),
                         "trigger_noise_V": _r7(cfg.trigger_noise_V), "peak_velocity_m_s": _r7(peak),
                         "saturated": shot.saturated_channels()})
+        if cfg.extended:
+            entries[-1].update(v0_group=group, v0_nominal_m_s=groups[group])
         if bar is not None:
             bar.update(1)
     if bar is not None:
@@ -320,7 +342,7 @@ def generate(case_or_chain, *, repetitions=5, particles=None, config=None, seed=
     t_clean = np.arange(n_clean) / fs
     v_clean = np.vstack([nominal.velocity(i, t_clean, cfg.v0_m_s) for i in range(len(parts))])
     delay = decoder_delay(cfg)
-    conf = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(cfg)}
+    conf = cfg.as_dict()
     truth = {
         "ldvkit_synth_truth": TRUTH_VERSION,
         "ldvkit_version": _version(),
@@ -338,6 +360,8 @@ def generate(case_or_chain, *, repetitions=5, particles=None, config=None, seed=
         "clean": {"v0_m_s": cfg.v0_m_s, "t_s": [_r7(x) for x in t_clean], "particles": parts,
                   "velocity_m_s": [[_r7(x) for x in row] for row in v_clean]},
     }
+    if cfg.extended:
+        truth.update(_dissipation_truth(cfg, spec, chain, striker_r, parts, span_true))
     synth_table = {"seed": str(ss.entropy), "generator": source}
     if case:
         synth_table["case"] = case
@@ -351,6 +375,52 @@ def generate(case_or_chain, *, repetitions=5, particles=None, config=None, seed=
         trigger=TriggerSpec(channel="trigger", polarity=cfg.trigger_polarity),
         extra={"synth": synth_table})
     return SynthRun(ShotSet(shots, experiment), experiment, truth, cfg)
+
+
+def _dissipation_truth(cfg, spec, chain, striker_r, parts, t_end):
+    """truth.json's keys of a dissipative / multi-velocity / scattered-diameter run.
+
+    ``dissipation`` (law, parameters, units, spec; null for none), ``v0_groups_m_s``, ``diameter_tol_mm``,
+    ``nominal_diameters_mm`` (experiment.toml's) and ``diameters_mm`` (the simulated chain's), and
+    ``leading_pulse_energy``: per group, the leading-pulse energy E/E0 over time of the simulated chain at the
+    group's nominal v0 without and with the dissipation (:func:`ldvkit.analysis.leading_pulse_energy` on the
+    measured particles, as the report computes it), and the dissipated work W/E0 at the end.
+    """
+    from .. import analysis
+    from ..surface import SurfaceMap
+
+    d = cfg.dissipation
+    out = {"dissipation": None if d is None else {"law": d.law, "parameters": d.parameters, "units": d.units,
+                                                  "spec": d.spec},
+           "v0_groups_m_s": list(cfg.groups), "diameter_tol_mm": cfg.diameter_tol_mm,
+           "nominal_diameters_mm": list(spec.diameters_mm), "diameters_mm": [round(float(r) * 2e3, 9) for r in chain.radii]}
+    fs = cfg.sample_rate_hz
+    lead = {"t_s": None, "n_particles": None, "particles": [parts[0], parts[-1]], "groups": []}
+    consecutive = parts == list(range(parts[0], parts[-1] + 1))
+    for v0 in cfg.groups:
+        row = {"v0_m_s": v0}
+        for key, kw in (("lossless", {}), ("dissipative", {"damping": cfg.damping, "dissipation": d})):
+            res = sim.simulate(chain, t_end, striker=sim.Striker(velocity=v0, radius=striker_r),
+                               dt=min(cfg.sim_dt_s, 1.0 / fs), method=cfg.sim_method, sample_rate=fs, **kw)
+            if key == "dissipative" and res.dissipative:
+                row["dissipated_fraction_at_end"] = _r7(res.dissipated_energy()[-1] / res.total_energy()[0])
+                row["energy_error"] = _r7(res.energy_error())
+            if not consecutive:
+                row[key] = None
+                continue
+            smap = SurfaceMap.from_result(res, particles=parts)
+            window = analysis.pulse_energy_particles(smap)
+            try:
+                en = analysis.leading_pulse_energy(smap, n_particles=window)
+            except ValueError:              # too few particles for the window
+                row[key] = None
+                continue
+            lead["t_s"] = [_r7(x) for x in en.t_s]
+            lead["n_particles"] = int(en.n_particles)
+            row[key] = [_r7(x) for x in np.asarray(en.mean)]
+        lead["groups"].append(row)
+    out["leading_pulse_energy"] = lead
+    return out
 
 
 def _crossing(f, a, b):
