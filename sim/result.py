@@ -252,18 +252,26 @@ class Result:
         d = pad[:-1] - pad[1:] + off[:, None]
         return d, su, sv, m, beta, off, fext, c, mask
 
-    def forces(self):
+    def forces(self, contacts=None):
         """Contact forces, N, compressive positive.
+
+        Parameters
+        ----------
+        contacts : sequence of int, optional
+            Rows to compute (indices into the DESIGN order below); default all. Only those contacts are
+            evaluated (cheaper on a long record).
 
         Returns
         -------
-        F : ndarray, shape (n_contacts, n_t), N
+        F : ndarray, shape (n_contacts, n_t) (or (len(contacts), n_t)), N
             Rows in DESIGN order: left wall (if any), striker-bead 1 (if a striker), bead 1-2, ...,
             bead N-right wall (if any). ``beta * [d]_+**1.5`` plus, with damping, the dashpot
             ``c * (relative velocity)`` on closed contacts, the total clipped at zero; with another
             law, its force (:mod:`sim.dissipation`; the hysteretic law unloads where the sampled
             compression rate is negative).
         """
+        if contacts is not None:
+            return self._some_forces(contacts)
         d, su, sv, m, beta, off, fext, c, mask = self._compressions()
         if not self.dissipative:
             dp = np.maximum(d, 0.0)
@@ -273,6 +281,31 @@ class Result:
         dd = padv[:-1] - padv[1:]
         f = contact_forces(self.dissipation, d, dd, beta[:, None], damping=c[:, None])
         return f[mask]
+
+    def _some_forces(self, contacts):
+        """:meth:`forces` rows ``contacts`` only (the same arithmetic, row by row)."""
+        m, beta, off, fext, c, mask = self._system()
+        rows = np.flatnonzero(mask)[np.asarray(contacts, dtype=int)]      # padded contact j joins bodies j, j+1
+        k = m.size
+        out = np.empty((rows.size, self.n_t))
+        for r, j in enumerate(rows):
+            ul, vl = self._body(j - 1) if j > 0 else (0.0, 0.0)
+            ur, vr = self._body(j) if j < k else (0.0, 0.0)
+            d = ul - ur + off[j]
+            if self.dissipative:
+                out[r] = contact_forces(self.dissipation, d, vl - vr, beta[j], damping=c[j])
+            else:
+                dp = np.maximum(d, 0.0)
+                out[r] = beta[j] * dp * np.sqrt(dp)
+        return out
+
+    def _body(self, i):
+        """(u, v) of body ``i`` (0-based, striker first), each (n_t,)."""
+        if self.striker is not None:
+            if i == 0:
+                return self.striker_u, self.striker_v
+            i -= 1
+        return self.u[i], self.v[i]
 
     def particle_energy(self):
         """Energy of each bead, J (paper supplement eq. S4).

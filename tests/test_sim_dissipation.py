@@ -282,6 +282,8 @@ def test_result_forces_follow_the_law(name):
     np.testing.assert_allclose(res.striker_v - 0.94, -dv, atol=6e-5)  # losses move it by ~1e-2 m/s
     lossless = sim.simulate(sim.paper_chain("AR1", 6), 2e-4, sample_rate=1e7)
     assert not np.allclose(f, lossless.forces(), atol=1e-3 * f.max())
+    for r in (res, lossless):       # only some rows: the same numbers
+        np.testing.assert_array_equal(r.forces(contacts=[0, 1, 6]), r.forces()[[0, 1, 6]])
 
 
 # ----------------------------------------------------------------------------- today's dashpot

@@ -58,7 +58,7 @@ def rescaled_velocity(t_s, v_nominal, v0_nominal, v0):
 class _Response:
     """Noise-free motion of one chain at one simulated impact velocity, at any instant (cubic spline)."""
 
-    def __init__(self, chain, striker_radius, v0, cfg: SynthConfig, t_end, particles):
+    def __init__(self, chain, striker_radius, v0, cfg: SynthConfig, t_end, particles, ledger=True):
         fs_sim = cfg.oversample * cfg.sample_rate_hz
         res = sim.simulate(chain, t_end, striker=sim.Striker(velocity=v0, radius=striker_radius),
                            dt=min(cfg.sim_dt_s, 1.0 / fs_sim), method=cfg.sim_method, sample_rate=fs_sim,
@@ -68,12 +68,12 @@ class _Response:
         self.t_end = float(res.t[-1])
         self.particles = list(particles)
         self.v = res.v[[p - 1 for p in particles]]
-        f = res.forces()
         # bead 1's two contacts: striker-bead 1 (row 0, no left wall) and bead 1-bead 2 (or bead 1-wall)
+        f = res.forces() if cfg.dissipation is None else res.forces(contacts=range(min(2, chain.n_contacts(True))))
         self.f_mean = 0.5 * (f[0] + f[1]) if f.shape[0] > 1 else f[0]
         self._vspl = make_interp_spline(self.t, self.v.T, k=3, axis=0)
         self._fspl = make_interp_spline(self.t, self.f_mean, k=3)
-        self.energy_error = res.energy_error() if cfg.damping is None else None
+        self.energy_error = res.energy_error() if cfg.damping is None and ledger else None
 
     def _x(self, T, v0):
         """Hertz factors from this simulation's v0 to `v0`, and the simulated time of each true time T."""
@@ -263,10 +263,10 @@ def generate(case_or_chain, *, repetitions=5, particles=None, config=None, seed=
             resp = _Response(chain, striker_r, v0, cfg, span_true, parts)
         elif cfg.v0_std_m_s == 0:       # the shots of a group share their v0: one simulation serves them all
             if v0 not in cache:
-                cache[v0] = _Response(chain, striker_r, v0, cfg, span_true, parts)
+                cache[v0] = _Response(chain, striker_r, v0, cfg, span_true, parts, ledger=False)
             resp = cache[v0]
         else:                           # one simulation per shot, splined at its own particle only
-            resp = _Response(chain, striker_r, v0, cfg, span_true, [p])
+            resp = _Response(chain, striker_r, v0, cfg, span_true, [p], ledger=False)
         rng = np.random.default_rng(shot_ss[k])
         phase = float(rng.uniform(0.0, 1.0 / fs)) if cfg.clock_phase else 0.0
         t_cover = resp.t_end * sim.hertz_factors(v0, resp.v0).t      # true time simulated at this v0
