@@ -14,7 +14,7 @@ law                contact force                                         coeffic
 ``hysteretic``     loading ``beta d^1.5``, unloading ``eps beta d^1.5``  ``eps``, dimensionless
 =================  ====================================================  ==========================
 
-On-site drag ``-m v / tau`` on every moving body (beads and striker: support friction, air) combines with any law
+On-site drag ``-m v / tau`` on every bead (support friction, air; not on the striker) combines with any law
 (``drag_tau``, s). In a binary collision ``1 - e`` scales with the impact speed ``v`` as ``v^(-1/5)`` (dashpot),
 ``v^(1/5)`` (Kuwabara-Kono), ``alpha v`` (Hunt-Crossley, small alpha), ``v^(p - 6/5)`` (power) and not at all
 (hysteretic: ``e = sqrt(eps)``); see docs/DESIGN.md, "Dissipation".
@@ -67,7 +67,7 @@ class Dissipation:
     eps : float, dimensionless
         Unloading / loading force ratio, 0 < eps <= 1, law "hysteretic".
     drag_tau : float, s, optional
-        On-site drag ``-m v / drag_tau`` on every moving body (> 0; ``inf`` is no drag); with any law.
+        On-site drag ``-m v / drag_tau`` on every bead, not the striker (> 0; ``inf`` is no drag); with any law.
 
     Attributes
     ----------
@@ -176,11 +176,17 @@ class Dissipation:
         body = ", ".join(f"{k}={v:.6g} {units[k]}".replace(" dimensionless", "") for k, v in self.parameters.items())
         return f"{self.law or 'drag'} {body}".strip()
 
+    @property
+    def spec(self):
+        """The text :meth:`parse` reads back: ``"kuwabara-kono:A=1.05e-07,drag_tau=0.02"`` (repr-exact values)."""
+        return f"{self.law or 'none'}:" + ",".join(f"{k}={v!r}" for k, v in self.parameters.items())
+
     @classmethod
     def parse(cls, text, *, drag_tau=None):
         """Parse ``"LAW:NAME=VALUE[,NAME=VALUE...]"`` (e.g. ``"kuwabara-kono:A=1.05e-7"``, ``"power:gamma=5,p=1.75"``).
 
-        ``"none"`` (or an empty string) is no contact law (give ``drag_tau``).
+        ``"none"`` (or an empty string) is no contact law (give ``drag_tau``). ``drag_tau`` may be one of the
+        NAME=VALUE pairs or the keyword (not both).
 
         Raises
         ------
@@ -197,11 +203,15 @@ class Dissipation:
                 raise ValueError(f"dissipation {text!r}: {item!r} is not NAME=VALUE; expected LAW:NAME=VALUE[,...] "
                                  "such as kuwabara-kono:A=1.05e-7")
             kw[name.strip()] = _number(val.strip(), name.strip(), "")
-        unknown = [n for n in kw if n not in _COEFFS]
+        unknown = [n for n in kw if n not in _COEFFS and n != "drag_tau"]
         if unknown:
             raise ValueError(f"dissipation {text!r}: unknown coefficient {', '.join(unknown)}; "
-                             f"the laws take {', '.join(_COEFFS)}")
-        return cls(None if law in ("", "none") else law, drag_tau=drag_tau, **kw)
+                             f"the laws take {', '.join(_COEFFS)} (and drag_tau)")
+        if "drag_tau" in kw and drag_tau is not None:
+            raise ValueError(f"dissipation {text!r}: drag_tau given twice (in the text and as a keyword)")
+        if drag_tau is not None:
+            kw["drag_tau"] = drag_tau
+        return cls(None if law in ("", "none") else law, **kw)
 
 
 def _number(x, name, unit):
@@ -211,34 +221,36 @@ def _number(x, name, unit):
         raise ValueError(f"Dissipation {name}={x!r} is not a number ({unit})".replace(" ()", "")) from e
 
 
-def kernel_arguments(dissipation, beta, masses):
-    """``(law, c1, pw, g, gm, drag)`` for :func:`sim._kernels.run_rk4_lossy` (private helper).
+def kernel_arguments(dissipation, beta, masses, has_striker):
+    """``(law, clin, kkk, khc, khy, pw, g, gm)`` for :func:`sim._kernels.run_rk4_lossy` (private helper).
 
-    ``beta`` (K+1,) padded contact coefficients (0 on a missing wall), ``masses`` (K,) of the bodies.
+    ``beta`` (K+1,) padded contact coefficients (0 on a missing wall), ``masses`` (K,) of the bodies (the
+    striker first when ``has_striker``: it gets no drag).
     """
-    law = _CODES[dissipation.law]
-    c1 = np.zeros(beta.size)
-    pw = 1.0
+    clin = np.zeros(beta.size)
+    kkk = khc = khy = 0.0
+    code, pw = _CODES[dissipation.law], 1.0
     exists = beta > 0
-    if dissipation.law == "dashpot":
-        c1[exists] = dissipation.c
-    elif dissipation.law == "kuwabara-kono":
-        c1 = 1.5 * beta * dissipation.A
-    elif dissipation.law == "hunt-crossley":
-        c1[exists] = 1.5 * dissipation.alpha
-    elif dissipation.law == "power":
-        c1[exists] = dissipation.gamma
+    law = dissipation.law
+    if law == "dashpot":
+        clin[exists] = dissipation.c
+    elif law == "kuwabara-kono":
+        kkk = 1.5 * dissipation.A
+    elif law == "hunt-crossley":
+        khc = 1.5 * dissipation.alpha
+    elif law == "power":
+        clin[exists] = dissipation.gamma
         pw = dissipation.p
-    elif dissipation.law == "hysteretic":
-        c1[exists] = 1.0 - dissipation.eps
+    elif law == "hysteretic":
+        khy = 1.0 - dissipation.eps
     k = masses.size
     g = np.zeros(k + 2)
     gm = np.zeros(k + 2)
-    drag = dissipation.has_drag
-    if drag:
-        g[1:-1] = 1.0 / dissipation.drag_tau
-        gm[1:-1] = masses / dissipation.drag_tau
-    return law, c1, float(pw), g, gm, bool(drag)
+    if dissipation.has_drag:
+        first = 1 + int(has_striker)
+        g[first:-1] = 1.0 / dissipation.drag_tau
+        gm[first:-1] = masses[first - 1:] / dissipation.drag_tau
+    return code, clin, float(kkk), float(khc), float(khy), float(pw), g, gm
 
 
 def restitution(dissipation, v, *, r1, r2=None, material="chrome_steel", dt=None):
