@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import resource
 import subprocess
 import tempfile
 import time
@@ -30,6 +31,12 @@ def machine():
     except Exception:  # noqa: BLE001 - informational only
         model = platform.processor()
     return f"{model}, {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}"
+
+
+def cpu_s():
+    """CPU seconds (user + system) of this process and its finished children (the pool's workers)."""
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def main():
@@ -65,16 +72,16 @@ def main():
         name, kw = cases[key]
         row = []
         for jobs in (1, args.jobs):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), cpu_s()
             doc = compute([folder], jobs=jobs, **kw)[0]
-            wall = time.perf_counter() - t0
+            wall, cpu = time.perf_counter() - t0, cpu_s() - c0
             fit_s = sum(v for k, v in doc["timings_s"].items() if k.startswith("fit_"))
-            row.append((jobs, wall, fit_s, doc))
-        (_, w1, f1, d1), (j2, w2, f2, d2) = row
+            row.append((jobs, wall, fit_s, doc, cpu))
+        (_, w1, f1, d1, c1), (j2, w2, f2, d2, c2) = row
         best = d2["best_law"]
         c = d2["laws"]["dashpot"]["parameters"]["c"] if "dashpot" in d2["laws"] else None
         print(f"{key}. {name}: serial {w1:.1f} s (fits {f1:.1f} s), jobs={j2} {w2:.1f} s (fits {f2:.1f} s), "
-              f"speed-up {w1 / w2:.2f}x; best {best}"
+              f"speed-up {w1 / w2:.2f}x; CPU {c1:.1f} / {c2:.1f} s; load {os.getloadavg()[0]:.1f}; best {best}"
               + (f", c = {c['value']:.4f} +- {c['stderr']:.2g} N s/m" if c else "")
               + (", AIC " + ", ".join(f"{n} {e['aic']:.1f}" for n, e in d2["laws"].items()) if key == "2" else ""))
     if tmp is not None:

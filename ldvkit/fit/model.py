@@ -1,7 +1,7 @@
 """The fit's model: its parameters, the simulations one evaluation needs, and the weighted residuals.
 
 Parameters (:func:`build_problem`): the law's coefficient(s) always (and the drag rate with ``drag``);
-one time offset per folder always (a nuisance: the impact detection leaves a common sub-microsecond
+one time offset per v0 group always (a nuisance: the impact detection leaves a common sub-microsecond
 offset between the measured traces and the simulation, which otherwise biases the coefficient); with
 ``free``: ``E`` (Pa, every folder), ``light_diameter`` (mm, one per folder whose chain has light beads, with
 a Gaussian prior of width ``diameter_tol_mm`` around experiment.toml's value), ``v0`` (m/s, one per v0
@@ -43,8 +43,8 @@ class DegenerateError(ValueError):
 class Param:
     """One fitted parameter: physical value = internal value x ``typical``.
 
-    ``kind``: ``"law"`` (a coefficient, ``key`` its name), ``"drag"``, ``"t_offset"`` / ``"light_diameter"``
-    (``key`` the folder index), ``"E"``, ``"v0"`` (``key`` the global group index), ``"scale"``.
+    ``kind``: ``"law"`` (a coefficient, ``key`` its name), ``"drag"``, ``"light_diameter"`` (``key`` the folder
+    index), ``"t_offset"``, ``"E"``, ``"v0"`` (``key`` the global group index, as for ``"t_offset"``), ``"scale"``.
     ``step``: forward-difference step, internal units. ``prior``: ``(mean, std)`` in physical units or None.
     """
 
@@ -122,7 +122,7 @@ class Problem:
     def state(self, x) -> dict:
         """``x`` resolved into what the simulations and the prediction need."""
         vals = self.values(x)
-        st = {"coeffs": {}, "drag": None, "E": None, "scale": 1.0, "t_off": np.zeros(len(self.folders)),
+        st = {"coeffs": {}, "drag": None, "E": None, "scale": 1.0, "t_off": np.zeros(len(self.groups)),
               "light": {}, "k": np.ones(len(self.groups))}
         for p, v in zip(self.params, vals):
             if p.kind == "law":
@@ -177,7 +177,7 @@ class Problem:
             for j in served:
                 s = self.tr_v0[j] / vg
                 tj = self.t[offsets[j]:offsets[j + 1]]
-                queries.append((int(self.tr_particle[j]) - 1, (tj + st["t_off"][fi]) * s ** 0.2))
+                queries.append((int(self.tr_particle[j]) - 1, (tj + st["t_off"][g]) * s ** 0.2))
             job = (chains[fi], f["striker_radius_m"], vg * st["k"][g], f["t_end"], None if lossless else law,
                    {} if lossless else st["coeffs"], None if lossless else st["drag"], queries)
             jobs.append((served, job))
@@ -298,8 +298,6 @@ def build_problem(data, law, *, drag=False, free=(), diameter_tol_mm=0.0025, v0_
     multi = len(data.folders) > 1
     for fi, fd in enumerate(data.folders):
         folders.append(folder_entry(fd))
-        params.append(Param(f"t_offset_s[{fd.label}]" if multi else "t_offset_s", "s", "t_offset", fi, 0.0, -20e-6,
-                            20e-6, 1e-6, 0.01))
     if "E" in free:
         e0 = float(data.folders[0].experiment.chain.E_Pa)
         params.append(Param("E", "Pa", "E", None, e0, 0.5 * e0, 2.0 * e0, e0, 1e-4))
@@ -321,6 +319,10 @@ def build_problem(data, law, *, drag=False, free=(), diameter_tol_mm=0.0025, v0_
         gbase.append(len(groups))
         for g in fd.groups:
             groups.append({"label": g["label"], "v0_m_s": g["v0_m_s"], "folder": fi})
+    # one time offset per v0 group: the impact detection's bias depends on the trigger amplitude, so on v0
+    for gi, g in enumerate(groups):
+        params.append(Param(f"t_offset_s[{g['label']}]" if len(groups) > 1 else "t_offset_s", "s", "t_offset", gi,
+                            0.0, -20e-6, 20e-6, 1e-6, 0.01))
     if "v0" in free:
         for gi, g in enumerate(groups):
             params.append(Param(f"v0_m_s[{g['label']}]", "m/s", "v0", gi, g["v0_m_s"], 0.5 * g["v0_m_s"],
