@@ -209,22 +209,33 @@ def test_report_with_fit_section(synth_folder, tmp_path):
 
 
 @pytest.mark.slow
-def test_pipeline_three_v0_folders_recover_the_law_and_its_coefficient(tmp_path):
-    # the whole pipeline (synth shots: trigger, 45 deg LDV, low-pass, ADC, alignment) at three striker velocities
+def test_pipeline_three_v0_groups_recover_the_law_its_coefficient_and_the_budget(tmp_path):
+    # the whole pipeline (synth shots: trigger, 45 deg LDV, low-pass, ADC, alignment), three striker velocities in one
+    # folder, Kuwabara-Kono truth
     from ldvkit.synth import SynthConfig, make_folder
-    folders = []
-    for k, v0 in enumerate((0.47, 0.94, 1.88)):
-        f = tmp_path / f"ar1_{v0:g}"
-        make_folder("AR1", f, repetitions=2, n_beads=16, seed=10 + k,
-                    config=SynthConfig(v0_m_s=v0, v0_std_m_s=0.018 * v0, damping=4.449, post_trigger_s=0.8e-3))
-        folders.append(f)
-    doc, data, problems, results, _sims = run_compute(folders, law=["dashpot", "kuwabara-kono", "hunt-crossley"])
+    folder = tmp_path / "kk3"
+    truth = sim.Dissipation("kuwabara-kono", A=1.05e-7)
+    make_folder("AR1", folder, repetitions=3, n_beads=12, seed=7,
+                config=SynthConfig(dissipation=truth, v0_groups_m_s=(0.47, 0.94, 1.88), post_trigger_s=0.8e-3))
+    doc, data, problems, results, _sims = run_compute([folder], law=["dashpot", "kuwabara-kono", "hunt-crossley"],
+                                                      bootstrap=30)
+    assert [round(g["v0_m_s"], 1) for g in data.folders[0].groups] == [0.5, 0.9, 1.9]
     aic = {n: doc["laws"][n]["aic"] for n in ("dashpot", "kuwabara-kono", "hunt-crossley")}
-    assert min(aic, key=aic.get) == "dashpot"
-    assert sorted(aic.values())[1] - aic["dashpot"] > 10
-    c = doc["laws"]["dashpot"]["parameters"]["c"]
-    assert c["value"] == pytest.approx(4.449, rel=0.05)
-    assert len(data.folders) == 3 and all(len(f.groups) == 1 for f in data.folders)
+    assert doc["best_law"] == "kuwabara-kono"
+    assert sorted(aic.values())[1] - aic["kuwabara-kono"] > 10
+    a = doc["laws"]["kuwabara-kono"]["parameters"]["A"]
+    assert a["value"] == pytest.approx(1.05e-7, rel=0.05)
+    assert a["ci95"][0] <= 1.05e-7 <= a["ci95"][1]                    # the bootstrap interval
+    # the budget (at experiment.toml's nominal, the first group) against the true law's own simulation
+    b = doc["energy_budget"]
+    exp = data.folders[0].experiment
+    st = sim.Striker(velocity=exp.striker.velocity_m_s, radius=exp.striker.radius_m)
+    e = {}
+    for name, d in (("lossless", None), ("true", truth)):
+        r = sim.simulate(exp.chain.to_sim(), 900e-6, st, sample_rate=2e6, dissipation=d)
+        e[name] = fbudget.energy_at_peaks(SurfaceMap.from_result(r), b["particles"])[0]
+    np.testing.assert_allclose(b["redistribution"]["value"], 1 - e["lossless"], atol=0.02)
+    np.testing.assert_allclose(b["dissipation"]["value"], e["lossless"] - e["true"], atol=0.01)
 
 
 @pytest.mark.slow
