@@ -78,6 +78,17 @@ def test_lossless_map_gives_a_coefficient_consistent_with_zero():
     assert se < 0.1                                        # and the data do constrain it (e = 0.99 is c = 4.4)
 
 
+def test_drag_and_dashpot_are_separated():
+    # on-site drag (tau = 20 ms, rate 50 /s) beside the dashpot: its loss grows with time, the dashpot's with contacts
+    data = fit_data(experiment("AR1", 16), sim.Dissipation("dashpot", c=4.449, drag_tau=0.02), V0S, seed=0)
+    pb = build_problem(data, "dashpot", drag=True)
+    res = engine.fit_problem(pb)
+    val = dict(zip(pb.names, res["values"]))
+    se = dict(zip(pb.names, res["stderr"]))
+    assert val["c"] == pytest.approx(4.449, rel=0.05) and abs(val["c"] - 4.449) < 2.5 * se["c"]
+    assert val["drag_rate"] == pytest.approx(50.0, rel=0.1) and abs(val["drag_rate"] - 50) < 2.5 * se["drag_rate"]
+
+
 def test_parallel_jacobian_and_bootstrap_match_serial(ar1_dashpot):
     pb = build_problem(ar1_dashpot, "dashpot")
     serial = engine.fit_problem(pb)
