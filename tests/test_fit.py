@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import sim
-from _fitdata import experiment, fit_data
+from _fitdata import experiment, fit_data, truth_map
 from ldvkit.cli import main
 from ldvkit.fit import DegenerateError, build_problem
 from ldvkit.fit import budget as fbudget
@@ -87,6 +87,27 @@ def test_drag_and_dashpot_are_separated():
     se = dict(zip(pb.names, res["stderr"]))
     assert val["c"] == pytest.approx(4.449, rel=0.05) and abs(val["c"] - 4.449) < 2.5 * se["c"]
     assert val["drag_rate"] == pytest.approx(50.0, rel=0.1) and abs(val["drag_rate"] - 50) < 2.5 * se["drag_rate"]
+
+
+def test_free_light_diameter_recovers_a_wrong_nominal():
+    # R1's light beads 30 um larger than experiment.toml says: fixed, the diameter error biases c; free, the arrival
+    # times pin the diameter (to ~1 um, against a 2.5 um prior) and c comes back
+    import dataclasses
+    from ldvkit.fit import data as fdata
+    exp = experiment("R1", 14)
+    d = np.array(exp.chain.diameters_mm)
+    d[d < 19] += 0.03
+    true_exp = dataclasses.replace(exp, chain=dataclasses.replace(exp.chain, diameters_mm=d.tolist()))
+    smap, _chain = truth_map(true_exp, sim.Dissipation("dashpot", c=4.449), V0S, seed=1)
+    data = fdata.combine([fdata.from_map(smap, exp, "r1", chain=exp.chain.to_sim())])
+    fixed = engine.fit_problem(build_problem(data, "dashpot"))
+    pb = build_problem(data, "dashpot", free=["light_diameter"])
+    res = engine.fit_problem(pb)
+    val = dict(zip(pb.names, res["values"]))
+    assert abs(fixed["values"][0] - 4.449) > 3 * fixed["stderr"][0]            # the wrong diameter biases c ...
+    assert val["light_diameter_mm"] == pytest.approx(15.978 + 0.03, abs=0.003)  # ... found again
+    assert val["c"] == pytest.approx(4.449, rel=0.02)
+    assert res["chi2_reduced"] < fixed["chi2_reduced"]
 
 
 def test_parallel_jacobian_and_bootstrap_match_serial(ar1_dashpot):
