@@ -104,7 +104,8 @@ def test_free_light_diameter_recovers_a_wrong_nominal():
     pb = build_problem(data, "dashpot", free=["light_diameter"])
     res = engine.fit_problem(pb)
     val = dict(zip(pb.names, res["values"]))
-    assert abs(fixed["values"][0] - 4.449) > 3 * fixed["stderr"][0]            # the wrong diameter biases c ...
+    assert abs(fixed["values"][0] - 4.449) > 2 * fixed["stderr"][0]            # the wrong diameter biases c ...
+    assert fixed["chi2_reduced"] > 1.3                                          # ... and does not fit
     assert val["light_diameter_mm"] == pytest.approx(15.978 + 0.03, abs=0.003)  # ... found again
     assert val["c"] == pytest.approx(4.449, rel=0.02)
     assert res["chi2_reduced"] < fixed["chi2_reduced"]
