@@ -111,6 +111,20 @@ def test_free_light_diameter_recovers_a_wrong_nominal():
     assert res["chi2_reduced"] < fixed["chi2_reduced"]
 
 
+def test_free_scale_recovers_a_decoder_scale_error():
+    # the LDV reads 2 % high (a 1.2 degree angle error does this): with v0 known the scale is found again
+    from ldvkit.fit import data as fdata
+    exp = experiment("AR1", 16)
+    smap, chain = truth_map(exp, sim.Dissipation("dashpot", c=4.449), V0S, seed=2)
+    smap.v *= 1.02
+    data = fdata.combine([fdata.from_map(smap, exp, "ar1", chain=chain)])
+    pb = build_problem(data, "dashpot", free=["scale"])
+    res = engine.fit_problem(pb)
+    val, se = dict(zip(pb.names, res["values"])), dict(zip(pb.names, res["stderr"]))
+    assert abs(val["scale"] - 1.02) < 3 * se["scale"] and se["scale"] < 1e-3
+    assert val["c"] == pytest.approx(4.449, rel=0.02)
+
+
 def test_parallel_jacobian_and_bootstrap_match_serial(ar1_dashpot):
     pb = build_problem(ar1_dashpot, "dashpot")
     serial = engine.fit_problem(pb)
