@@ -7,7 +7,7 @@ import importlib
 import pytest
 
 MODULES = [
-    "sim.scaling", "sim.chain", "sim.simulate",
+    "sim.scaling", "sim.chain", "sim.simulate", "sim.dissipation",
     "ldvkit.stitch", "ldvkit.align.bandlimited", "ldvkit.align.impact", "ldvkit.align.convert",
     "ldvkit.records", "ldvkit._stats", "ldvkit.plot", "ldvkit.shot",
 ]

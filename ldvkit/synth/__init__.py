@@ -12,7 +12,8 @@ simulator :mod:`sim`, and passes them through a model of the acquisition chain:
 
 1. **Chain response.** Without damping ONE simulation per chain serves every shot, through the exact
    Hertz rescaling (``s = v0 / v_nom``: ``t -> t s^(-1/5)``, ``v -> v s``, ``F -> F s^(6/5)``; DESIGN.md).
-   With ``damping`` (or ``hertz_rescale=False``) each shot's impact velocity is simulated on its own.
+   With ``damping`` or ``dissipation`` (or ``hertz_rescale=False``) each shot's impact velocity is simulated on
+   its own.
    The simulator writes ``oversample * sample_rate_hz`` samples per second (10 MHz by default); a
    cubic spline through them gives the motion at any instant, so the random clock phase below is real
    sub-sample information, not a rounding of the simulation grid.
@@ -77,6 +78,25 @@ ignored file). Floats are rounded to 7 significant digits. Keys:
     the cosine). Each shot's clean velocity is, exactly without damping,
     ``v(t) = s * v_nom(t * s^(1/5))`` with ``s = striker_velocity_m_s / v0_m_s`` (t from its impact).
     With damping the nominal block is a damped run at the nominal v0 and the rescaling is approximate.
+
+Only with ``dissipation``, ``v0_groups_m_s`` or ``diameter_tol_mm`` (:class:`SynthConfig`; without them the keys
+below are absent and the output is what it always was, byte for byte): each shot gains ``v0_group`` (0-based) and
+``v0_nominal_m_s``; and
+
+``dissipation``
+    ``{"law", "parameters", "units", "spec"}`` of the :class:`sim.Dissipation` (null without one).
+``v0_groups_m_s``, ``diameter_tol_mm``, ``nominal_diameters_mm``, ``diameters_mm``
+    The nominal velocity of each group; the diameter tolerance; experiment.toml's diameters and the simulated
+    (scattered, fixed per bead) ones, mm.
+``leading_pulse_energy``
+    ``t_s``, ``n_particles``, ``particles`` (first, last) and per group ``{"v0_m_s", "lossless", "dissipative",
+    "dissipated_fraction_at_end", "energy_error"}``: the simulated chain's leading-pulse energy E/E0 over time at the
+    group's nominal v0 without and with the dissipation, as ``ldvkit report`` computes it on the measured particles
+    (null when they are not consecutive), W/E0 at the end and the ledger error of the dissipative run.
+
+With a dissipation every shot is simulated at its own v0 (no rescaling; shots of one v0 share a simulation); the
+groups' shots follow each other per particle with repetition numbers running on; the trigger gain is set on the
+fastest group so that none over-ranges.
 
 Examples
 --------
