@@ -66,7 +66,7 @@ def add_parser(subparsers):
                    help="shot file format (default native)")
     p.add_argument("--gzip", action="store_true", help="gzip the shot files (.csv.gz, deterministic)")
     p.add_argument("--seed", type=int, default=None, help="random seed (same seed -> identical files)")
-    p.add_argument("--v0", type=_velocities, default=[_D.v0_m_s],
+    p.add_argument("--v0", type=_velocities, default=_D.v0_m_s,
                    help=f"nominal striker velocity, m/s (default {_D.v0_m_s:g}); several ('0.47,0.94,1.88'): one "
                         "group of --repetitions shots per particle at each, in one folder (experiment.toml's "
                         "nominal is the first)")
