@@ -154,7 +154,8 @@ def dissipation_table(repeat):
     print(f"{'law':<30}{'time [s]':>10}{'vs lossless':>13}{'ledger error':>15}{'W/E0 @20ms':>12}")
     for name, tl in times.items():
         err, w = info[name]
-        print(f"{name:<30}{min(tl):>10.3f}{min(tl) / ref:>13.2f}{err:>15.2e}{w:>12.3f}   (median {np.median(tl):.3f} s)")
+        print(f"{name:<30}{min(tl):>10.3f}{min(tl) / ref:>13.2f}{err:>15.2e}{w:>12.3f}"
+              f"   (median {np.median(tl):.3f} s)")
 
 
 def main():

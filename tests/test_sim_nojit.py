@@ -11,7 +11,8 @@ import pytest
 
 import sim
 
-LAWS_SRC = """LAWS = {"kk": sim.Dissipation("kuwabara-kono", A=1e-6), "power": sim.Dissipation("power", gamma=5.0, p=1.75),
+LAWS_SRC = """LAWS = {"kk": sim.Dissipation("kuwabara-kono", A=1e-6),
+        "power": sim.Dissipation("power", gamma=5.0, p=1.75),
         "hyst-drag": sim.Dissipation("hysteretic", eps=0.8, drag_tau=1e-4)}"""
 SCRIPT = r"""
 import json, sys, numpy as np, sim

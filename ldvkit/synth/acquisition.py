@@ -393,7 +393,8 @@ def _dissipation_truth(cfg, spec, chain, striker_r, parts, t_end):
     out = {"dissipation": None if d is None else {"law": d.law, "parameters": d.parameters, "units": d.units,
                                                   "spec": d.spec},
            "v0_groups_m_s": list(cfg.groups), "diameter_tol_mm": cfg.diameter_tol_mm,
-           "nominal_diameters_mm": list(spec.diameters_mm), "diameters_mm": [round(float(r) * 2e3, 9) for r in chain.radii]}
+           "nominal_diameters_mm": list(spec.diameters_mm),
+           "diameters_mm": [round(float(r) * 2e3, 9) for r in chain.radii]}
     fs = cfg.sample_rate_hz
     lead = {"t_s": None, "n_particles": None, "particles": [parts[0], parts[-1]], "groups": []}
     consecutive = parts == list(range(parts[0], parts[-1] + 1))
