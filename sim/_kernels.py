@@ -369,13 +369,15 @@ LAW_HYSTERETIC = 5   # beta d^1.5 (1 - (1 - eps) [unloading])
 
 
 @njit(cache=True, inline="always")
-def _lossy(d, dd, beta, clin, kkk, khc, khy, unl, law, pw):
+def _lossy(d, dd, beta, clin, kkk, khc, khy, unl, law, pw, q4):
     """Contact force (N, >= 0) and dissipated power (W) of one contact, branch-free (the loops vectorise).
 
     ``d`` compression (m), ``dd`` its rate (m/s, > 0 approaching); ``law`` is a compile-time constant in each
     loop (the branches fold away). The non-conservative part: dashpot ``clin d'``; Kuwabara-Kono
     ``kkk beta d^0.5 d'``; Hunt-Crossley ``khc beta d^1.5 d'``; power ``clin |d'|^pw sign(d')``; hysteretic
-    ``-khy unl beta d^1.5`` (``unl`` 1.0 on an unloading step). It acts only while ``d > 0``; the total is
+    ``-khy unl beta d^1.5`` (``unl`` 1.0 on an unloading step); ``q4 = 4 pw`` when that is an integer in 1..16
+    (then ``|d'|^pw`` is a product of powers and square roots, ~4x faster than ``pow``), else 0. It acts only
+    while ``d > 0``; the total is
     clipped at zero; the power is ``(F - F_hertz) d'``: the non-conservative part of the force times the
     compression rate.
     """
@@ -391,7 +393,23 @@ def _lossy(d, dd, beta, clin, kkk, khc, khy, unl, law, pw):
     elif law == LAW_POWER:
         f = fe
         if d > 0.0:
-            f = fe + clin * math.copysign(abs(dd) ** pw, dd)
+            x = abs(dd)
+            if q4 > 0:
+                r = 1.0
+                for _ in range(q4 // 4):
+                    r *= x
+                rem = q4 % 4
+                if rem > 0:
+                    s2 = math.sqrt(x)
+                    if rem == 1:
+                        r *= math.sqrt(s2)
+                    elif rem == 2:
+                        r *= s2
+                    else:
+                        r *= s2 * math.sqrt(s2)
+            else:
+                r = x ** pw
+            f = fe + clin * math.copysign(r, dd)
     elif law == LAW_HYSTERETIC:
         f = fe - khy * unl * fe
     else:
@@ -464,6 +482,9 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, g, gm, fext,
     hh = 0.5 * h
     h2_6 = h * h / 6.0
     h_6 = h / 6.0
+    q4 = int(round(4.0 * pw))
+    if abs(4.0 * pw - q4) > 1e-12 or q4 < 1 or q4 > 16:
+        q4 = 0
     front = _start_front(u, v, off, fext, track)
     for s in range(n_samples):
         for _ in range(n_sub):
@@ -471,13 +492,15 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, g, gm, fext,
             # force loops repeated per stage on purpose, fused with the stage updates (as run_rk4)
             # stage 1 at (u, v); the hysteretic branch of each contact is frozen for the step here
             dd = v[0] - v[1]
-            unl[0] = 1.0 if dd < 0.0 else 0.0
-            fl, pj = _lossy(u[0] - u[1] + off[0], dd, beta[0], clin[0], kkk, khc, khy, unl[0], law, pw)
+            if law == LAW_HYSTERETIC:
+                unl[0] = 1.0 if dd < 0.0 else 0.0
+            fl, pj = _lossy(u[0] - u[1] + off[0], dd, beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q4)
             pa[0] = pj
             for i in range(1, hi + 1):
                 dd = v[i] - v[i + 1]
-                unl[i] = 1.0 if dd < 0.0 else 0.0
-                fr, pj = _lossy(u[i] - u[i + 1] + off[i], dd, beta[i], clin[i], kkk, khc, khy, unl[i], law, pw)
+                if law == LAW_HYSTERETIC:
+                    unl[i] = 1.0 if dd < 0.0 else 0.0
+                fr, pj = _lossy(u[i] - u[i + 1] + off[i], dd, beta[i], clin[i], kkk, khc, khy, unl[i], law, pw, q4)
                 a = (fl - fr + fext[i]) * invm[i] - g[i] * v[i]
                 fl = fr
                 pa[i] = pj + gm[i] * v[i] * v[i]
@@ -486,11 +509,11 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, g, gm, fext,
                 p[i] = u[i] + hh * v[i]
                 w[i] = v[i] + hh * a
             # stage 2 at (u + h/2 v, v + h/2 a1)
-            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw)
+            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q4)
             pa[0] += 2.0 * pj
             for i in range(1, hi + 1):
                 fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], clin[i], kkk, khc, khy, unl[i],
-                                law, pw)
+                                law, pw, q4)
                 a = (fl - fr + fext[i]) * invm[i] - g[i] * w[i]
                 fl = fr
                 pa[i] += 2.0 * (pj + gm[i] * w[i] * w[i])
@@ -499,11 +522,11 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, g, gm, fext,
                 p[i] = u[i] + hh * w[i]
                 w[i] = v[i] + hh * a
             # stage 3 at (u + h/2 v2, v + h/2 a2)
-            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw)
+            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q4)
             pa[0] += 2.0 * pj
             for i in range(1, hi + 1):
                 fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], clin[i], kkk, khc, khy, unl[i],
-                                law, pw)
+                                law, pw, q4)
                 a = (fl - fr + fext[i]) * invm[i] - g[i] * w[i]
                 fl = fr
                 pa[i] += 2.0 * (pj + gm[i] * w[i] * w[i])
@@ -512,11 +535,11 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, g, gm, fext,
                 p[i] = u[i] + h * w[i]
                 w[i] = v[i] + h * a
             # stage 4 at (u + h v3, v + h a3), then the step
-            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw)
+            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q4)
             work[0] += h_6 * (pa[0] + pj)
             for i in range(1, hi + 1):
                 fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], clin[i], kkk, khc, khy, unl[i],
-                                law, pw)
+                                law, pw, q4)
                 a = (fl - fr + fext[i]) * invm[i] - g[i] * w[i]
                 fl = fr
                 work[i] += h_6 * (pa[i] + pj + gm[i] * w[i] * w[i])

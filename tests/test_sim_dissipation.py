@@ -86,10 +86,19 @@ def test_hunt_crossley_loss_is_alpha_v_for_every_pair():
         np.testing.assert_allclose((1 - e) / (1e-4 * V), 1.0, atol=5e-4)
 
 
-@pytest.mark.parametrize("p", [1.5, 1.75, 2.0])
+@pytest.mark.parametrize("p", [1.5, 1.6, 1.75, 2.0, 2.3])
 def test_power_law_exponent(p):
     e = sim.restitution(D("power", gamma=0.01, p=p), V, r1=R_H, r2=R_H)
     assert _slope(e) == pytest.approx(p - 6 / 5, abs=2e-3)
+
+
+def test_power_law_quarter_exponents_are_continuous():
+    """p = n/4 takes products of square roots instead of pow: no jump against a neighbouring p."""
+    chain = sim.paper_chain("R1", 12)
+    a = sim.simulate(chain, 5e-4, dissipation=D("power", gamma=5.207, p=1.75))
+    b = sim.simulate(chain, 5e-4, dissipation=D("power", gamma=5.207, p=1.75 + 1e-9))
+    np.testing.assert_allclose(a.v, b.v, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(a.dissipated_energy(), b.dissipated_energy(), rtol=1e-7)
 
 
 def test_hysteretic_restitution_is_sqrt_eps_at_every_speed():
