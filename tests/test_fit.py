@@ -294,3 +294,18 @@ def test_dask_executor_gives_the_serial_fit(ar1_dashpot):
         assert ex.parallel and ex.workers >= 1
         res = engine.fit_problem(pb, ex)
     np.testing.assert_allclose(res["values"], serial["values"], rtol=1e-12)
+
+
+@pytest.mark.slow
+def test_bundled_dissipative_sample_gives_its_truth():
+    from pathlib import Path
+    folder = Path(__file__).resolve().parent.parent / "sample_data" / "AR1_dissipative"
+    if not (folder / "truth.json").is_file():
+        pytest.skip("sample_data/AR1_dissipative not generated (sh sample_data/make_sample_data.sh)")
+    truth = json.loads((folder / "truth.json").read_text())["config"]["damping"]
+    doc = run_compute([folder], law="dashpot", bootstrap=20)[0]
+    c = doc["laws"]["dashpot"]["parameters"]["c"]
+    assert c["value"] == pytest.approx(truth, rel=0.05)
+    assert c["ci95"][0] <= truth <= c["ci95"][1]
+    b = doc["energy_budget"]
+    assert b["dissipation"]["value"][-1] > 0.05 and b["redistribution"]["value"][-1] < 0.02      # AR1: loss, no cascade
