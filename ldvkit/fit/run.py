@@ -325,7 +325,8 @@ def compute(folders, *, law="dashpot", drag=False, free=(), bootstrap=0, jobs=1,
     }
     timings["total_s"] = time.perf_counter() - t_start
     doc["timings_s"] = {k: round(v, 3) for k, v in timings.items()}
-    return doc, data, problems, results, fitted_sims
+    from ..report.summary import json_safe
+    return json_safe(doc), data, problems, results, fitted_sims
 
 
 def _matched_start(pb, pb_first, res_first, fd):
@@ -371,10 +372,12 @@ def fit_folders(folders, out, **options):
     out_r = check_out(folders + [str(f) for f in options.get("budget_folders", ())], out)
     doc, data, problems, results, fitted_sims = compute(folders, **options)
     from ..report.outdir import staging_dir, swap_in
+    from ..report.summary import json_safe
     from . import page as _page
     staged = staging_dir(out_r)
     try:
-        (staged / "fit.json").write_text(json.dumps(doc, indent=1, allow_nan=False), encoding="utf-8")
+        (staged / "fit.json").write_text(json.dumps(json_safe(doc), indent=1, allow_nan=False) + "\n",
+                                         encoding="utf-8")
         _write_h5(staged / "fit.h5", fitted_sims, doc)
         html = _page.render(doc, data, problems, results, fitted_sims)
         (staged / "fit.html").write_text(html, encoding="utf-8")
