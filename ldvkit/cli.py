@@ -14,6 +14,7 @@ COMMANDS = ("simulate", "synth", "inspect", "report")
 COMMANDS += ("sweep",)                     # issue 10: ldvkit.commands.sweep
 COMMANDS += ("paper",)                     # issue 11: ldvkit.commands.paper
 COMMANDS += ("init",)                      # issue 17: ldvkit.commands.init
+COMMANDS += ("fit",)                       # issue 18: ldvkit.commands.fit
 
 
 def build_parser() -> argparse.ArgumentParser:

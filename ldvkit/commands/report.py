@@ -36,6 +36,10 @@ def add_parser(subparsers):
     p.add_argument("--min-ok", dest="min_ok", type=_fraction, default=None, metavar="FRACTION",
                    help=f"fewer ok shots than this fraction is an error-severity check (exit 3; default "
                         f"[checks] min_ok, else {CHECKS['min_ok']:g})")
+    p.add_argument("--fit", metavar="LAW", default=None,
+                   choices=("dashpot", "kuwabara-kono", "hunt-crossley", "power", "hysteretic", "all"),
+                   help="also fit a dissipative contact law (ldvkit fit) and add its section: the energy budget "
+                        "(redistribution vs dissipation) and the fitted model beside the lossless one")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bars, no summary line")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
     return p
@@ -99,7 +103,7 @@ def run(args) -> int:
         raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
     summary = build_report(args.folder, args.out, compare_sim=args.compare_sim, rescale=args.rescale,
                            method=args.method, t_window=t_window, jobs=args.jobs, progress=not args.quiet, dpi=args.dpi,
-                           min_ok=args.min_ok, formats=args.formats)
+                           min_ok=args.min_ok, formats=args.formats, fit=args.fit)
     checks = summary.get("checks", [])
     errors = [c for c in checks if c["severity"] == "error"]
     if not args.quiet:

@@ -92,7 +92,7 @@ def parse_window(text):
 
 def build_report(folder, out, *, compare_sim: bool | None = None, rescale: bool = True, method: str = "hertz",
                  t_window=None, jobs: int | None = None, progress: bool = False, dpi: float = _figs.DPI,
-                 min_ok: float | None = None, formats=("png",)) -> dict:
+                 min_ok: float | None = None, formats=("png",), fit: str | None = None) -> dict:
     """Build the report of a shot folder.
 
     Parameters
@@ -128,6 +128,9 @@ def build_report(folder, out, *, compare_sim: bool | None = None, rescale: bool 
     formats : sequence of str
         Figure files written to ``OUT/figures``: ``"png"`` (always; the page embeds it), ``"svg"``, ``"pdf"``
         (vector figures for a paper; :data:`ldvkit.report.figures.FORMATS`).
+    fit : str, optional
+        A law of :mod:`ldvkit.fit` (or ``"all"``): fit it to this folder and add its section (budget figure and
+        table; OUT/fit.json); the measured-vs-model figures then show the fitted model beside the lossless one.
 
     Returns
     -------
@@ -145,7 +148,7 @@ def build_report(folder, out, *, compare_sim: bool | None = None, rescale: bool 
         warnings.simplefilter("always")
         summary = _build(folder, out, compare_sim=compare_sim, rescale=rescale, method=method,
                          t_window=parse_window(t_window), jobs=jobs, progress=progress, dpi=dpi, caught=caught,
-                         min_ok=min_ok, formats=tuple(formats))
+                         min_ok=min_ok, formats=tuple(formats), fit=fit)
     return summary
 
 
@@ -324,7 +327,7 @@ def _analyse(folder, *, compare_sim, rescale, method, t_window, jobs, progress, 
 
 
 def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progress, dpi, caught, min_ok=None,
-           formats=("png",)):
+           formats=("png",), fit=None):
     t_start = time.perf_counter()
     folder = Path(folder)
     if not folder.is_dir():
@@ -349,6 +352,13 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
         experiment, processed, entries, window = shotset.experiment, fa.processed, fa.entries, fa.window
         smap, meas, sim_map, sim_q, checks, notes = fa.smap, fa.meas, fa.sim_map, fa.sim_q, fa.checks, fa.notes
         del fa
+
+        fit_part = None
+        if fit is not None:                   # --fit LAW (issue 18): ldvkit.fit on this folder
+            from ..fit.run import report_fit  # (scipy.optimize and the fit's model: only with --fit)
+            t0 = time.perf_counter()
+            fit_part = report_fit(folder, fit, smap, jobs=jobs)
+            timings["fit_s"] = time.perf_counter() - t0
 
         # figures
         t0 = time.perf_counter()
@@ -382,10 +392,14 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
                                 provenance=provenance, window=window)
         summary["checks"] = [c.to_json() for c in checks]
         summary["warnings"] = _warning_lines(caught)
+        if fit_part is not None:
+            summary["fit"] = fit_part["summary"]
+            write_json(fit_part["doc"], staged / "fit.json")
         timings["total_s"] = time.perf_counter() - t_start
         summary["timings_s"] = {k: round(v, 3) for k, v in timings.items()}
         write_json(summary, staged / "summary.json")
-        page = render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, processed)
+        page = render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, processed,
+                           fit=None if fit_part is None else fit_part["doc"])
         (staged / "report.html").write_text(page, encoding="utf-8")
         default_permissions(staged)
         swap_in(staged, out_r)

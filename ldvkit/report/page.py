@@ -149,7 +149,7 @@ def _attention(summary) -> list[str]:
     return out
 
 
-def render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, processed=None) -> str:
+def render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, processed=None, fit=None) -> str:
     """The whole HTML document (a string)."""
     title = _title(summary, experiment)
     page = Page(f"ldvkit report: {title}")
@@ -253,6 +253,9 @@ def render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, pr
     page.h3("Provenance")
     page.table(("key", "value"), [(k, v) for k, v in summary["provenance"].items()] +
                [("timings (s)", summary.get("timings_s", {}))])
+    if fit is not None:                # ldvkit report --fit LAW (issue 18)
+        from ..fit.page import report_section
+        report_section(page, fit)
     return page.render()
 
 
