@@ -363,7 +363,7 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
         # figures
         t0 = time.perf_counter()
         trim_spectra(meas, sim_q)             # only the spectrum rows the figures show are kept
-        tasks = early_tasks(entries, smap) + late_tasks(smap, meas, sim_map, sim_q)
+        tasks = early_tasks(entries, smap) + late_tasks(smap, meas, sim_map, sim_q, fit=fit_part)
         vector = {}
         pngs = _figs.render_all(tasks, jobs=jobs, dpi=dpi, progress=progress, executor=executor, formats=formats,
                                 vector=vector)
