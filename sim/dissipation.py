@@ -46,7 +46,7 @@ _CODES = {None: _kernels.LAW_NONE, "dashpot": _kernels.LAW_DASHPOT, "kuwabara-ko
 _COEFFS = ("c", "A", "alpha", "gamma", "p", "eps")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class Dissipation:
     """A dissipative contact law with its coefficients, and optional on-site drag.
 
@@ -175,6 +175,10 @@ class Dissipation:
         units = self.units
         body = ", ".join(f"{k}={v:.6g} {units[k]}".replace(" dimensionless", "") for k, v in self.parameters.items())
         return f"{self.law or 'drag'} {body}".strip()
+
+    def __repr__(self):
+        args = ", ".join([repr(self.law)] + [f"{k}={v!r}" for k, v in self.parameters.items()])
+        return f"Dissipation({args})"
 
     @property
     def spec(self):

@@ -385,6 +385,7 @@ def test_dissipation_spec():
     for law in REALISTIC.values():
         assert D.parse(law.spec) == law
     assert "A=1.05e-07 s" in D("kuwabara-kono", A=1.05e-7).describe()
+    assert repr(d) == "Dissipation('power', gamma=5.0, p=1.75, drag_tau=0.02)" and eval(repr(d), {"Dissipation": D}) == d
     with pytest.raises(Exception):
         d.law = "dashpot"  # frozen
 
