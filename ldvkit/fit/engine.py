@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from concurrent.futures import ProcessPoolExecutor
+from .._pool import process_pool
 
 import numpy as np
 import scipy.optimize
@@ -47,7 +47,7 @@ class Executor:
                 self.workers = max(self.jobs, 2)
         elif self.jobs > 1:
             runner.warm_worker()
-            self._pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=runner._pool_context())
+            self._pool = process_pool(self.jobs)      # (its workers end with this process, as the sweep's)
             self.workers = self.jobs
         else:
             self.workers = 1
