@@ -359,13 +359,8 @@ def total_energy(su, sv, m, beta, off, fext, e_static, out):
         out[t] += comp[t]
 
 
-# Dissipative contact laws (integer codes of :data:`sim.dissipation.LAWS`, in that order).
-LAW_NONE = 0         # drag only (or nothing): elastic Hertz contacts
-LAW_DASHPOT = 1      # beta d^1.5 + c d'
-LAW_KK = 2           # beta (d^1.5 + 3/2 A d^0.5 d')
-LAW_HC = 3           # beta d^1.5 (1 + 3/2 alpha d')
-LAW_POWER = 4        # beta d^1.5 + gamma |d'|^p sign(d')
-LAW_HYSTERETIC = 5   # beta d^1.5 (1 - (1 - eps) [unloading])
+# Dissipative contact laws: integer codes of :data:`sim.dissipation.LAWS`, in that order (sim._laws).
+from ._laws import LAW_DASHPOT, LAW_HC, LAW_HYSTERETIC, LAW_KK, LAW_NONE, LAW_POWER  # noqa: E402
 
 
 @njit(cache=True, inline="always")

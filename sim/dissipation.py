@@ -27,7 +27,7 @@ from dataclasses import KW_ONLY, dataclass, replace
 
 import numpy as np
 
-from . import _kernels
+from . import _laws
 from .chain import MATERIALS, Chain, Material, hertz_beta
 
 __all__ = ["Dissipation", "LAWS", "restitution"]
@@ -41,8 +41,8 @@ LAWS = {
     "hysteretic": (("eps", "dimensionless"),),
 }
 
-_CODES = {None: _kernels.LAW_NONE, "dashpot": _kernels.LAW_DASHPOT, "kuwabara-kono": _kernels.LAW_KK,
-          "hunt-crossley": _kernels.LAW_HC, "power": _kernels.LAW_POWER, "hysteretic": _kernels.LAW_HYSTERETIC}
+_CODES = {None: _laws.LAW_NONE, "dashpot": _laws.LAW_DASHPOT, "kuwabara-kono": _laws.LAW_KK,
+          "hunt-crossley": _laws.LAW_HC, "power": _laws.LAW_POWER, "hysteretic": _laws.LAW_HYSTERETIC}
 _COEFFS = ("c", "A", "alpha", "gamma", "p", "eps")
 
 

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from . import _laws
 from .chain import Chain
 from .dissipation import Dissipation, kernel_arguments
 from .result import Result, Striker, _finite, _system
@@ -246,7 +247,7 @@ def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, in
         if dissipation is not None:
             args = kernel_arguments(dissipation, beta, m, striker is not None)
         else:                                   # damping per contact (array): the dashpot, c from _system
-            args = (_kernels.LAW_DASHPOT, c, 0.0, 0.0, 0.0, 1.0, np.zeros(k + 2), np.zeros(k + 2))
+            args = (_laws.LAW_DASHPOT, c, 0.0, 0.0, 0.0, 1.0, np.zeros(k + 2), np.zeros(k + 2))
         out_w = np.zeros(n_t)
         work = np.zeros(k + 1)
 
