@@ -273,7 +273,13 @@ def test_no_false_alarm_on_synth_cases(tmp_path, case, fmt, reps):
     assert [c.to_json() for c in checks if c.severity in ("error", "warning")] == []
 
 
-@pytest.mark.parametrize("name", ["R1"] + [pytest.param(n, marks=pytest.mark.slow) for n in ("AR1", "AR2", "R2")])
+@pytest.mark.parametrize("name", ["R1", "AR1_dissipative"]
+                         + [pytest.param(n, marks=pytest.mark.slow) for n in ("AR1", "AR2", "R2")])
 def test_no_false_alarm_on_sample_data(name):
-    checks = ldvkit.check_folder(ROOT / "sample_data" / name).checks
-    assert [c.to_json() for c in checks if c.severity in ("error", "warning")] == []
+    """No error or warning on good data, a realistic dissipation (AR1_dissipative: dashpot e = 0.99) included."""
+    fa = ldvkit.check_folder(ROOT / "sample_data" / name)
+    assert [c.to_json() for c in fa.checks if c.severity in ("error", "warning")] == []
+    if name == "AR1_dissipative":          # the loss shows as energy below the lossless model, not as an alarm
+        from ldvkit.report.summary import headline
+        last = headline(fa.meas, fa.sim_q, fa.smap)["model_comparison"]["energy_ratio"][-1]
+        assert 0.8 < last["ratio"] < 0.95

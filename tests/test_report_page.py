@@ -77,6 +77,7 @@ def test_headline_numbers_carry_their_uncertainty(report):
     assert len(res) == len(summary["particles"]) and np.nanmax(np.abs(res)) < 1e-6       # synth = the model
     assert mc["energy_ratio"] and all(abs(r["ratio"] - 1) < 0.05 for r in mc["energy_ratio"])
     assert "E_measured / E_model" in page
+    assert any(n.startswith("measured vs the lossless model: the leading-pulse energy is") for n in summary["notes"])
 
 
 def test_quote_energy_rule():

@@ -301,6 +301,16 @@ def build_summary(*, version, shotset, processed, entries, smap, meas, sim_map=N
         "notes": list(notes),
     }
     s.update(headline(meas, sim_q, smap))
+    ratios = (s.get("model_comparison") or {}).get("energy_ratio") or []
+    if ratios:
+        r = ratios[-1]
+        below = 1.0 - r["ratio"]
+        sd = f" +- {r['std']:.3f}" if r.get("std") is not None else ""
+        s["notes"].append(
+            f"measured vs the lossless model: the leading-pulse energy is {r['ratio']:.3f}{sd} of the model's when the "
+            f"pulse is centred on particle {r['particle']} ({100 * below:+.1f} % "
+            + ("below: what the chain dissipates, which the model leaves out; `ldvkit fit` measures it)"
+               if below > 0 else "above)"))
     if sim_q is not None:
         s["simulation"] = {
             "energy": {"t_s": sim_map.t, "value": sim_q.energy["mean"]},
