@@ -640,8 +640,9 @@ def inventory(particles, repetitions, status, ax=None):
 
 
 def pulse_speed_profile(particle, speed_m_s, ax=None, *, fitted=None, sim_particle=None, sim_speed_m_s=None,
-                        sim_fitted=None):
-    """Leading-pulse speed versus particle (measured markers, simulation line, fitted speeds)."""
+                        sim_fitted=None, law_particle=None, law_speed_m_s=None, law_label="Nesterenko (heavy beads)"):
+    """Leading-pulse speed versus particle (measured markers, simulation line, fitted speeds; a reference law's
+    speed per particle dotted, e.g. Nesterenko's at the local peak force)."""
     ax = _ax(ax)
     p = np.asarray(particle, dtype=float)
     s = np.asarray(speed_m_s, dtype=float)
@@ -652,6 +653,8 @@ def pulse_speed_profile(particle, speed_m_s, ax=None, *, fitted=None, sim_partic
         ax.plot(sim_particle, sim_speed_m_s, "-", color=SIM_HEAVY, label="simulation")
     if sim_fitted is not None and np.isfinite(sim_fitted):
         ax.axhline(sim_fitted, color=SIM_HEAVY, ls=":", lw=0.9, label=f"simulation fit {sim_fitted:.0f} m/s")
+    if law_particle is not None and law_speed_m_s is not None:
+        ax.plot(law_particle, law_speed_m_s, ":", color="k", lw=1.0, label=law_label)
     ax.set_xlabel("particle number")
     _integer_axis(ax.xaxis)
     ax.set_ylabel("leading-pulse speed (m/s)")

@@ -123,3 +123,8 @@ def test_energy_legend_says_where_n_drops():
     ax = plot.energy(t, [1.0, 0.9, 0.8, 0.7, 0.6], [0.01] * 5, [3, 3, 3, 2, 2])
     labels = [h.get_label() for h in ax.get_legend().legend_handles]
     assert any("n = 2-3; n = 3 up to 0.2 ms" in lab for lab in labels), labels
+
+
+def test_speed_profile_has_the_law_beside_it(report):
+    summary, page, _ = report
+    assert "dotted: Nesterenko's solitary-wave speed for a homogeneous chain of the heavy beads" in page

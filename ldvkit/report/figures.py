@@ -116,10 +116,12 @@ def fig_energy(t, mean, std, n, sim_t=None, sim_energy=None, fit_t=None, fit_ene
     return fig
 
 
-def fig_speed(particle, speed_m_s, fitted, sim_particle=None, sim_speed_m_s=None, sim_fitted=None):
+def fig_speed(particle, speed_m_s, fitted, sim_particle=None, sim_speed_m_s=None, sim_fitted=None,
+              law_particle=None, law_speed_m_s=None):
     fig = plot.new_figure(4.8, 3.0)
     plot.pulse_speed_profile(particle, speed_m_s, ax=fig.add_subplot(), fitted=fitted, sim_particle=sim_particle,
-                             sim_speed_m_s=sim_speed_m_s, sim_fitted=sim_fitted)
+                             sim_speed_m_s=sim_speed_m_s, sim_fitted=sim_fitted, law_particle=law_particle,
+                             law_speed_m_s=law_speed_m_s)
     return fig
 
 

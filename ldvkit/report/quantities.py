@@ -177,7 +177,8 @@ def compute_quantities(smap, *, what: str = "measured", runs: dict | None = None
             tr = sp["track"]
             q.leading_pulse = {"particle": np.asarray(tr.particles), "arrival_s": tr.mean_arrival_s(),
                                "arrival_std_s": nan_stats(tr.arrival_s, axis=0)[1],
-                               "peak_velocity_m_s": nan_stats(tr.peak_velocity_m_s, axis=0)[0]}
+                               "peak_velocity_m_s": nan_stats(tr.peak_velocity_m_s, axis=0)[0],
+                               "peak_force_N": nan_stats(tr.peak_force_N, axis=0)[0]}
             prof = sp["pulse_speed_profile"]
             q.pulse_speed_profile = {"particle": np.asarray(prof["particle"]),
                                      "speed_m_s": np.asarray(prof["speed_m_s"])}

@@ -168,9 +168,17 @@ def late_tasks(smap, meas, sim_map, sim_q, fit=None):
         if sim_q is not None:
             kw.update(sim_particle=sim_q.pulse_speed_profile["particle"],
                       sim_speed_m_s=sim_q.pulse_speed_profile["speed_m_s"], sim_fitted=sim_q.pulse_speed_m_s)
+        law = _nesterenko_profile(smap, meas)
+        if law is not None:
+            kw.update(law_particle=law[0], law_speed_m_s=law[1])
         tasks.append(F("pulse_speed", "speed", kw,
-                       "Leading-pulse speed between neighbouring measured particles, and the speed fitted over all "
-                       "of them.", "speed"))
+                       "Leading-pulse speed between neighbouring measured particles (local fit over 3), and the speed "
+                       "fitted over all of them"
+                       + ("; solid: the simulation of this chain" if sim_q is not None else "")
+                       + ("; dotted: Nesterenko's solitary-wave speed for a homogeneous chain of the heavy beads at each "
+                          "particle's measured peak contact force (for a diatomic chain a long-wavelength approximation; the "
+                          "simulation is the exact reference)" if law is not None else "")
+                       + ".", "speed"))
     first = pick_triplet(smap)
     if first is not None:
         trip = [first, first + 1, first + 2]
@@ -224,6 +232,22 @@ def _keep_rows(d, key, y_top):
         last = max(last, int(np.unravel_index(np.nanargmax(P), P.shape)[0]) + 1)
     if last < y.size:
         d[key], d["power"] = y[:last].copy(), np.ascontiguousarray(P[:last])
+
+
+def _nesterenko_profile(smap, meas):
+    """(particles, Nesterenko speed in m/s at each particle's measured peak force), or None without a chain."""
+    chain = getattr(smap, "chain", None)
+    lp = meas.leading_pulse if meas is not None else None
+    if chain is None or not lp or "peak_force_N" not in lp or not len(lp["particle"]):
+        return None
+    from ..analysis import nesterenko_speed
+    F = np.asarray(lp["peak_force_N"], dtype=float)
+    ok = np.isfinite(F) & (F > 0)
+    if not ok.any():
+        return None
+    V = np.full(F.shape, np.nan)
+    V[ok] = nesterenko_speed(F[ok], 2.0 * float(np.max(chain.radii)), chain.material)
+    return np.asarray(lp["particle"]), V
 
 
 def _k_resolution(meas) -> str:
