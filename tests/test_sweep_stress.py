@@ -23,9 +23,12 @@ psutil = pytest.importorskip("psutil")
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
-GRID = {"mass_ratio": list(np.round(np.linspace(0.3, 1.0, 10), 6))}
+GRID = {"mass_ratio": list(np.round(np.linspace(0.3, 1.0, 24), 6))}
 OPTS = dict(n_beads=90, energy_at=[10, 80])
 STOPS = 10
+#: At most this many sweeps, and this many seconds of them, to place the stops (a quiet machine runs a sweep
+#: faster than a loaded one: the stops come at random moments inside whatever time a sweep takes)
+MAX_SWEEPS, MAX_SECONDS = 40, 120.0
 SIGNALS = (signal.SIGTERM, signal.SIGKILL)
 DIED = "worker process died"
 
@@ -71,14 +74,15 @@ def test_dask_workers_stopped_at_random_moments(tmp_path, reference):
         stops, sweeps, n_failed = 0, 0, 0
         with distributed.Client(scheduler_file=str(sched_file), timeout=60) as client:
             client.wait_for_workers(2, timeout=60)
-            while stops < STOPS and sweeps < 8:
+            t_end = time.monotonic() + MAX_SECONDS
+            while stops < STOPS and sweeps < MAX_SWEEPS and time.monotonic() < t_end:
                 done = threading.Event()
                 kills = []
 
                 def killer():
                     nonlocal stops
                     while not done.is_set() and stops < STOPS and len(kills) < 4:   # several sweeps
-                        if done.wait(rng.uniform(0.3, 1.2)):
+                        if done.wait(rng.uniform(0.05, 0.6)):
                             return
                         alive = [w for w in workers if w.poll() is None]
                         if not alive:
@@ -127,7 +131,8 @@ def test_pool_workers_stopped_at_random_moments(tmp_path, reference):
     rng = random.Random(4)
     values = ",".join(repr(float(x)) for x in GRID["mass_ratio"])
     stops, sweeps = 0, 0
-    while stops < STOPS and sweeps < 8:
+    t_end = time.monotonic() + MAX_SECONDS
+    while stops < STOPS and sweeps < MAX_SWEEPS and time.monotonic() < t_end:
         out = tmp_path / f"sw{sweeps}"
         proc = subprocess.Popen([sys.executable, "-m", "ldvkit", "sweep", f"mass_ratio={values}", "--beads",
                                  str(OPTS["n_beads"]), "--energy-at", "10,80", "--jobs", "2", "-q", "-o", str(out)],
