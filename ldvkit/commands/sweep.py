@@ -100,7 +100,9 @@ def _run(args, GridError, dask_executor) -> int:
         raise
     n_failed = int((df["status"] != "ok").sum())
     from ..sweep.outputs import PNG_NAME, write_figure
-    png = write_figure(Path(args.out) / PNG_NAME, df)
+    png = Path(args.out) / PNG_NAME
+    if df.attrs.get("info", {}).get("n_run") or not png.is_file():
+        png = write_figure(png, df)          # (a finished sweep resumed keeps its figure: no matplotlib import)
     if not args.quiet:
         print(f"ldvkit sweep: {len(df) - n_failed} of {len(df)} points ok, {n_failed} failed; "
               f"wrote {args.out}/sweep.csv" + (f" and {PNG_NAME}" if png is not None else ""))

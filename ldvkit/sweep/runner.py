@@ -693,6 +693,7 @@ def run(grid, *, case="R1", n_beads=300, t_end=None, v0=0.94, damping=0.0, energ
                 raise GridError(f"{out} exists and is not a folder")
             _resume(out, settings, points, book)
         todo = {p.index for p in points} - set(book.rows)
+        info["n_run"] = len(todo)             # points computed by this call (0: a finished sweep resumed)
         tasks = _tasks(points, todo)
         if executor is not None or (jobs > 1 and len(tasks) > 1):
             tasks = _longest_first(tasks)
