@@ -127,4 +127,5 @@ def test_energy_legend_says_where_n_drops():
 
 def test_speed_profile_has_the_law_beside_it(report):
     summary, page, _ = report
-    assert "dotted: Nesterenko's solitary-wave speed for a homogeneous chain of the heavy beads" in page
+    import html
+    assert "dotted: Nesterenko's solitary-wave speed for a homogeneous chain of the heavy beads" in html.unescape(page)
