@@ -345,7 +345,7 @@ class Result:
         return out
 
     def energy_error(self):
-        """The energy ledger's error: max |E(t) + W(t) - E(0)| / E(0) over the samples.
+        """The energy ledger's error: ``max |E(t) + W(t) - E(0)| / E(0)`` over the samples.
 
         ``E`` is :meth:`total_energy`, ``W`` :meth:`dissipated_energy` (zero for a lossless run). Dimensionless;
         nan when E(0) = 0.
