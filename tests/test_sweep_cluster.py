@@ -20,7 +20,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _cli(out, *extra):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
-    cmd = [sys.executable, "-m", "ldvkit", "sweep", "mass_ratio=0.1:1:80", "--beads", "240", "--energy-at", "10,80",
+    # 160 points (~13 s on two quiet cores): the interrupt, a checkpoint or two in, always lands inside the run
+    cmd = [sys.executable, "-m", "ldvkit", "sweep", "mass_ratio=0.1:1:160", "--beads", "240", "--energy-at", "10,80",
            "--jobs", "2", "-q", "-o", str(out), *extra]
     return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
@@ -40,12 +41,12 @@ def test_ctrl_c_leaves_a_valid_partial_sweep_that_resumes(tmp_path):
     assert proc.returncode == 130, err
     assert "the same command resumes" in err
     partial = read_csv(out / "sweep.csv")
-    assert 2 <= len(partial) < 80 and set(partial["status"]) == {"ok"}
+    assert 2 <= len(partial) < 160 and set(partial["status"]) == {"ok"}
     again = _cli(out)
     _, err = again.communicate(timeout=300)
     assert again.returncode == 0, err
     full = read_csv(out / "sweep.csv")
-    assert len(full) == 80 and set(full["status"]) == {"ok"}
+    assert len(full) == 160 and set(full["status"]) == {"ok"}
     done = full.set_index("mass_ratio").loc[partial["mass_ratio"]]
     assert (done["E_lead_p80"].to_numpy() == partial["E_lead_p80"].to_numpy()).all()   # kept, not recomputed
 

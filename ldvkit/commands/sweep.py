@@ -89,6 +89,10 @@ def _run(args, GridError, dask_executor) -> int:
                            energy_at=args.energy_at)          # refuse before a cluster is started
             with dask_executor(args.scheduler, n_workers=args.jobs) as ex:
                 df = run_sweep(args.grid, executor=ex, **opts)
+        from ..sweep.outputs import PNG_NAME, write_figure
+        png = Path(args.out) / PNG_NAME
+        if df.attrs.get("info", {}).get("n_run") or not png.is_file():
+            png = write_figure(png, df)      # (a finished sweep resumed keeps its figure: no matplotlib import)
     except GridError as e:
         if getattr(args, "debug", False):
             raise
@@ -99,10 +103,6 @@ def _run(args, GridError, dask_executor) -> int:
               "command resumes", file=sys.stderr)
         raise
     n_failed = int((df["status"] != "ok").sum())
-    from ..sweep.outputs import PNG_NAME, write_figure
-    png = Path(args.out) / PNG_NAME
-    if df.attrs.get("info", {}).get("n_run") or not png.is_file():
-        png = write_figure(png, df)          # (a finished sweep resumed keeps its figure: no matplotlib import)
     if not args.quiet:
         print(f"ldvkit sweep: {len(df) - n_failed} of {len(df)} points ok, {n_failed} failed; "
               f"wrote {args.out}/sweep.csv" + (f" and {PNG_NAME}" if png is not None else ""))
