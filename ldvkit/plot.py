@@ -101,6 +101,16 @@ def figure_png(fig, dpi: float | None = None) -> bytes:
     return buf.getvalue()
 
 
+_PI_QUARTERS = {0: "0", 1: r"$\pi/4$", 2: r"$\pi/2$", 3: r"$3\pi/4$", 4: r"$\pi$", 5: r"$5\pi/4$",
+                6: r"$3\pi/2$", 7: r"$7\pi/4$", 8: r"$2\pi$"}
+
+
+def _pi_ticks(axis, top):
+    """Ticks every pi/4 from 0 to `top` on `axis` (a wavenumber axis), labelled in multiples of pi."""
+    ticks = np.arange(0, top + 1e-9, np.pi / 4)
+    axis.set_ticks(ticks, [_PI_QUARTERS.get(int(round(v / (np.pi / 4))), f"{v:.2f}") for v in ticks])
+
+
 def _ax(ax, width_in=4.5, height_in=3.0):
     if ax is None:
         ax = new_figure(width_in, height_in).add_subplot()
@@ -405,11 +415,7 @@ def spectrum_map(x, y, z, ax=None, *, xlabel, ylabel, clabel="power (dB re max)"
     if ylim is not None:
         ax.set_ylim(*ylim)
     if yticks_pi:
-        top = ax.get_ylim()[1]
-        ticks = np.arange(0, top + 1e-9, np.pi / 4)
-        names = {0: "0", 1: r"$\pi/4$", 2: r"$\pi/2$", 3: r"$3\pi/4$", 4: r"$\pi$", 5: r"$5\pi/4$",
-                 6: r"$3\pi/2$", 7: r"$7\pi/4$", 8: r"$2\pi$"}
-        ax.set_yticks(ticks, [names.get(int(round(v / (np.pi / 4))), f"{v:.2f}") for v in ticks])
+        _pi_ticks(ax.yaxis, ax.get_ylim()[1])
     if title:
         ax.set_title(title)
     if colorbar:
@@ -765,11 +771,7 @@ def spectrum_line(x, power, ax=None, *, xlabel, ylabel="power (dB re max)", labe
     if xlim is not None:
         ax.set_xlim(*xlim)
     if xticks_pi:
-        right = ax.get_xlim()[1]
-        ticks = np.arange(0, right + 1e-9, np.pi / 4)
-        names = {0: "0", 1: r"$\pi/4$", 2: r"$\pi/2$", 3: r"$3\pi/4$", 4: r"$\pi$", 5: r"$5\pi/4$",
-                 6: r"$3\pi/2$", 7: r"$7\pi/4$", 8: r"$2\pi$"}
-        ax.set_xticks(ticks, [names.get(int(round(v / (np.pi / 4))), f"{v:.2f}") for v in ticks])
+        _pi_ticks(ax.xaxis, ax.get_xlim()[1])
     if label:
         ax.legend(loc="best")
     return ax

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
-import json
 import math
 import shutil
 import time
@@ -372,12 +371,11 @@ def fit_folders(folders, out, **options):
     out_r = check_out(folders + [str(f) for f in options.get("budget_folders", ())], out)
     doc, data, problems, results, fitted_sims = compute(folders, **options)
     from ..report.outdir import staging_dir, swap_in
-    from ..report.summary import json_safe
+    from ..report.summary import write_json
     from . import page as _page
     staged = staging_dir(out_r)
     try:
-        (staged / "fit.json").write_text(json.dumps(json_safe(doc), indent=1, allow_nan=False) + "\n",
-                                         encoding="utf-8")
+        write_json(doc, staged / "fit.json")
         _write_h5(staged / "fit.h5", fitted_sims, doc)
         html = _page.render(doc, data, problems, results, fitted_sims)
         (staged / "fit.html").write_text(html, encoding="utf-8")
