@@ -231,3 +231,13 @@ def test_dask_executor_runs_the_scan_metric_through_the_sweep_engine():
                                   metrics=[compute.scan_metric], sample_rate=250e3, dt=1.25e-7, method="rkn4")
     assert errors == []
     assert float(df["lead_ratio"].iloc[0]) == pytest.approx(1.0, abs=1e-5)
+
+
+def test_quick_claims_unchanged_by_the_redesign(quick):
+    """claims.json is the one made before the issue-20 redesign (tests/data/refactor_baseline.json.gz),
+    except the leading-pulse speeds, whose arrival rule became the report's (README, "Which pulse speed")."""
+    from _baseline import compare, load
+    got = {c["id"]: c for c in json.loads((quick / "claims.json").read_text())}
+    want = {c["id"]: c for c in load()["paper_quick"]}
+    diff = compare(got, want, allowed=("speed_force_one_sixth/value",))
+    assert not diff, "\n".join(diff[:20])
