@@ -5,7 +5,7 @@ import importlib
 import pytest
 
 
-@pytest.mark.parametrize("name", ["_fft", "spectra", "energy", "waves"])
+@pytest.mark.parametrize("name", ["_fft", "_passage", "spectra", "energy", "waves"])
 def test_docstring_examples(name):
     mod = importlib.import_module(f"ldvkit.analysis.{name}")
     res = doctest.testmod(mod, optionflags=doctest.NORMALIZE_WHITESPACE)

@@ -6,9 +6,10 @@ FFTs go through :mod:`scipy.fft` with pyFFTW as a scoped backend (:func:`fft_bac
 """
 from ._errors import AnalysisError
 from ._fft import fft_backend, release_plans
+from ._passage import ARRIVAL, ARRIVAL_RULES, FirstPassage, arrival_speed, first_passage, parabolic_vertex
 from ._tracking import leading_peak, noise_sigma
 from .energy import (N_PARTICLES, N_PARTICLES_R1, EnergyCurve, EnergyPoint, contact_forces, quote_energy, displacement, leading_pulse_energy,
-                     particle_energy, pulse_energy_particles)
+                     particle_energy, pulse_energy_at, pulse_energy_particles)
 from .spectra import (MODES, SCALINGS, FrequencyMap, WavenumberMap, WavenumberReading, frequency_map,
                       frequency_spectrum, true_wavenumbers, wavenumber_map, wavenumber_spectrum)
 from .waves import (PulseSpeed, PulseTrack, SpeedForceFit, WidthResult, fit_speed_force, nesterenko_speed,
@@ -22,9 +23,10 @@ __all__ = [
     # energy
     "displacement", "contact_forces", "particle_energy", "leading_pulse_energy", "EnergyCurve", "EnergyPoint",
     "quote_energy",
-    "pulse_energy_particles", "N_PARTICLES", "N_PARTICLES_R1",
+    "pulse_energy_particles", "pulse_energy_at", "N_PARTICLES", "N_PARTICLES_R1",
     # waves
-    "leading_peak", "noise_sigma", "track_pulse", "PulseTrack", "pulse_speed", "PulseSpeed",
+    "leading_peak", "noise_sigma", "first_passage", "FirstPassage", "parabolic_vertex", "arrival_speed", "ARRIVAL",
+    "ARRIVAL_RULES", "track_pulse", "PulseTrack", "pulse_speed", "PulseSpeed",
     "fit_speed_force", "speed_force_relation", "SpeedForceFit", "nesterenko_speed",
     "solitary_wave_width", "WidthResult",
 ]

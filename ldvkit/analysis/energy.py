@@ -26,7 +26,8 @@ from ._blocks import block_length, map_view
 from ._tracking import leading_peak, noise_sigma
 
 __all__ = ["displacement", "contact_forces", "particle_energy", "leading_pulse_energy", "EnergyCurve",
-           "EnergyPoint", "quote_energy", "pulse_energy_particles", "N_PARTICLES", "N_PARTICLES_R1"]
+           "EnergyPoint", "quote_energy", "pulse_energy_particles", "pulse_energy_at", "N_PARTICLES",
+           "N_PARTICLES_R1"]
 
 #: Particles summed for the leading-pulse energy (paper supplement) ...
 N_PARTICLES = 7
@@ -464,6 +465,47 @@ def pulse_energy_particles(surface_map) -> int:
         if R1_MASS_RATIOS[0] <= ratio <= R1_MASS_RATIOS[1]:
             return N_PARTICLES_R1
     return N_PARTICLES
+
+
+def pulse_energy_at(energy, particle, *, n_particles=N_PARTICLES):
+    """Leading-pulse energy at particle P: the sum of the `n_particles` particle energies centred on P.
+
+    Parameters
+    ----------
+    energy : ndarray, shape (n_p, ...)
+        Energy of each particle (J, or E/E0), particle 1 first (e.g. :meth:`sim.Result.particle_energy` at
+        the sample of P's first-passage peak, or :func:`particle_energy` of one repetition).
+    particle : int
+        P, 1-based.
+    n_particles : int
+        Odd number of particles summed: 7 (paper), 9 for the R1 beating packet (:func:`pulse_energy_particles`
+        chooses for a chain).
+
+    Returns
+    -------
+    ndarray or float, shape ``energy.shape[1:]``
+        Sum over particles ``P - n_particles // 2 .. P + n_particles // 2``.
+
+    Raises
+    ------
+    ValueError
+        An even or < 1 `n_particles`, or a window that does not fit the particles.
+
+    Examples
+    --------
+    >>> float(pulse_energy_at(np.arange(1.0, 11.0), 5))          # particles 2..8
+    35.0
+    """
+    n = n_particles
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1 or n % 2 == 0:
+        raise ValueError(f"n_particles={n!r}; need an odd number of particles >= 1 (7, or 9 for R1)")
+    e = np.asarray(energy)
+    h = n // 2
+    p = int(particle)
+    if not (h + 1 <= p <= e.shape[0] - h):
+        raise ValueError(f"the {n}-particle window around particle {p} does not fit {e.shape[0]} particles; need "
+                         f"{h + 1} <= P <= {e.shape[0] - h}")
+    return np.sum(e[p - 1 - h:p + h], axis=0)
 
 
 def _masses_heavy(obj):

@@ -23,6 +23,7 @@ from ._result import count as _count
 from ._result import int_range as _int_range
 from ._result import pm as _pm
 from ._result import shape as _shape
+from ._passage import ARRIVAL, arrival_speed, check_arrival, first_passage
 from ._tracking import leading_peak, noise_sigma
 from .energy import contact_forces
 
@@ -104,7 +105,7 @@ def _nanmean(a, axis=0):
     return nan_stats(a, axis=axis)[0]
 
 
-def track_pulse(surface_map, *, arrival="half_max", fraction=0.3, noise_sigmas=5.0, reach=2):
+def track_pulse(surface_map, *, arrival=ARRIVAL, fraction=0.3, noise_sigmas=5.0, reach=2):
     """Arrival time, peak velocity and peak contact force of the leading pulse at every particle.
 
     Parameters
@@ -112,10 +113,11 @@ def track_pulse(surface_map, *, arrival="half_max", fraction=0.3, noise_sigmas=5
     surface_map : ldvkit.SurfaceMap
         Consecutive particles.
     arrival : {"half_max", "peak"}
-        Arrival time definition: ``"half_max"`` (default), when the velocity first rises
-        through half of its peak (linear interpolation between samples) -- robust where the
-        peak is flat or double-humped, as for the light beads of AR2; ``"peak"``, the time of the
-        velocity maximum (parabolic sub-sample refinement).
+        Arrival time definition (:func:`ldvkit.analysis.first_passage`): ``"half_max"``
+        (default, :data:`ldvkit.analysis.ARRIVAL`: the rule of every speed ldvkit reports), when the
+        velocity first rises through half of its peak (linear interpolation between samples) -- robust
+        where the peak is flat or double-humped, as for the light beads of AR2; ``"peak"``, the time of
+        the velocity maximum (parabolic sub-sample refinement).
     fraction, noise_sigmas : float
         Leading-peak thresholds, as in :func:`ldvkit.analysis.leading_pulse_energy`.
     reach : int
@@ -131,7 +133,7 @@ def track_pulse(surface_map, *, arrival="half_max", fraction=0.3, noise_sigmas=5
     -----
     A particle's leading pulse is searched while the tracked front-most peak is within
     ``reach`` particles of it; its peak velocity is the maximum there, refined by a parabola
-    through the three samples around it.
+    through the three samples around it (:func:`ldvkit.analysis.first_passage`, on each repetition).
 
     Memory: the tracker works on blocks of time samples and the contact forces on blocks of particles of
     one repetition (:data:`~ldvkit.analysis._blocks.BLOCK_VALUES` values each), so beyond the map the
@@ -157,19 +159,18 @@ def track_pulse(surface_map, *, arrival="half_max", fraction=0.3, noise_sigmas=5
     _consecutive(m, "track_pulse")
     if isinstance(reach, bool) or not isinstance(reach, (int, np.integer)) or reach < 0:
         raise ValueError(f"reach={reach!r}; need an integer >= 0")
-    if arrival not in ("half_max", "peak"):
-        raise ValueError(f"Unknown arrival: {arrival!r}; use 'half_max' or 'peak'")
+    check_arrival(arrival)
     v = np.asarray(m.v, dtype=float)
     n_rep, n_p, n_t = v.shape
     idx = leading_peak(v, fraction=fraction, floor=_floor(m, noise_sigmas))
     arr = np.full((n_rep, n_p), np.nan)
     pv = np.full((n_rep, n_p), np.nan)
     pf = np.full((n_rep, n_p), np.nan)
-    t = m.t
-    dt = m.dt
     per = block_length(n_t)
     for r in range(n_rep):
-        tr = idx[r]
+        fp = first_passage(v[r], m.t, dt=m.dt, reach=reach, lead=idx[r])
+        arr[r] = fp.arrival_s(arrival)
+        pv[r] = fp.peak
         for j0 in range(0, n_p, per):
             # contact forces one block of particles of one repetition at a time (with the neighbour on each
             # side their contacts need): the temporaries scale with the block, not the map
@@ -179,35 +180,9 @@ def track_pulse(surface_map, *, arrival="half_max", fraction=0.3, noise_sigmas=5
                 warnings.simplefilter("ignore", RuntimeWarning)
                 FL, FR = contact_forces(map_view(m, r, h0, min(j1 + 1, n_p)))
             for j in range(j0, j1):
-                near = np.flatnonzero((tr >= j - reach) & (tr <= j + reach))
-                if near.size == 0:
+                if fp.index[j] < 0:
                     continue
-                a, b = near[0], near[-1] + 1
-                seg = v[r, j, a:b]
-                if np.all(np.isnan(seg)):
-                    continue
-                i = a + int(np.nanargmax(seg))
-                y1 = v[r, j, i]
-                vpk, tpk = y1, t[i]
-                if 0 < i < n_t - 1 and np.isfinite(v[r, j, i - 1]) and np.isfinite(v[r, j, i + 1]):
-                    y0, y2 = v[r, j, i - 1], v[r, j, i + 1]
-                    den = y0 - 2 * y1 + y2
-                    off = 0.5 * (y0 - y2) / den if den < 0 else 0.0
-                    off = min(max(off, -0.5), 0.5)
-                    tpk = t[i] + off * dt
-                    vpk = y1 - 0.25 * (y0 - y2) * off
-                pv[r, j] = vpk
-                if arrival == "peak":
-                    arr[r, j] = tpk
-                else:
-                    # first rise through half the peak in the search interval (the first hump of a
-                    # double-humped light bead), linear interpolation between the two samples
-                    k = a + int(np.argmax(seg >= 0.5 * vpk))
-                    if k > 0 and np.isfinite(v[r, j, k - 1]) and v[r, j, k - 1] < 0.5 * vpk:
-                        y_a, y_b = v[r, j, k - 1], v[r, j, k]
-                        arr[r, j] = t[k - 1] + (0.5 * vpk - y_a) / (y_b - y_a) * dt
-                    else:
-                        arr[r, j] = t[k]
+                a, b = int(fp.start[j]), int(fp.stop[j])
                 fseg = np.concatenate([FL[0, j - h0, a:b], FR[0, j - h0, a:b]])
                 if np.any(np.isfinite(fseg)):
                     pf[r, j] = np.nanmax(fseg)
@@ -271,20 +246,6 @@ class PulseSpeed(KeyAccess):
         return plot.pulse_speed_profile(prof["particle"], prof["speed_m_s"], ax=plot.notebook_axes(ax), **kw)
 
 
-def _fit_speed(x, t):
-    ok = np.isfinite(x) & np.isfinite(t)
-    if ok.sum() < 3:
-        return np.nan, np.nan
-    x, t = x[ok], t[ok]
-    if np.ptp(t) <= 0:
-        return np.nan, np.nan
-    res = scipy.stats.linregress(x, t)        # t = x / V + t0: the error is in time
-    if not res.slope > 0:
-        return np.nan, np.nan
-    V = 1.0 / res.slope
-    return V, V * res.stderr / res.slope
-
-
 def pulse_speed(surface_map_or_track, *, particles=None, span=3, **track_options):
     """Speed of the leading pulse, fitted along the chain, and its local profile.
 
@@ -307,7 +268,8 @@ def pulse_speed(surface_map_or_track, *, particles=None, span=3, **track_options
     Notes
     -----
     Fit of mean arrival time against position, ``t = x / V + t0`` (least squares in time,
-    :func:`scipy.stats.linregress`), so ``V`` is in m/s.
+    :func:`ldvkit.analysis.arrival_speed`, the one speed fit), so ``V`` is in m/s. The arrival rule is
+    ``track_options["arrival"]``, default ``"half_max"`` (README, "Which pulse speed").
 
     Examples
     --------
@@ -331,14 +293,14 @@ def pulse_speed(surface_map_or_track, *, particles=None, span=3, **track_options
         if not use.any():
             raise AnalysisError(f"particles={particles!r} selects none of the tracked particles "
                                 f"{tr.particles[0]}..{tr.particles[-1]}")
-    V, se = _fit_speed(x[use], ta[use])
+    V, se = arrival_speed(x[use], ta[use])
     if not np.isfinite(V):
         raise AnalysisError("the leading pulse was found at fewer than 3 particles (or did not move forward); "
                             "no speed can be fitted")
     h = span // 2
     prof = np.full(x.size, np.nan)
     for j in range(h, x.size - h):
-        prof[j] = _fit_speed(x[j - h:j + h + 1], ta[j - h:j + h + 1])[0]
+        prof[j] = arrival_speed(x[j - h:j + h + 1], ta[j - h:j + h + 1])[0]
     return PulseSpeed(float(V), float(se), {"particle": tr.particles.copy(), "speed_m_s": prof},
                       tr.particles[use & np.isfinite(ta)], tr)
 
