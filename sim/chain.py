@@ -16,6 +16,7 @@ __all__ = [
     "paper_chain",
     "diatomic_chain",
     "hertz_beta",
+    "light_radius",
 ]
 
 
@@ -292,6 +293,36 @@ def paper_chain(case, n_beads=None):
                  wall_right=True, name=key)
 
 
+def light_radius(heavy_radius, mass_ratio):
+    """Radius of a sphere of the same material as one of `heavy_radius` with `mass_ratio` times its mass.
+
+    ``heavy_radius * mass_ratio**(1/3)`` (mass goes as the radius cubed): a chain's light bead (mass ratio
+    m/M <= 1) or a striker (M0/M, any positive value).
+
+    Parameters
+    ----------
+    heavy_radius : float, m
+    mass_ratio : float
+        Mass over the heavy sphere's mass, > 0.
+
+    Returns
+    -------
+    float, m
+
+    Examples
+    --------
+    >>> round(light_radius(9.525e-3, 0.59) * 1e3, 3)      # R1's light bead, mm
+    7.989
+    """
+    mr = float(mass_ratio)
+    if not (mr > 0 and math.isfinite(mr)):
+        raise ValueError(f"mass_ratio={mass_ratio!r}; need a finite value > 0")
+    return float(heavy_radius) * mr ** (1.0 / 3.0)
+
+
+_light_radius = light_radius          # diatomic_chain's parameter `light_radius` shadows the function
+
+
 def diatomic_chain(n_beads, heavy_radius, light_radius=None, mass_ratio=None, material=CHROME_STEEL,
                    wall=True):
     """An alternating heavy/light chain, heavy first.
@@ -322,7 +353,7 @@ def diatomic_chain(n_beads, heavy_radius, light_radius=None, mass_ratio=None, ma
         mr = float(mass_ratio)
         if not (0 < mr <= 1):
             raise ValueError(f"mass_ratio={mass_ratio!r}; need 0 < mass_ratio <= 1")
-        rl = rh * mr ** (1.0 / 3.0)
+        rl = _light_radius(rh, mr)
     elif light_radius is not None:
         rl = float(light_radius)
         if not (rl > 0 and math.isfinite(rl)):

@@ -67,6 +67,11 @@ class Striker:
             mat = self.material if self.material is not None else CHROME_STEEL
             object.__setattr__(self, "mass", float(mat.sphere_mass(self.radius)))
 
+    @property
+    def kinetic_energy(self):
+        """The striker's kinetic energy at the impact, ``E0 = 1/2 M0 v0^2``, J (None while its mass is unknown)."""
+        return None if self.mass is None else 0.5 * self.mass * self.velocity ** 2
+
     def resolved(self, chain):
         """A copy with radius (bead 1's), material (the chain's) and mass filled in."""
         radius = self.radius if self.radius is not None else float(chain.radii[0])
@@ -201,8 +206,86 @@ class Result:
         return None if self.striker is None else self.striker.velocity
 
     @property
+    def E0(self):
+        """The striker's kinetic energy at the impact, ``1/2 M0 v0^2``, J (None without a striker)."""
+        return None if self.striker is None else self.striker.kinetic_energy
+
+    @property
     def n_t(self):
         return self.t.size
+
+    def view(self, beads=None, samples=None):
+        """The same run restricted to some beads and samples, sharing the arrays (numpy views, nothing copied).
+
+        Parameters
+        ----------
+        beads : slice, optional
+            Consecutive beads (0-based, step 1), e.g. ``slice(9, 12)`` for beads 10..12; default all. A sub-chain
+            keeps the striker only if it starts at bead 1 and each wall only at its own end, so its
+            :meth:`forces` and :meth:`particle_energy` are those of the beads' own contacts (the contacts
+            to beads left out are not in it).
+        samples : slice, optional
+            Samples (any step), e.g. ``slice(i, i + 1)`` for one sample; default all.
+
+        Returns
+        -------
+        Result
+            ``t``, ``u``, ``v``, ``striker_u``, ``striker_v`` are views of this result's arrays.
+
+        Raises
+        ------
+        ValueError
+            A selection that is not a slice (an index array would copy), a bead slice with a step or no bead,
+            or a bead selection of a run with initial gaps or precompression (their static loads belong to the
+            whole chain).
+
+        Examples
+        --------
+        >>> import numpy as np, sim
+        >>> r = sim.simulate(sim.paper_chain("AR1", 10), t_end=1e-4)
+        >>> w = r.view(beads=slice(2, 5), samples=slice(0, 50))
+        >>> w.u.shape, w.chain.n_beads, np.shares_memory(w.v, r.v)
+        ((3, 50), 3, True)
+        """
+        for name, sel in (("beads", beads), ("samples", samples)):
+            if sel is not None and not isinstance(sel, slice):
+                raise ValueError(f"Result.view({name}={sel!r}): need a slice (an index array would copy the data)")
+        s = slice(None) if samples is None else samples
+        chain, striker, damping = self.chain, self.striker, self.damping
+        b = slice(None)
+        if beads is not None:
+            first, stop, step = beads.indices(self.chain.n_beads)
+            if step != 1 or stop <= first:
+                raise ValueError(f"Result.view(beads={beads!r}): need consecutive beads (step 1, at least one) of "
+                                 f"the {self.chain.n_beads}")
+            if (first, stop) != (0, self.chain.n_beads):
+                if self.precompression or (self.initial_gap is not None and np.any(self.initial_gap != 0)):
+                    raise ValueError("Result.view(beads=...) refuses a run with initial_gap or precompression "
+                                     "(their static loads belong to the whole chain)")
+                b = slice(first, stop)
+                ch = self.chain
+                chain = Chain(ch.radii[b], ch.material, wall_left=ch.wall_left and first == 0,
+                              wall_right=ch.wall_right and stop == ch.n_beads, masses=ch.masses[b])
+                striker = self.striker if first == 0 else None
+                if damping is not None and np.ndim(damping) > 0:          # per contact, DESIGN order
+                    mask = _contact_mask(ch, self.striker is not None)
+                    c = np.zeros(mask.size)
+                    c[mask] = damping
+                    k0 = int(self.striker is not None)
+                    lo = first + k0 if first > 0 else 0          # padded contact before the sub-chain's first body
+                    sub = c[lo:stop + k0 + 1]                    # ... to the one after its last
+                    damping = sub[_contact_mask(chain, striker is not None)]
+        keep_striker = striker is not None
+        dissipated = None
+        if self._dissipated is not None and b == slice(None):
+            dissipated = self._dissipated[s]
+        out = Result(self.t[s], self.u[b, s], self.v[b, s], self.striker_u[s] if keep_striker else None,
+                     self.striker_v[s] if keep_striker else None, chain, striker, dt=self.dt, method=self.method,
+                     sample_rate=self.sample_rate, damping=damping,
+                     initial_gap=self.initial_gap if b == slice(None) else None,
+                     precompression=self.precompression if b == slice(None) else None,
+                     dissipation=self.dissipation, dissipated=dissipated)
+        return out
 
     @property
     def dissipative(self):
