@@ -65,9 +65,9 @@ def test_the_speed_is_the_fit_over_the_beads_it_names(short):
     first, last = info["metric_beads"]["speed_m_s"][0]["beads"]
     p = sweep.resolve_points({"v0": [1.5], "mass_ratio": [1.0]}, n_beads=164, t_end=12e-3)[0]
     res = run_task([p], [], p.v0, store_maps=True)[0]["result"]
-    _, t_pk, _ = M.first_passage(res)
+    t_arr = M.passage(res).half_max_s              # the report's arrival rule (README, "Which pulse speed")
     x = res.chain.positions[first - 1:last]
-    slope = np.polyfit(x, t_pk[first - 1:last], 1)[0]
+    slope = np.polyfit(x, t_arr[first - 1:last], 1)[0]
     assert df["speed_m_s"].iloc[4] == pytest.approx(1.0 / slope, rel=1e-12)
     # and the whole 20-80 % range of the long record gives a (slightly) different speed: it says so too
     full = M.pulse_speed(res, p)

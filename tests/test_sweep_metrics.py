@@ -46,6 +46,25 @@ def test_ar1_speed_is_nesterenkos(chains):
     assert ar1["speed_m_s"] == pytest.approx(V_s, rel=0.02)
 
 
+def test_sweep_speed_is_the_reports_speed_on_the_same_beads():
+    """One speed definition (issue 20): the sweep's speed_m_s and analysis.pulse_speed of the simulation's map over
+    the beads the sweep names are one number (they were 1.6 % apart: peak times against half-maximum arrivals)."""
+    from ldvkit import SurfaceMap, analysis
+    from ldvkit.sweep.runner import run_task
+    p = sweep.resolve_points({"mass_ratio": [0.59]}, case="R1", n_beads=80, energy_at=[10])[0]
+    res = run_task([p], [], p.v0, store_maps=True)[0]["result"]
+    out = M.pulse_speed(res, p)
+    first, last = out[M.BEADS_KEY]["speed_m_s"]
+    m = SurfaceMap.from_result(res)
+    report = analysis.pulse_speed(m, particles=(first, last))
+    assert out["speed_m_s"] == pytest.approx(report.pulse_speed_m_s, rel=1e-12)
+    assert list(report.particles_used) == list(range(first, last + 1))
+    by_peak = analysis.pulse_speed(m, particles=(first, last), arrival="peak").pulse_speed_m_s
+    assert abs(by_peak / out["speed_m_s"] - 1) > 1e-3          # the rule matters: peak times give another speed
+    # the named option of the one fit: the sweep's first passages with arrival="peak" give the peak speed
+    assert M._fit_speed(res, first, last, arrival="peak") == pytest.approx(by_peak, rel=1e-12)
+
+
 def test_ar1_width_is_about_five_particles(chains):
     w = chains.iloc[0]["width_particles"]
     assert 5.0 < w < 6.5                                      # supplement V: "slightly larger than five"

@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy  # lazy: scipy.stats (~0.3 s) loads on first use (scipy's lazy submodules), only for speed fits
 
 from ._errors import AnalysisError
 from ._tracking import leading_peak
@@ -179,7 +178,7 @@ def first_passage(v, t, *, dt=None, fraction=0.3, floor=None, reach=2, lead=None
 def arrival_speed(positions_m, arrival_s):
     """The one pulse-speed fit: a straight line ``t = x / V + t0`` through arrival times against positions.
 
-    Least squares in time (the error is in the arrival time), :func:`scipy.stats.linregress`.
+    Least squares in time (the error is in the arrival time), as :func:`scipy.stats.linregress`.
 
     Parameters
     ----------
@@ -208,8 +207,18 @@ def arrival_speed(positions_m, arrival_s):
     x, t = x[ok], t[ok]
     if np.ptp(t) <= 0:
         return np.nan, np.nan
-    res = scipy.stats.linregress(x, t)        # t = x / V + t0: the error is in time
-    if not res.slope > 0:
+    slope, stderr = _line_slope(x, t)          # t = x / V + t0: the error is in time
+    if not slope > 0:
         return np.nan, np.nan
-    V = 1.0 / res.slope
-    return V, V * res.stderr / res.slope
+    V = 1.0 / slope
+    return V, V * stderr / slope
+
+
+def _line_slope(x, y):
+    """Least-squares slope of y against x and its standard error (n >= 3), as :func:`scipy.stats.linregress`
+    computes them (the same arithmetic: a sweep's worker never loads scipy.stats, ~0.3 s)."""
+    ssxm, ssxym, _, ssym = np.cov(x, y, bias=1).flat
+    if ssxm == 0.0 or ssym == 0.0:
+        return np.nan, np.nan
+    r = min(max(ssxym / np.sqrt(ssxm * ssym), -1.0), 1.0)
+    return ssxym / ssxm, np.sqrt((1 - r ** 2) * ssym / ssxm / (x.size - 2))

@@ -7,12 +7,16 @@ values are stored per point in ``runs.h5``. The built-in metrics (:data:`METRICS
     ``max |E(t) - E(0)| / E(0)`` of the run (total energy, every contact's full potential).
 ``E_lead``
     ``E_lead_p{P}`` for each P of the point's ``energy_at``: the leading-pulse energy E/E0, the
-    energy of the 7 particles centred on particle P (contact potential split between partners,
+    energy of the 7 particles centred on particle P (:func:`ldvkit.analysis.pulse_energy_at` with
+    :data:`ldvkit.analysis.N_PARTICLES`; contact potential split between partners,
     ``sim.Result.particle_energy``), at the sample of P's first-passage velocity peak,
-    normalised by ``E0 = 1/2 M0 v0^2`` (the striker's kinetic energy).
+    normalised by ``E0 = 1/2 M0 v0^2`` (the striker's kinetic energy, ``sim.Result.E0``).
 ``speed_m_s``
-    Leading-pulse speed, m/s: straight-line fit of the first-passage peak times against bead
-    positions for the beads between 20 % and 80 % of the chain that the leading pulse has passed.
+    Leading-pulse speed, m/s: the report's fit (:func:`ldvkit.analysis.arrival_speed`) of the
+    first-passage half-maximum arrivals (:func:`ldvkit.analysis.first_passage`, arrival
+    :data:`ldvkit.analysis.ARRIVAL`) against bead positions, for the beads between 20 % and 80 % of
+    the chain that the leading pulse has passed: ``ldvkit.analysis.pulse_speed`` of the same beads
+    gives the same number (README, "Which pulse speed").
 ``width_particles``
     Solitary-wave width by the supplement's n + 1 rule at 0.1 % of the peak velocity
     (:func:`ldvkit.analysis.solitary_wave_width`), mean over the frames in which the pulse is in the
@@ -41,9 +45,17 @@ import weakref
 
 import numpy as np
 
-__all__ = ["METRICS", "parabolic_vertex", "DEFAULT_METRICS", "register_metric", "resolve_metrics", "metric_name", "first_passage",
+import sim
+
+from ..analysis import (ARRIVAL, N_PARTICLES, arrival_speed, leading_peak, nesterenko_speed, parabolic_vertex,
+                        pulse_energy_at, solitary_wave_width)
+from ..analysis import first_passage as _first_passage
+from ..surface import SurfaceMap
+
+__all__ = ["METRICS", "DEFAULT_METRICS", "register_metric", "resolve_metrics", "metric_name", "first_passage",
            "default_t_end", "share_rescaled", "FORCE_THRESHOLD_N", "WIDTH_THRESHOLD", "passed_beads", "BEADS_KEY",
-           "NOTES_KEY", "record_needs"]
+           "NOTES_KEY", "record_needs", "passage", "lead_ratio_metric", "scan_metric", "train_metric",
+           "striker_train_metric"]
 
 #: Peak-force threshold of the solitary-wave train (supplement IV), N.
 FORCE_THRESHOLD_N = 0.2
@@ -65,21 +77,29 @@ def _cached(result, key, fn):
     return d[key]
 
 
-def parabolic_vertex(y0, y1, y2):
-    """Offset (samples, in [-0.5, 0.5]) and value of the vertex through three samples around a maximum."""
-    den = y0 - 2.0 * y1 + y2
-    off = 0.5 * (y0 - y2) / den if den < 0 else 0.0
-    off = min(max(off, -0.5), 0.5)
-    return off, y1 - 0.25 * (y0 - y2) * off
+def passage(result):
+    """The leading pulse's first passage at every bead of `result` (:func:`ldvkit.analysis.first_passage`), cached.
+
+    The leading (front-most) peak is tracked along the chain with
+    :func:`ldvkit.analysis.leading_peak` (30 % of the largest velocity along the chain); bead j's first
+    passage is the interval in which the tracked peak is within two beads of it: its peak is the largest
+    velocity there (time and value refined by a parabola), its arrival the half-maximum crossing of the
+    leading edge.
+
+    Parameters
+    ----------
+    result : sim.Result
+
+    Returns
+    -------
+    ldvkit.analysis.FirstPassage
+    """
+    return _cached(result, "first_passage", lambda: _first_passage(np.asarray(result.v, dtype=float), result.t,
+                                                                   dt=1.0 / result.sample_rate, fraction=0.3))
 
 
 def first_passage(result):
-    """First-passage velocity peak of every bead: the leading pulse's maximum as it passes.
-
-    The leading (front-most) peak is tracked along the chain with
-    :func:`ldvkit.analysis.leading_peak`; bead j's first passage is the interval in which the tracked
-    peak is within two beads of it, and its peak is the largest velocity there (sample index, and
-    time and value refined by a parabola through the three samples around it).
+    """First-passage velocity peak of every bead: the leading pulse's maximum as it passes (:func:`passage`).
 
     Parameters
     ----------
@@ -94,32 +114,8 @@ def first_passage(result):
     v : ndarray, shape (n_beads,), m/s
         Refined peak velocity (NaN where none).
     """
-    def compute():
-        from ..analysis import leading_peak
-        v = np.asarray(result.v, dtype=float)
-        n, n_t = v.shape
-        idx = leading_peak(v, fraction=0.3)
-        dt = 1.0 / result.sample_rate
-        i_pk = np.full(n, -1)
-        t_pk = np.full(n, np.nan)
-        v_pk = np.full(n, np.nan)
-        lo = np.searchsorted(idx, np.arange(n) - 2, side="left")
-        hi = np.searchsorted(idx, np.arange(n) + 2, side="right")
-        _CACHE.setdefault(result, {})["passage_end"] = hi     # (see passed_beads)
-        for j in range(n):
-            a, b = int(lo[j]), int(hi[j])
-            if b <= a:
-                continue
-            i = a + int(np.argmax(v[j, a:b]))
-            i_pk[j] = i
-            if 0 < i < n_t - 1:
-                off, val = parabolic_vertex(v[j, i - 1], v[j, i], v[j, i + 1])
-            else:
-                off, val = 0.0, v[j, i]
-            t_pk[j] = result.t[i] + off * dt
-            v_pk[j] = val
-        return i_pk, t_pk, v_pk
-    return _cached(result, "first_passage", compute)
+    fp = passage(result)
+    return fp.index, fp.peak_s, fp.peak
 
 
 def _horizon_samples(result, point):
@@ -148,8 +144,7 @@ def passed_beads(result, point=None):
     -------
     int
     """
-    first_passage(result)
-    end = _CACHE[result]["passage_end"]             # sample at which the peak is past bead j + 2 (n_t: never)
+    end = passage(result).stop                      # sample at which the peak is past bead j + 2 (n_t: never)
     return int(np.searchsorted(end, _horizon_samples(result, point), side="left"))
 
 
@@ -160,17 +155,17 @@ def _horizon_text(result, point):
     return f"{t:.4g} s{common}"
 
 
-def _e0(result):
-    return 0.5 * result.striker.mass * result.striker.velocity ** 2
-
-
 def energy_error(result, point):
     """``{"energy_error": max |E - E0| / E0}`` of the run (``sim.Result.energy_error``)."""
     return {"energy_error": float(result.energy_error())}
 
 
 def leading_energy(result, point):
-    """``{"E_lead_p{P}": E/E0}`` for each P of ``point.energy_at`` (DESIGN.md's 7-particle recipe)."""
+    """``{"E_lead_p{P}": E/E0}`` for each P of ``point.energy_at`` (DESIGN.md's 7-particle recipe).
+
+    :func:`ldvkit.analysis.pulse_energy_at` with ``n_particles=7`` (:data:`ldvkit.analysis.N_PARTICLES`) on
+    sim's particle energies at the one sample of P's first-passage peak (``sim.Result.view``: no copy).
+    """
     i_pk, _, _ = first_passage(result)
     n = result.chain.n_beads
     m = passed_beads(result, point)
@@ -183,49 +178,37 @@ def leading_energy(result, point):
         out[NOTES_KEY] = notes
     if not want:
         return out
-    cols = sorted(set(want.values()))
-    energy = _at_samples(result, cols).particle_energy()          # sim's E_n, only at the samples needed
-    e0 = _e0(result)
-    for p, i in want.items():
-        out[f"E_lead_p{p}"] = float(np.sum(energy[p - 4:p + 3, cols.index(i)]) / e0)
+    energy = {i: result.view(samples=slice(i, i + 1)).particle_energy()[:, 0] for i in set(want.values())}
+    for p, i in want.items():                     # sim's E_n, only at the samples needed
+        out[f"E_lead_p{p}"] = float(pulse_energy_at(energy[i], p, n_particles=N_PARTICLES) / result.E0)
     return out
-
-
-def _at_samples(result, cols):
-    """The same Result at a few samples only (for sim's energy formulas without the whole record)."""
-    import sim
-    r = result
-    su = None if r.striker_u is None else r.striker_u[cols]
-    sv = None if r.striker_v is None else r.striker_v[cols]
-    return sim.Result(r.t[cols], r.u[:, cols], r.v[:, cols], su, sv, r.chain, r.striker, dt=r.dt, method=r.method,
-                      sample_rate=r.sample_rate, damping=r.damping, initial_gap=r.initial_gap,
-                      precompression=r.precompression)
 
 
 def _contact_force(result, k):
     """Force (N, over time) of the contact between bead k and k + 1 (1-based), by sim's own contact law.
 
-    ``Result.forces`` of a two-bead sub-chain (beads k, k + 1, no walls, no striker) holding their motion:
-    the same law, damping included, without computing every contact.
+    ``Result.forces`` of the two beads' view (``sim.Result.view``: their motion, not copied; the law, damping
+    included), without computing every contact.
     """
-    import sim
-    r = result
-    ch = r.chain
-    sub = sim.Chain(ch.radii[k - 1:k + 1], ch.material, wall_left=False, wall_right=False,
-                    masses=ch.masses[k - 1:k + 1])
-    damping = r.damping
-    if damping is not None and np.ndim(damping) > 0:
-        damping = float(np.asarray(damping)[int(ch.wall_left) + int(r.striker is not None) + k - 1])
-    two = sim.Result(r.t, r.u[k - 1:k + 1], r.v[k - 1:k + 1], None, None, sub, None, dt=r.dt, method=r.method,
-                     sample_rate=r.sample_rate, damping=damping)
-    return two.forces()[0]
+    two = result.view(beads=slice(k - 1, k + 1))
+    first = int(two.chain.wall_left) + int(two.striker is not None)      # the bead-bead contact's row
+    return two.forces(contacts=[first])[0]
+
+
+def _fit_speed(result, first, last, arrival=ARRIVAL):
+    """Leading-pulse speed (m/s) over beads first..last (1-based): :func:`ldvkit.analysis.arrival_speed` of their
+    first-passage arrivals (rule `arrival`) against their positions; NaN with fewer than 3 arrivals."""
+    sel = slice(first - 1, last)
+    return float(arrival_speed(result.chain.positions[sel], passage(result).arrival_s(arrival)[sel])[0])
 
 
 def pulse_speed(result, point=None):
-    """``{"speed_m_s": V}``: fit of first-passage peak times over the passed beads at 20-80 % of the chain.
+    """``{"speed_m_s": V}``: the report's speed fit over the passed beads at 20-80 % of the chain.
 
-    Only beads the leading pulse has passed inside the horizon (:func:`passed_beads`) are fitted; with
-    fewer than 3 of them the speed is NaN, with the reason under :data:`NOTES_KEY`.
+    :func:`ldvkit.analysis.arrival_speed` of the beads' half-maximum arrivals (:data:`ldvkit.analysis.ARRIVAL`)
+    against their positions: the number ``ldvkit.analysis.pulse_speed`` gives on the same beads of the
+    simulation's map. Only beads the leading pulse has passed inside the horizon (:func:`passed_beads`) are
+    fitted; with fewer than 3 of them the speed is NaN, with the reason under :data:`NOTES_KEY`.
     """
     n = result.chain.n_beads
     a, b = max(int(math.ceil(0.2 * n)), 1), int(math.floor(0.8 * n))
@@ -233,15 +216,7 @@ def pulse_speed(result, point=None):
     last = min(b, m)
 
     def compute():
-        _, t_pk, _ = first_passage(result)
-        sel = slice(a - 1, last)
-        x = result.chain.positions[sel]
-        t = t_pk[sel]
-        ok = np.isfinite(t)
-        if ok.sum() < 3 or np.ptp(t[ok]) <= 0:
-            return float("nan")
-        slope = np.polyfit(x[ok], t[ok], 1)[0]        # t = x / V + t0: the error is in time
-        return float(1.0 / slope) if slope > 0 else float("nan")
+        return _fit_speed(result, a, last)
     V = _cached(result, ("speed", _horizon_samples(result, point)), compute) if last - a + 1 >= 3 else float("nan")
     out = {"speed_m_s": V}
     if np.isfinite(V):
@@ -280,8 +255,6 @@ def wave_width(result, point=None):
 
 def _width(result, lo, hi):
     """Mean n + 1 width while the leading pulse crosses beads lo..hi (1-based; hi passed)."""
-    from ..analysis import solitary_wave_width
-    from ..surface import SurfaceMap
     n = result.chain.n_beads
     # only the beads and samples that can matter: the middle half (+ a margin wider than any wave) while the
     # leading pulse crosses it
@@ -302,7 +275,7 @@ def _width(result, lo, hi):
 def share_rescaled(source, target, factors):
     """Give `target` (`source` Hertz-rescaled, whole record) what was computed on `source`, rescaled exactly.
 
-    The first-passage peaks (same samples; times x ``factors.t``, velocities x ``factors.v``), the pulse
+    The first passages (same samples; times x ``factors.t``, velocities x ``factors.v``), the pulse
     speed (/ ``factors.t``: positions are fixed, times scale) and the width
     (unchanged: the velocity field is the same up to one factor, and the threshold is relative) are
     v0-covariant, so a ``v0`` axis computes them once. Metrics that depend on an absolute level (the
@@ -314,10 +287,9 @@ def share_rescaled(source, target, factors):
         return
     out = _CACHE.setdefault(target, {})
     if "first_passage" in d:
-        i, t, v = d["first_passage"]
-        out.setdefault("first_passage", (i, t * factors.t, v * factors.v))
-    if "passage_end" in d:
-        out.setdefault("passage_end", d["passage_end"])          # sample indices: the same
+        fp = d["first_passage"]                                 # sample indices: the same; times, velocities scale
+        out.setdefault("first_passage", type(fp)(fp.start, fp.stop, fp.index, fp.peak_s * factors.t,
+                                                 fp.peak * factors.v, fp.half_max_s * factors.t))
     for key, value in d.items():                                # keyed by the horizon's sample count
         if isinstance(key, tuple) and key[0] == "speed":
             out.setdefault(key, value / factors.t)
@@ -440,10 +412,8 @@ def resolve_metrics(metrics):
     return out
 
 
-def _hertz_peak_force(point):
-    """Peak force (N) of the striker's Hertz impact on bead 1 at ``point.v0`` (an estimate of F_m)."""
-    import sim
-    chain = point.chain()
+def _hertz_peak_force(point, chain):
+    """Peak force (N) of the striker's Hertz impact on bead 1 of `chain` at ``point.v0`` (an estimate of F_m)."""
     st = point.striker().resolved(chain)
     beta = float(sim.hertz_beta(chain.material, st.radius, chain.radii[0]))
     m1 = float(chain.masses[0])
@@ -486,7 +456,7 @@ def record_needs(point, names):
     return out
 
 
-def default_t_end(point, margin=1.6):
+def default_t_end(point, margin=1.6, *, chain=None):
     """Record length (s) for the leading pulse to cross the chain: ``margin * L / V_est``.
 
     ``L`` is the chain length, ``V_est`` Nesterenko's solitary-wave speed
@@ -494,9 +464,19 @@ def default_t_end(point, margin=1.6):
     the striker's Hertz impact on bead 1. The margin covers diatomic chains, which are slower, and the
     metrics' need to see the pulse at 80 % of the chain and the force train at 3/4 until the wall
     reflection returns. It scales as ``v0^(-1/5)``, like the Hertz rescaling.
+
+    Parameters
+    ----------
+    point : Point
+    margin : float
+    chain : sim.Chain, optional
+        ``point.chain()``, when the caller has built it already (it is built once per point).
+
+    Returns
+    -------
+    float, s
     """
-    from ..analysis import nesterenko_speed
-    chain = point.chain()
+    chain = point.chain() if chain is None else chain
     L = float(2.0 * np.sum(chain.radii))
-    V = nesterenko_speed(_hertz_peak_force(point), 1e-3 * point.heavy_diameter_mm, chain.material)
+    V = nesterenko_speed(_hertz_peak_force(point, chain), 1e-3 * point.heavy_diameter_mm, chain.material)
     return margin * L / V
