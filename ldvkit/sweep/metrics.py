@@ -36,7 +36,10 @@ used are returned under :data:`BEADS_KEY` (``{column: [first, last]}``, 1-based)
 under :data:`NOTES_KEY` (``{column: reason}``); the runner writes both to ``sweep.json``.
 
 User metrics are module-level (picklable) functions of the same signature, passed to
-:func:`ldvkit.sweep.run` by object or registered by name with :func:`register_metric`.
+:func:`ldvkit.sweep.run` by object or registered by name with :func:`register_metric`. The paper's scans
+(``ldvkit paper``) use :func:`scan_metric` (the kept fraction ``E_lead(120) / E_lead(40)``, 11 particles,
+:func:`lead_ratio_metric`) and :func:`striker_train_metric` (:func:`train_metric`), defined here and not
+registered.
 """
 from __future__ import annotations
 
@@ -480,3 +483,135 @@ def default_t_end(point, margin=1.6, *, chain=None):
     L = float(2.0 * np.sum(chain.radii))
     V = nesterenko_speed(_hertz_peak_force(point, chain), 1e-3 * point.heavy_diameter_mm, chain.material)
     return margin * L / V
+
+
+# --------------------------------------------------------------------------------- the paper's metrics
+# (``ldvkit paper`` runs its mass-ratio and striker scans through the sweep engine with these)
+def lead_ratio_metric(result, point=None, *, particles=(40, 120), window=11):
+    """Sweep metric: fraction of the leading-pulse energy kept from particle P1 to P2.
+
+    ``E_lead`` is the leading-pulse energy (E/E0, E0 = 1/2 M0 v0^2): the energy of the ``window``
+    particles centred on the leading velocity peak, tracked as in
+    :func:`ldvkit.analysis.leading_pulse_energy` (:func:`ldvkit.analysis.leading_peak`), averaged
+    over the times the window is centred on the heavy-light cell ``(P - 1, P)``.  The particle
+    energies are the simulation's exact ones (:meth:`sim.Result.particle_energy`, from the
+    displacements; the map-based analysis integrates velocities).  The metric is
+    ``lead_ratio = E_lead(P2) / E_lead(P1)``: 1 at an anti-resonance (no shedding).
+
+    Parameters
+    ----------
+    result : sim.Result
+        Struck at bead 1.
+    point : mapping, optional
+        The sweep point (unused: the signature of a sweep metric).
+    particles : (int, int)
+        P1 < P2, even (light) particles.
+    window : int
+        Odd number of particles summed.  11, not the paper's 7: near the small anti-resonances
+        the solitary wave is ~10 particles wide, a 7-particle window clips it, and the clipped
+        share changes with the pulse's position between particles (noise of ~5e-4 in the ratio,
+        more than the shedding near AR5..AR8); with 11 the ratio is reproducible to ~1e-5.
+
+    Returns
+    -------
+    dict
+        ``{"E_lead_a": E_lead(P1), "E_lead_b": E_lead(P2), "lead_ratio": ratio}`` (NaN when the
+        pulse did not reach P2).
+    """
+    v = np.asarray(result.v, dtype=float)
+    idx = leading_peak(v, fraction=0.3)                      # (n_t,), 0-based
+    E = result.particle_energy() / result.E0
+    h = window // 2
+    n_b = v.shape[0]
+    vals = []
+    for p in particles:
+        # particle numbers p - 1, p are indices p - 2, p - 1
+        ts = np.flatnonzero((idx >= p - 2) & (idx <= p - 1) & (idx + h < n_b - 1))
+        if ts.size == 0:
+            vals.append(float("nan"))
+            continue
+        tot = [E[max(0, i - h):i + h + 1, j].sum() for i, j in zip(idx[ts], ts)]
+        vals.append(float(np.mean(tot)))
+    a, b = vals
+    return {"E_lead_a": a, "E_lead_b": b, "lead_ratio": b / a if a > 0 else float("nan")}
+
+
+# ------------------------------------------------------------------------------- striker scan
+def train_metric(result, point=None, *, contact=100, threshold_N=0.2, speed_span=100):
+    """Sweep metric: the solitary-wave train at one contact, before the wall reflection returns.
+
+    Parameters
+    ----------
+    result : sim.Result
+        A chain struck at bead 1, with a right wall.
+    point : mapping, optional
+        Unused (sweep metric signature).
+    contact : int
+        Measuring contact: between beads ``contact`` and ``contact + 1``.
+    threshold_N : float, N
+        Peaks of the contact force above this count as pulses (supplement Fig. 7: 0.2 N).
+    speed_span : int
+        The leading pulse's peak force is measured over contacts ``contact .. contact + speed_span``, its
+        speed over beads ``contact .. contact + speed_span`` (the sweep's ``speed_m_s`` rule there:
+        half-maximum arrivals, :func:`_fit_speed`).
+
+    Returns
+    -------
+    dict
+        ``peak_forces_N`` (ndarray, largest first in time order), ``n_pulses``, ``t_cut_s`` (the
+        wall reflection's estimated return), ``lead_force_N`` (mean peak force of the leading pulse
+        over the speed span), ``lead_speed_m_s`` (the report's speed rule, README "Which pulse speed").
+
+    Notes
+    -----
+    Column ``c`` of ``result.forces()`` is the contact between beads c and c + 1 (column 0 is the
+    striker's).  The reflection is taken to return at ``t_wall + (t_wall - t_c)``, with
+    ``t_c``, ``t_wall`` the times the force first exceeds the threshold at the measuring contact
+    and at the wall (the leading pulse runs back at about its own speed); peaks after that are
+    not counted.
+    """
+    from scipy.signal import find_peaks  # lazy: scipy.signal (~0.5 s) for the paper's striker scan only
+    F = result.forces()                 # (n_contacts, n_t): striker-bead 1, bead 1-2, ..., bead N-wall
+    t = result.t
+    n_b = result.chain.n_beads
+    fc = F[contact]
+    fw = F[-1]
+    above_c = np.flatnonzero(fc > threshold_N)
+    above_w = np.flatnonzero(fw > threshold_N)
+    if above_c.size == 0:
+        return {"peak_forces_N": np.zeros(0), "n_pulses": 0, "t_cut_s": float("nan"),
+                "lead_force_N": float("nan"), "lead_speed_m_s": float("nan")}
+    t_c = t[above_c[0]]
+    t_cut = (2 * t[above_w[0]] - t_c) if above_w.size else t[-1]
+    keep = t < t_cut
+    pk, props = find_peaks(fc[keep], height=threshold_N)
+    peaks = props["peak_heights"]
+    # leading pulse: first peak at each contact of the span
+    hi = min(contact + speed_span, n_b - 2)
+    fp = []
+    for c in range(contact, hi + 1):
+        fcc = F[c]
+        j = np.flatnonzero(fcc > 0.5 * np.max(fcc[keep]) if keep.any() else fcc > threshold_N)
+        if j.size == 0:
+            continue
+        j1 = j[0]
+        while j1 + 1 < fcc.size and fcc[j1 + 1] >= fcc[j1]:
+            j1 += 1
+        fp.append(fcc[j1])
+    V = _fit_speed(result, contact, hi)              # beads contact..hi: the one speed rule (half-maximum arrivals)
+    return {"peak_forces_N": np.asarray(peaks, dtype=float), "n_pulses": int(peaks.size), "t_cut_s": float(t_cut),
+            "lead_force_N": float(np.mean(fp)) if fp else float("nan"), "lead_speed_m_s": V}
+
+
+
+
+def scan_metric(result, point=None):
+    """Sweep metric of the mass-ratio scan: :func:`lead_ratio_metric` with P1 = 40, P2 = 120, 11 particles."""
+    return lead_ratio_metric(result, point, particles=(40, 120), window=11)
+
+
+def striker_train_metric(result, point=None):
+    """Sweep metric of the striker scan: :func:`train_metric` at contact ``n_beads // 3`` (300 beads: 100-101)."""
+    n = result.chain.n_beads
+    c = n // 3
+    return train_metric(result, point, contact=c, speed_span=min(100, n - c - 20))
