@@ -8,7 +8,8 @@ is its own constant; ``tests/test_import_contracts.py`` checks that it equals :d
 from __future__ import annotations
 
 __all__ = ["V0_M_S", "V0_STD_M_S", "ANGLE_DEG", "SCALE_M_S_PER_V", "LDV_CHANNEL", "TRIGGER_CHANNEL",
-           "TRIGGER_POLARITY", "MATERIAL", "WALL", "DELAY_S", "DPI", "CHECKS"]
+           "TRIGGER_POLARITY", "MATERIAL", "WALL", "DELAY_S", "DPI", "CHECKS", "N_BEADS", "SIM_DT_S", "SIM_METHOD",
+           "PAPER_SAMPLE_RATE_HZ", "PAPER_DPI"]
 
 #: Nominal striker (impact) velocity, m/s (the paper's 0.94 +- 0.017 m/s).
 V0_M_S = 0.94
@@ -32,6 +33,17 @@ WALL = True
 DELAY_S = 0.0
 #: Resolution of the report's PNG figures, dots per inch (7 in wide -> ~900 px).
 DPI = 130
+
+#: Beads of the paper's numerical chains (and of a sweep's, by default).
+N_BEADS = 300
+#: Integration step of the paper's numerical chains (classical RK4 at 1e-7 s, supplement I), s.
+SIM_DT_S = 1e-7
+#: Their integrator (a key of :data:`sim.METHODS`).
+SIM_METHOD = "rk4"
+#: Stored samples of the paper's numerical chains, Hz (2 us apart: spectra to 250 kHz).
+PAPER_SAMPLE_RATE_HZ = 500e3
+#: Resolution of ``ldvkit paper``'s PNG figures, dots per inch.
+PAPER_DPI = 110
 
 #: Thresholds of the report's physics checks (:mod:`ldvkit.report.checks`); each can be set in
 #: experiment.toml ``[checks]`` under the same name.
