@@ -14,7 +14,9 @@ import pytest
 
 import sim
 from ldvkit import cli
-from ldvkit.paper import CLAIM_IDS, FIGURES, compute, scan
+from ldvkit.paper import CLAIM_IDS, FIGURES, cases, scan, widths
+from ldvkit.paper._common import HEAVY_RADIUS_M
+from ldvkit.sweep import metrics as sweep_metrics
 from ldvkit.paper.aliasing import demonstration
 from ldvkit.paper.page import render_page
 
@@ -34,13 +36,13 @@ def test_dispersion_factor_matches_the_linear_dimer_acoustic_branch():
         c2 = 2 * K * a * a / (m1 + m2)
         coef = np.polyfit(k ** 2, w2 / (c2 * k ** 2), 1)[0]             # w^2 = c^2 k^2 (1 - gamma k^2)
         gamma_dimer = -coef
-        assert gamma_dimer / (a * a / 12) == pytest.approx(float(compute.dimer_dispersion_factor(e)), rel=1e-4)
+        assert gamma_dimer / (a * a / 12) == pytest.approx(float(widths.dimer_dispersion_factor(e)), rel=1e-4)
 
 
 def test_analytic_width_limits():
-    assert float(compute.analytic_width(1.0)) == pytest.approx(5 * np.pi / np.sqrt(10), rel=1e-12)   # 4.967
-    assert float(compute.analytic_width(1e-9)) == pytest.approx(2 * 5 * np.pi / np.sqrt(10), rel=1e-6)  # 9.93
-    assert float(compute.analytic_width(0.34285) / compute.analytic_width(1.0)) == pytest.approx(1.31, abs=0.01)
+    assert float(widths.analytic_width(1.0)) == pytest.approx(5 * np.pi / np.sqrt(10), rel=1e-12)   # 4.967
+    assert float(widths.analytic_width(1e-9)) == pytest.approx(2 * 5 * np.pi / np.sqrt(10), rel=1e-6)  # 9.93
+    assert float(widths.analytic_width(0.34285) / widths.analytic_width(1.0)) == pytest.approx(1.31, abs=0.01)
 
 
 @pytest.mark.parametrize("k_over_pi, expected", [(0.5, [0.5]), (0.48, [0.48, 0.52])])
@@ -90,9 +92,9 @@ def test_scan_ignores_a_bump_that_does_not_reach_one():
 @pytest.mark.parametrize("mass_ratio, low, high", [(1.0, 0.99999, 1.00001), (0.3428, 0.9999, 1.00001),
                                                    (0.59, 0.0, 0.5)])
 def test_lead_ratio_metric_on_simulated_chains(mass_ratio, low, high):
-    ch = sim.diatomic_chain(136, compute.HEAVY_RADIUS_M, mass_ratio=mass_ratio)
+    ch = sim.diatomic_chain(136, HEAVY_RADIUS_M, mass_ratio=mass_ratio)
     res = sim.simulate(ch, t_end=4e-3, dt=1.25e-7, method="rkn4", sample_rate=250e3)
-    out = compute.scan_metric(res, None)
+    out = sweep_metrics.scan_metric(res, None)
     assert low <= out["lead_ratio"] <= high
     assert 0 < out["E_lead_a"] <= 1.0
 
@@ -100,7 +102,7 @@ def test_lead_ratio_metric_on_simulated_chains(mass_ratio, low, high):
 def test_energy_by_particle_is_the_mean_over_the_centred_times():
     centre = np.array([np.nan, 1, 1, 2, 2, 2, 4])
     curve = np.array([np.nan, 0.5, 0.7, 0.1, 0.2, 0.3, 0.9])
-    p, e = compute.energy_by_particle(curve, centre, 5)
+    p, e = cases.energy_by_particle(curve, centre, 5)
     assert p.tolist() == [1, 2, 4]
     assert np.allclose(e, [0.6, 0.2, 0.9])
 
@@ -226,9 +228,9 @@ def test_dask_executor_runs_the_scan_metric_through_the_sweep_engine():
     from ldvkit.paper import build
     with build._executor(1, "local") as (ex, engine):
         assert engine.startswith("dask")
-        assert ex.submit(compute.analytic_width, 1.0).result() == pytest.approx(4.967, abs=1e-3)
+        assert ex.submit(widths.analytic_width, 1.0).result() == pytest.approx(4.967, abs=1e-3)
         df, errors = build._sweep({"mass_ratio": [1.0]}, ex, case="AR1", n_beads=136, energy_at=(40,), t_end=4e-3,
-                                  metrics=[compute.scan_metric], sample_rate=250e3, dt=1.25e-7, method="rkn4")
+                                  metrics=[sweep_metrics.scan_metric], sample_rate=250e3, dt=1.25e-7, method="rkn4")
     assert errors == []
     assert float(df["lead_ratio"].iloc[0]) == pytest.approx(1.0, abs=1e-5)
 

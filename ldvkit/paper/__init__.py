@@ -8,10 +8,12 @@ Crystals* (main text and supplement).  :func:`run_paper` writes, into one output
 - ``figures/NAME.png`` for NAME in :data:`FIGURES`;
 - ``data.h5``: the arrays behind every figure (layout in :mod:`ldvkit.paper.datafile`).
 
-Modules: :mod:`.config` (sizes of the full and ``--quick`` runs), :mod:`.compute` (the tasks
-and the sweep metrics), :mod:`.scan` (locating the anti-resonances), :mod:`.aliasing` (the
-supplement's demonstrations), :mod:`.claims`, :mod:`.figures`, :mod:`.page`, :mod:`.datafile`,
-:mod:`.build` (the orchestration).
+Modules: :mod:`.config` (sizes of the full and ``--quick`` runs), the tasks :mod:`.cases` (the
+four chains), :mod:`.widths` (Fig. S8) and :mod:`.measured` (shot folders through the report's
+stages), :mod:`.scan` (locating the anti-resonances), :mod:`.aliasing` (the supplement's
+demonstrations), :mod:`.claims`, :mod:`.figures`, :mod:`.page`, :mod:`.datafile`, :mod:`.build`
+(the orchestration, stage by stage). The scans' metrics live with the sweep's
+(:func:`ldvkit.sweep.metrics.scan_metric`, :func:`ldvkit.sweep.metrics.striker_train_metric`).
 
 Examples
 --------

@@ -10,6 +10,9 @@ pair ``k, pi - k`` otherwise (Fig. S6, ``k = 0.48 pi``).  Computed with the publ
 from __future__ import annotations
 
 import numpy as np
+from scipy.signal import find_peaks
+
+from ..analysis import wavenumber_spectrum
 
 __all__ = ["demonstration", "spectral_peaks"]
 
@@ -28,7 +31,6 @@ def spectral_peaks(k, P, *, lo=0.0, hi=np.pi, rel_height=0.1):
     -------
     ndarray, rad/particle, ascending
     """
-    from scipy.signal import find_peaks
     k = np.asarray(k, dtype=float)
     P = np.asarray(P, dtype=float)
     sel = (k >= lo - 1e-12) & (k <= hi + 1e-12)
@@ -66,7 +68,6 @@ def demonstration(k_over_pi, *, n_particles=200, heavy_amplitude=0.3, light_ampl
         ``k_mixed``/``P_mixed`` (0..2 pi); ``peaks_heavy``, ``peaks_light``, ``peaks_mixed``
         (rad/particle, in [0, pi]).
     """
-    from ..analysis import wavenumber_spectrum
     k = float(k_over_pi) * np.pi
     n = np.arange(int(n_particles))
     heavy = n % 2 == 0

@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from ..analysis import fit_speed_force
+from .aliasing import spectral_peaks
 from .config import AR_LITERATURE, AR_REFERENCE, R_LITERATURE
 
 __all__ = ["CLAIM_IDS", "evaluate", "energy_at"]
@@ -130,7 +132,6 @@ def evaluate(results) -> list:
     st = results["striker"]
     F = np.array([d["lead_force_N"] for d in st["points"]])
     V = np.array([d["lead_speed_m_s"] for d in st["points"]])
-    from ..analysis import fit_speed_force
     ok = np.isfinite(F) & np.isfinite(V)
     try:
         fit = fit_speed_force(F[ok], V[ok])
@@ -197,7 +198,6 @@ def evaluate(results) -> list:
 
 
 def _r2_lines(r2, n_beads):
-    from .aliasing import spectral_peaks
     tl = r2["tail"]
     k, P = np.asarray(tl["k"]), np.asarray(tl["P_k_avg"])
     band = (k >= 0.3 * np.pi) & (k <= 0.7 * np.pi)

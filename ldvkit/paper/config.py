@@ -7,7 +7,10 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
-__all__ = ["PaperSettings", "settings", "CASES", "AR_LITERATURE", "R_LITERATURE", "AR_REFERENCE"]
+from ..defaults import N_BEADS, PAPER_SAMPLE_RATE_HZ, SIM_DT_S, SIM_METHOD
+
+__all__ = ["PaperSettings", "settings", "CASES", "AR_LITERATURE", "R_LITERATURE", "AR_REFERENCE", "SCAN_METHOD",
+           "SCAN_DT_S"]
 
 #: The paper's four chains (supplement table I).
 CASES = ("AR1", "R1", "AR2", "R2")
@@ -18,6 +21,11 @@ R_LITERATURE = (0.59, 0.24)
 
 #: The issue's independent high-precision AR2..AR8 (fraction of energy kept over the chain).
 AR_REFERENCE = (0.34285, 0.15475, 0.09013, 0.06150, 0.04536, 0.03448, 0.02711)
+
+
+#: Integrator and step of the mass-ratio scan and the width chains: RKN4 at 1.25e-7 s (the four chains use
+#: RK4 at :data:`ldvkit.defaults.SIM_DT_S`, the paper's, for their energy claim).
+SCAN_METHOD, SCAN_DT_S = "rkn4", 1.25e-7
 
 
 @dataclass(frozen=True)
@@ -52,7 +60,7 @@ class PaperSettings:
         M0/M of the striker scan (supplement Fig. 7).
     striker_beads, striker_t_end_s : int, float
         Its chain and duration; the measuring contact is between beads ``c = striker_beads // 3`` and
-        ``c + 1`` (:func:`ldvkit.paper.compute.striker_train_metric`).
+        ``c + 1`` (:func:`ldvkit.sweep.metrics.striker_train_metric`).
     striker_sample_rate_hz : float, Hz
         Stored samples of those runs (peaks refined by a parabola).
     width_beads, width_particles : int, (int, int)
@@ -64,11 +72,11 @@ class PaperSettings:
     """
 
     quick: bool = False
-    n_beads: int = 300
+    n_beads: int = N_BEADS
     t_end_s: float = 20e-3
-    method: str = "rk4"
-    dt_s: float = 1e-7
-    sample_rate_hz: float = 500e3
+    method: str = SIM_METHOD
+    dt_s: float = SIM_DT_S
+    sample_rate_hz: float = PAPER_SAMPLE_RATE_HZ
     shown_particles: int = 150
     energy_range: tuple = (20, 280)
     scan_points: int = 100
@@ -81,9 +89,9 @@ class PaperSettings:
     scan_window: int = 11
     scan_sample_rate_hz: float = 250e3
     striker_ratios: tuple = (0.17, 0.25, 0.34, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
-    striker_beads: int = 300
+    striker_beads: int = N_BEADS
     striker_t_end_s: float = 16e-3
-    striker_sample_rate_hz: float = 500e3
+    striker_sample_rate_hz: float = PAPER_SAMPLE_RATE_HZ
     width_beads: int = 200
     width_particles: tuple = (80, 170)
     width_n_ar: int = 8

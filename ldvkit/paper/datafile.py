@@ -30,7 +30,10 @@ from __future__ import annotations
 
 import json
 
+import h5py
 import numpy as np
+
+from .._files import atomic_path
 
 __all__ = ["write_data", "FORMAT_VERSION"]
 
@@ -84,9 +87,6 @@ def _put(group, key, value):
 
 def write_data(path, results, meta):
     """Write ``results`` (see :func:`ldvkit.paper.run_paper`) to ``path`` atomically, in the layout above."""
-    import h5py
-
-    from .._files import atomic_path
     with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
         f.attrs["format_version"] = FORMAT_VERSION
         f.attrs["ldvkit_version"] = meta["ldvkit_version"]

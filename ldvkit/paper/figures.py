@@ -7,8 +7,10 @@ PNG bytes.  Colour maps and axes come from the public :mod:`ldvkit.plot` helpers
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
 
 from .. import plot
+from ..defaults import PAPER_DPI, V0_M_S
 
 __all__ = ["FIGURES", "fig2_surface", "fig3_spectra", "fig4_energy", "fig_aliasing", "figS7_striker",
            "figS8_width", "fig_massratio_scan"]
@@ -17,7 +19,7 @@ __all__ = ["FIGURES", "fig2_surface", "fig3_spectra", "fig4_energy", "fig_aliasi
 FIGURES = ("fig2_surface", "fig3_spectra", "fig4_energy", "figS5_aliasing", "figS6_aliasing", "figS7_striker",
            "figS8_width", "fig_massratio_scan")
 
-DPI = 110
+DPI = PAPER_DPI
 CASE_COLOURS = {"AR1": "#1f4e9e", "AR2": "#2a9d3f", "R1": "#c0392b", "R2": "#8e44ad"}
 PI_TICKS = ([0, np.pi / 4, np.pi / 2, 3 * np.pi / 4, np.pi], ["0", r"$\pi/4$", r"$\pi/2$", r"$3\pi/4$", r"$\pi$"])
 
@@ -144,7 +146,7 @@ def fig4_energy(numerical, measured, n_beads):
         ax.set_ylim(0, 1.08)
         ax.axhline(1.0, color="0.6", lw=0.6, ls=":")
         ax.legend(loc="lower left", fontsize=7)
-        ax.set_title(f"numerical, {n_beads} beads, v0 = 0.94 m/s", fontsize=8)
+        ax.set_title(f"numerical, {n_beads} beads, v0 = {V0_M_S:g} m/s", fontsize=8)
         if measured:
             ins = fig.add_subplot(gs[0, 1])      # the paper's inset, drawn beside the main panel
             for case, m in measured.items():
@@ -218,7 +220,6 @@ def figS7_striker(ratios, peaks, surface, contact, threshold_N=0.2):
             ax.plot(np.full(pk.size, r), pk, "o", ms=3, mfc="none", color=CASE_COLOURS["AR2"])
         ax.set_yscale("log")
         ax.set_xscale("log")
-        from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
         ax.xaxis.set_major_locator(FixedLocator([0.2, 0.5, 1, 2, 4]))
         ax.xaxis.set_major_formatter(ScalarFormatter())
         ax.xaxis.set_minor_formatter(NullFormatter())
@@ -246,7 +247,7 @@ def figS8_width(analytic, simulated, synthetic):
         fig = plot.new_figure(7.0, 4.4, dpi=DPI)
         ax = fig.add_subplot()
         ax.plot(analytic["mass_ratio"], analytic["width"], color=plot.SIM_HEAVY, lw=1.4,
-                label=analytic["formula"] + " (derived in ldvkit.paper.compute.analytic_width)")
+                label=analytic["formula"] + " (derived in ldvkit.paper.widths.analytic_width)")
         if simulated:
             ax.plot([d["mass_ratio"] for d in simulated], [d["width"] for d in simulated], "s", color=plot.SIM_LIGHT,
                     ms=6, label="simulation (n + 1 at 0.1 % of the peak, mean over frames)")

@@ -9,6 +9,8 @@ from __future__ import annotations
 import json
 
 from ..report.html import Page
+from .config import AR_LITERATURE, AR_REFERENCE, R_LITERATURE
+from .widths import analytic_width
 
 __all__ = ["render_page", "SECTIONS"]
 
@@ -118,7 +120,7 @@ def render_page(results, claims, pngs, meta) -> str:
     for name, title, says, how, ids in SECTIONS:
         page.section(name, title)
         page.p("The paper: " + says)
-        page.figure(pngs[name], f"{title}. How it is made: {how} Data: data.h5; code: ldvkit/paper/compute.py, "
+        page.figure(pngs[name], f"{title}. How it is made: {how} Data: data.h5; code: ldvkit/paper/cases.py, widths.py, measured.py, ldvkit/sweep/metrics.py, "
                                 f"ldvkit/paper/figures.py ({name}).", alt=title, name=name)
         if ids:
             sub = [by_id[i] for i in ids if i in by_id]
@@ -138,7 +140,6 @@ def render_page(results, claims, pngs, meta) -> str:
 
 def _scan_table(page, scan):
     loc = scan["located"]
-    from .config import AR_LITERATURE, AR_REFERENCE, R_LITERATURE
     rows = []
     for i, d in enumerate(loc["anti_resonances"]):
         lit = AR_LITERATURE[i] if i < len(AR_LITERATURE) else None
@@ -161,7 +162,6 @@ def _scan_table(page, scan):
 def _width_table(page, width):
     rows = []
     syn = {d["label"]: d for d in width["synthetic"]}
-    from .compute import analytic_width
     for d in width["simulated"]:
         y = syn.get(d["label"])
         rows.append([d["label"], f"{d['mass_ratio']:.5f}", f"{float(analytic_width(d['mass_ratio'])):.2f}",

@@ -15,6 +15,7 @@ import sim
 from .. import analysis, synth
 from ..surface import SurfaceMap
 from ._common import HEAVY_RADIUS_M, quiet
+from .config import SCAN_DT_S, SCAN_METHOD
 from .measured import folder_map
 
 __all__ = ["dimer_dispersion_factor", "analytic_width", "width_run", "synth_width"]
@@ -47,7 +48,7 @@ def width_run(mass_ratio, label, s):
         ch = sim.diatomic_chain(s.width_beads, HEAVY_RADIUS_M, mass_ratio=float(mass_ratio))
         # time for the pulse to reach the last counted particle: ~ 25 us per particle at 0.94 m/s, with margin
         t_end = 32e-6 * (s.width_particles[1] + 15)
-        res = sim.simulate(ch, t_end=t_end, dt=1.25e-7, method="rkn4")
+        res = sim.simulate(ch, t_end=t_end, dt=SCAN_DT_S, method=SCAN_METHOD)
         m = SurfaceMap.from_result(res)
         w = analysis.solitary_wave_width(m, threshold=1e-3, particles=tuple(s.width_particles))
         return {"label": label, "mass_ratio": float(mass_ratio), "width": float(w.wavelength_particles),
