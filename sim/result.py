@@ -6,10 +6,11 @@ import math
 import os
 import tempfile
 from dataclasses import dataclass, replace
+from importlib.metadata import PackageNotFoundError, version
 
 import numpy as np
 
-from .chain import Chain, Material
+from .chain import CHROME_STEEL, Chain, Material
 from .dissipation import LAWS, Dissipation, contact_forces
 from .scaling import hertz_factors
 
@@ -62,8 +63,6 @@ class Striker:
                 raise ValueError(f"striker mass={self.mass!r} kg; need > 0")
             object.__setattr__(self, "mass", m)
         elif self.radius is not None:
-            from .chain import CHROME_STEEL
-
             mat = self.material if self.material is not None else CHROME_STEEL
             object.__setattr__(self, "mass", float(mat.sphere_mass(self.radius)))
 
@@ -135,10 +134,6 @@ def _system(chain, striker, initial_gap, precompression, damping):
 
 
 def _ldvkit_version():
-    try:
-        from importlib.metadata import PackageNotFoundError, version
-    except ImportError:  # pragma: no cover
-        return "unknown"
     try:
         return version("ldvkit")
     except PackageNotFoundError:
@@ -504,7 +499,7 @@ class Result:
         ----------
         path : str or os.PathLike
         """
-        import h5py
+        import h5py  # lazy: h5py (~0.2 s) only to save; `import sim` loads no heavy module
 
         path = os.fspath(path)
         folder = os.path.dirname(os.path.abspath(path))
@@ -582,7 +577,7 @@ def load_result(path):
     ValueError
         If the file's ``format_version`` is newer than this reader's.
     """
-    import h5py
+    import h5py  # lazy: h5py (~0.2 s) only to load a saved Result
 
     with h5py.File(os.fspath(path), "r") as f:
         a = f.attrs

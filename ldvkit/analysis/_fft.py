@@ -23,7 +23,10 @@ Results equal scipy's own to rounding (``tests/test_analysis_fft.py``).
 from __future__ import annotations
 
 import contextlib
+import inspect
 import threading
+
+import numpy as np
 
 import scipy  # lazy: scipy.fft loads on first use (scipy's lazy submodules); pyFFTW is imported where it is used
 
@@ -80,7 +83,6 @@ _ONE_D = {"fft", "ifft", "rfft", "irfft", "hfft", "ihfft", "dct", "idct", "dst",
 
 def _lengths(method, args, kwargs):
     """Transform lengths of a scipy.fft call, or None when they cannot be read."""
-    import inspect
     name = getattr(method, "__name__", "")
     try:
         bound = inspect.signature(method).bind(*args, **kwargs)
@@ -91,7 +93,6 @@ def _lengths(method, args, kwargs):
     shape = getattr(x, "shape", None)
     if shape is None:
         try:
-            import numpy as np
             shape = np.shape(x)
         except Exception:  # noqa: BLE001 - any unreadable input: let scipy decide
             return None
@@ -127,7 +128,7 @@ class _PyFFTWBackend:
         self.threads = threads
 
     def __ua_function__(self, method, args, kwargs):
-        import pyfftw.interfaces.scipy_fft as _pyfftw_scipy_fft     # (already loaded by fft_backend)
+        import pyfftw.interfaces.scipy_fft as _pyfftw_scipy_fft  # lazy: pyFFTW, already loaded by fft_backend
         fn = getattr(_pyfftw_scipy_fft, getattr(method, "__name__", ""), None)
         if fn is None or fn is method:
             return NotImplemented
@@ -148,7 +149,6 @@ _SIG_CACHE: dict = {}
 def _signature_names(fn) -> frozenset:
     names = _SIG_CACHE.get(fn)
     if names is None:
-        import inspect
         try:
             params = inspect.signature(fn).parameters.values()
         except (TypeError, ValueError):
@@ -194,9 +194,8 @@ def fft_backend(*, planner_effort: str = "FFTW_ESTIMATE", threads: int = 1):
         raise ValueError(f"Unknown planner_effort: {planner_effort!r}; use one of {', '.join(PLANNER_EFFORTS)}")
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise ValueError(f"threads={threads!r}; need an integer >= 1")
-    # lazy: pyFFTW (0.3-0.8 s: it imports dask.array) only when transforms run, not for `import ldvkit.analysis`
-    import pyfftw.interfaces.cache
-    import pyfftw.interfaces.scipy_fft  # noqa: F401  (the backend's functions)
+    import pyfftw.interfaces.cache  # lazy: pyFFTW (0.3-0.8 s: it imports dask.array) only when transforms run
+    import pyfftw.interfaces.scipy_fft  # noqa: F401  # lazy: (the backend's functions)
     with _lock:
         if not pyfftw.interfaces.cache.is_enabled():
             pyfftw.interfaces.cache.enable()

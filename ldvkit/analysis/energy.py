@@ -316,7 +316,7 @@ class EnergyCurve(KeyAccess):
         **kw
             Passed to :func:`ldvkit.plot.energy` (``n_bars``, ``label``, ``sim_label``).
         """
-        from .. import plot
+        from .. import plot  # lazy: matplotlib (~0.5 s) only to draw; plot sits above analysis
         if sim is not None:
             st, se = (sim.t_s, sim.mean) if isinstance(sim, EnergyCurve) else sim
             kw.setdefault("sim_t", st)

@@ -167,7 +167,7 @@ class FrequencyMap(MapResult):
         **kw
             Passed to the plot function (``dynamic_range_db``, ``title``, ``cmap``, ...).
         """
-        from .. import plot
+        from .. import plot  # lazy: matplotlib (~0.5 s) only to draw; plot sits above analysis
         P = self._mean_power()
         top = plot.power_top(self.f, P, floor=20e3) if fmax_hz is None else float(fmax_hz)
         if mode == "map":
@@ -229,7 +229,7 @@ class WavenumberMap(MapResult):
         **kw
             Passed to the plot function.
         """
-        from .. import plot
+        from .. import plot  # lazy: matplotlib (~0.5 s) only to draw; plot sits above analysis
         P = self._mean_power()
         if mode == "map":
             ax = plot.notebook_axes(ax)

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy  # lazy: scipy.stats (~0.3 s) loads on first use (scipy's lazy submodules), only for speed fits
 
+import sim
+
 from .._stats import nan_stats
 from ._blocks import block_length, map_view
 from ._errors import AnalysisError
@@ -86,7 +88,7 @@ class PulseTrack(KeyAccess):
         ``ax`` default: a new pyplot figure (:func:`ldvkit.plot.notebook_axes`); ``kw`` go to ``ax.plot`` of
         the mean.
         """
-        from .. import plot
+        from .. import plot  # lazy: matplotlib (~0.5 s) only to draw; plot sits above analysis
         ax = plot.notebook_axes(ax)
         a = np.atleast_2d(np.asarray(self.arrival_s, dtype=float))
         for r in range(a.shape[0]):
@@ -236,7 +238,7 @@ class PulseSpeed(KeyAccess):
         -------
         Axes
         """
-        from .. import plot
+        from .. import plot  # lazy: matplotlib (~0.5 s) only to draw; plot sits above analysis
         prof = self.pulse_speed_profile
         if sim is not None:
             kw.setdefault("sim_particle", sim.pulse_speed_profile["particle"])
@@ -341,7 +343,7 @@ class SpeedForceFit(KeyAccess):
         ``ax`` default: a new pyplot figure; ``nesterenko``: optional ``f(F_m) -> V`` drawn dotted (e.g.
         ``lambda F: nesterenko_speed(F, d)``). Returns the Axes.
         """
-        from .. import plot
+        from .. import plot  # lazy: matplotlib (~0.5 s) only to draw; plot sits above analysis
         return plot.speed_force(self.F_m if self.F_m is not None else [], self.V if self.V is not None else [],
                                 ax=plot.notebook_axes(ax), exponent=self.exponent, prefactor=self.prefactor,
                                 nesterenko=nesterenko, **kw)
@@ -444,7 +446,6 @@ def nesterenko_speed(F_m, diameter, material=None):
     478.8
     """
     if material is None:
-        import sim
         material = sim.CHROME_STEEL
     a = float(diameter)
     if not (a > 0 and math.isfinite(a)):
@@ -494,7 +495,7 @@ class WidthResult(KeyAccess):
     def plot(self, ax=None, **kw):
         """Histogram of the widths over the frames counted, with the mean ± s.d.
         (:func:`ldvkit.plot.width_histogram`); ``ax`` default: a new pyplot figure. Returns the Axes."""
-        from .. import plot
+        from .. import plot  # lazy: matplotlib (~0.5 s) only to draw; plot sits above analysis
         return plot.width_histogram(self.widths, ax=plot.notebook_axes(ax), mean=self.wavelength_particles,
                                     std=self.std, **kw)
 
