@@ -182,3 +182,16 @@ def test_leading_peak_is_monotone_and_a_local_maximum_where_it_moves(v):
         j = idx[i]
         assert v[j, i] > 0 and v[j, i] >= pad[j, i] and v[j, i] >= pad[j + 2, i]
         assert v[j, i] > 0.3 * v[:, i].max()
+
+
+def test_pulse_energy_at_sums_the_window_centred_on_p():
+    """The leading-pulse energy at particle P (the sweep's E_lead_p{P}): n_particles energies centred on P."""
+    from ldvkit.analysis import pulse_energy_at
+    E = np.arange(1.0, 21.0)[:, None] * np.array([1.0, 10.0])             # (20 particles, 2 times)
+    assert np.array_equal(pulse_energy_at(E, 10), E[6:13].sum(axis=0))     # particles 7..13
+    assert np.array_equal(pulse_energy_at(E, 10, n_particles=9), E[5:14].sum(axis=0))
+    assert float(pulse_energy_at(E[:, 0], 4)) == 1 + 2 + 3 + 4 + 5 + 6 + 7
+    with pytest.raises(ValueError, match="does not fit"):
+        pulse_energy_at(E, 3)
+    with pytest.raises(ValueError, match="odd"):
+        pulse_energy_at(E, 10, n_particles=8)
