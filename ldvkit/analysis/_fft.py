@@ -18,7 +18,7 @@ functions run those calls inside :func:`fft_backend`, which installs pyFFTW's
   the simulator's 20 ms record has 20001 = 3 * 59 * 113 samples), while on 13-smooth
   lengths pyFFTW was 1.3-1.8x faster.
 
-Results equal scipy's own to rounding (``tests/test_analysis_fft.py``).
+Results equal scipy's own to rounding (``tests/analysis/test_analysis_fft.py``).
 """
 from __future__ import annotations
 

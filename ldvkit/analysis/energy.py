@@ -55,7 +55,7 @@ def displacement(surface_map):
     -----
     The trapezoid rule's error is ``-dt^2/12 * (v'(t) - v'(0))`` per particle (second order);
     at the simulator's 1 MHz sampling it stays below ~1e-4 of the peak compression of a
-    paper chain (``tests/test_analysis_energy.py`` prints the measured value).
+    paper chain (``tests/analysis/test_analysis_energy.py`` prints the measured value).
     """
     t = surface_map.t
     i0 = int(np.searchsorted(t, 0.0, side="right")) - 1 if t[0] <= 0 else 0

@@ -406,7 +406,7 @@ def speed_force_relation(surface_map_or_speed, *, particles=None, **speed_option
 
     Examples
     --------
-    See ``tests/test_analysis_physics.py`` (R2: p = 0.1667 over particles 31-280).
+    See ``tests/analysis/test_analysis_physics.py`` (R2: p = 0.1667 over particles 31-280).
     """
     sp = surface_map_or_speed if isinstance(surface_map_or_speed, PulseSpeed) else \
         pulse_speed(surface_map_or_speed, **speed_options)

@@ -12,7 +12,7 @@ import sim
 from ldvkit import SurfaceMap, align, read_folder, stitch
 from ldvkit import analysis as A
 
-SAMPLES = Path(__file__).resolve().parents[1] / "sample_data"
+SAMPLES = Path(__file__).resolve().parents[2] / "sample_data"
 
 
 @pytest.fixture(scope="module")

@@ -131,7 +131,7 @@ def test_refuses_a_foreign_output_folder(tmp_path):
 def test_refuses_an_output_folder_inside_the_measured_data(tmp_path):
     m = tmp_path / "m"
     (m / "R1").mkdir(parents=True)
-    shutil.copy(os.path.join(os.path.dirname(__file__), "..", "sample_data", "R1", "experiment.toml"), m / "R1")
+    shutil.copy(os.path.join(os.path.dirname(__file__), "..", "..", "sample_data", "R1", "experiment.toml"), m / "R1")
     with pytest.raises(ValueError, match="inside"):
         cli.main(["paper", "-o", str(m / "R1" / "out"), "--quick", "-q", "--measured", str(m), "--debug"])
     assert sorted(p.name for p in (m / "R1").iterdir()) == ["experiment.toml"]
