@@ -120,8 +120,9 @@ def render_page(results, claims, pngs, meta) -> str:
     for name, title, says, how, ids in SECTIONS:
         page.section(name, title)
         page.p("The paper: " + says)
-        page.figure(pngs[name], f"{title}. How it is made: {how} Data: data.h5; code: ldvkit/paper/cases.py, widths.py, measured.py, ldvkit/sweep/metrics.py, "
-                                f"ldvkit/paper/figures.py ({name}).", alt=title, name=name)
+        page.figure(pngs[name], f"{title}. How it is made: {how} Data: data.h5; code: ldvkit/paper/cases.py, "
+                                f"widths.py, measured.py, ldvkit/sweep/metrics.py, ldvkit/paper/figures.py ({name}).",
+                    alt=title, name=name)
         if ids:
             sub = [by_id[i] for i in ids if i in by_id]
             _claims_table(page, sub)
