@@ -35,15 +35,15 @@ def parabolic_vertex(y0, y1, y2):
 
     Parameters
     ----------
-    y0, y1, y2 : float
-        Samples before, at and after the largest one.
+    y0, y1, y2 : float or ndarray
+        Samples before, at and after the largest one (arrays: one vertex per element, broadcast).
 
     Returns
     -------
-    offset : float
+    offset : float or ndarray
         Vertex position relative to ``y1``, in samples, clipped to [-0.5, 0.5] (0 where the three
         samples are not concave).
-    value : float
+    value : float or ndarray
         The parabola's value there (same unit as the samples).
 
     Examples
@@ -53,8 +53,12 @@ def parabolic_vertex(y0, y1, y2):
     (0.25, 1.0)
     """
     den = y0 - 2.0 * y1 + y2
-    off = 0.5 * (y0 - y2) / den if den < 0 else 0.0
-    off = min(max(off, -0.5), 0.5)
+    if np.ndim(den) == 0:
+        off = 0.5 * (y0 - y2) / den if den < 0 else 0.0
+        off = min(max(off, -0.5), 0.5)
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            off = np.clip(np.where(den < 0, 0.5 * (y0 - y2) / den, 0.0), -0.5, 0.5)
     return off, y1 - 0.25 * (y0 - y2) * off
 
 

@@ -19,6 +19,7 @@ import numpy as np
 import scipy  # lazy: scipy.signal (~1 s) loads on first use (scipy's lazy submodules), only for spectra
 
 from ._fft import fft_backend
+from ._passage import parabolic_vertex
 from .._stats import nan_stats
 from ._blocks import block_length
 from ._errors import AnalysisError
@@ -567,10 +568,8 @@ def _dominant(k, P, band, nyquist_bin):
     y0 = np.take_along_axis(pad, i[..., None], -1)[..., 0]
     y1 = np.take_along_axis(pad, (i + 1)[..., None], -1)[..., 0]
     y2 = np.take_along_axis(pad, (i + 2)[..., None], -1)[..., 0]
-    den = y0 - 2 * y1 + y2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        off = np.where(den < 0, 0.5 * (y0 - y2) / den, 0.0)
-    kk = np.clip(k[i] + np.clip(off, -0.5, 0.5) * dk, k[0], k[-1])
+    off = parabolic_vertex(y0, y1, y2)[0]
+    kk = np.clip(k[i] + off * dk, k[0], k[-1])
     return np.where(np.all(np.isnan(P), axis=-1), np.nan, kk)
 
 
