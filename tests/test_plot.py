@@ -1,8 +1,13 @@
 """Tests for ldvkit.plot and the report's figure rendering: the drawn data are the data given."""
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
 from ldvkit import plot
+from ldvkit.analysis import _blocks
+from ldvkit.plot import _axes, _maps
 from ldvkit.report import figures as F
 from ldvkit.surface import SurfaceMap
 
@@ -26,9 +31,9 @@ def _mappable(ax):
 
 
 def test_edges_known_answer():
-    np.testing.assert_allclose(plot._edges([1, 2, 3]), [0.5, 1.5, 2.5, 3.5])
-    np.testing.assert_allclose(plot._edges([0.0, 1.0, 3.0]), [-0.5, 0.5, 2.0, 4.0])
-    np.testing.assert_allclose(plot._edges([5.0]), [4.5, 5.5])
+    np.testing.assert_allclose(_axes._edges([1, 2, 3]), [0.5, 1.5, 2.5, 3.5])
+    np.testing.assert_allclose(_axes._edges([0.0, 1.0, 3.0]), [-0.5, 0.5, 2.0, 4.0])
+    np.testing.assert_allclose(_axes._edges([5.0]), [4.5, 5.5])
 
 
 def test_surface_map_draws_the_mean_with_units_and_colorbar():
@@ -161,15 +166,15 @@ def test_long_surface_map_is_binned_in_time_before_drawing():
     from ldvkit import plot
     t = np.arange(40_001) * 2e-7
     z = np.vstack([np.sin(2 * np.pi * 1e3 * t), np.where(t < 1e-3, np.nan, 1.0)])
-    tb, zb = plot._bin_columns(t, z, plot.MAX_IMAGE_COLUMNS)
+    tb, zb = _maps._bin_columns(t, z, plot.MAX_IMAGE_COLUMNS)
     assert zb.shape[1] <= plot.MAX_IMAGE_COLUMNS and tb.size == zb.shape[1]
     k = int(np.ceil(t.size / plot.MAX_IMAGE_COLUMNS))
     assert tb[0] == pytest.approx(t[:k].mean()) and zb[0, 1] == pytest.approx(z[0, k:2 * k].mean())
     assert np.isnan(zb[1, 0]) and zb[1, -1] == 1.0                       # all-NaN bin stays NaN
     assert np.all(np.diff(tb) > 0)
     short = np.arange(100) * 1e-6
-    assert plot._bin_columns(short, z[:, :100], 4000)[1] is not None
-    assert plot._bin_columns(short, z[:, :100], 4000)[0] is short
+    assert _maps._bin_columns(short, z[:, :100], 4000)[1] is not None
+    assert _maps._bin_columns(short, z[:, :100], 4000)[0] is short
 
 
 def _ragged_map(n_rep=3, n_p=5, n_t=4103, seed=3):
@@ -195,9 +200,9 @@ def test_surface_image_in_blocks_equals_binning_the_whole_statistic(monkeypatch,
         whole = m.v[statistic]
     keep = m.t <= t_max if t_max is not None else slice(None)
     for max_columns in (300, 4000, 10_000):
-        ref_t, ref_z = plot._bin_columns(m.t[keep], whole[:, keep], max_columns)
+        ref_t, ref_z = _maps._bin_columns(m.t[keep], whole[:, keep], max_columns)
         for block in (1, 700, 1 << 19):
-            monkeypatch.setattr(plot, "BLOCK_ELEMENTS", block)
+            monkeypatch.setattr(_blocks, "BLOCK_VALUES", block)
             tb, zb = plot.surface_image(m, statistic, t_max=t_max, max_columns=max_columns)
             np.testing.assert_array_equal(tb, ref_t)
             np.testing.assert_array_equal(zb, ref_z)
@@ -207,7 +212,7 @@ def test_surface_image_in_blocks_equals_binning_the_whole_statistic(monkeypatch,
 def test_surface_percentile_equals_numpy_on_the_whole_statistic(monkeypatch, statistic):
     m = _ragged_map()
     whole = {"mean": m.mean(), "std": m.std(ddof=1), 0: m.v[0]}[statistic]
-    monkeypatch.setattr(plot, "BLOCK_ELEMENTS", 999)
+    monkeypatch.setattr(_blocks, "BLOCK_VALUES", 999)
     for q in (0.0, 50.0, 99.9, 100.0):
         assert plot.surface_percentile(m, q, statistic) == np.percentile(whole[np.isfinite(whole)], q)
     m.v[:] = np.nan
@@ -219,7 +224,7 @@ def test_surface_map_draws_the_binned_mean_and_its_colour_scale():
     m = _ragged_map(n_t=9000)
     ax = plot.surface_map(m)
     mean = m.mean()
-    _, ref = plot._bin_columns(m.t, mean, plot.MAX_IMAGE_COLUMNS)
+    _, ref = _maps._bin_columns(m.t, mean, plot.MAX_IMAGE_COLUMNS)
     drawn = _mappable(ax).get_array()
     np.testing.assert_array_equal(np.ma.filled(drawn, np.nan), ref)
     assert _mappable(ax).get_clim() == (0.0, float(np.percentile(mean[np.isfinite(mean)], 99.9)))
@@ -254,13 +259,13 @@ def test_spectrum_map_draws_only_the_rows_within_ylim_with_the_whole_colour_scal
     z[30, 7] = np.nan
     ax = plot.spectrum_map(x, y, z, xlabel="t", ylabel="k", ylim=(0, np.pi), log=log, dynamic_range_db=40)
     im = _mappable(ax)
-    ye = plot._edges(y)
+    ye = _axes._edges(y)
     shown = np.flatnonzero((ye[1:] >= 0) & (ye[:-1] <= np.pi))
     rows = slice(shown[0], shown[-1] + 2)     # the rows that show, one more above (none below 0)
     ref = _reference_db(z, 40) if log else z
     np.testing.assert_array_equal(np.ma.filled(im.get_array(), np.nan), ref[rows])
-    assert im.get_extent() == pytest.approx([plot._edges(x)[0], plot._edges(x)[-1], ye[rows.start], ye[rows.stop]])
-    assert im.get_clim() == ((-40.0, 0.0) if log else plot._finite_range(z, 0.0, 99.8))
+    assert im.get_extent() == pytest.approx([_axes._edges(x)[0], _axes._edges(x)[-1], ye[rows.start], ye[rows.stop]])
+    assert im.get_clim() == ((-40.0, 0.0) if log else _axes._finite_range(z, 0.0, 99.8))
     assert ax.get_ylim() == (0, np.pi)
 
 
@@ -277,9 +282,9 @@ def test_spectrum_map_png_with_rows_cropped_to_ylim_is_unchanged():
         fig = plot.new_figure(3.4, 2.5)
         ax = fig.add_subplot()
         zz = np.ma.masked_invalid(_reference_db(z, 40))
-        xe, ye = plot._edges(x), plot._edges(y)
+        xe, ye = _axes._edges(x), _axes._edges(y)
         im = ax.imshow(zz, extent=(xe[0], xe[-1], ye[0], ye[-1]), origin="lower", aspect="auto",
-                       interpolation="nearest", cmap=plot._cmap("magma"), vmin=-40, vmax=0)
+                       interpolation="nearest", cmap=_axes._cmap("magma"), vmin=-40, vmax=0)
         ax.set_xlabel("t")
         ax.set_ylabel("k")
         ax.set_ylim(0, np.pi)
@@ -329,3 +334,18 @@ def test_task_counts_equal_the_maps():
     m.v[:, 0] = np.nan
     np.testing.assert_array_equal(T._count(m), m.count())
     assert T.pick_overlay_particles(m) == [2, 4, 5] and T.pick_triplet(m) == 3     # heavy-light-heavy
+
+
+def test_plot_block_elements_is_the_deprecated_name_of_the_one_block_size(monkeypatch):
+    """plot.py's own copy of the block size went; its old name warns and reads analysis._blocks'."""
+    monkeypatch.setattr(_blocks, "BLOCK_VALUES", 1234)
+    with pytest.deprecated_call(match="BLOCK_VALUES"):
+        assert plot.BLOCK_ELEMENTS == 1234
+    with pytest.raises(AttributeError):
+        plot.NO_SUCH_NAME
+
+
+def test_import_ldvkit_plot_loads_no_pyplot():
+    code = "import sys, ldvkit.plot; print('matplotlib.pyplot' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"
