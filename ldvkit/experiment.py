@@ -13,15 +13,17 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from . import defaults as _d
+from ._deprecation import module_getattr, warn_deprecated
 
 __all__ = ["Experiment", "ChainSpec", "StrikerSpec", "LDVSpec", "TriggerSpec", "read_experiment", "parse_experiment",
-           "MATERIALS", "material_properties"]
+           "material_properties"]
 
 
 def _sim_materials() -> dict:
-    # sim is imported here, not at the top: it loads numba (~1 s) and `import ldvkit` (hence every CLI
-    # command's start-up) imports this module
+    # lazy: sim loads numba (~1 s) and `import ldvkit` (hence every CLI command's start-up) imports this module
     import sim
     return sim.MATERIALS
 
@@ -41,11 +43,10 @@ def material_properties(name: str) -> tuple[float, float, float]:
     return float(m.E), float(m.nu), float(m.rho)
 
 
-def __getattr__(name):
-    if name == "MATERIALS":
-        # the former table, now a view of sim's: name -> (E in Pa, Poisson's ratio, density in kg/m^3)
-        return {k: material_properties(k) for k in _sim_materials()}
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+# the former table of this module, now a view of sim's: name -> (E in Pa, Poisson's ratio, density in kg/m^3)
+__getattr__ = module_getattr(__name__, {
+    "MATERIALS": ("sim.MATERIALS (or ldvkit.experiment.material_properties(name))",
+                  lambda: {k: material_properties(k) for k in _sim_materials()})})
 
 
 @dataclass
@@ -82,7 +83,6 @@ class ChainSpec:
 
     def masses_kg(self):
         """Bead masses, kg (bead 1 replaced by ``sensor_mass_g`` when given)."""
-        import numpy as np
         r = np.asarray(self.diameters_mm, dtype=float) * 0.5e-3
         m = 4.0 / 3.0 * math.pi * r ** 3 * self.rho_kg_m3
         if self.sensor_mass_g is not None:
@@ -91,8 +91,7 @@ class ChainSpec:
 
     def to_sim(self):
         """The equivalent :class:`sim.Chain` (rigid wall after the last bead when ``wall``)."""
-        import numpy as np
-        import sim
+        import sim      # lazy: numba (~1 s), not for import ldvkit
         mat = sim.Material(self.E_Pa, self.nu, self.rho_kg_m3)
         radii = np.asarray(self.diameters_mm, dtype=float) * 0.5e-3
         return sim.Chain(radii, material=mat, wall_left=False, wall_right=self.wall, masses=self.masses_kg())
@@ -144,6 +143,14 @@ class Experiment:
         """Nominal impact energy 1/2 M0 v0^2, J."""
         return 0.5 * self.striker_mass_kg * self.striker.velocity_m_s ** 2
 
+    @property
+    def striker_beta(self) -> float:
+        """Hertz coefficient of the striker-bead 1 contact, N/m^1.5: a sphere of ``striker.diameter_mm``
+        of the chain's material on bead 1, as :meth:`simulate` strikes it (:func:`sim.hertz_beta`)."""
+        import sim      # lazy: numba (~1 s), not for import ldvkit
+        mat = sim.Material(self.chain.E_Pa, self.chain.nu, self.chain.rho_kg_m3)
+        return float(sim.hertz_beta(mat, self.striker.radius_m, float(self.chain.diameters_mm[0]) * 0.5e-3))
+
     def simulate(self, t_end: float = 2e-3, v0: float | None = None, *, as_map: bool = False, **options):
         """Simulate this experiment's chain struck by its striker (:func:`sim.simulate`).
 
@@ -174,19 +181,21 @@ class Experiment:
         >>> res.chain.n_beads, res.v0, round(res.striker.mass / ex.striker_mass_kg, 12)
         (20, 0.94, 1.0)
         """
-        import sim
+        import sim      # lazy: numba (~1 s), not for import ldvkit
         if "striker" in options:
             raise TypeError("Experiment.simulate: the striker is the experiment's; set v0 (or use sim.simulate)")
         velocity = self.striker.velocity_m_s if v0 is None else float(v0)
         res = sim.simulate(self.chain.to_sim(), t_end=float(t_end),
                            striker=sim.Striker(velocity=velocity, radius=self.striker.radius_m), **options)
         if as_map:
-            from .surface import SurfaceMap
+            from .surface import SurfaceMap     # lazy: the experiment description sits below the data model (layers)
             return SurfaceMap.from_result(res)
         return res
 
     @classmethod
     def from_toml(cls, path) -> "Experiment":
+        """Deprecated spelling of :func:`read_experiment` (removed in ldvkit 0.3)."""
+        warn_deprecated("Experiment.from_toml(path)", "ldvkit.read_experiment(path)")
         return read_experiment(path)
 
     def to_toml(self) -> str:

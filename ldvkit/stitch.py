@@ -106,7 +106,8 @@ def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nomi
     SurfaceMap
         Particles from the first to the last one listed (gaps included, NaN), repetitions the union
         of those listed; ``v`` NaN where no ok shot; ``striker_velocity_m_s`` each trace's own v0
-        (NaN where missing or unknown).  Stitching a Processed to its own nominal v0 (the default),
+        (NaN where missing or unknown); ``striker_beta`` the experiment's striker-bead 1 contact
+        (:attr:`ldvkit.experiment.Experiment.striker_beta`).  Stitching a Processed to its own nominal v0 (the default),
         ``v`` is ``processed.traces`` itself, not a copy (one map-sized array for both; copy it
         before writing into it if the Processed must stay as it was).
 
@@ -251,11 +252,12 @@ def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nomi
         pos, mass, heavy, bb = chain_arrays(exp, particles)
         m0 = float(exp.striker_mass_kg)
         chain = _sim_chain(exp)
+        beta_s = exp.striker_beta if chain is not None else None     # the experiment's striker on bead 1
     else:
         pos = np.full(particles.size, np.nan)
         mass = np.full(particles.size, np.nan)
         heavy = np.zeros(particles.size, bool)
-        bb, m0, chain = None, None, None
+        bb, m0, chain, beta_s = None, None, None, None
     # the stitching done, not the one asked for: "rescaled" only when some shot was rescaled
     done = ("rescaled (estimated v0)" if n_estimated else "rescaled") if n_rescaled else "raw"
     prov = {"ldvkit_version": __version__, "stitching": done, "stitching_requested": "rescaled" if rescale else "raw",
@@ -264,4 +266,5 @@ def stitch(processed_or_shots, experiment=None, *, rescale: bool = True, v0_nomi
         prov["experiment"] = str(exp.source)
     if provenance:
         prov.update(provenance)
-    return SurfaceMap(t, particles, V, pos, mass, heavy, V0, v0_nominal, m0, bb, done, reps, chain, prov)
+    return SurfaceMap(t, particles, V, pos, mass, heavy, V0, v0_nominal, m0, bb, done, reps, chain, prov,
+                      striker_beta=beta_s)

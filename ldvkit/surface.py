@@ -5,12 +5,41 @@ at the impact, NaN where no good shot contributed.
 """
 from __future__ import annotations
 
+import json
+import math
 import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._deprecation import deprecated_attribute
+from ._html import table
 from ._stats import grid_step, nan_stats
+
+
+def sphere_striker_beta(chain, striker_mass_kg) -> float | None:
+    """Hertz coefficient (N/m^1.5) of a striker-bead 1 contact when only the striker's mass is known.
+
+    The striker is taken as a sphere of the chain's material (radius from its mass and density), as
+    :func:`sim.simulate` and ``experiment.toml`` describe it; the default of :attr:`SurfaceMap.striker_beta`
+    for a map whose source did not give the contact.
+
+    Parameters
+    ----------
+    chain : sim.Chain or None
+    striker_mass_kg : float or None, kg
+
+    Returns
+    -------
+    float or None
+        None when the chain (with its material) or the striker mass is unknown.
+    """
+    if chain is None or striker_mass_kg is None or not hasattr(chain, "material"):
+        return None
+    import sim      # lazy: a map with a sim.Chain exists only once sim is loaded; import ldvkit must not load numba
+    mat = chain.material
+    r_s = (3.0 * float(striker_mass_kg) / (4.0 * math.pi * mat.rho)) ** (1.0 / 3.0)
+    return float(sim.hertz_beta(mat, r_s, float(chain.radii[0])))
 
 
 def _int_range(a) -> str:
@@ -19,7 +48,7 @@ def _int_range(a) -> str:
         return "none"
     return f"{int(x.min())}" if x.min() == x.max() else f"{int(x.min())}..{int(x.max())}"
 
-__all__ = ["SurfaceMap"]
+__all__ = ["SurfaceMap", "sphere_striker_beta"]
 
 
 @dataclass
@@ -54,6 +83,13 @@ class SurfaceMap:
         The full chain when known (walls, all beads).
     provenance : dict
         Free-form provenance (source folder, versions, options); stored as HDF5 attributes.
+    striker_beta : float or None, N/m^1.5
+        Hertz coefficient of the striker-bead 1 contact, from the map's source: the simulation's own
+        contact (:meth:`from_result`) or the experiment's striker (:func:`ldvkit.stitch.stitch`,
+        :attr:`ldvkit.experiment.Experiment.striker_beta`). Left None on a map built with a ``chain``
+        and a ``striker_mass_kg`` (by hand, or read from ``stitched.h5``, which stores the striker's mass
+        only), it is that of a sphere of the chain's material and the striker's mass
+        (:func:`sphere_striker_beta`); None when neither is known.
     """
 
     t: np.ndarray
@@ -70,6 +106,7 @@ class SurfaceMap:
     repetitions: np.ndarray | None = None
     chain: object = None
     provenance: dict = field(default_factory=dict)
+    striker_beta: float | None = None
 
     def __post_init__(self):
         self.t = np.asarray(self.t, dtype=float)
@@ -99,6 +136,12 @@ class SurfaceMap:
         self.repetitions = np.asarray(self.repetitions, dtype=int)
         if self.bead_beta is not None:
             self.bead_beta = np.asarray(self.bead_beta, dtype=float)
+        if self.striker_beta is None:
+            self.striker_beta = sphere_striker_beta(self.chain, self.striker_mass_kg)
+        elif not (float(self.striker_beta) > 0):
+            raise ValueError(f"striker_beta = {self.striker_beta!r} N/m^1.5; need a value > 0 (or None: unknown)")
+        else:
+            self.striker_beta = float(self.striker_beta)
 
     # ---- shape --------------------------------------------------------------------------------
     @property
@@ -119,9 +162,11 @@ class SurfaceMap:
         return grid_step(self.t)
 
     @property
-    def fs(self) -> float:
+    def sample_rate(self) -> float:
         """Sample rate of the grid, Hz."""
         return 1.0 / self.dt
+
+    fs = deprecated_attribute("fs", "sample_rate")
 
     @property
     def missing(self) -> np.ndarray:
@@ -180,7 +225,7 @@ class SurfaceMap:
         return SurfaceMap(self.t[ti], self.particles[pi], self.v[np.ix_(ri, pi, ti)], self.positions_m[pi],
                           self.masses_kg[pi], self.heavy[pi], self.striker_velocity_m_s[np.ix_(ri, pi)],
                           self.v0_nominal, self.striker_mass_kg, bb, self.stitching, self.repetitions[ri],
-                          self.chain, dict(self.provenance))
+                          self.chain, dict(self.provenance), self.striker_beta)
 
     # ---- in a notebook ------------------------------------------------------------------------------
     def _peak(self):
@@ -193,7 +238,7 @@ class SurfaceMap:
 
     def _summary(self):
         n_miss = int(self.missing.sum())
-        rate = f"{self.fs / 1e6:.4g} MHz" if self.n_t > 1 else "one sample"
+        rate = f"{self.sample_rate / 1e6:.4g} MHz" if self.n_t > 1 else "one sample"
         v0 = f"{self.v0_nominal:.4g} m/s" if np.isfinite(self.v0_nominal) else "unknown"
         return {
             "shape": f"{self.n_rep} repetitions x {self.n_p} particles x {self.n_t} samples",
@@ -214,7 +259,6 @@ class SurfaceMap:
                 f"{d['missing traces'].split()[0]} missing traces)")
 
     def _repr_html_(self) -> str:
-        from ._html import table
         rows = list(self._summary().items())
         if self.striker_mass_kg is not None:
             rows.append(("E0 = 1/2 M0 v0^2", f"{self.E0_J * 1e3:.4g} mJ"))
@@ -258,10 +302,10 @@ class SurfaceMap:
         ``particles``, ``repetitions`` under their own names).  :meth:`from_xarray` reads either back.
         """
         try:
-            import xarray as xr
+            import xarray as xr     # lazy: an optional extra (ldvkit[xarray])
         except ImportError as e:
             raise ImportError("SurfaceMap.to_xarray needs xarray: pip install 'ldvkit[xarray]'") from e
-        from ._h5map import _json
+        from ._h5map import _json   # lazy: _h5map imports this module
         dims = ("repetition", "particle", "time")
         coords = {
             "repetition": ("repetition", self.repetitions, {"long_name": "repetition number"}),
@@ -296,7 +340,6 @@ class SurfaceMap:
         KeyError
             Naming a missing variable or coordinate.
         """
-        import json
         for name in ("v", "striker_velocity_m_s", "positions_m", "masses_kg", "heavy"):
             if name not in ds.variables:
                 raise KeyError(f"from_xarray: the Dataset has no {name!r} (variables: {sorted(ds.variables)})")
@@ -346,11 +389,14 @@ class SurfaceMap:
         sel_bb[np.diff(idx) != 1] = np.nan
         v0 = result.v0 if result.v0 is not None else float("nan")
         striker = result.striker
+        # the striker-bead 1 contact the simulation used, the first in contact order (sim refuses a striker
+        # behind a left wall); None without a striker (an initial-velocity run)
+        beta_s = None if striker is None else float(chain.contact_beta(striker)[0])
         # every bead: a view of result.v (no copy of the largest array; the map and the result share it)
         v = result.v[None] if particles is None else result.v[idx][None]
         m = cls(result.t, idx + 1, v, chain.positions[idx], chain.masses[idx], chain.heavy[idx],
                 np.full((1, idx.size), v0), v0, None if striker is None else striker.mass, sel_bb, "simulation",
-                np.array([1]), chain, {"source": "sim", "method": getattr(result, "method", None)})
+                np.array([1]), chain, {"source": "sim", "method": getattr(result, "method", None)}, beta_s)
         if t_window is not None:
             m = m.select(t_window=t_window)
         return m

@@ -3,6 +3,7 @@ defaults, foreign sections and the TOML round trip."""
 import pytest
 
 import sim
+import ldvkit.experiment as E
 from ldvkit import defaults
 from ldvkit.experiment import ChainSpec, Experiment, parse_experiment, read_experiment
 
@@ -93,3 +94,14 @@ def test_chainspec_material_from_the_simulators_table():
         ChainSpec([19.05], material="unobtainium")
     exp = Experiment(c, parse_experiment(GOOD).striker)
     assert exp.E0_J == pytest.approx(0.5 * exp.striker_mass_kg * defaults.V0_M_S ** 2)
+
+
+def test_the_former_materials_table_and_from_toml_warn(tmp_path):
+    with pytest.deprecated_call(match=r"ldvkit\.experiment\.MATERIALS is deprecated .* sim\.MATERIALS"):
+        table = E.MATERIALS
+    m = sim.MATERIALS["chrome_steel"]
+    assert table["chrome_steel"] == (m.E, m.nu, m.rho)
+    path = tmp_path / "experiment.toml"
+    path.write_text(GOOD)
+    with pytest.deprecated_call(match=r"Experiment\.from_toml\(path\) is deprecated .*read_experiment"):
+        assert Experiment.from_toml(path) == read_experiment(path)

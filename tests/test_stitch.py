@@ -79,6 +79,9 @@ def test_map_fields_from_experiment(r1):
     assert np.allclose(m.bead_beta, chain.bead_beta[:11])
     assert m.striker_mass_kg == pytest.approx(run.experiment.striker_mass_kg)
     assert m.chain == chain
+    # the striker-bead 1 contact of the experiment's striker, as sim strikes the chain
+    striker = sim.Striker(0.94, radius=run.experiment.striker.radius_m)
+    assert m.striker_beta == pytest.approx(chain.contact_beta(striker)[0], rel=1e-12)
     assert m.v0_nominal == 0.94
     v0 = {(s["particle"], s["repetition"]): s["striker_velocity_m_s"] for s in run.truth["shots"]}
     assert m.striker_velocity_m_s[2, 4] == pytest.approx(v0[(5, 3)])

@@ -18,7 +18,7 @@ def _map(n_rep=3, n_p=5, n_t=40):
 
 def test_shapes_and_derived():
     m = _map()
-    assert (m.n_rep, m.n_p, m.n_t) == (3, 5, 40) and m.dt == pytest.approx(1e-6) and m.fs == pytest.approx(1e6)
+    assert (m.n_rep, m.n_p, m.n_t) == (3, 5, 40) and m.dt == pytest.approx(1e-6) and m.sample_rate == pytest.approx(1e6)
     assert m.E0_J == pytest.approx(0.5 * 0.028 * 0.94 ** 2)
     with pytest.raises(ValueError, match="t has shape"):
         SurfaceMap(np.arange(3), [1], np.zeros((1, 1, 4)), [0], [1], [True], 0.9, 0.9)
@@ -73,3 +73,30 @@ def test_from_result_matches_the_simulation():
     assert m.v0_nominal == pytest.approx(0.94)
     with pytest.raises(ValueError, match="particles must lie in 1..6"):
         SurfaceMap.from_result(res, particles=[7])
+
+
+def test_fs_is_the_deprecated_name_of_sample_rate():
+    m = _map()
+    with pytest.deprecated_call(match=r"SurfaceMap\.fs is deprecated .* use SurfaceMap\.sample_rate"):
+        assert m.fs == m.sample_rate
+
+
+def test_striker_beta_is_the_simulations_own_contact():
+    """from_result carries the striker-bead 1 contact sim integrated (a striker of another radius than
+    bead 1's); select keeps it; a map without a striker has none."""
+    mat = sim.CHROME_STEEL
+    ch = sim.Chain(np.array([9.5e-3, 8e-3, 9.5e-3, 8e-3]), material=mat)
+    res = sim.simulate(ch, 2e-4, sim.Striker(0.5, radius=6e-3), sample_rate=1e6)
+    m = SurfaceMap.from_result(res)
+    # the Hertz law for two spheres: beta = 4/3 E* sqrt(R*), 1/E* = 2 (1 - nu^2) / E, 1/R* = 1/r1 + 1/r2
+    e_star = mat.E / (2.0 * (1.0 - mat.nu ** 2))
+    r_star = 1.0 / (1.0 / 6e-3 + 1.0 / 9.5e-3)
+    assert m.striker_beta == pytest.approx(4.0 / 3.0 * e_star * np.sqrt(r_star), rel=1e-12)
+    assert m.select(particles=(1, 2)).striker_beta == m.striker_beta
+    # the mass-only default (a map read from stitched.h5): a sphere of the chain's material
+    assert SurfaceMap(m.t, m.particles, m.v, m.positions_m, m.masses_kg, m.heavy, m.striker_velocity_m_s,
+                      0.5, res.striker.mass, chain=ch).striker_beta == pytest.approx(m.striker_beta, rel=1e-12)
+    free = sim.simulate(ch, 2e-4, None, initial_velocity=np.array([0.5, 0, 0, 0]), sample_rate=1e6)
+    assert SurfaceMap.from_result(free).striker_beta is None
+    with pytest.raises(ValueError, match="striker_beta"):
+        SurfaceMap(m.t, m.particles, m.v, m.positions_m, m.masses_kg, m.heavy, 0.5, 0.5, striker_beta=-1.0)

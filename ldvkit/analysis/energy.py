@@ -67,21 +67,10 @@ def displacement(surface_map):
 
 
 def _striker_beta(surface_map):
-    """Hertz coefficient of the striker-bead 1 contact, N/m^1.5, or None.
-
-    The map's own ``striker_beta`` when it carries one; else sim's Hertz law (:func:`sim.hertz_beta`)
-    for a sphere of the chain's material and the map's striker mass (the map records the striker's
-    mass, not its radius: a striker of another material would need ``striker_beta`` on the map).
-    """
+    """Hertz coefficient of the striker-bead 1 contact, N/m^1.5, or None: the one the map carries
+    (:attr:`ldvkit.SurfaceMap.striker_beta`, set from the simulation or the experiment)."""
     beta = getattr(surface_map, "striker_beta", None)
-    if beta is not None and np.isfinite(beta):
-        return float(beta)
-    ch = surface_map.chain
-    if ch is None or surface_map.striker_mass_kg is None or not hasattr(ch, "material"):
-        return None
-    mat = ch.material
-    r_s = (3.0 * surface_map.striker_mass_kg / (4.0 * math.pi * mat.rho)) ** (1.0 / 3.0)
-    return float(sim.hertz_beta(mat, r_s, float(ch.radii[0])))
+    return float(beta) if beta is not None and np.isfinite(beta) else None
 
 
 def _edge_betas(surface_map):
