@@ -154,7 +154,7 @@ def sim_side(m):
     ch = m.chain
     r_s = (3.0 * m.striker_mass_kg / (4.0 * math.pi * ch.material.rho)) ** (1.0 / 3.0)
     t_end = float(m.t[-1] - m.t[0])
-    full = Q.simulate_chain(ch, r_s, m.v0_nominal, t_end, m.fs)
+    full = Q.simulate_chain(ch, r_s, m.v0_nominal, t_end, m.sample_rate)
     return Q.sim_on_grid(full, m.t).select(particles=(int(m.particles[0]), int(m.particles[-1])))
 
 

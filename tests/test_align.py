@@ -59,7 +59,7 @@ def test_hertz_onset_recovers_subsample_impact(frac, dtype):
     assert est.ok and est.method == "hertz" and est.reason is None
     assert abs(est.time_s - t0) / DT < 0.02
     # the threshold crossing (10 % of the peak) lags the impact by several samples
-    assert est.lag_samples > 3
+    assert est.impact_offset_samples > 3
 
 
 def test_threshold_method_is_the_interpolated_crossing():
@@ -446,7 +446,7 @@ def test_auto_window_falls_back_when_no_record_covers_the_default():
     assert np.array_equal(default.t, auto.t) and default.window.rule == "records"
     assert len(auto.shots) == 12 and all(r["status"] == "ok" for r in auto.records)
     assert -5e-5 < auto.t[0] < 0 < auto.t[-1] < 1e-3
-    fixed = align.process(run.shots, t_window=align.DEFAULT_WINDOW)
+    fixed = align.process(run.shots, t_window=align.LEGACY_WINDOW)
     assert not fixed.shots and fixed.options["window_fallback"] is False
     assert all(r["reason"].startswith("trigger at the record's edge") for r in fixed.records)
     with pytest.raises(ValueError, match="t_window"):
@@ -460,3 +460,11 @@ def test_no_clipping_flag_on_unclipped_synth_shots():
         P = align.process(synth.generate(case, repetitions=5, seed=3).shots)
         n += sum(r.has_flag(align.FlagCode.POSSIBLE_CLIPPING) for r in P.records)
     assert n == 0
+
+
+def test_former_impact_estimate_names_warn():
+    est = align.find_impact(make_shot(-4.5 * DT))
+    with pytest.deprecated_call(match="impact_offset_samples"):
+        assert est.lag_samples == est.impact_offset_samples
+    with pytest.deprecated_call(match="fit_residual_V"):
+        assert est.residual_rms_V == est.fit_residual_V

@@ -100,7 +100,11 @@ def test_leading_pulse_energy_follows_the_front_not_the_largest_energy():
     last = np.flatnonzero(np.isfinite(ec.mean))[-1]
     assert ec.centre[0, last] == 26 and np.all(np.isnan(ec.mean[last + 1:])) and np.all(ec.n[last + 1:] == 0)
     # with a window of 21 the tail enters the sum
-    e21 = leading_pulse_energy(m, kinetic_only=True, window=21)
+    e21 = leading_pulse_energy(m, kinetic_only=True, n_particles=21)
+    with pytest.deprecated_call(match=r"use leading_pulse_energy\(n_particles=\.\.\.\)"):
+        assert leading_pulse_energy(m, kinetic_only=True, window=21).n_particles == 21
+    with pytest.deprecated_call(match=r"EnergyCurve\.window is deprecated .* use EnergyCurve\.n_particles"):
+        assert e21.window == 21
     assert e21.curves[0, 15] == pytest.approx((1 + 9) * 0.5 * M * V0 ** 2 / E0)
 
 
@@ -141,7 +145,7 @@ def test_leading_pulse_energy_errors():
     m, t = _spike_map()
     for w in (6, 0, 31):
         with pytest.raises(ValueError, match="window"):
-            leading_pulse_energy(m, window=w)
+            leading_pulse_energy(m, n_particles=w)
     with pytest.raises(ValueError, match="ci="):
         leading_pulse_energy(m, ci=95)
     with pytest.raises(ValueError, match="consecutive"):

@@ -27,8 +27,8 @@ def test_pulse_speed_skips_a_missing_particle(maps):
 
 def test_leading_pulse_energy_with_a_gap_is_nan_only_where_the_window_covers_it(maps):
     full, gap = maps
-    ef = analysis.leading_pulse_energy(full, window=7)
-    eg = analysis.leading_pulse_energy(gap, window=7)
+    ef = analysis.leading_pulse_energy(full, n_particles=7)
+    eg = analysis.leading_pulse_energy(gap, n_particles=7)
     covers = np.abs(ef.centre[0] - 15) <= 3              # window centre (particle number) near the gap
     ok = np.isfinite(ef.mean) & ~covers
     assert ok.sum() > 100

@@ -37,8 +37,8 @@ def _at(ec, p):
 def test_leading_pulse_energy_measured_vs_simulated(maps):
     for case, (m, s) in maps.items():
         w = 9 if case == "R1" else 7
-        em = A.leading_pulse_energy(m, window=w, ci=0.95, seed=0)
-        es = A.leading_pulse_energy(s, window=w)
+        em = A.leading_pulse_energy(m, n_particles=w, ci=0.95, seed=0)
+        es = A.leading_pulse_energy(s, n_particles=w)
         rows = [(p, *_at(em, p), _at(es, p)[0]) for p in (8, 12, 16, 20, 24)]
         print(f"\n{case} ({m.n_rep} repetitions, {m.stitching}): " + "; ".join(
             f"p{p}: {e:.3f} +- {sd:.3f} (n={n}) vs sim {e_s:.3f}" for p, e, sd, n, e_s in rows))

@@ -56,11 +56,11 @@ def test_leading_pulse_energy_reproduces_fig4(cases):
     got = {}
     for name in ("AR1", "AR2", "R1", "R2"):
         res, m = cases[name]
-        ec = A.leading_pulse_energy(m, window=9 if name == "R1" else 7)
+        ec = A.leading_pulse_energy(m, n_particles=9 if name == "R1" else 7)
         c = ec.centre[0]
         at = {p: _at_particle(ec.mean, c, p) for p in (20, 40, 80, 120, 160, 200, 240, 280)}
         got[name] = (ec, at)
-        print(f"\n{name} (window {ec.window}): E/E0 at centre particle " +
+        print(f"\n{name} (window {ec.n_particles}): E/E0 at centre particle " +
               ", ".join(f"{p}: {e:.3f}" for p, e in at.items()) +
               f"; curve stops at t = {m.t[np.flatnonzero(np.isfinite(ec.mean))[-1]] * 1e3:.2f} ms")
         assert np.all(ec.n[np.isfinite(ec.mean)] == 1)
@@ -117,7 +117,7 @@ def test_wavenumber_tail_near_half_pi(cases):
         idx = A.leading_peak(v)
         row = []
         for t_ms in (1.5, 2.0, 3.0, 4.0, 5.0, 6.0):
-            i = int(round(t_ms * 1e-3 * m.fs))
+            i = int(round(t_ms * 1e-3 * m.sample_rate))
             seg = _tail(v[:, i], idx[i])
             k, P = A.wavenumber_spectrum(seg, return_onesided=True, nfft=256)
             near = (k > 0.3 * np.pi) & (k < 0.7 * np.pi)

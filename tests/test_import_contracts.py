@@ -109,6 +109,9 @@ def test_defaults_are_written_once():
 def test_material_table_is_the_simulators():
     import sim
     from ldvkit import experiment
-    assert experiment.MATERIALS == {k: (m.E, m.nu, m.rho) for k, m in sim.MATERIALS.items()}
+    with pytest.deprecated_call(match="sim.MATERIALS"):       # the former table: a deprecated view of sim's
+        assert experiment.MATERIALS == {k: (m.E, m.nu, m.rho) for k, m in sim.MATERIALS.items()}
+    assert {k: experiment.material_properties(k) for k in sim.MATERIALS} == \
+        {k: (m.E, m.nu, m.rho) for k, m in sim.MATERIALS.items()}
     with pytest.raises(ValueError, match="unknown material 'brass'"):
         experiment.material_properties("brass")

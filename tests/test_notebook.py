@@ -169,7 +169,7 @@ def test_plots_draw_the_results_arrays(sim_map, results):
 def test_spectrum_results_unpack_as_before(sim_map, results):
     fr = results["frequency"]
     f, P = fr
-    f2, P2 = analysis.frequency_spectrum(sim_map.v[0], sim_map.fs)
+    f2, P2 = analysis.frequency_spectrum(sim_map.v[0], sim_map.sample_rate)
     np.testing.assert_array_equal(f, f2)
     np.testing.assert_allclose(P, P2, rtol=1e-12, atol=0)
     assert isinstance(fr, tuple) and len(fr) == 2 and fr[0] is fr.f and fr.P is P

@@ -8,7 +8,7 @@ from html.parser import HTMLParser
 import numpy as np
 import pytest
 
-from ldvkit import align, stitch
+from ldvkit import align, analysis, stitch
 from ldvkit.report import html as H
 from ldvkit.report import outdir, summary
 
@@ -196,7 +196,9 @@ def test_energy_window_nine_for_the_first_resonance_only():
         ch = sim.paper_chain(case)
         m = SurfaceMap(np.arange(3) * 1e-6, np.arange(1, ch.n_beads + 1), np.zeros((1, ch.n_beads, 3)),
                        ch.positions, ch.masses, ch.heavy, 0.94, 0.94)
-        assert build.energy_window(m) == window, case
+        assert analysis.pulse_energy_particles(m) == window, case
+        with pytest.deprecated_call(match="pulse_energy_particles"):
+            assert build.energy_window(m) == window, case
 
 
 def test_simulation_resampled_onto_the_measured_grid():

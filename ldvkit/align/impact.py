@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize
 
+from .._deprecation import deprecated_attribute
 from ..records import ReasonCode
 from ..shot import Shot
 
@@ -88,15 +89,8 @@ class ImpactEstimate:
             return None
         return (self.threshold_time_s - self.time_s) / self.sample_interval_s
 
-    @property
-    def lag_samples(self) -> float | None:
-        """Former name of :attr:`impact_offset_samples`."""
-        return self.impact_offset_samples
-
-    @property
-    def residual_rms_V(self) -> float | None:
-        """Former name of :attr:`fit_residual_V`."""
-        return self.fit_residual_V
+    lag_samples = deprecated_attribute("lag_samples", "impact_offset_samples")
+    residual_rms_V = deprecated_attribute("residual_rms_V", "fit_residual_V")
 
     @property
     def fit_quality(self) -> float | None:

@@ -15,6 +15,7 @@ import scipy  # lazy: scipy.integrate/.signal (~1 s) load on first use (scipy's 
 
 import sim
 
+from .._deprecation import deprecated_attribute, warn_deprecated
 from .._stats import nan_stats
 from ._errors import AnalysisError
 from ._result import KeyAccess
@@ -282,12 +283,7 @@ class EnergyCurve(KeyAccess):
     ci_high: np.ndarray | None = None
     ci_level: float | None = None
 
-    @property
-    def window(self) -> int:
-        """Deprecated name of :attr:`n_particles`."""
-        warnings.warn("EnergyCurve.window is deprecated; use EnergyCurve.n_particles", DeprecationWarning,
-                      stacklevel=2)
-        return self.n_particles
+    window = deprecated_attribute("window", "n_particles")
 
     def __repr__(self):
         return _energy_repr(self)
@@ -542,8 +538,7 @@ def leading_pulse_energy(surface_map, *, n_particles=N_PARTICLES, fraction=0.3, 
     """
     m = surface_map
     if window is not None:
-        warnings.warn("leading_pulse_energy(window=...) is deprecated; use n_particles=...", DeprecationWarning,
-                      stacklevel=2)
+        warn_deprecated("leading_pulse_energy(window=...)", "leading_pulse_energy(n_particles=...)")
         n_particles = window
     window = n_particles
     if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1 or window % 2 == 0:

@@ -298,14 +298,14 @@ def frequency_map(surface_map, *, window="hann", nfft=None, scaling="density", d
     ctx = dict(particles=np.asarray(m.particles).copy(), repetitions=repetitions, scaling=scaling,
                t_span_s=float(m.t[-1] - m.t[0]) if m.n_t > 1 else 0.0)
     if want_all:
-        return FrequencyMap(*frequency_spectrum(m.v, m.fs, window=window, nfft=nfft, scaling=scaling, axis=-1,
+        return FrequencyMap(*frequency_spectrum(m.v, m.sample_rate, window=window, nfft=nfft, scaling=scaling, axis=-1,
                                                 detrend=detrend), **ctx)
     # the mean over repetitions, a block of particles at a time: the FFT's temporaries then stay near
     # BLOCK_VALUES values each instead of the whole map's (issue 9, scale); every particle is independent
     per = block_length(m.n_rep * max(m.n_t, int(nfft or 0)))
     f, out = None, None
     for j in range(0, m.n_p, per):
-        f, P = frequency_spectrum(m.v[:, j:j + per], m.fs, window=window, nfft=nfft, scaling=scaling, axis=-1,
+        f, P = frequency_spectrum(m.v[:, j:j + per], m.sample_rate, window=window, nfft=nfft, scaling=scaling, axis=-1,
                                   detrend=detrend)
         if out is None:
             out = np.empty((m.n_p, P.shape[-1]), dtype=P.dtype)

@@ -108,7 +108,7 @@ def case_run(case, s):
                            sample_rate=s.sample_rate_hz)
         m = SurfaceMap.from_result(res)
         window = 9 if case == "R1" else 7
-        ec = analysis.leading_pulse_energy(m, window=window)
+        ec = analysis.leading_pulse_energy(m, n_particles=window)
         p, Ep = energy_by_particle(ec.curves[0], ec.centre[0], m.n_p)
         out = {"case": case, "mass_ratio": float(res.chain.masses[1] / res.chain.masses[0]),
                "energy_error": float(res.energy_error()),
@@ -428,12 +428,12 @@ def measured_run(folder, case):
         shots, smap, n_rej = _pipeline(folder)
         ex = shots.experiment
         window = 9 if case == "R1" else 7
-        ec = analysis.leading_pulse_energy(smap, window=window)
+        ec = analysis.leading_pulse_energy(smap, n_particles=window)
         chain = ex.chain.to_sim()
         res = sim.simulate(chain, t_end=max(float(smap.t[-1]), 1e-4) + 1e-5,
                            striker=sim.Striker(ex.striker.velocity_m_s, radius=ex.striker.radius_m))
         sm = SurfaceMap.from_result(res)
-        es = analysis.leading_pulse_energy(sm, window=window)
+        es = analysis.leading_pulse_energy(sm, n_particles=window)
         # a heavy-light-heavy triplet in the middle of the chain
         n = int(smap.particles[-1])
         first = max(1, n // 2 - 1)

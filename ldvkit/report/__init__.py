@@ -18,15 +18,15 @@ from __future__ import annotations
 
 import sys
 import types
-import warnings
+
+from .._deprecation import warn_deprecated
 
 
 class _CallablePackage(types.ModuleType):
     """The package, callable for the old ``ldvkit.report(folder, out, ...)`` spelling."""
 
     def __call__(self, folder, out, **options):
-        warnings.warn("ldvkit.report(folder, out) is deprecated; call ldvkit.build_report(folder, out) "
-                      "(ldvkit.report is the package)", DeprecationWarning, stacklevel=2)
+        warn_deprecated("ldvkit.report(folder, out)", "ldvkit.build_report(folder, out) (ldvkit.report is the package)")
         # imported here: the package stays light to import (build pulls numba, matplotlib, h5py)
         from .build import build_report
         return build_report(folder, out, **options)

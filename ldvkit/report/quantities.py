@@ -17,6 +17,7 @@ import numpy as np
 import sim
 
 from .. import analysis
+from .._deprecation import warn_deprecated
 from .._stats import nan_stats
 from ..analysis import AnalysisError, pulse_energy_particles, release_plans
 from ..analysis._blocks import map_view
@@ -238,6 +239,7 @@ def _energy_repetition_notes(what, sel, en) -> list[str]:
 
 def energy_window(smap) -> int:
     """Deprecated alias of :func:`ldvkit.analysis.pulse_energy_particles` (the 7 / 9 particle rule)."""
+    warn_deprecated("ldvkit.report.quantities.energy_window(smap)", "ldvkit.analysis.pulse_energy_particles(smap)")
     return pulse_energy_particles(smap)
 
 
