@@ -23,8 +23,7 @@ __all__ = ["Experiment", "ChainSpec", "StrikerSpec", "LDVSpec", "TriggerSpec", "
 
 
 def _sim_materials() -> dict:
-    # lazy: sim loads numba (~1 s) and `import ldvkit` (hence every CLI command's start-up) imports this module
-    import sim
+    import sim      # lazy: numba (~1 s); `import ldvkit` (every CLI command's start-up) imports this module
     return sim.MATERIALS
 
 

@@ -349,3 +349,12 @@ def test_import_ldvkit_plot_loads_no_pyplot():
     code = "import sys, ldvkit.plot; print('matplotlib.pyplot' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
+
+
+def test_striker_velocities_draw_each_shot_and_the_nominal_line():
+    p, v, ok = np.array([1, 2, 3]), np.array([0.93, 0.95, 0.91]), np.array([True, True, False])
+    ax = plot.striker_velocities(p, v, ok, v0_nominal=0.94)
+    assert any(np.allclose(ln.get_ydata(), 0.94) for ln in ax.get_lines())
+    with pytest.deprecated_call(match=r"striker_velocities\(nominal=\.\.\.\) is deprecated"):
+        old = plot.striker_velocities(p, v, ok, nominal=0.94)
+    assert [ln.get_label() for ln in old.get_lines()] == [ln.get_label() for ln in ax.get_lines()]

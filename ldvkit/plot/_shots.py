@@ -6,6 +6,7 @@ import numpy as np
 from matplotlib.colors import ListedColormap
 from matplotlib.patches import Patch
 
+from .._deprecation import renamed_parameter
 from ._axes import SIM_HEAVY, _ax, _edges, _integer_axis
 
 __all__ = ["STATUS_CODES", "impact_offsets", "striker_velocities", "inventory"]
@@ -51,8 +52,10 @@ def impact_offsets(particle, impact_time_s, ok, ax=None, *, repetition=None):
     return ax
 
 
-def striker_velocities(particle, velocity_m_s, ok, ax=None, *, nominal=None):
-    """Striker velocity of each shot versus particle, with the nominal value as a line."""
+@renamed_parameter(nominal="v0_nominal")
+def striker_velocities(particle, velocity_m_s, ok, ax=None, *, v0_nominal=None):
+    """Striker velocity of each shot versus particle, with the nominal value ``v0_nominal`` (m/s) as a line
+    (``nominal`` is its deprecated name)."""
     ax = _ax(ax)
     p = np.asarray(particle, dtype=float)
     v = np.asarray(velocity_m_s, dtype=float)
@@ -61,8 +64,8 @@ def striker_velocities(particle, velocity_m_s, ok, ax=None, *, nominal=None):
     bad = ~ok & np.isfinite(v)
     if bad.any():
         ax.plot(p[bad], v[bad], "x", color="k", label="rejected")
-    if nominal is not None:
-        ax.axhline(nominal, color="0.4", ls=":", lw=0.8, label=f"nominal {nominal:.3g} m/s")
+    if v0_nominal is not None:
+        ax.axhline(v0_nominal, color="0.4", ls=":", lw=0.8, label=f"nominal {v0_nominal:.3g} m/s")
     ax.set_xlabel("particle number")
     _integer_axis(ax.xaxis)
     ax.set_ylabel("striker velocity (m/s)")

@@ -44,7 +44,7 @@ def fig_alignment(particle, repetition, impact_time_s, striker_velocity_m_s, ok,
     fig = plot.new_figure(6.8, 2.6)
     a, b = fig.subplots(1, 2)
     plot.impact_offsets(particle, impact_time_s, ok, ax=a, repetition=repetition)
-    plot.striker_velocities(particle, striker_velocity_m_s, ok, ax=b, nominal=nominal)
+    plot.striker_velocities(particle, striker_velocity_m_s, ok, ax=b, v0_nominal=nominal)
     a.set_title("impact moment found on each file's time axis")
     b.set_title("striker velocity of each shot")
     return fig

@@ -20,9 +20,11 @@ from tqdm import tqdm
 
 import sim
 
+from .. import analysis
 from .._version import __version__
 from ..experiment import ChainSpec, Experiment, LDVSpec, StrikerSpec, TriggerSpec
 from ..shot import Shot, ShotMeta, ShotSet
+from ..surface import SurfaceMap
 from .config import TRUTH_VERSION, SynthConfig, SynthRun, decoder_delay, decoder_sos, quantize
 
 __all__ = ["generate", "rescaled_velocity"]
@@ -386,9 +388,6 @@ def _dissipation_truth(cfg, spec, chain, striker_r, parts, t_end):
     group's nominal v0 without and with the dissipation (:func:`ldvkit.analysis.leading_pulse_energy` on the
     measured particles, as the report computes it), and the dissipated work W/E0 at the end.
     """
-    from .. import analysis
-    from ..surface import SurfaceMap
-
     d = cfg.dissipation
     out = {"dissipation": None if d is None else {"law": d.law, "parameters": d.parameters, "units": d.units,
                                                   "spec": d.spec},

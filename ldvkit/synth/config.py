@@ -126,8 +126,8 @@ class SynthConfig:
     damping: float | None = None
     hertz_rescale: bool = True
     oversample: int = 10
-    sim_dt_s: float = 1e-7
-    sim_method: str = "rk4"
+    sim_dt_s: float = _d.DT_S
+    sim_method: str = _d.METHOD
     sensor_mass_g: float | None = None
     striker_diameter_mm: float | None = None
     dissipation: object = None
@@ -188,7 +188,7 @@ class SynthConfig:
             raise ValueError("SynthConfig.hertz_rescale and clock_phase must be booleans")
         num("diameter_tol_mm", lo=0, lo_open=False)
         if self.dissipation is not None:
-            import sim      # only here: SynthConfig() itself must not load numba (the CLI builds one at start-up)
+            import sim      # lazy: SynthConfig() itself must not load numba (the CLI builds one at start-up)
             d = self.dissipation
             if isinstance(d, str):
                 d = sim.Dissipation.parse(d)
@@ -327,7 +327,7 @@ def decoder_sos(cfg: SynthConfig):
     """Second-order sections of the decoder low-pass on the analog grid (None without a filter)."""
     if cfg.lowpass_hz is None:
         return None
-    from scipy import signal     # here, not at the top: the CLI imports this module at start-up
+    from scipy import signal     # lazy: the CLI imports this module at start-up (scipy.signal ~0.5 s)
     return signal.butter(cfg.lowpass_order, cfg.lowpass_hz, btype="low", output="sos",
                          fs=cfg.oversample * cfg.sample_rate_hz)
 
@@ -341,7 +341,7 @@ def decoder_delay(cfg: SynthConfig) -> float:
     sos = decoder_sos(cfg)
     if sos is None:
         return 0.0
-    from scipy import signal     # here, not at the top: the CLI imports this module at start-up
+    from scipy import signal     # lazy: the CLI imports this module at start-up (scipy.signal ~0.5 s)
     fs = cfg.oversample * cfg.sample_rate_hz
     n = int(40 * fs / cfg.lowpass_hz) + 64
     imp = np.zeros(n)
