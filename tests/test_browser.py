@@ -37,7 +37,7 @@ def report_page(tmp_path_factory):
     root = tmp_path_factory.mktemp("browser")
     folder = synth.make_folder("R1", root / "data", repetitions=2, particles=list(range(1, 13)), n_beads=12,
                                seed=4)
-    ldvkit.report(folder, root / "out", progress=False)
+    ldvkit.build_report(folder, root / "out", progress=False)
     return root / "out" / "report.html"
 
 

@@ -75,7 +75,7 @@ def ar1(tmp_path_factory):
     root = tmp_path_factory.mktemp("ar1")
     folder = synth.make_folder("AR1", root / "data", repetitions=3, seed=11)
     state = tree_state(folder)
-    summary = ldvkit.report(folder, root / "out", progress=False)
+    summary = ldvkit.build_report(folder, root / "out", progress=False)
     return folder, root / "out", summary, state
 
 
@@ -164,7 +164,7 @@ def test_sample_data_reports_agree_with_truth(case, tmp_path):
     if not (folder / "truth.json").is_file():
         pytest.skip(f"{folder} not present")
     state = tree_state(folder)
-    summary = ldvkit.report(folder, tmp_path / "out", progress=False)
+    summary = ldvkit.build_report(folder, tmp_path / "out", progress=False)
     check_against_truth(folder, tmp_path / "out", summary, energy_near_one=case == "AR1")
     assert tree_state(folder) == state
 
@@ -274,7 +274,7 @@ def _evil_folder(root):
 
 def test_markup_in_names_and_headers_is_escaped(tmp_path):
     folder = _evil_folder(tmp_path)
-    summary = ldvkit.report(folder, tmp_path / "out", progress=False, compare_sim=False)
+    summary = ldvkit.build_report(folder, tmp_path / "out", progress=False, compare_sim=False)
     names = {s["file"] for s in summary["shots"]}
     assert f"{EVIL}.csv" in names                             # read, and named as it is
     assert any(EVIL_IMG in f for f in summary["ignored_files"])
@@ -333,7 +333,7 @@ def test_gap_in_the_measured_particles(tmp_path):
     first = folder / manifest[1].split(",")[0]
     first.write_text("\n".join("# striker_velocity_m_s: " if line.startswith("# striker_velocity_m_s:") else line
                                for line in first.read_text().splitlines()) + "\n")
-    summary = ldvkit.report(folder, tmp_path / "out", progress=False)
+    summary = ldvkit.build_report(folder, tmp_path / "out", progress=False)
     unknown = summary["shots"][0]
     assert unknown["status"] == "ok" and unknown["striker_velocity_m_s"] is None and unknown["flags"]
     assert unknown["v0_estimated_m_s"] == pytest.approx(0.94, rel=0.05)       # estimated from its trigger peak
