@@ -15,6 +15,7 @@ import scipy  # lazy: scipy.integrate/.signal (~1 s) load on first use (scipy's 
 
 import sim
 
+from .._deprecation import deprecated_attribute, warn_deprecated
 from .._stats import nan_stats
 from ._errors import AnalysisError
 from ._result import KeyAccess
@@ -68,21 +69,10 @@ def displacement(surface_map):
 
 
 def _striker_beta(surface_map):
-    """Hertz coefficient of the striker-bead 1 contact, N/m^1.5, or None.
-
-    The map's own ``striker_beta`` when it carries one; else sim's Hertz law (:func:`sim.hertz_beta`)
-    for a sphere of the chain's material and the map's striker mass (the map records the striker's
-    mass, not its radius: a striker of another material would need ``striker_beta`` on the map).
-    """
+    """Hertz coefficient of the striker-bead 1 contact, N/m^1.5, or None: the one the map carries
+    (:attr:`ldvkit.SurfaceMap.striker_beta`, set from the simulation or the experiment)."""
     beta = getattr(surface_map, "striker_beta", None)
-    if beta is not None and np.isfinite(beta):
-        return float(beta)
-    ch = surface_map.chain
-    if ch is None or surface_map.striker_mass_kg is None or not hasattr(ch, "material"):
-        return None
-    mat = ch.material
-    r_s = (3.0 * surface_map.striker_mass_kg / (4.0 * math.pi * mat.rho)) ** (1.0 / 3.0)
-    return float(sim.hertz_beta(mat, r_s, float(ch.radii[0])))
+    return float(beta) if beta is not None and np.isfinite(beta) else None
 
 
 def _edge_betas(surface_map):
@@ -294,12 +284,7 @@ class EnergyCurve(KeyAccess):
     ci_high: np.ndarray | None = None
     ci_level: float | None = None
 
-    @property
-    def window(self) -> int:
-        """Deprecated name of :attr:`n_particles`."""
-        warnings.warn("EnergyCurve.window is deprecated; use EnergyCurve.n_particles", DeprecationWarning,
-                      stacklevel=2)
-        return self.n_particles
+    window = deprecated_attribute("window", "n_particles")
 
     def __repr__(self):
         return _energy_repr(self)
@@ -595,8 +580,7 @@ def leading_pulse_energy(surface_map, *, n_particles=N_PARTICLES, fraction=0.3, 
     """
     m = surface_map
     if window is not None:
-        warnings.warn("leading_pulse_energy(window=...) is deprecated; use n_particles=...", DeprecationWarning,
-                      stacklevel=2)
+        warn_deprecated("leading_pulse_energy(window=...)", "leading_pulse_energy(n_particles=...)")
         n_particles = window
     window = n_particles
     if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1 or window % 2 == 0:

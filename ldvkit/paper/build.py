@@ -30,7 +30,7 @@ from .. import plot, sweep
 from .._files import atomic_write
 from .._pool import process_pool
 from .._version import __version__
-from ..defaults import SIM_DT_S, SIM_METHOD
+from ..defaults import DT_S, METHOD
 from ..sweep import dask_executor
 from ..sweep.metrics import scan_metric, striker_train_metric
 from . import claims as _claims
@@ -105,8 +105,8 @@ def _warm():
     draw one small figure, in the parent: forked workers inherit all of it.  (``sim.warmup()`` would also
     compile the Verlet and damped kernels, which the reproduction never runs: ~5 s more on a cold cache.)"""
     ch = sim.paper_chain("R1", 4)
-    for method in (SIM_METHOD, SCAN_METHOD):
-        sim.simulate(ch, t_end=2e-6, dt=SIM_DT_S, method=method).total_energy()
+    for method in (METHOD, SCAN_METHOD):
+        sim.simulate(ch, t_end=2e-6, dt=DT_S, method=method).total_energy()
     with plot.paper_style():
         fig = plot.new_figure(1, 1, dpi=20)
         fig.add_subplot().set_title(r"$\pi/2$")

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
-from ..defaults import N_BEADS, PAPER_SAMPLE_RATE_HZ, SIM_DT_S, SIM_METHOD
+from ..defaults import N_BEADS, PAPER_SAMPLE_RATE_HZ, DT_S, METHOD
 
 __all__ = ["PaperSettings", "settings", "CASES", "AR_LITERATURE", "R_LITERATURE", "AR_REFERENCE", "SCAN_METHOD",
            "SCAN_DT_S"]
@@ -24,7 +24,7 @@ AR_REFERENCE = (0.34285, 0.15475, 0.09013, 0.06150, 0.04536, 0.03448, 0.02711)
 
 
 #: Integrator and step of the mass-ratio scan and the width chains: RKN4 at 1.25e-7 s (the four chains use
-#: RK4 at :data:`ldvkit.defaults.SIM_DT_S`, the paper's, for their energy claim).
+#: RK4 at :data:`ldvkit.defaults.DT_S`, the paper's, for their energy claim).
 SCAN_METHOD, SCAN_DT_S = "rkn4", 1.25e-7
 
 
@@ -74,8 +74,8 @@ class PaperSettings:
     quick: bool = False
     n_beads: int = N_BEADS
     t_end_s: float = 20e-3
-    method: str = SIM_METHOD
-    dt_s: float = SIM_DT_S
+    method: str = METHOD
+    dt_s: float = DT_S
     sample_rate_hz: float = PAPER_SAMPLE_RATE_HZ
     shown_particles: int = 150
     energy_range: tuple = (20, 280)

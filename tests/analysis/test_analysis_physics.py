@@ -117,7 +117,7 @@ def test_wavenumber_tail_near_half_pi(cases):
         idx = A.leading_peak(v)
         row = []
         for t_ms in (1.5, 2.0, 3.0, 4.0, 5.0, 6.0):
-            i = int(round(t_ms * 1e-3 * m.fs))
+            i = int(round(t_ms * 1e-3 * m.sample_rate))
             seg = _tail(v[:, i], idx[i])
             k, P = A.wavenumber_spectrum(seg, return_onesided=True, nfft=256)
             near = (k > 0.3 * np.pi) & (k < 0.7 * np.pi)
