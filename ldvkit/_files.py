@@ -9,11 +9,19 @@ folder would have (0666 / 0777 less the umask) before they are published.
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import ctypes.util
+import json
+import math
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
-__all__ = ["umask", "default_permissions", "atomic_path", "atomic_write"]
+import numpy as np
+
+__all__ = ["umask", "default_permissions", "atomic_path", "atomic_write", "json_safe", "write_json", "staging_dir",
+           "swap_in"]
 
 
 def umask() -> int:
@@ -72,3 +80,90 @@ def atomic_write(path, data: bytes | str) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)
     return path
+
+
+def json_safe(obj):
+    """A copy of ``obj`` that :func:`json.dumps` accepts with ``allow_nan=False``."""
+    if isinstance(obj, dict):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_safe(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        f = float(obj)
+        return f if math.isfinite(f) else None
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def write_json(obj, path) -> None:
+    """Write ``json_safe(obj)`` to ``path`` atomically (:func:`atomic_write`)."""
+    atomic_write(path, json.dumps(json_safe(obj), indent=1, allow_nan=False) + "\n")
+
+
+def staging_dir(out: Path) -> Path:
+    """A fresh temporary directory next to ``out`` (same file system, so renames are atomic).
+
+    It is private (0700) while being written; give it :func:`ldvkit._files.default_permissions`
+    before :func:`swap_in`, since a report is meant to be shared."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    return Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+
+
+_RENAME_EXCHANGE = 2
+_AT_FDCWD = -100
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Atomically exchange two paths with Linux renameat2(RENAME_EXCHANGE); False if unsupported."""
+    if not hasattr(os, "uname") or os.uname().sysname != "Linux":
+        return False
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    rc = fn(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE)
+    if rc == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (22, 38, 95):      # EINVAL, ENOSYS, EOPNOTSUPP: file system or kernel without exchange
+        return False
+    raise OSError(err, f"cannot swap {a} into {b}: {os.strerror(err)}")
+
+
+def swap_in(staged: Path, out: Path, *, exchange: bool = True) -> None:
+    """Make ``staged`` become ``out``; an existing ``out`` is replaced and removed.
+
+    Parameters
+    ----------
+    staged : Path
+        The finished report directory (from :func:`staging_dir`).
+    out : Path
+        Destination.
+    exchange : bool
+        Try the atomic ``renameat2`` exchange first (Linux); otherwise rename the old report
+        aside, rename the new one in, and put the old one back if that fails.
+    """
+    if not out.exists():
+        os.replace(staged, out)
+        return
+    if exchange and _exchange(staged, out):
+        shutil.rmtree(staged)        # now holds the previous report
+        return
+    old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+    os.rmdir(old)
+    os.replace(out, old)
+    try:
+        os.replace(staged, out)
+    except OSError:
+        os.replace(old, out)
+        raise
+    shutil.rmtree(old)

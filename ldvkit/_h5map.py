@@ -93,14 +93,14 @@ def _check_target(path, inputs) -> Path:
                 continue
         if target.is_dir():
             raise ValueError(f"refusing to write {path}: it is a folder")
-        import h5py
+        import h5py  # lazy: h5py (~0.2 s) only when a file is written or read (`import ldvkit.io` stays light)
         if not h5py.is_hdf5(str(target)):
             raise ValueError(f"refusing to overwrite {path}: it exists and is not an HDF5 file")
     return target
 
 
 def _atomic_h5(target: Path, write):
-    import h5py
+    import h5py  # lazy: h5py (~0.2 s) only when a file is written or read (`import ldvkit.io` stays light)
     with atomic_path(target) as tmp, h5py.File(tmp, "w") as f:
         write(f)
     return target
@@ -279,7 +279,7 @@ def load_map(path) -> SurfaceMap:
     KeyError
         Naming a missing dataset.
     """
-    import h5py
+    import h5py  # lazy: h5py (~0.2 s) only when a file is written or read (`import ldvkit.io` stays light)
     path = Path(path)
     with h5py.File(path, "r") as f:
         if "map" not in f:
@@ -293,7 +293,7 @@ def load_map(path) -> SurfaceMap:
         chain = None
         if "chain" in g:
             try:
-                import sim
+                import sim  # lazy: sim (~0.06 s) only when a stored chain is rebuilt
                 c = g["chain"]
                 chain = sim.Chain(c["radii"][()], material=sim.Material(float(c.attrs["E"]), float(c.attrs["nu"]),
                                                                         float(c.attrs["rho"])),

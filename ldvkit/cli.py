@@ -7,30 +7,23 @@ users cause (bad files, bad options) are printed as one line, without a tracebac
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 
-COMMANDS = ("simulate", "synth", "inspect", "report")
-COMMANDS += ("sweep",)                     # issue 10: ldvkit.commands.sweep
-COMMANDS += ("paper",)                     # issue 11: ldvkit.commands.paper
-COMMANDS += ("init",)                      # issue 17: ldvkit.commands.init
-COMMANDS += ("fit",)                       # issue 18: ldvkit.commands.fit
+from ._version import __version__
+from .commands import fit, init, inspect, paper, report, simulate, sweep, synth
+
+#: The sub-commands, in the order ``ldvkit --help`` lists them (each module imports nothing heavy at the top).
+COMMANDS = {"simulate": simulate, "synth": synth, "inspect": inspect, "report": report, "sweep": sweep,
+            "paper": paper, "init": init, "fit": fit}
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from ._version import __version__
     parser = argparse.ArgumentParser(prog="ldvkit", description=(
         "Laser Doppler vibrometer experiments on granular crystals: simulate chains, "
         "generate synthetic shots, inspect instrument files, build reports."))
     parser.add_argument("--version", action="version", version=f"ldvkit {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
-        try:
-            mod = importlib.import_module(f"ldvkit.commands.{name}")
-        except ModuleNotFoundError as e:
-            if e.name == f"ldvkit.commands.{name}":
-                continue      # command not built yet
-            raise
+    for mod in COMMANDS.values():
         p = mod.add_parser(sub)
         p.set_defaults(_run=mod.run)
     return parser

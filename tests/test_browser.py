@@ -12,7 +12,7 @@ import pytest
 
 import ldvkit
 from ldvkit import synth
-from ldvkit.report.html import Page
+from ldvkit._html import Page
 
 CHROMIUM = next((p for p in (shutil.which("chromium"), shutil.which("chromium-browser"), "/usr/bin/chromium")
                  if p and os.path.exists(p)), None)

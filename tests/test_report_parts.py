@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from ldvkit import align, stitch
-from ldvkit.report import html as H
+from ldvkit import _html as H
 from ldvkit.report import outdir, summary
 
 EVIL = '<script>alert(1)</script>"\' onload="x'

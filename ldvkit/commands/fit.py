@@ -41,7 +41,7 @@ def add_parser(subparsers):
 
 
 def run(args) -> int:
-    from ..fit import DegenerateError, fit_folders
+    from ..fit import DegenerateError, fit_folders     # lazy: scipy.optimize and the simulator only when fit runs
     if args.jobs < 1:
         print(f"ldvkit fit: error: --jobs must be >= 1, got {args.jobs}", file=sys.stderr)
         return 2

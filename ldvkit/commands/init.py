@@ -26,10 +26,13 @@ import io
 import os
 import re
 import sys
+import tempfile
 from collections import Counter
 from pathlib import Path
 
 from .. import defaults as _d
+from .._files import default_permissions
+from ..experiment import parse_experiment
 
 __all__ = ["add_parser", "run", "compile_pattern", "detect_pattern", "plan_folder", "manifest_text",
            "experiment_template", "DATA_SUFFIXES"]
@@ -241,7 +244,7 @@ def _natural(s: str):
 def _data_files(folder: Path) -> tuple[list[str], list[str]]:
     """(data files, other files) below `folder`, relative posix paths, sorted; hidden files and
     ldvkit's own files left out."""
-    from ..io.folder import EXPERIMENT, MANIFEST
+    from ..io.folder import EXPERIMENT, MANIFEST     # lazy: io loads when the command runs, not at start-up
     data, other = [], []
     for p in sorted(folder.rglob("*")):
         rel = p.relative_to(folder).as_posix()
@@ -282,8 +285,8 @@ def plan_folder(folder, pattern: str | None = None, channels: str | None = None,
         No data file; no pattern; data files that match nothing (listed); two files for one shot;
         a multi-record file with ``{repetition}``; a shot missing its LDV or trigger file.
     """
-    from ..io import read_records
-    from ..io.folder import _original_rank, identical_groups
+    from ..io import read_records     # lazy: io loads when the command runs, not at start-up
+    from ..io.folder import _original_rank, identical_groups     # lazy: io loads when the command runs, not at start-up
 
     folder = Path(folder)
     if not folder.is_dir():
@@ -448,7 +451,7 @@ def _toml_str(s) -> str:
 def experiment_template(plan: dict, case: str = "R1") -> str:
     """A commented ``experiment.toml`` for `plan` (:func:`plan_folder`): the paper chain `case`, the
     defaults of :mod:`ldvkit.defaults`, and the channels found (guesses marked as such)."""
-    import sim
+    import sim     # lazy: the CLI's start-up loads no sim (tests/test_import_contracts.py)
 
     key = str(case).upper()
     if key not in sim.PAPER_CASES:
@@ -526,9 +529,6 @@ def experiment_template(plan: dict, case: str = "R1") -> str:
 def _write_new(path: Path, text: str) -> None:
     """Write `path` atomically without ever replacing a file: a temporary sibling is hard-linked into
     place (which fails when `path` exists), then removed."""
-    import tempfile
-
-    from .._files import default_permissions
     fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
@@ -549,8 +549,7 @@ def _write_new(path: Path, text: str) -> None:
 
 def run(args) -> int:
     """Plan the folder, refuse existing files, write shots.csv and experiment.toml; exit code 0."""
-    from ..experiment import parse_experiment
-    from ..io.folder import EXPERIMENT, MANIFEST
+    from ..io.folder import EXPERIMENT, MANIFEST     # lazy: io loads when the command runs, not at start-up
 
     folder = Path(args.folder)
     targets = [folder / MANIFEST] + ([] if args.manifest_only else [folder / EXPERIMENT])

@@ -23,8 +23,10 @@ reads exactly those).  Exit status 0 when every file was read, 1 otherwise.
 """
 from __future__ import annotations
 
+import json
 import math
 import sys
+from pathlib import Path
 
 __all__ = ["add_parser", "run", "inspect_file", "inspect_folder", "FOLDER_FILES"]
 
@@ -52,9 +54,7 @@ def _float(x):
 
 def inspect_file(spec: str, fmt: str | None = None) -> list[dict]:
     """Describe one file (or ``a+b`` per-channel files): a list of dicts, one per record."""
-    from pathlib import Path
-
-    from ..io import read_records
+    from ..io import read_records     # lazy: io loads when the command runs, not at start-up
 
     paths = [spec] if Path(spec).exists() or "+" not in spec else spec.split("+")
     try:
@@ -99,9 +99,7 @@ def inspect_folder(folder, fmt: str | None = None) -> list[dict]:
         :func:`inspect_file`'s dicts with ``file`` relative to `folder` (and ``listed`` when the folder has a
         ``shots.csv``), and ``{"file", "role"}`` for ``experiment.toml``, ``shots.csv`` and ``truth.json``.
     """
-    from pathlib import Path
-
-    from ..io.folder import read_manifest
+    from ..io.folder import read_manifest     # lazy: io loads when the command runs, not at start-up
 
     folder = Path(folder)
     files = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*")
@@ -163,10 +161,6 @@ def _text(d: dict) -> str:
 
 def run(args) -> int:
     """Inspect every file of ``args.files``; exit code 0 when all were read, else 1."""
-    import json
-
-    from pathlib import Path
-
     rows = []
     for spec in args.files:
         if Path(spec).is_dir():
@@ -182,7 +176,7 @@ def run(args) -> int:
     else:
         text = "".join(_text(r) + "\n" for r in rows)
     if args.out:
-        from ..io._writers import write_text
+        from ..io._writers import write_text     # lazy: io loads when the command runs, not at start-up
         write_text(args.out, text)
     else:
         sys.stdout.write(text)

@@ -30,7 +30,7 @@ def add_parser(subparsers):
 
 def run(args) -> int:
     """Run the reproduction; returns 0 when every output was written."""
-    from ..paper import run_paper
+    from ..paper import run_paper     # lazy: the paper's simulations and figures only when it runs
     if args.jobs is not None and args.jobs < 1:
         raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
     summary = run_paper(args.out, quick=args.quick, jobs=args.jobs, scheduler=args.scheduler,

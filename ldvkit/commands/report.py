@@ -97,7 +97,7 @@ def rejection_groups(shots) -> list[str]:
 
 def run(args) -> int:
     # imported here, not at the top: `ldvkit --help` and the other commands must not load numba/matplotlib
-    from ..report.build import build_report, parse_window
+    from ..report.build import build_report, parse_window     # lazy: numba, matplotlib, h5py only when it runs
     t_window = parse_window(args.window)
     if args.jobs is not None and args.jobs < 1:
         raise ValueError(f"--jobs must be >= 1, got {args.jobs}")

@@ -5,13 +5,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 
 from ..defaults import V0_M_S
+from ..experiment import read_experiment
 
 
 class _Given(argparse.Action):
     """Store the value and remember that it was given (``--v0`` overrides the experiment's velocity only then)."""
-
     def __call__(self, parser, namespace, values, option_string=None):
         setattr(namespace, self.dest, values)
         setattr(namespace, f"{self.dest}_given", True)
@@ -43,14 +44,11 @@ def add_parser(subparsers):
 
 def run(args) -> int:
     """Run the simulation described by ``args``; returns the exit code."""
-    import time
-
-    import sim       # here, not at the top: importing it loads numba (~1 s), and the CLI builds every parser
+    import sim       # lazy: the CLI's start-up loads no sim (tests/test_import_contracts.py)
 
     quiet = bool(getattr(args, "quiet", False))
     experiment = getattr(args, "experiment", None)
     if experiment is not None:
-        from ..experiment import read_experiment
         if args.case is not None or args.beads is not None:
             print("ldvkit simulate: --experiment gives the chain; leave out --case and --beads", file=sys.stderr)
             return 2

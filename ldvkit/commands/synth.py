@@ -1,6 +1,8 @@
 """``ldvkit synth``: write a synthetic LDV shot folder (with truth.json) for a paper chain."""
 from __future__ import annotations
 
+import argparse
+import json
 import sys
 
 from ..synth.config import FORMATS, SynthConfig     # light: numpy only (the acquisition model loads on run)
@@ -11,7 +13,6 @@ _D = SynthConfig()
 
 def _particles(text):
     """``"1-5,8,10-12"`` -> [1, 2, 3, 4, 5, 8, 10, 11, 12]."""
-    import argparse
     out = []
     for part in str(text).split(","):
         part = part.strip()
@@ -35,7 +36,6 @@ def _particles(text):
 
 def _velocities(text):
     """``"0.94"`` -> [0.94]; ``"0.47,0.94,1.88"`` -> three nominal velocity groups (m/s)."""
-    import argparse
     try:
         out = [float(x) for x in str(text).split(",") if x.strip()]
     except ValueError:
@@ -113,7 +113,7 @@ def add_parser(subparsers):
 
 def run(args) -> int:
     """Generate and write the folder described by ``args``; returns the exit code."""
-    from ..synth import make_folder      # here: loads the simulator (numba) only when synth runs
+    from ..synth import make_folder      # lazy: the simulator and the writers load only when synth runs
 
     quiet = bool(getattr(args, "quiet", False))
     v0 = args.v0 if isinstance(args.v0, list) else [float(args.v0)]
@@ -123,7 +123,7 @@ def run(args) -> int:
     text = getattr(args, "dissipation", None)
     drag = getattr(args, "drag_tau", None)
     if text is not None or drag is not None:
-        import sim      # here: loads numba only when a dissipation is asked for
+        import sim      # lazy: the CLI's start-up loads no sim (tests/test_import_contracts.py)
         try:
             extra["dissipation"] = sim.Dissipation.parse(text or "none", drag_tau=drag)
         except ValueError as e:
@@ -142,7 +142,6 @@ def run(args) -> int:
                          digits="auto" if args.digits is None else args.digits, force=args.force,
                          progress=(not quiet) and sys.stderr.isatty())
     if not quiet:
-        import json
         truth = json.loads((folder / "truth.json").read_text(encoding="utf-8"))
         groups = f" x {len(v0)} v0 groups" if len(v0) > 1 else ""
         law = f", {cfg.dissipation.describe()}" if cfg.dissipation is not None else ""

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import math
 import warnings
-from .._pool import process_pool
 
 import numpy as np
 import scipy.optimize
 
+from .._pool import process_pool
+from ..sweep import runner
 from . import model as _model
 
 __all__ = ["Executor", "fit_problem", "evaluate", "bootstrap", "resample_counts", "CORRELATION_WARN", "BOOTSTRAP_STEPS"]
@@ -31,9 +32,7 @@ class Executor:
     scheduler : str, optional
         A Dask scheduler address or ``"local"`` (:func:`ldvkit.sweep.runner.dask_executor`).
     """
-
     def __init__(self, jobs=1, scheduler=None):
-        from ..sweep import runner
         self.jobs = max(1, int(jobs))
         self._pool = None
         self._cm = None
@@ -114,7 +113,6 @@ def evaluate(problem, xs, executor=None, *, law=None, lossless=False):
 
 class _Objective:
     """Residuals and forward-difference Jacobian of a problem; the last evaluation is cached."""
-
     def __init__(self, problem, executor):
         self.p, self.ex = problem, executor
         self.steps = np.array([q.step for q in problem.params])

@@ -5,14 +5,23 @@ import io as _io
 
 import numpy as np
 
-from ..report.html import Page
+from .._html import Page
 from . import engine as _engine
 
 __all__ = ["render"]
 
 
+def _pyplot(agg: bool = False):
+    """matplotlib's pyplot; ``agg``: on the Agg backend first (``matplotlib.use("Agg", force=False)``)."""
+    import matplotlib    # lazy: matplotlib only when the page is drawn (the fit's pool workers import ldvkit.fit)
+    if agg:
+        matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt    # lazy: see above
+    return plt
+
+
 def _png(fig) -> bytes:
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
     buf = _io.BytesIO()
     fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
     plt.close(fig)
@@ -29,7 +38,7 @@ def _fmt(x, digits=5):
 
 
 def _trace_figure(problem, data, res, lossless_pred):
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
     pred = problem.d - res["residuals"] / problem.w
     offs = np.concatenate([[0], np.cumsum(np.bincount(problem.trace, minlength=problem.tr_folder.size))])
     first = [j for j in range(problem.tr_folder.size) if problem.tr_folder[j] == 0]
@@ -51,7 +60,7 @@ def _trace_figure(problem, data, res, lossless_pred):
 
 
 def _peak_figure(problem, res, lossless_pred):
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
     pred = problem.d - res["residuals"] / problem.w
     fig, ax = plt.subplots(figsize=(6, 3.2))
     n_tr = problem.tr_folder.size
@@ -82,7 +91,7 @@ def _peak_figure(problem, res, lossless_pred):
 
 
 def _energy_figure(budget):
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
     p = np.array(budget["particles"])
     fig, ax = plt.subplots(figsize=(6, 3.2))
     m = np.array([np.nan if x is None else x for x in budget["measured"]["mean"]], dtype=float)
@@ -102,7 +111,7 @@ def _energy_figure(budget):
 
 
 def _stack_figure(budgets):
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
     names = list(budgets)
     fig, axes = plt.subplots(1, len(names), figsize=(3.6 * len(names), 3), squeeze=False, sharey=True)
     for ax, name in zip(axes[0], names):
@@ -122,7 +131,7 @@ def _stack_figure(budgets):
 
 
 def _restitution_figure(entries):
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 3.2))
     for name, e in entries.items():
         r = e.get("restitution")
@@ -139,7 +148,7 @@ def _restitution_figure(entries):
 
 
 def _residual_figure(problem, res):
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
     r = res["residuals"]
     fig, axes = plt.subplots(1, 2, figsize=(9, 3))
     axes[0].plot(problem.t * 1e3, r, ",", color="0.3")
@@ -155,8 +164,7 @@ def _residual_figure(problem, res):
 
 def render(doc, data, problems, results, fitted_sims) -> str:
     """The HTML page of a fit (``doc`` is fit.json's content)."""
-    import matplotlib
-    matplotlib.use("Agg", force=False)
+    _pyplot(agg=True)
     best = doc["best_law"]
     pb, res = problems[best], results[best]
     page = Page("ldvkit fit")

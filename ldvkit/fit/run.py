@@ -10,13 +10,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .._files import default_permissions
+from .._files import default_permissions, json_safe, staging_dir, swap_in, write_json
 from .._version import __version__
 from . import budget as _budget
 from . import data as _data
 from . import engine as _engine
 from . import laws as _laws
 from . import model as _model
+from . import page as _page
 
 __all__ = ["fit_folders", "compute", "check_out", "FIT_FILES"]
 
@@ -324,7 +325,6 @@ def compute(folders, *, law="dashpot", drag=False, free=(), bootstrap=0, jobs=1,
     }
     timings["total_s"] = time.perf_counter() - t_start
     doc["timings_s"] = {k: round(v, 3) for k, v in timings.items()}
-    from ..report.summary import json_safe
     return json_safe(doc), data, problems, results, fitted_sims
 
 
@@ -370,9 +370,6 @@ def fit_folders(folders, out, **options):
         _laws.law_params(name)
     out_r = check_out(folders + [str(f) for f in options.get("budget_folders", ())], out)
     doc, data, problems, results, fitted_sims = compute(folders, **options)
-    from ..report.outdir import staging_dir, swap_in
-    from ..report.summary import write_json
-    from . import page as _page
     staged = staging_dir(out_r)
     try:
         write_json(doc, staged / "fit.json")
@@ -392,7 +389,7 @@ def _write_h5(path, sims, doc):
     """fit.h5: per law ``/<law>`` the fitted simulation of the first folder at its nominal v0 (sim's layout:
     ``t``, ``u``, ``v`` (n_beads, n_t), ``striker/u``, ``striker/v``, ``chain/radii``, ``chain/masses``), the
     fitted parameters as attributes; root attribute ``best_law``."""
-    import h5py
+    import h5py  # lazy: h5py only when fit.h5 is written (the fit's pool workers import ldvkit.fit)
     with h5py.File(path, "w") as h:
         h.attrs["ldvkit_version"] = __version__
         h.attrs["best_law"] = doc["best_law"]
@@ -411,36 +408,3 @@ def _write_h5(path, sims, doc):
             g.attrs["sample_rate"] = float(res.sample_rate)
             for k, v in doc["laws"][name]["parameters"].items():
                 g.attrs[k] = v["value"]
-
-
-def report_fit(folder, law, smap, *, jobs=1):
-    """The fit ``ldvkit report --fit LAW`` adds: fit.json's content, the fitted simulation on the report's map
-    grid and its leading-pulse energy.
-
-    Parameters
-    ----------
-    folder : path
-    law : str
-    smap : SurfaceMap
-        The report's stitched map (its time grid and particles are those of the fitted map).
-    jobs : int
-
-    Returns
-    -------
-    dict
-        ``doc`` (fit.json), ``summary`` (best law, its parameters, the budget: for summary.json), ``label``,
-        ``map`` (SurfaceMap, one repetition), ``energy_t_s``, ``energy`` (leading-pulse energy / E0).
-    """
-    from ..analysis import leading_pulse_energy, pulse_energy_particles
-    from ..report.quantities import sim_on_grid
-    from ..surface import SurfaceMap
-    doc, _data_, _pbs, _res, sims = compute([folder], law=law, jobs=jobs)
-    best = doc["best_law"]
-    full = sim_on_grid(SurfaceMap.from_result(sims[best]), smap.t)
-    span = (int(smap.particles[0]), int(smap.particles[-1]))
-    fmap = full.select(particles=span) if (int(full.particles[0]), int(full.particles[-1])) != span else full
-    e = leading_pulse_energy(fmap, n_particles=pulse_energy_particles(fmap))
-    summary = {"best_law": best, "parameters": doc["laws"][best]["parameters"],
-               "chi2_reduced": doc["laws"][best]["chi2_reduced"], "energy_budget": doc["energy_budget"]}
-    return {"doc": doc, "summary": summary, "label": f"fitted {best}", "map": fmap, "energy_t_s": e.t_s,
-            "energy": e.mean}

@@ -189,7 +189,7 @@ def parse_block(path, lines, first_line: int, n_fields: int, usecols, *, sep: st
     arr = None
     if block.count(sep) == n_rows * (n_fields - 1):      # every row has exactly n_fields fields
         try:
-            import pandas as pd
+            import pandas as pd      # lazy: pandas (~0.4 s) only when a text block is parsed
             arr = pd.read_csv(io.StringIO(block), sep=sep, header=None, names=list(range(n_fields)),
                               usecols=usecols, dtype=np.float64, decimal=decimal, skip_blank_lines=False,
                               engine="c", index_col=False).to_numpy(dtype=np.float64)

@@ -35,6 +35,7 @@ import numpy as np
 
 from .._h5map import (FORMAT_VERSION, _atomic_h5, _check_target, _check_version, _input_paths, _json,
                       _resolve, _root_attrs, _version, load_map, save_map)
+from ..experiment import parse_experiment
 from ..shot import Shot, ShotMeta, ShotSet, UnreadableFile
 
 __all__ = ["FORMAT_VERSION", "save_map", "load_map", "save_shotset", "load_shotset"]
@@ -79,7 +80,7 @@ def save_shotset(shotset_or_shots, path, *, provenance: dict | None = None) -> P
     target = _check_target(path, _input_paths(obj if isinstance(obj, ShotSet) or hasattr(obj, "records")
                                               else list(shots)))
 
-    import h5py
+    import h5py  # lazy: h5py (~0.2 s) only when a file is written or read (`import ldvkit.io` stays light)
 
     def write(f):
         _root_attrs(f, "shotset")
@@ -117,7 +118,6 @@ def save_shotset(shotset_or_shots, path, *, provenance: dict | None = None) -> P
 
 
 def _experiment_from_toml(text: str, source):
-    from ..experiment import parse_experiment
     exp = parse_experiment(text, source="experiment.toml stored in HDF5")
     exp.source = source
     return exp
@@ -137,7 +137,7 @@ def load_shotset(path) -> ShotSet:
     ValueError
         For a file without ``/shotset``, without a format version, or of a newer format.
     """
-    import h5py
+    import h5py  # lazy: h5py (~0.2 s) only when a file is written or read (`import ldvkit.io` stays light)
     path = Path(path)
     with h5py.File(path, "r") as f:
         if "shotset" not in f:

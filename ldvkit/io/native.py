@@ -32,6 +32,7 @@ import numpy as np
 
 from ..shot import Shot, ShotMeta
 from ._common import ShotReadError, check_interval, check_time, load_text, parse_block
+from .formats._util import write_text
 
 __all__ = ["read_native", "write_native", "format_native", "NATIVE_COLUMNS", "NATIVE_VERSION"]
 
@@ -207,5 +208,4 @@ def format_native(shot: Shot, *, digits: int | None = None) -> str:
 
 def write_native(shot: Shot, path, *, digits: int | None = None) -> list[Path]:
     """Write `shot` as a native CSV (gzip when `path` ends in ``.gz``), atomically."""
-    from ._writers import write_text
     return [write_text(path, format_native(shot, digits=digits))]

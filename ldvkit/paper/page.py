@@ -1,6 +1,6 @@
 """``paper.html``: one self-contained page, each figure beside what the paper says and the claims it checks.
 
-Built with the report's public page helper (:class:`ldvkit.report.html.Page`): every string that
+Built with the shared page helper (:class:`ldvkit._html.Page`): every string that
 comes from data passes through its escaping, figures are embedded as data URIs, and its
 Content-Security-Policy allows no network access.
 """
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 
-from ..report.html import Page
+from .._html import Page
 
 __all__ = ["render_page", "SECTIONS"]
 

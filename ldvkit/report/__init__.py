@@ -7,8 +7,10 @@ The one public entry point is :func:`ldvkit.build_report` (defined in :mod:`ldvk
 Modules: :mod:`~ldvkit.report.build` (sequences read -> align -> stitch -> analyse -> write),
 :mod:`~ldvkit.report.quantities` (the analysis the report runs, and its notes),
 :mod:`~ldvkit.report.tasks` (figure contents and captions), :mod:`~ldvkit.report.figures` (rendering),
-:mod:`~ldvkit.report.summary` (the summary.json contract), :mod:`~ldvkit.report.page` and
-:mod:`~ldvkit.report.html` (the page), :mod:`~ldvkit.report.outdir` (safe, atomic output folder).
+:mod:`~ldvkit.report.summary` (the summary.json contract), :mod:`~ldvkit.report.page` (the page, built with
+:class:`ldvkit._html.Page`), :mod:`~ldvkit.report.outdir` (safe output folder; the atomic swap is
+:mod:`ldvkit._files`'). The escaped-HTML page, the atomic folder swap and the JSON writer sit below the report
+(``ldvkit fit`` and the paper use them too).
 
 ``ldvkit.report`` is this package. Calling it, ``ldvkit.report(folder, out)``, is the deprecated
 spelling of ``ldvkit.build_report(folder, out)`` and still works (with a DeprecationWarning); it no

@@ -41,8 +41,8 @@ from . import figures as _figs
 from .checks import run_checks
 from .outdir import check_out, staging_dir, swap_in
 from .page import render_page
-from .quantities import (Quantities, choose_runs, compute_quantities, energy_window, longest_run, sim_on_grid,
-                         simulate_chain)
+from .quantities import (Quantities, choose_runs, compute_quantities, energy_window, longest_run, report_fit,
+                         sim_on_grid, simulate_chain)
 from .summary import build_summary, json_safe, shot_entries, time_window, write_json
 from .tasks import early_tasks, late_tasks, pick_overlay_particles, pick_triplet, trim_spectra
 
@@ -355,7 +355,6 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
 
         fit_part = None
         if fit is not None:                   # --fit LAW (issue 18): ldvkit.fit on this folder
-            from ..fit.run import report_fit  # (scipy.optimize and the fit's model: only with --fit)
             t0 = time.perf_counter()
             fit_part = report_fit(folder, fit, smap, jobs=jobs)
             timings["fit_s"] = time.perf_counter() - t0

@@ -38,7 +38,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+import sim
+
 from .. import defaults as _d
+from ..analysis import nesterenko_speed
+from ..experiment import _SCHEMA, FOREIGN_TABLES
 from ..records import ReasonCode
 
 __all__ = ["Check", "CODES", "SEVERITIES", "run_checks", "thresholds"]
@@ -60,7 +64,6 @@ _MAX_PRESSURE_PA = 10e9
 @dataclass
 class Check:
     """One finding of the physics checks (an entry of summary.json ``checks``)."""
-
     code: str
     severity: str
     message: str
@@ -158,9 +161,7 @@ def _speed(meas, model, th, exp, n_ok):
 
 def _nesterenko(exp):
     """Nesterenko's speed (m/s) in a chain of the first (heavy) bead at the striker's Hertz peak force."""
-    from ..analysis import nesterenko_speed
     try:
-        import sim
         mat = sim.Material(exp.chain.E_Pa, exp.chain.nu, exp.chain.rho_kg_m3)
         r1 = 0.5e-3 * float(exp.chain.diameters_mm[0])
         rs = exp.striker.radius_m
@@ -305,7 +306,6 @@ def _swapped(records, exp, dt):
 def _unused(exp):
     if exp is None:
         return []
-    from ..experiment import _SCHEMA, FOREIGN_TABLES
     out = []
     for name in exp.extra:
         if name in FOREIGN_TABLES:

@@ -1,14 +1,15 @@
 """The report page's content: sections, tables and figures, from the summary and the figure PNGs.
 
-All text from data goes through :class:`ldvkit.report.html.Page`, which escapes it.
+All text from data goes through :class:`ldvkit._html.Page`, which escapes it.
 """
 from __future__ import annotations
 
 import math
+from pathlib import PurePath
 
 import numpy as np
 
-from .html import Page
+from .._html import Page
 
 __all__ = ["render_page"]
 
@@ -125,7 +126,6 @@ def _title(summary, experiment):
     run = getattr(experiment, "run", None) or {}
     if run.get("title"):
         return str(run["title"])
-    from pathlib import PurePath
     return PurePath(str(summary["provenance"]["source_folder"])).name or "shot folder"
 
 
@@ -254,7 +254,7 @@ def render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, pr
     page.table(("key", "value"), [(k, v) for k, v in summary["provenance"].items()] +
                [("timings (s)", summary.get("timings_s", {}))])
     if fit is not None:                # ldvkit report --fit LAW (issue 18)
-        from ..fit.page import report_section
+        from ..fit.page import report_section  # lazy: scipy.optimize (fit.engine) only with --fit
         report_section(page, fit)
     return page.render()
 

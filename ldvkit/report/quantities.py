@@ -18,12 +18,12 @@ import sim
 
 from .. import analysis
 from .._stats import nan_stats
-from ..analysis import AnalysisError, pulse_energy_particles, release_plans
+from ..analysis import AnalysisError, leading_pulse_energy, pulse_energy_particles, release_plans
 from ..analysis._blocks import map_view
 from ..surface import SurfaceMap
 
 __all__ = ["Quantities", "compute_quantities", "choose_runs", "longest_run", "energy_window", "simulate_chain",
-           "sim_on_grid"]
+           "sim_on_grid", "report_fit"]
 
 
 @dataclass
@@ -329,3 +329,32 @@ def sim_on_grid(sim_map, t):
                       sim_map.stitching, sim_map.repetitions, sim_map.chain, dict(sim_map.provenance))
 
 
+def report_fit(folder, law, smap, *, jobs=1):
+    """The fit ``ldvkit report --fit LAW`` adds (:func:`ldvkit.fit.run.compute` on the folder): fit.json's
+    content, the fitted simulation on the report's map grid and its leading-pulse energy.
+
+    Parameters
+    ----------
+    folder : path
+    law : str
+    smap : SurfaceMap
+        The report's stitched map (its time grid and particles are those of the fitted map).
+    jobs : int
+
+    Returns
+    -------
+    dict
+        ``doc`` (fit.json), ``summary`` (best law, its parameters, the budget: for summary.json), ``label``,
+        ``map`` (SurfaceMap, one repetition), ``energy_t_s``, ``energy`` (leading-pulse energy / E0).
+    """
+    from ..fit.run import compute     # lazy: scipy.optimize and the fit's model load only with --fit
+    doc, _data_, _pbs, _res, sims = compute([folder], law=law, jobs=jobs)
+    best = doc["best_law"]
+    full = sim_on_grid(SurfaceMap.from_result(sims[best]), smap.t)
+    span = (int(smap.particles[0]), int(smap.particles[-1]))
+    fmap = full.select(particles=span) if (int(full.particles[0]), int(full.particles[-1])) != span else full
+    e = leading_pulse_energy(fmap, n_particles=pulse_energy_particles(fmap))
+    summary = {"best_law": best, "parameters": doc["laws"][best]["parameters"],
+               "chi2_reduced": doc["laws"][best]["chi2_reduced"], "energy_budget": doc["energy_budget"]}
+    return {"doc": doc, "summary": summary, "label": f"fitted {best}", "map": fmap, "energy_t_s": e.t_s,
+            "energy": e.mean}

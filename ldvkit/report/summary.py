@@ -36,12 +36,11 @@ Keys beyond DESIGN.md's contract
 """
 from __future__ import annotations
 
-import json
 import math
-from pathlib import Path
 
 import numpy as np
 
+from .._files import json_safe, write_json     # (moved down: ldvkit fit writes fit.json with them too)
 from .._stats import grid_step
 from ..records import _int, _num
 
@@ -94,32 +93,6 @@ def shot_entries(records, errors=()) -> list[dict]:
         out.append({"file": str(file), "particle": None, "repetition": None, "status": "rejected",
                     "reason": f"unreadable: {reason}", "impact_time_s": None, "striker_velocity_m_s": None})
     return out
-
-
-def json_safe(obj):
-    """A copy of ``obj`` that :func:`json.dumps` accepts with ``allow_nan=False``."""
-    if isinstance(obj, dict):
-        return {str(k): json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_safe(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return json_safe(obj.tolist())
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        f = float(obj)
-        return f if math.isfinite(f) else None
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
-
-
-def write_json(obj, path) -> None:
-    """Write ``json_safe(obj)`` to ``path`` atomically (:func:`ldvkit._files.atomic_write`)."""
-    from .._files import atomic_write
-    atomic_write(path, json.dumps(json_safe(obj), indent=1, allow_nan=False) + "\n")
 
 
 def stitching_done(smap) -> str:

@@ -12,6 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
+from .._common import load_text
+from ..native import format_native, read_native
+from . import generic, keysight, labview, lecroy, picoscope, rigol, siglent, tdms, tektronix, uff
+
 __all__ = ["Format", "Source", "REGISTRY", "by_name", "Writer", "WRITERS", "writer"]
 
 
@@ -27,7 +31,6 @@ class Source:
     def text(self) -> str:
         """Decoded text (:func:`ldvkit.io._common.load_text`: binary, empty or truncated text is refused)."""
         if self._text is None:
-            from .._common import load_text
             self._text = load_text(self.path, self.raw)
         return self._text
 
@@ -72,9 +75,6 @@ def _text_reader(fn):
 
 
 def _build():
-    from ..native import read_native
-    from . import generic, keysight, labview, lecroy, picoscope, rigol, siglent, tdms, tektronix, uff
-
     def native_detect(lines):
         for ln in lines:
             s = ln.strip()
@@ -159,9 +159,6 @@ class Writer:
 
 
 def _build_writers():
-    from ..native import format_native
-    from . import keysight, picoscope, tektronix, uff
-
     return [
         Writer("native", format_native, "native"),
         Writer("keysight", keysight.format_keysight, "keysight", lambda i: str(i + 1)),

@@ -2,11 +2,13 @@
 from __future__ import annotations
 
 import re
+import struct
 
 import numpy as np
 
 from ...shot import Shot
 from .._common import ShotReadError, check_interval, check_time, parse_block, parse_number, split_lines
+from ._binary import make_shot, quiet, real_file, uniform_time
 from ._util import _meta, _num, ordered_channels, _rows, time_factor, _unit_word, _values, _volts
 
 
@@ -210,9 +212,7 @@ def read_bin(src, **options) -> list[Shot]:
     out (listed in ``meta.header["logic_records_not_read"]``); a file of only logic records, peak-detect
     (min/max buffers) and histogram records are refused.
     """
-    from RigolWFM import agilent_agxx_bin as _ag
-
-    from ._binary import make_shot, quiet, real_file, uniform_time
+    from RigolWFM import agilent_agxx_bin as _ag  # lazy: RigolWFM loads matplotlib (~0.6 s)
 
     path = src.path
     A = _ag.AgilentAgxxBin
@@ -314,7 +314,6 @@ def keysight_bin_bytes(records, *, version: str = "10", n_declared: int | None =
     u4 segment_index), then per buffer a 12-byte header (u4 size, u2 buffer_type, u2 bytes_per_point,
     u4 buffer_size) and the data.
     """
-    import struct
     body = b""
     for r in records:
         data = np.asarray(r.get("data", []), dtype="<f4")

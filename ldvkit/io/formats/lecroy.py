@@ -1,10 +1,14 @@
 """LeCroy CSV waveform exports: detection and reader."""
 from __future__ import annotations
 
+import io as _io
+
 import numpy as np
+from kaitaistruct import KaitaiStream
 
 from ...shot import Shot
 from .._common import ShotReadError, check_time, parse_block, split_lines
+from ._binary import make_shot, quiet, real_file, uniform_time
 from ._util import _meta, _num
 
 
@@ -87,10 +91,7 @@ def sniff_trc(raw: bytes, path) -> bool:
 
 def _trc_wavedesc(data: bytes):
     """The WAVEDESC block parsed by RigolWFM's Kaitai parser of the file's template and byte order."""
-    import io as _io
-
-    from kaitaistruct import KaitaiStream
-    from RigolWFM import lecroy as _lc
+    from RigolWFM import lecroy as _lc  # lazy: RigolWFM loads matplotlib (~0.6 s)
 
     payload = data[_lc._find_wavedesc(data):]
     is_le = payload[34] == 1
@@ -119,9 +120,7 @@ def read_trc(src, **options) -> list[Shot]:
     segment's trigger) in ``meta.header["trigger_time_s"]``.  Histograms, extrema/peak-detect records,
     FFT (complex) records and a data block shorter than its header are refused.
     """
-    from RigolWFM import lecroy as _lc
-
-    from ._binary import make_shot, quiet, real_file, uniform_time
+    from RigolWFM import lecroy as _lc  # lazy: RigolWFM loads matplotlib (~0.6 s)
 
     path = src.path
     with quiet(path, "reading the LeCroy WAVEDESC (RigolWFM)") as notes:

@@ -1,10 +1,14 @@
 """PicoScope 6/7 CSV exports: detection, reader, writer."""
 from __future__ import annotations
 
+import io as _io
+import struct
+
 import numpy as np
 
 from ...shot import Shot
 from .._common import ShotReadError, check_time, parse_block
+from ._binary import make_shot, quiet, suffix, uniform_time
 from ._util import _meta, ordered_channels, _rows, _sniff_sep, time_factor, _units_row, _values, _volts
 
 
@@ -72,7 +76,6 @@ def format_picoscope(shot: Shot) -> str:
 # ---------------------------------------------------------------------------------------- PicoScope .mat / .psdata
 def _mat4_head(raw: bytes) -> bool:
     """A MATLAB v4 matrix header (little or big endian): type MOPT, rows, cols, imag flag, name length + name."""
-    import struct
     if len(raw) < 21:
         return False
     for fmt in ("<5i", ">5i"):
@@ -99,11 +102,7 @@ def read_mat(src, **options) -> list[Shot]:
     states no units: V is assumed (PicoScope's export of a voltage range), noted in
     ``meta.header["units_note"]``.
     """
-    import io as _io
-
-    import scipy.io
-
-    from ._binary import make_shot, quiet, uniform_time
+    import scipy.io  # lazy: scipy.io (~0.3 s) only when a MAT file is read
 
     path = src.path
     with quiet(path, "reading the MAT file (scipy.io.loadmat)") as notes:
@@ -142,7 +141,6 @@ def read_mat(src, **options) -> list[Shot]:
         t = np.asarray(m["T"], dtype=np.float64).ravel()
         if t.size != size:
             raise ShotReadError(path, f"time array T has {t.size} values, the channels {size}")
-        from .._common import check_time
         check_time(path, t, None, column=None)
     else:
         raise ShotReadError(path, f"MAT file holds {keys}: no Tstart/Tinterval (or T) time variables; expected a "
@@ -154,7 +152,6 @@ def read_mat(src, **options) -> list[Shot]:
 
 def sniff_psdata(raw: bytes, path) -> bool:
     """PicoScope's own ``.psdata`` / ``.pssettings`` files, by name."""
-    from ._binary import suffix
     return suffix(path) in (".psdata", ".pssettings")
 
 

@@ -7,6 +7,7 @@ import numpy as np
 
 from ...shot import Shot
 from .._common import ShotReadError, check_interval, check_time, parse_block, split_lines
+from ._binary import make_shot, quiet, real_file, suffix, uniform_time, unit_name
 from ._util import _meta, _num, _seconds, time_factor, _volts
 
 
@@ -324,7 +325,6 @@ _RIGOL_WFM_MAGIC = (b"\xa5\xa5\xa4\x01", b"\xa1\xa5\x00\x00", b"\x01\xff\xff\xff
 
 def sniff_wfm(raw: bytes, path) -> bool:
     """Rigol ``.wfm`` signatures (DS1000B/C/D/E/Z, DS2000/4000/6000; DHO ``.wfm`` by its lead-in and name)."""
-    from ._binary import suffix
     return raw[:4] in _RIGOL_WFM_MAGIC or (raw[:4] == b"\x02\x00\x00\x00" and suffix(path) == ".wfm")
 
 
@@ -341,9 +341,7 @@ def read_rigol_binary(src, fmt: str, **options) -> list[Shot]:
     enabled analog channel must share the sample count and t0.  A file whose analog channels are all off
     (a logic-only capture, or RigolWFM's 'no channels' warning) is refused.
     """
-    from RigolWFM import wfm as _wfm
-
-    from ._binary import make_shot, quiet, real_file, uniform_time, unit_name
+    from RigolWFM import wfm as _wfm  # lazy: RigolWFM loads matplotlib (~0.6 s)
 
     path = src.path
     with real_file(src) as fname, quiet(path, "reading the Rigol waveform (RigolWFM)") as notes:

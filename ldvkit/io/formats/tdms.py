@@ -22,7 +22,7 @@ def read_tdms(path, raw: bytes, **options) -> list[Shot]:
     otherwise), which then is the time axis.  Units from ``unit_string`` (V when absent).
     """
     try:
-        from nptdms import TdmsFile
+        from nptdms import TdmsFile  # lazy: npTDMS is optional (the tdms extra)
     except ImportError as e:
         raise ShotReadError(path, "reading TDMS needs the optional npTDMS package "
                                   "(pip install 'ldvkit[tdms]')") from e

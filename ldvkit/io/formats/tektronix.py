@@ -1,13 +1,16 @@
 """Tektronix CSV exports (TDS/TBS one file per channel, 4/5/6-series MSO): detection, readers, writers."""
 from __future__ import annotations
 
+import io as _io
 import re
 from pathlib import Path
 
 import numpy as np
+from kaitaistruct import KaitaiStream
 
 from ...shot import Shot
 from .._common import ShotReadError, check_interval, check_time, parse_block, split_lines
+from ._binary import make_shot, quiet, real_file, uniform_time, unit_name
 from ._util import _meta, _num, ordered_channels, _rows, time_factor, _values, _volts
 
 
@@ -263,12 +266,7 @@ def _tek_tt_offsets(path, raw: bytes) -> list[float]:
     Tektronix's own CSV export puts sample k at ``dim_offset + (k + tt_offset) dim_scale``; the header's
     ``dim_offset`` alone (what RigolWFM and ldvkit use for t0) is that axis less a fraction of a sample.
     """
-    import io as _io
-
-    from kaitaistruct import KaitaiStream
-    from RigolWFM import tek as _tek
-
-    from ._binary import quiet
+    from RigolWFM import tek as _tek  # lazy: RigolWFM loads matplotlib (~0.6 s)
 
     version = raw[3:10]
     if version not in (b"WFM#001", b"WFM#002", b"WFM#003"):
@@ -297,9 +295,7 @@ def read_tek_wfm(src, **options) -> list[Shot]:
     (``tt_offset``, which Tektronix's CSV export adds to every time) is kept in
     ``meta.header["tt_offset_samples"]``.  Digital (logic) and IQ records are refused.
     """
-    from RigolWFM import tek as _tek
-
-    from ._binary import make_shot, quiet, real_file, uniform_time, unit_name
+    from RigolWFM import tek as _tek  # lazy: RigolWFM loads matplotlib (~0.6 s)
 
     path = src.path
     raw = src.raw
@@ -353,12 +349,7 @@ def read_tek_isf(src, **options) -> list[Shot]:
     the WFID kept in ``meta.header["WFID"]``.  Envelope records (``PT_FMT ENV``: min/max pairs), ASCII-encoded
     curves, a time unit other than s and a curve shorter than NR_PT (a truncated file) are refused.
     """
-    from kaitaistruct import KaitaiStream
-    import io as _io
-
-    from RigolWFM import isf as _isf
-
-    from ._binary import make_shot, quiet, real_file, uniform_time
+    from RigolWFM import isf as _isf  # lazy: RigolWFM loads matplotlib (~0.6 s)
 
     path = src.path
     with quiet(path, "reading the ISF preamble (RigolWFM)"):

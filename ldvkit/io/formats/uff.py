@@ -9,13 +9,17 @@ Polytec's software).
 """
 from __future__ import annotations
 
+import os
 import re
+import tempfile
 
 import numpy as np
 
 from ...shot import Shot
 from .._common import ShotReadError
-from ._util import time_factor
+from ._binary import make_shot, quiet, real_file, suffix, uniform_time
+from ._util import ordered_channels, time_factor
+from .keysight import _even_interval
 
 __all__ = ["sniff", "read_uff58", "sniff_polytec", "read_polytec", "FUNC_TYPES", "uff58_set", "uff58_bytes",
            "format_uff58", "acquisitions"]
@@ -83,9 +87,7 @@ def read_uff58(src, **options) -> list[Shot]:
         complex or unevenly spaced data; a time unit other than s; fewer values than ``num_pts`` (a truncated
         file); a file that does not end with the ``-1`` closing a dataset (a cut dataset).
     """
-    import pyuff
-
-    from ._binary import make_shot, quiet, real_file, uniform_time
+    import pyuff  # lazy: pyuff (~0.2 s) only when a UFF file is read or written
 
     path = src.path
     if not _closed(src.raw):
@@ -240,7 +242,7 @@ def uff58_set(data, *, dt, t0=0.0, node=1, direction=3, id1="Vib", unit="m/s", s
     `node`/`direction` are the response DOF, `ref_node`/`ref_dir` the reference DOF (0: none), `spec` the
     ordinate's data characteristic (11 velocity, 0 unknown), `unit` its unit label, `binary` 1 for 58b.
     """
-    import pyuff
+    import pyuff  # lazy: pyuff (~0.2 s) only when a UFF file is read or written
     data = np.asarray(data, dtype=np.float64)
     return pyuff.prepare_58(binary=binary, id1=id1, id2=id2, id3="NONE", id4="NONE", id5="NONE",
                             func_type=func_type, ver_num=0, load_case_id=0, rsp_ent_name=rsp_ent_name,
@@ -259,10 +261,7 @@ def uff58_set(data, *, dt, t0=0.0, node=1, direction=3, id1="Vib", unit="m/s", s
 
 def uff58_bytes(sets: list[dict]) -> bytes:
     """The bytes pyuff writes for the datasets `sets` (:func:`uff58_set`), in order."""
-    import os
-    import tempfile
-
-    import pyuff
+    import pyuff  # lazy: pyuff (~0.2 s) only when a UFF file is read or written
     fd, name = tempfile.mkstemp(suffix=".uff")
     os.close(fd)
     try:
@@ -294,8 +293,6 @@ def format_uff58(shot: Shot) -> bytes:
     scale applies); t = abscissa_min + k abscissa_inc from the shot's first time and mean interval.
     Raises ValueError for NaN samples or an uneven time axis.
     """
-    from .keysight import _even_interval
-    from ._util import ordered_channels
     names = ordered_channels(shot)
     dt = _even_interval(shot)
     t0 = float(shot.time[0])
@@ -317,13 +314,11 @@ def format_uff58(shot: Shot) -> bytes:
 # ---------------------------------------------------------------------------------------- Polytec refusals
 def sniff_polytec(raw: bytes, path) -> bool:
     """Polytec's own scan / single-point files (``.svd``, ``.pvd``), by name."""
-    from ._binary import suffix
     return suffix(path) in (".svd", ".pvd")
 
 
 def read_polytec(src, **options) -> list[Shot]:
     """Refuse a Polytec ``.svd``/``.pvd`` file, saying what to export instead."""
-    from ._binary import suffix
     raise ShotReadError(src.path, f"Polytec {suffix(src.path)} file: readable only through Polytec's Windows software "
                                   "(PSV / VibSoft); export the time signals as UFF (File > Export > Universal File, "
                                   "dataset 58, time domain) and read the .uff file")
