@@ -108,27 +108,7 @@ Examples
 """
 from __future__ import annotations
 
-import importlib
+import lazy_loader as _lazy
 
-from .config import FORMATS, TRUTH_FILE, TRUTH_VERSION, SynthConfig, SynthRun, decoder_delay, decoder_sos, quantize
-
-__all__ = ["SynthConfig", "SynthRun", "generate", "write_folder", "make_folder", "TRUTH_FILE",
-           "TRUTH_VERSION", "FORMATS", "quantize", "decoder_sos", "decoder_delay", "rescaled_velocity"]
-
-# The acquisition model (imports sim, scipy) and the folder writer (imports ldvkit.io) load on first use:
-# the CLI builds every sub-parser at start-up and `ldvkit synth`'s reads SynthConfig's defaults from
-# ldvkit.synth.config, which must not pull in numba (about 1 s).
-_LAZY = {"generate": "acquisition", "rescaled_velocity": "acquisition",
-         "write_folder": "folder", "make_folder": "folder"}
-
-
-def __getattr__(name):
-    if name in _LAZY:
-        value = getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+# every public name loads on first use (the names are in __init__.pyi), as for the ldvkit package itself
+__getattr__, __dir__, __all__ = _lazy.attach_stub(__name__, __file__)
