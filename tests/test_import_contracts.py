@@ -1,15 +1,19 @@
-"""Import contracts (issue 13, section 4) and the public names around them.
+"""Import contracts (issue 13, section 4; issue 20, section 4) and the public names around them.
 
-The contracts themselves are written once, in pyproject.toml ``[tool.importlinter]``; this test runs
-``lint-imports`` on them (it sees function-level imports too). Besides: ``import ldvkit.report.build``
+The contract is written once, in pyproject.toml ``[tool.importlinter]``: one layers contract for the whole
+package, sim at the bottom; this test runs ``lint-imports`` on it (it sees function-level imports too) and checks
+that every module and sub-package of ldvkit is named in a layer (a new package cannot grow outside it). Besides: ``import ldvkit.report.build``
 works in a fresh interpreter (the function ``ldvkit.report`` used to hide the package), the one public
 name for "build a report" is ``ldvkit.build_report``, and the defaults sim keeps for itself agree with
 :mod:`ldvkit.defaults`.
 """
 import os
+import pkgutil
+import re
 import shutil
 import subprocess
 import sys
+import tomllib
 import warnings
 from pathlib import Path
 
@@ -38,6 +42,34 @@ def test_import_contracts_hold():
     assert "BROKEN" not in r.stdout and " KEPT" in r.stdout
 
 
+def _contracts():
+    return tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["importlinter"]["contracts"]
+
+
+def test_one_layers_contract_names_every_module():
+    """One layers contract, sim at the bottom, the command line at the top; every top-level module and
+    sub-package of ldvkit (sweep/, paper/, fit/ included) is in one of its layers."""
+    (contract,) = _contracts()
+    assert contract["type"] == "layers"
+    layers = [[m.strip().strip("()") for m in re.split(r"[|:]", layer)] for layer in contract["layers"]]
+    assert layers[-1] == ["sim"] and "ldvkit.cli" in layers[1] and "ldvkit.commands" in layers[2]
+    named = [m for layer in layers for m in layer]
+    assert len(named) == len(set(named))
+    children = {f"ldvkit.{m.name}" for m in pkgutil.iter_modules([str(ROOT / "ldvkit")])}
+    assert {"ldvkit.sweep", "ldvkit.paper", "ldvkit.fit", "ldvkit.analysis"} <= children
+    assert sorted(children - set(named)) == []
+    assert not contract.get("ignore_imports")
+
+
+def test_sim_imports_nothing_of_ldvkit():
+    """Not even the package itself (``ldvkit/__init__`` is in no layer): sim stays a separate package."""
+    import grimp
+    graph = grimp.build_graph("sim", "ldvkit", cache_dir=None)
+    bad = sorted((m, i) for m in graph.find_descendants("sim") | {"sim"}
+                 for i in graph.find_modules_directly_imported_by(m) if i.split(".")[0] == "ldvkit")
+    assert bad == []
+
+
 def test_a_broken_contract_is_reported(tmp_path):
     """The checker can fail: a contract that the code breaks (report imports io) is reported BROKEN."""
     cfg = tmp_path / "contracts.toml"
@@ -47,6 +79,14 @@ def test_a_broken_contract_is_reported(tmp_path):
     r = subprocess.run([_lint_imports(), str(cfg)], cwd=ROOT, env=_env(), capture_output=True,
                        text=True, timeout=300)
     assert r.returncode != 0 and "BROKEN" in r.stdout
+    # a layers contract upside down (io above report, which reads folders through it) is broken too
+    cfg.write_text('[tool.importlinter]\nroot_packages = ["ldvkit"]\n\n'
+                   '[[tool.importlinter.contracts]]\nname = "io above report (false on purpose)"\n'
+                   'type = "layers"\nlayers = ["ldvkit.io", "ldvkit.report"]\n')
+    r = subprocess.run([_lint_imports(), str(cfg)], cwd=ROOT, env=_env(), capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode != 0 and "BROKEN" in r.stdout
+    assert "ldvkit.report is not allowed to import ldvkit.io" in r.stdout
 
 
 def test_report_package_imports_in_a_fresh_interpreter():
