@@ -2,8 +2,8 @@
 
 The contract is written once, in pyproject.toml ``[tool.importlinter]``: one layers contract for the whole
 package, sim at the bottom; this test runs ``lint-imports`` on it (it sees function-level imports too) and checks
-that every module and sub-package of ldvkit is named in a layer (a new package cannot grow outside it). Besides: ``import ldvkit.report.build``
-works in a fresh interpreter (the function ``ldvkit.report`` used to hide the package), the one public
+that every module and sub-package of ldvkit is named in a layer (a new package cannot grow outside it).
+Besides: ``import ldvkit.report.build`` works in a fresh interpreter (the function ``ldvkit.report`` used to hide the package), the one public
 name for "build a report" is ``ldvkit.build_report``, and the defaults sim keeps for itself agree with
 :mod:`ldvkit.defaults`.
 """
