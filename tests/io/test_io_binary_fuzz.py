@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 import _binfiles as B
 from ldvkit.io import ShotReadError, read_records
 
-SAMPLES = (Path(__file__).resolve().parents[1] / ".." / "shared" / "instrument_samples").resolve()
+SAMPLES = (Path(__file__).resolve().parents[2] / ".." / "shared" / "instrument_samples").resolve()
 SETTINGS = dict(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
