@@ -5,6 +5,10 @@ POSIX and Windows) and renamed into place only after it was written completely; 
 temporary is removed and the previous file, if any, stays untouched.  ``tempfile`` creates private
 files (0600) and folders (0700): outputs are given the permissions a normally created file or
 folder would have (0666 / 0777 less the umask) before they are published.
+
+A whole output folder is built in a temporary sibling (:func:`staging_dir`) and swapped in at once
+(:func:`swap_in`); :func:`write_json` writes strict JSON (NaN and infinities as null). The report, ``ldvkit fit``
+and the paper share these (this leaf module imports nothing of ldvkit).
 """
 from __future__ import annotations
 
