@@ -63,7 +63,7 @@ def test_one_layers_contract_names_every_module():
 
 def test_sim_imports_nothing_of_ldvkit():
     """Not even the package itself (``ldvkit/__init__`` is in no layer): sim stays a separate package."""
-    import grimp
+    grimp = pytest.importorskip("grimp", reason="import-linter is not installed (pip install -e '.[test]')")
     graph = grimp.build_graph("sim", "ldvkit", cache_dir=None)
     bad = sorted((m, i) for m in graph.find_descendants("sim") | {"sim"}
                  for i in graph.find_modules_directly_imported_by(m) if i.split(".")[0] == "ldvkit")
