@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ldvkit import plot
-from ldvkit.analysis import _blocks
+from ldvkit import _blocks
 from ldvkit.plot import _axes, _maps
 from ldvkit.report import figures as F
 from ldvkit.surface import SurfaceMap
@@ -337,7 +337,7 @@ def test_task_counts_equal_the_maps():
 
 
 def test_plot_block_elements_is_the_deprecated_name_of_the_one_block_size(monkeypatch):
-    """plot.py's own copy of the block size went; its old name warns and reads analysis._blocks'."""
+    """plot.py's own copy of the block size went; its old name warns and reads _blocks'."""
     monkeypatch.setattr(_blocks, "BLOCK_VALUES", 1234)
     with pytest.deprecated_call(match="BLOCK_VALUES"):
         assert plot.BLOCK_ELEMENTS == 1234

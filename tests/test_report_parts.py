@@ -8,8 +8,8 @@ from html.parser import HTMLParser
 import numpy as np
 import pytest
 
+from ldvkit import _html as H
 from ldvkit import align, analysis, stitch
-from ldvkit.report import html as H
 from ldvkit.report import outdir, summary
 
 EVIL = '<script>alert(1)</script>"\' onload="x'

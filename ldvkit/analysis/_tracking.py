@@ -5,7 +5,7 @@ import warnings
 
 import numpy as np
 
-from ._blocks import block_length
+from .._blocks import block_length
 from ._errors import AnalysisError
 
 __all__ = ["noise_sigma", "leading_peak"]
@@ -49,7 +49,7 @@ def leading_peak(v, *, fraction=0.3, floor=None, block=None):
         A candidate must also exceed this (e.g. a few noise sigmas), broadcast against
         ``v[..., :, 0]`` (one value per trace) or a scalar.
     block : int, optional
-        Time samples handled at once (default: :data:`~ldvkit.analysis._blocks.BLOCK_VALUES` values per
+        Time samples handled at once (default: :data:`~ldvkit._blocks.BLOCK_VALUES` values per
         block, ``BLOCK_VALUES // n_p`` samples). The result does not depend on it.
 
     Returns

@@ -23,7 +23,7 @@ from ._result import finite_range as _finite_range
 from ._result import count as _count
 from ._result import int_range as _int_range
 from ._result import pm as _pm
-from ._blocks import block_length, map_view
+from .._blocks import block_length, map_view
 from ._tracking import leading_peak, noise_sigma
 
 __all__ = ["displacement", "contact_forces", "particle_energy", "leading_pulse_energy", "EnergyCurve",
@@ -561,7 +561,7 @@ def leading_pulse_energy(surface_map, *, n_particles=N_PARTICLES, fraction=0.3, 
     shot's own E0 for a raw map (DESIGN.md, stitching rule).
 
     Memory: one repetition, and within it one block of particles
-    (:data:`~ldvkit.analysis._blocks.BLOCK_VALUES` values, with a neighbour on each side for the
+    (:data:`~ldvkit._blocks.BLOCK_VALUES` values, with a neighbour on each side for the
     contacts), at a time; the window sums come from a cumulative sum along particles carried from block
     to block. Beyond the map the temporaries are a few tens of MB and the outputs ``(n_rep, n_t)``.
 

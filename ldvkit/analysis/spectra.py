@@ -21,7 +21,7 @@ import scipy  # lazy: scipy.signal (~1 s) loads on first use (scipy's lazy submo
 from ._fft import fft_backend
 from ._passage import parabolic_vertex
 from .._stats import nan_stats
-from ._blocks import block_length
+from .._blocks import block_length
 from ._errors import AnalysisError
 from ._result import MapResult
 from ._result import finite_range as _finite_range
@@ -279,7 +279,7 @@ def frequency_map(surface_map, *, window="hann", nfft=None, scaling="density", d
 
     Notes
     -----
-    Memory (``"mean"``): blocks of particles of about :data:`~ldvkit.analysis._blocks.BLOCK_VALUES`
+    Memory (``"mean"``): blocks of particles of about :data:`~ldvkit._blocks.BLOCK_VALUES`
     values each, so beyond the map and the output ``(n_p, n_f)`` the temporaries are a few tens of MB;
     ``"all"`` transforms the whole map at once (its output is the map's size).
 
@@ -470,7 +470,7 @@ def wavenumber_map(surface_map, *, mode="mixed", window="hann", nfft=None, scali
 
     Notes
     -----
-    Memory (``"mean"``): blocks of frames of about :data:`~ldvkit.analysis._blocks.BLOCK_VALUES` values
+    Memory (``"mean"``): blocks of frames of about :data:`~ldvkit._blocks.BLOCK_VALUES` values
     each (a missing trace filled block by block), so beyond the map and the output the temporaries are
     a few tens of MB; ``"all"`` transforms every frame at once.
 

@@ -17,7 +17,7 @@ import scipy  # lazy: scipy.stats (~0.3 s) loads on first use (scipy's lazy subm
 import sim
 
 from .._stats import nan_stats
-from ._blocks import block_length, map_view
+from .._blocks import block_length, map_view
 from ._errors import AnalysisError
 from ._result import KeyAccess
 from ._result import finite_range as _finite_range
@@ -138,7 +138,7 @@ def track_pulse(surface_map, *, arrival=ARRIVAL, fraction=0.3, noise_sigmas=5.0,
     through the three samples around it (:func:`ldvkit.analysis.first_passage`, on each repetition).
 
     Memory: the tracker works on blocks of time samples and the contact forces on blocks of particles of
-    one repetition (:data:`~ldvkit.analysis._blocks.BLOCK_VALUES` values each), so beyond the map the
+    one repetition (:data:`~ldvkit._blocks.BLOCK_VALUES` values each), so beyond the map the
     temporaries are a few tens of MB whatever its size.
 
     Examples
@@ -544,7 +544,7 @@ def solitary_wave_width(surface_map, *, threshold=1e-3, noise_sigmas=3.0, fracti
     (supplement V: the +1 accounts for the smoothly decaying edges).
 
     Memory: the tracker and the frames work on blocks of time samples
-    (:data:`~ldvkit.analysis._blocks.BLOCK_VALUES` values), so beyond the map itself the temporaries are a
+    (:data:`~ldvkit._blocks.BLOCK_VALUES` values), so beyond the map itself the temporaries are a
     few MB and the outputs ``(n_rep, n_t)`` arrays; a map not in float64 is converted once.
 
     Examples

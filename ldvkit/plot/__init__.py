@@ -37,7 +37,7 @@ b'\x89PNG'
 from __future__ import annotations
 
 from .._deprecation import module_getattr
-from ..analysis import _blocks
+from .. import _blocks
 from ._axes import MEASURED, PAPER_STYLE, SIM_HEAVY, SIM_LIGHT, figure_png, new_figure, notebook_axes, paper_style
 from ._energy import energy
 from ._maps import MAX_IMAGE_COLUMNS, surface_image, surface_map, surface_percentile
@@ -51,6 +51,6 @@ __all__ = ["PAPER_STYLE", "paper_style", "new_figure", "figure_png", "surface_ma
            "inventory", "pulse_speed_profile", "heavy_light_triplet", "STATUS_CODES", "notebook_axes", "power_top",
            "spectrum_line", "width_histogram", "speed_force"]
 
-# plot.BLOCK_ELEMENTS was plot.py's own copy of the block size; the one block size is analysis._blocks'
-__getattr__ = module_getattr(__name__, {"BLOCK_ELEMENTS": ("ldvkit.analysis._blocks.BLOCK_VALUES",
+# plot.BLOCK_ELEMENTS was plot.py's own copy of the block size; the one block size is _blocks'
+__getattr__ = module_getattr(__name__, {"BLOCK_ELEMENTS": ("ldvkit._blocks.BLOCK_VALUES",
                                                            lambda: _blocks.BLOCK_VALUES)})

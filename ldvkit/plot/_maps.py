@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._stats import nan_stats
-from ..analysis import _blocks
+from .. import _blocks
 from ._axes import _ax, _ms, _mesh, _cmap, _integer_axis
 
 __all__ = ["MAX_IMAGE_COLUMNS", "surface_image", "surface_percentile", "surface_map"]
@@ -46,7 +46,7 @@ def _bin_block(z, k):
 
 def _column_blocks(smap, n_cols, k=1):
     """Slices of the first ``n_cols`` time columns, whole bins of ``k`` each, about
-    :data:`~ldvkit.analysis._blocks.BLOCK_VALUES` values of ``smap.v`` per block."""
+    :data:`~ldvkit._blocks.BLOCK_VALUES` values of ``smap.v`` per block."""
     per_col = max(1, smap.n_rep * smap.n_p)
     width = max(k, _blocks.block_length(per_col) // k * k)
     return [slice(a, min(a + width, n_cols)) for a in range(0, n_cols, width)]
@@ -78,7 +78,7 @@ def surface_image(smap, statistic="mean", *, t_max=None, max_columns=MAX_IMAGE_C
     averaged in bins of ``ceil(n_t / max_columns)`` samples (NaN-aware, as :func:`_bin_columns`).
 
     Memory: the map is walked in blocks of time columns
-    (:data:`~ldvkit.analysis._blocks.BLOCK_VALUES` values), so besides the result
+    (:data:`~ldvkit._blocks.BLOCK_VALUES` values), so besides the result
     (n_p x at most ``max_columns``) only a few block-sized temporaries exist; the whole map's statistic is
     never formed.  The values equal binning the whole map's statistic.
 

@@ -12,7 +12,7 @@ from hypothesis import given, settings, strategies as st
 import sim
 from ldvkit import SurfaceMap, analysis
 from ldvkit.analysis import _blocks, leading_peak
-from ldvkit.analysis._blocks import map_view
+from ldvkit._blocks import map_view
 
 
 def _whole_array_leading_peak(v, fraction=0.3, floor=None):
