@@ -22,8 +22,16 @@ The package, one idea per module (imports point down the list):
 * :mod:`ldvkit.align.impact`: impact detection (:func:`find_impact`, :class:`ImpactEstimate`);
 * :mod:`ldvkit.align.convert`: one shot's conversion to velocity and alignment
   (:func:`to_velocity`, :func:`remove_baseline`, :func:`align_shot`, :func:`hertz_scales`);
-* :mod:`ldvkit.align.pipeline`: the quality-control pipeline (:func:`process`, :class:`Processed`,
-  :class:`AlignedShot`, :class:`WindowChoice`).
+* :mod:`ldvkit.align.v0`: the striker velocity of shots that do not state it, from their trigger peaks;
+* :mod:`ldvkit.align.processed`: the processed-set type (:class:`Processed`, :class:`AlignedShot`,
+  :class:`WindowChoice`);
+* :mod:`ldvkit.align.memory`: memory handling (the conversion recipe instead of a converted copy, the
+  buffer of the kept samples of released shots, the part of a record a window keeps);
+* :mod:`ldvkit.align.shot_checks`: one shot's first stage and the per-shot checks (reasons and flags);
+* :mod:`ldvkit.align.window`: the common time-window rule and grid;
+* :mod:`ldvkit.align.repetitions`: the cross-check of each particle's repetitions;
+* :mod:`ldvkit.align.pipeline`: the pipeline itself (:func:`process`, its stages; :class:`ReadPass`, its
+  first stage run while a folder is read, each file read once).
 
 Every name is importable from ``ldvkit.align``.
 """
@@ -33,11 +41,12 @@ from ..records import FlagCode, ReasonCode, ShotRecord
 from .bandlimited import HALF_WIDTH, INTERPOLATION, KAISER_BETA, resample, xcorr_lag
 from .convert import align_shot, aligned_trace, hertz_scales, remove_baseline, to_velocity
 from .impact import EDGE_REASON, HERTZ_TERMS, METHODS, ImpactEstimate, find_impact
-from .pipeline import (DEFAULT_WINDOW, LEGACY_WINDOW, SHORT_FLAG_FRACTION, SHORT_RECORD_FRACTION, WINDOW_RULES,
-                       AlignedShot, Processed, WindowChoice, process)
+from .pipeline import ReadPass, process
+from .processed import AlignedShot, Processed, WindowChoice
+from .window import DEFAULT_WINDOW, LEGACY_WINDOW, SHORT_FLAG_FRACTION, SHORT_RECORD_FRACTION, WINDOW_RULES
 
 __all__ = ["ImpactEstimate", "Processed", "AlignedShot", "WindowChoice", "ShotRecord", "ReasonCode", "FlagCode",
            "find_impact", "to_velocity", "remove_baseline", "resample", "align_shot", "aligned_trace",
-           "hertz_scales", "xcorr_lag", "process", "HERTZ_TERMS", "METHODS", "DEFAULT_WINDOW", "LEGACY_WINDOW",
-           "WINDOW_RULES", "SHORT_RECORD_FRACTION", "SHORT_FLAG_FRACTION", "EDGE_REASON", "HALF_WIDTH",
-           "KAISER_BETA", "INTERPOLATION"]
+           "hertz_scales", "xcorr_lag", "process", "ReadPass", "HERTZ_TERMS", "METHODS", "DEFAULT_WINDOW",
+           "LEGACY_WINDOW", "WINDOW_RULES", "SHORT_RECORD_FRACTION", "SHORT_FLAG_FRACTION", "EDGE_REASON",
+           "HALF_WIDTH", "KAISER_BETA", "INTERPOLATION"]

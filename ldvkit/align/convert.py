@@ -19,7 +19,7 @@ from .._stats import grid_step
 from ..shot import Shot
 from .bandlimited import HALF_WIDTH, resample
 
-__all__ = ["to_velocity", "remove_baseline", "align_shot", "hertz_scales", "aligned_trace"]
+__all__ = ["to_velocity", "remove_baseline", "align_shot", "aligned_message", "hertz_scales", "aligned_trace"]
 
 
 _VOLT_UNITS = {"V": 1.0, "mV": 1e-3}
@@ -160,14 +160,22 @@ def align_shot(shot: Shot, t_impact: float, t_grid, *, delay_s: float = 0.0, tim
             val = val * amplitude_scale
         chans[name] = val
     shot.replace_data(t_grid.copy(), chans, dict(shot.units))
+    shot.log(aligned_message(t_impact, t_grid, delay_s=delay_s, time_scale=time_scale,
+                             amplitude_scale=amplitude_scale))
+    return shot
+
+
+def aligned_message(t_impact: float, t_grid, *, delay_s: float = 0.0, time_scale: float = 1.0,
+                    amplitude_scale: float = 1.0) -> str:
+    """The processing-log line :func:`align_shot` writes (same arguments, s), without a shot."""
+    t_grid = np.asarray(t_grid, dtype=np.float64)
     msg = (f"aligned: t = 0 at the impact {t_impact:.9g} s (own axis); Kaiser-windowed sinc interpolation "
            f"({HALF_WIDTH} taps each side) onto {t_grid.size} samples from {t_grid[0]:.6g} s, dt {grid_step(t_grid):.6g} s")
     if delay_s:
         msg += f"; LDV decoder delay {delay_s:.6g} s removed"
     if time_scale != 1.0 or amplitude_scale != 1.0:
         msg += f"; Hertz rescaling t x {1.0 / time_scale:.6g}, v x {amplitude_scale:.6g}"
-    shot.log(msg)
-    return shot
+    return msg
 
 
 def hertz_scales(v0, v0_nominal) -> tuple[float, float, bool]:

@@ -6,11 +6,13 @@ the grid, and releases it: the result must be the same as with every record held
 may stay held.
 """
 import pickle
+import shutil
 
 import numpy as np
 import pytest
 
 from ldvkit import Shot, align, stitch, synth
+from ldvkit.align import shot_checks
 from ldvkit.io import folder as folder_mod
 from ldvkit.io import read_folder, write_shot
 from ldvkit.records import ReasonCode
@@ -81,7 +83,6 @@ def test_process_of_a_lazy_folder_equals_the_held_one_and_releases_every_shot(sh
 
 
 def test_a_file_changed_after_reading_is_rejected_as_unreadable(shot_folder, tmp_path):
-    import shutil
     f = shutil.copytree(shot_folder, tmp_path / "copy")
     lazy = read_folder(f, lazy=True)
     victim = lazy[4]
@@ -122,10 +123,9 @@ def test_records_of_a_multi_record_file_are_parsed_once_when_read_again(tmp_path
 
 @pytest.mark.parametrize("dt_factor", [None, 2.5])
 def test_an_explicit_window_keeps_only_the_samples_its_traces_use(shot_folder, monkeypatch, dt_factor):
-    from ldvkit.align import pipeline
     kept = []
-    real = pipeline._kept_range
-    monkeypatch.setattr(pipeline, "_kept_range",
+    real = shot_checks._kept_range
+    monkeypatch.setattr(shot_checks, "_kept_range",
                         lambda conv, rec, opts, n: kept.append((real(conv, rec, opts, n), n)) or kept[-1][0])
     eager = read_folder(shot_folder)
     dt = None if dt_factor is None else dt_factor * eager[0].sample_interval   # a coarser grid: a longer kernel

@@ -1,5 +1,6 @@
-"""align.process (issue 9): the common window covers the records, short records, the signal-span
-repetition cross-check, unreadable files keeping their identity, the stitching actually done."""
+"""ldvkit.align.window and align.process (issue 9): the common window covers the records, short records, the
+"auto" rule's fallback, unreadable files keeping their identity, the stitching actually done (the signal-span
+repetition cross-check: test_align_repetitions.py)."""
 import json
 import math
 
@@ -67,37 +68,6 @@ def test_window_follows_long_records():
     P = align.process(r.shots)
     assert all(x.ok for x in P.records)
     assert P.t[0] < -0.15e-3 and 2.9e-3 < P.t[-1] < 3e-3
-
-
-def test_no_signal_is_flagged_never_rejected(run):
-    ss = run.shots.copy()
-    rng = np.random.default_rng(3)
-    for s in ss:
-        if s.meta.particle == 5:      # the LDV of particle 5 holds noise only (e.g. the beam lost the bead)
-            s.channels["ldv"] = rng.normal(0.0, 0.01, s.n_samples)
-    P = align.process(ss)
-    five = [r for r in P.records if r.particle == 5]
-    assert len(five) == 3 and all(r.ok for r in five)
-    assert all(r.has_flag(FlagCode.NO_SIGNAL) for r in five) and all(r.xcorr_lag_samples is None for r in five)
-    assert all("no signal to cross-check" in f for r in five for f in r.flags)
-    others = [r for r in P.records if r.particle != 5]
-    assert all(r.ok and not r.has_flag(FlagCode.NO_SIGNAL) for r in others)
-    # the former rule compares noise with noise (random lags)
-    assert all(r.xcorr_lag_samples is not None for r in align.process(ss, xcorr_span="all").records
-               if r.particle == 5)
-
-
-def test_rejection_names_the_compared_span(run):
-    ss = run.shots.copy()
-    late = next(s for s in ss if (s.meta.particle, s.meta.repetition) == (3, 2))
-    late.channels["ldv"] = np.concatenate([np.full(3, late.ldv[0]), late.ldv[:-3]])
-    P = align.process(ss)
-    r = next(r for r in P.records if _key(r) == (3, 2))
-    assert r.reason_code is ReasonCode.REPETITIONS_DISAGREE and r.xcorr_lag_samples == pytest.approx(3.0, abs=0.3)
-    assert " over t = " in r.reason and " ms" in r.reason
-    lo, hi = (float(x) for x in r.reason.split(" over t = ")[1].split(" ms")[0].split(".."))
-    assert P.t[0] * 1e3 - 1e-3 <= lo < 0.1 and lo < hi <= P.t[-1] * 1e3 + 1e-3    # from before the pulse
-    assert sum(not x.ok for x in P.records) == 1
 
 
 def test_unreadable_manifest_file_keeps_its_identity(tmp_path):
@@ -200,3 +170,21 @@ def test_pulse_not_reaching_the_far_particles_rejects_no_shot():
     assert not any(x.has_flag(FlagCode.AT_REST) for x in P.records if x.particle <= 10)
     m = stitch.stitch(P)
     assert not m.missing.any() and np.nanmax(np.abs(m.v[:, -1])) < 1e-3 * np.nanmax(np.abs(m.v[:, 0]))
+
+
+def test_auto_window_falls_back_when_no_record_covers_the_default():
+    """Records of 50 us before and 1 ms after the trigger cannot hold -0.1..1.5 ms: the default
+    ("auto") aligns them on the window they all cover and says so; an explicit window rejects them."""
+    cfg = synth.SynthConfig(pre_trigger_s=5e-5, post_trigger_s=1e-3)
+    run = synth.generate("AR2", repetitions=2, n_beads=6, config=cfg, seed=4)
+    auto = align.process(run.shots, t_window="auto")         # the former default
+    assert auto.options["window_fallback"] is True
+    default = align.process(run.shots)                      # the records' span: the same window
+    assert np.array_equal(default.t, auto.t) and default.window.rule == "records"
+    assert len(auto.shots) == 12 and all(r["status"] == "ok" for r in auto.records)
+    assert -5e-5 < auto.t[0] < 0 < auto.t[-1] < 1e-3
+    fixed = align.process(run.shots, t_window=align.DEFAULT_WINDOW)
+    assert not fixed.shots and fixed.options["window_fallback"] is False
+    assert all(r["reason"].startswith("trigger at the record's edge") for r in fixed.records)
+    with pytest.raises(ValueError, match="t_window"):
+        align.process(run.shots, t_window="largest")
