@@ -97,10 +97,11 @@ class _Arena:
         return cls(n) if n else None
 
     @classmethod
-    def growing(cls, block: int = _ARENA_BLOCK):
+    def growing(cls, block: int | None = None):
         """An arena for shots not known in advance (a folder's shots as they are read): buffers of `block`
-        samples (or one record's, when longer), each handed back when its last view goes."""
-        return cls(0, grow=block)
+        samples (default :data:`_ARENA_BLOCK`; one record's, when longer), each handed back when its last view
+        goes."""
+        return cls(0, grow=_ARENA_BLOCK if block is None else block)
 
     def put(self, a):
         """A view of the arena holding a copy of `a` (a copy of its own when the arena is full and does not grow)."""

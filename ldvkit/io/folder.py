@@ -14,7 +14,10 @@ import hashlib
 import math
 import warnings
 from dataclasses import dataclass
+from fnmatch import fnmatchcase
 from pathlib import Path, PurePosixPath
+
+from tqdm.auto import tqdm
 
 from ..experiment import read_experiment
 from ..shot import ExcludedShot, Shot, ShotSet, UnreadableFile
@@ -363,7 +366,6 @@ def _aliases(shot: Shot) -> dict:
 
 def _by_alias(names, aliases: dict, wanted: str) -> list[str]:
     """The channels of `names` that another export of the same record calls `wanted`."""
-    from fnmatch import fnmatchcase
     return [c for c in names if any(fnmatchcase(str(wanted), str(p)) for p in aliases.get(c, ()))]
 
 
@@ -478,7 +480,7 @@ class _ShotLoader:
         return shot.time, shot.channels, shot.units
 
 
-def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options) -> ShotSet:
+def read_folder(folder, *, progress: bool = False, lazy: bool = False, on_shot=None, **options) -> ShotSet:
     """Read a shot folder into a :class:`~ldvkit.shot.ShotSet`.
 
     Parameters
@@ -494,6 +496,11 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
         larger than memory can be processed one shot at a time (``ldvkit report`` does this;
         :func:`ldvkit.align.process` reads, converts and drops each shot in turn).  The files must not
         change meanwhile (a changed length or time span raises when the shot is read again).
+    on_shot : callable, optional
+        ``on_shot(shot, experiment)`` is called with every shot read (not with the errors), while its samples
+        are in memory, before a lazy read releases them: work on the samples there needs no second read of
+        the file (:class:`ldvkit.align.ReadPass`, the alignment's first stage, is such a callable).  What it
+        raises is not caught.
     **options
         Passed to the readers (e.g. ``format=``, ``columns=``).
 
@@ -573,11 +580,7 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
         csvs, duplicates = collapse_copies(folder, [f for f in files if f.lower().endswith((".csv", ".csv.gz"))])
         used.update(d for _, d in duplicates)
         jobs = [(f, [f], [None], None, None, None, None) for f in csvs]
-    try:
-        from tqdm.auto import tqdm
-        it = tqdm(jobs, desc=f"reading {folder.name}", unit="shot", disable=not progress)
-    except ImportError:     # pragma: no cover - tqdm is a dependency
-        it = jobs
+    it = tqdm(jobs, desc=f"reading {folder.name}", unit="shot", disable=not progress)
     cache: dict = {}
     uses: dict = {}
     for job in jobs:
@@ -621,7 +624,6 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
             if notes:
                 shot.meta.notes = notes
             shot.attach_loader(_ShotLoader(folder, parts, records, options, last))
-            shots.append(shot.release() if lazy else shot)
         except (ValueError, OSError, KeyError) as e:
             if not manifest and (isinstance(e, _NotAShot) or not _looks_native(folder / label)):
                 # no time column, another format, not data at all: not a shot, so not a rejected one
@@ -630,6 +632,10 @@ def read_folder(folder, *, progress: bool = False, lazy: bool = False, **options
                 continue
             # the shot keeps its identity (the manifest's particle, repetition, v0) in the inventory
             errors.append(UnreadableFile(label, str(e), particle, rep, v0, notes))
+        else:
+            if on_shot is not None:
+                on_shot(shot, experiment)        # while the samples are in memory (not a reading error)
+            shots.append(shot.release() if lazy else shot)
         finally:
             for p in parts:
                 left[p] -= 1

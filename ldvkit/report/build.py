@@ -43,7 +43,7 @@ from .outdir import check_out, staging_dir, swap_in
 from .page import render_page
 from .quantities import (Quantities, choose_runs, compute_quantities, energy_window, longest_run, sim_on_grid,
                          simulate_chain)
-from .summary import build_summary, json_safe, shot_entries, time_window, write_json
+from .summary import build_summary, json_safe, time_window, write_json
 from .tasks import early_tasks, late_tasks, pick_overlay_particles, pick_triplet, trim_spectra
 
 __all__ = ["build_report", "check_folder", "FolderAnalysis", "default_jobs", "parse_window",
@@ -239,12 +239,16 @@ def check_folder(folder, *, rescale: bool = True, method: str = "hertz", t_windo
                     jobs=int(jobs), progress=progress, min_ok=min_ok, executor=None)
 
 
-def _read(folder, *, t_window, progress, timings):
+def _read(folder, *, t_window, progress, timings, method="hertz"):
+    """``(shotset, stage)``: the folder read lazily (no more than one raw record held at a time, issue 9), each
+    file once: with the default window rule the alignment's first stage runs on each shot as it is read
+    (`stage`, an :class:`ldvkit.align.ReadPass`; it keeps only each ok shot's converted LDV samples until its
+    trace is on the common grid).  With an explicit window (``--window``) the first stage needs every shot's
+    striker velocity and sample interval first: `stage` is None and :func:`ldvkit.align.process` reads each
+    file a second time."""
     t0 = time.perf_counter()
-    # lazy: every file is read and checked now, its samples dropped and read again by align.process,
-    # which keeps only each ok shot's converted LDV samples until its trace is on the common grid:
-    # no more than one raw record is held at a time (issue 9)
-    shotset = io.read_folder(folder, progress=progress, lazy=True)
+    stage = align.ReadPass(method=method) if t_window in (None, "records") else None
+    shotset = io.read_folder(folder, progress=progress, lazy=True, on_shot=stage)
     timings["read_s"] = time.perf_counter() - t0
     if len(shotset.shots) == 0:
         why = Counter(getattr(shotset, "ignored_reasons", {}).values()).most_common(1)
@@ -253,16 +257,16 @@ def _read(folder, *, t_window, progress, timings):
         raise ValueError(f"{folder}: no shot could be read ({len(shotset.ignored_files)} files ignored{ignored})"
                          f"{errors}" + _diagnosis(shotset.experiment, shotset, []))
     _check_window(t_window, shotset, folder)
-    return shotset
+    return shotset, stage
 
 
 def _analyse(folder, *, compare_sim, rescale, method, t_window, jobs, progress, min_ok, executor,
-             shotset=None, timings=None) -> FolderAnalysis:
+             shotset=None, stage=None, timings=None) -> FolderAnalysis:
     """The report's stages up to the checks (`executor`: a pool already running the simulation's future, or
-    None to simulate here)."""
+    None to simulate here; `shotset` and `stage`: what :func:`_read` returned, or None to read here)."""
     timings = {} if timings is None else timings
     if shotset is None:
-        shotset = _read(folder, t_window=t_window, progress=progress, timings=timings)
+        shotset, stage = _read(folder, t_window=t_window, progress=progress, timings=timings, method=method)
     experiment = shotset.experiment
     notes = []
     sim_args = _sim_args(experiment, shotset, compare_sim, folder, notes)
@@ -271,9 +275,11 @@ def _analyse(folder, *, compare_sim, rescale, method, t_window, jobs, progress, 
     # align
     t0 = time.perf_counter()
     align_kw = {} if t_window is None else {"t_window": t_window}
-    processed = align.process(shotset, method=method, progress=progress, jobs=jobs,
-                              v0_reference=model.peak if sim_args is not None else None, **align_kw)
-    entries = shot_entries(processed.records)
+    processed = (align.process if stage is None else stage.process)(
+        shotset, method=method, progress=progress, jobs=jobs, v0_reference=model.peak if sim_args is not None else None,
+        **align_kw)
+    stage = None
+    entries = [r.to_json() for r in processed.records]          # the shot table: summary.json "shots"
     window = time_window(processed, t_window)
     # every report states the window it used and why (issue 9), first among the notes
     how = "chosen with --window" if window["rule"] == "explicit" else f"default window rule ({window['rule']})"
@@ -340,7 +346,7 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
         raise ValueError(f"figure format(s) {bad}: use {', '.join(_figs.FORMATS)}")
     out_r = check_out(folder, out)
     timings = {}
-    shotset = _read(folder, t_window=t_window, progress=progress, timings=timings)
+    shotset, stage = _read(folder, t_window=t_window, progress=progress, timings=timings, method=method)
     executor = staged = None
     if jobs > 1:
         # one pool for the simulation (its first run compiles the kernel: start it now) and the figures
@@ -348,7 +354,9 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
         executor = process_pool(jobs)
     try:
         fa = _analyse(folder, compare_sim=compare_sim, rescale=rescale, method=method, t_window=t_window, jobs=jobs,
-                      progress=progress, min_ok=min_ok, executor=executor, shotset=shotset, timings=timings)
+                      progress=progress, min_ok=min_ok, executor=executor, shotset=shotset, stage=stage,
+                      timings=timings)
+        stage = None
         experiment, processed, entries, window = shotset.experiment, fa.processed, fa.entries, fa.window
         smap, meas, sim_map, sim_q, checks, notes = fa.smap, fa.meas, fa.sim_map, fa.sim_q, fa.checks, fa.notes
         del fa

@@ -246,10 +246,10 @@ def render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, pr
     page.h3("experiment.toml (as read)")
     page.pre(experiment.to_toml())
     items = getattr(processed, "items", None) or []
-    first_ok = items[0].aligned if items else None          # one shot (``processed.shots`` builds them all)
+    first_ok = items[0] if items else None          # its log without reading the file again (AlignedShot.processing)
     if first_ok is not None:
-        page.h3(f"Processing log of the first ok shot ({first_ok.meta.source})")
-        page.items(first_ok.meta.processing or ["(none logged)"])
+        page.h3(f"Processing log of the first ok shot ({first_ok.raw.meta.source})")
+        page.items(first_ok.processing or ["(none logged)"])
     page.h3("Provenance")
     page.table(("key", "value"), [(k, v) for k, v in summary["provenance"].items()] +
                [("timings (s)", summary.get("timings_s", {}))])
