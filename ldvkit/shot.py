@@ -14,6 +14,8 @@ from typing import Iterator, Mapping, NamedTuple
 
 import numpy as np
 
+from ._html import table
+
 __all__ = ["Shot", "ShotMeta", "ShotSet", "UnreadableFile", "ExcludedShot", "inventory_gaps"]
 
 
@@ -559,7 +561,6 @@ class ShotSet:
 
     def _repr_html_(self) -> str:
         """Jupyter: a table of the set (shots, particles, repetitions, gaps, files not read)."""
-        from ._html import table
         parts = self.particles
         gaps = self.missing()
         rows = [("shots", len(self.shots)),

@@ -5,6 +5,7 @@ Each check runs in a new interpreter (``sys.modules`` of this test process holds
 """
 import json
 import os
+import pickle
 import subprocess
 import sys
 from pathlib import Path
@@ -69,3 +70,24 @@ def test_analysis_import_is_light_but_spectra_still_work():
             "with fft_backend():\n    f, P = scipy.signal.periodogram(x, fs=1e6)\n"
             "assert abs(f[np.argmax(P)] - 50e3) < 1e6 / 512")
     assert {"scipy.signal", "pyfftw"} <= _loaded_after(code)
+
+
+def test_report_start_up_loads_no_heavy_module():
+    # what `ldvkit report` imports before its clock starts (summary.json timings_s total_s): scipy.optimize,
+    # scipy.special/fft, matplotlib and numba load where the report first needs them (impact fits, the kernel
+    # table, the figures, the compiled resampling loop), scipy.signal not at all (issue 21: start-up < 1 s)
+    assert _loaded_after("import ldvkit.commands.report\nimport ldvkit.report.build") == set()
+
+
+def test_the_alignment_loads_what_it_needs_when_it_runs(tmp_path):
+    # the lazy imports are real: aligning shots loads scipy.optimize (the onset fit) and numba (the resampling
+    # loop), and neither scipy.signal nor matplotlib (the shots are made here: synth itself needs scipy.signal)
+    from ldvkit import synth
+    run = synth.generate("R1", repetitions=2, particles=[1, 2], seed=1)
+    (tmp_path / "shots.pkl").write_bytes(pickle.dumps(run.shots))
+    code = ("import pickle\nfrom ldvkit import align\n"
+            f"shots = pickle.loads(open({str(tmp_path / 'shots.pkl')!r}, 'rb').read())\n"
+            "p = align.process(shots)\n"
+            "assert len(p.items) == 4 and p.stitching == 'rescaled'")
+    loaded = _loaded_after(code)
+    assert {"scipy.optimize", "numba"} <= loaded and not {"scipy.signal", "matplotlib"} & loaded

@@ -20,9 +20,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
-from scipy import fft as _fft
-from scipy import signal, special
 
 __all__ = ["resample", "xcorr_lag", "KAISER_BETA", "HALF_WIDTH", "INTERPOLATION"]
 
@@ -115,11 +112,22 @@ def resample(y, t0: float, dt: float, t_out, *, half_width: int = _HALF_WIDTH, b
             return out.reshape(shape).astype(out_dtype, copy=False)
         # a varying fractional offset (e.g. the Hertz time rescaling): one compiled loop over the
         # outputs, 2 hw taps each (the numpy gather of (n, 2 hw) windows was ~20x slower)
-        out[inside] = _sinc_at(yy, np.ascontiguousarray(xi), table, hw, _PHASES)
+        out[inside] = _compiled_sinc_at()(yy, np.ascontiguousarray(xi), table, hw, _PHASES)
     return out.reshape(shape).astype(out_dtype, copy=False)
 
 
-@njit(cache=True)
+_SINC_AT = None
+
+
+def _compiled_sinc_at():
+    """:func:`_sinc_at` compiled (``numba.njit(cache=True)``), built on the first varying-offset resample."""
+    global _SINC_AT
+    if _SINC_AT is None:
+        from numba import njit      # lazy: numba (~0.4 s of imports) only when a compiled loop first runs (issue 21)
+        _SINC_AT = njit(cache=True)(_sinc_at)
+    return _SINC_AT
+
+
 def _sinc_at(y, x, table, hw, phases):
     """Kernel sums at fractional sample positions `x` (inside the record); edge samples repeat."""
     n = y.size
@@ -157,7 +165,8 @@ def _kernel_table(hw: int, beta: float, cutoff: float) -> np.ndarray:
     if tab is None:
         f = np.arange(_PHASES + 1)[:, None] / _PHASES
         d = f - np.arange(-hw + 1, hw + 1)[None, :]
-        w = special.i0(beta * np.sqrt(np.clip(1.0 - (d / hw) ** 2, 0.0, None))) / special.i0(beta)
+        from scipy.special import i0    # lazy: scipy.special (~0.2 s) with the first kernel, not at start-up
+        w = i0(beta * np.sqrt(np.clip(1.0 - (d / hw) ** 2, 0.0, None))) / i0(beta)
         tab = cutoff * np.sinc(cutoff * d) * w
         tab /= tab.sum(axis=1, keepdims=True)
         tab.setflags(write=False)
@@ -176,8 +185,8 @@ def xcorr_lag(a, b, *, max_lag: float | None = None, upsample: int = 8, refine: 
         Search only lags within +-max_lag.
     upsample : int
         Band-limited upsampling factor of the correlation (zero-padded cross spectrum) before the
-        parabolic peak interpolation; 1 gives the plain parabolic interpolation of
-        ``scipy.signal.correlate``.
+        parabolic peak interpolation; 1 gives the parabolic interpolation of
+        the plain cross-correlation (``numpy.correlate``, as ``scipy.signal.correlate``).
     refine : bool
         Refine the correlation peak by least squares: minimise ``sum (b(k + lag) - a(k))^2`` over the
         interior samples (Gauss-Newton, `b` shifted by :func:`resample`).  The plain correlation peak
@@ -210,9 +219,10 @@ def xcorr_lag(a, b, *, max_lag: float | None = None, upsample: int = 8, refine: 
     if upsample < 1:
         raise ValueError(f"upsample = {upsample}: expected an integer >= 1")
     if upsample == 1:
-        c = signal.correlate(b, a, mode="full")
-        lags = signal.correlation_lags(n, n, mode="full").astype(float)
+        c = np.correlate(b, a, mode="full")
+        lags = np.arange(-(n - 1), n, dtype=float)
     else:
+        from scipy import fft as _fft   # lazy: scipy.fft (~0.2 s) with the first cross-check, not at start-up
         nfft = _fft.next_fast_len(2 * n)
         cross = _fft.rfft(b, nfft) * np.conj(_fft.rfft(a, nfft))
         c = _fft.irfft(cross, nfft * upsample) * upsample

@@ -10,7 +10,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize
 
 from ..records import ReasonCode
 from ..shot import Shot
@@ -299,6 +298,7 @@ def find_impact(shot: Shot, *, method: str = "hertz", polarity: int = 1, thresho
     # refine in samples from the best grid point: the bounded search's tolerance grows with |x|
     # (sqrt(eps) |x|), which on an absolute time axis (t ~ 1e3 s) would exceed the bracket itself
     tj = float(grid[j])
+    from scipy import optimize      # lazy: scipy.optimize (~0.5 s) with the first onset fit, not at start-up
     opt = optimize.minimize_scalar(lambda x: rss(tj + x * dt)[0],
                                    bounds=((grid[j - 1] - tj) / dt, (grid[j + 1] - tj) / dt), method="bounded",
                                    options={"xatol": 1e-4})

@@ -31,20 +31,19 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import align, io
+from .. import align, analysis, io
 from .. import stitch as _stitch
 from .._files import default_permissions
 from .._pool import process_pool
 from .._version import __version__
 from ..io import hdf5
-from . import figures as _figs
+from ..defaults import DPI
 from .checks import run_checks
 from .outdir import check_out, staging_dir, swap_in
 from .page import render_page
 from .quantities import (Quantities, choose_runs, compute_quantities, energy_window, longest_run, sim_on_grid,
                          simulate_chain)
 from .summary import build_summary, json_safe, time_window, write_json
-from .tasks import early_tasks, late_tasks, pick_overlay_particles, pick_triplet, trim_spectra
 
 __all__ = ["build_report", "check_folder", "FolderAnalysis", "default_jobs", "parse_window",
            # re-exported from the modules they moved to (issue 13), for existing callers
@@ -52,6 +51,14 @@ __all__ = ["build_report", "check_folder", "FolderAnalysis", "default_jobs", "pa
            "pick_triplet", "pick_overlay_particles"]
 
 _sim_on_grid = sim_on_grid          # old private name (tests and scripts used it)
+
+
+def __getattr__(name):
+    # lazy: the figure modules load matplotlib (~0.6 s); the report imports them once its clock runs (issue 21)
+    if name in ("pick_triplet", "pick_overlay_particles"):
+        from . import tasks
+        return getattr(tasks, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def default_jobs() -> int:
@@ -91,7 +98,7 @@ def parse_window(text):
 
 
 def build_report(folder, out, *, compare_sim: bool | None = None, rescale: bool = True, method: str = "hertz",
-                 t_window=None, jobs: int | None = None, progress: bool = False, dpi: float = _figs.DPI,
+                 t_window=None, jobs: int | None = None, progress: bool = False, dpi: float = DPI,
                  min_ok: float | None = None, formats=("png",), fit: str | None = None) -> dict:
     """Build the report of a shot folder.
 
@@ -341,6 +348,9 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
     jobs = default_jobs() if jobs is None else int(jobs)
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs}")
+    # lazy: matplotlib (~0.6 s) loads here, once the report's clock runs, not when the command starts (issue 21)
+    from . import figures as _figs
+    from .tasks import early_tasks, late_tasks, trim_spectra
     bad = [f for f in formats if f not in _figs.FORMATS]
     if bad:
         raise ValueError(f"figure format(s) {bad}: use {', '.join(_figs.FORMATS)}")
@@ -363,7 +373,7 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
 
         fit_part = None
         if fit is not None:                   # --fit LAW (issue 18): ldvkit.fit on this folder
-            from ..fit.run import report_fit  # (scipy.optimize and the fit's model: only with --fit)
+            from ..fit.run import report_fit  # lazy: the fit's model and optimizer, only with --fit
             t0 = time.perf_counter()
             fit_part = report_fit(folder, fit, smap, jobs=jobs)
             timings["fit_s"] = time.perf_counter() - t0
@@ -504,7 +514,6 @@ def _diagnosis(experiment, shotset, records) -> str:
 
 def _model_track(sim_map):
     """(particles, arrival_s) of the simulated leading pulse at every bead, or None (``particle_offset`` check)."""
-    from .. import analysis
     try:
         tr = analysis.track_pulse(sim_map)
     except analysis.AnalysisError:

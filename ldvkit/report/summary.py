@@ -42,7 +42,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import atomic_write
 from .._stats import grid_step
+from ..analysis import quote_energy
 from ..records import _int, _num
 
 __all__ = ["SHOT_KEYS", "shot_entries", "build_summary", "time_window", "stitching_done", "json_safe",
@@ -118,7 +120,6 @@ def json_safe(obj):
 
 def write_json(obj, path) -> None:
     """Write ``json_safe(obj)`` to ``path`` atomically (:func:`ldvkit._files.atomic_write`)."""
-    from .._files import atomic_write
     atomic_write(path, json.dumps(json_safe(obj), indent=1, allow_nan=False) + "\n")
 
 
@@ -190,7 +191,6 @@ def headline(meas, sim_q=None, smap=None) -> dict:
         ``energy_ratio``: ``[{particle, t_s, ratio, std}]``, E_measured / E_model when the leading pulse is
         centred on a few particles (quarters of the energy's range), ``std`` from the repetitions' spread.
     """
-    from ..analysis import quote_energy
     e = meas.energy
     q = quote_energy(e["t_s"], e["mean"], e["std"], e["n"], min_n=_quote_n(e["n"]))
     out = {"pulse_speed_stderr_m_s": meas.pulse_speed_stderr_m_s,

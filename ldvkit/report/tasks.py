@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._stats import nan_stats
+from ..analysis import nesterenko_speed
 from ..plot import STATUS_CODES
 from .figures import FigureTask
 
@@ -240,7 +241,6 @@ def _nesterenko_profile(smap, meas):
     lp = meas.leading_pulse if meas is not None else None
     if chain is None or not lp or "peak_force_N" not in lp or not len(lp["particle"]):
         return None
-    from ..analysis import nesterenko_speed
     F = np.asarray(lp["peak_force_N"], dtype=float)
     ok = np.isfinite(F) & (F > 0)
     if not ok.any():
