@@ -140,8 +140,7 @@ def _process(shotset, prepared, *, method, t_window, dt, tolerance_samples, xcor
     # shots without a stated striker velocity: estimated from their trigger peaks (ldvkit.align.v0)
     v0_estimate = estimate_v0([rec for rec, _ in ok], v0_nominal, reference=v0_reference)
     if not ok and (need_grid or rule == "records (fallback)" or not shots):
-        lines = "; ".join(f"{r.file}: {r.reason}" for r in records[:10])
-        raise ValueError(f"no shot could be aligned ({len(records)} shots) and t_window=None leaves no grid: {lines}")
+        _refuse_no_grid(records)
     if dt is None:
         dt = float(np.median([c.sample_interval for _, c in ok] if ok else [s.sample_interval for s in shots]))
     empty = not ok and t_window is None
@@ -156,12 +155,7 @@ def _process(shotset, prepared, *, method, t_window, dt, tolerance_samples, xcor
     for _, conv in results:                 # the last views of the kept samples: their arena is freed now
         if conv is not None:
             conv.velocity = None
-    if xcorr_check:
-        _xcorr_check(items, t, tolerance_samples, xcorr_span)
-    for it in items:
-        if not it.record.ok:
-            it.trace[:] = np.nan            # a rejected shot leaves its cell of the inventory empty
-    out.items = [it for it in items if it.record.ok]
+    out.items = _cross_checked(items, t, xcorr_check, tolerance_samples, xcorr_span)
     out.options = dict(method=method, t_window=tuple(float(x) for x in t_window), dt=dt,
                        tolerance_samples=tolerance_samples, xcorr_check=xcorr_check, xcorr_span=xcorr_span,
                        polarity=opts["polarity"], threshold=threshold, delay_s=delay,
@@ -255,6 +249,12 @@ def _reject_duplicates(results) -> list:
     return [(rec, conv) for rec, conv in results if rec.ok]
 
 
+def _refuse_no_grid(records):
+    """No ok shot and no window to put an empty grid on: the error, with the first reasons."""
+    lines = "; ".join(f"{r.file}: {r.reason}" for r in records[:10])
+    raise ValueError(f"no shot could be aligned ({len(records)} shots) and t_window=None leaves no grid: {lines}")
+
+
 def _unreadable_records(errors) -> list:
     """One rejected record per unreadable file, with the identity the manifest gives it."""
     out = []
@@ -288,6 +288,17 @@ def _trace_cube(out, ok, t, delay, v0_nominal):
         items.append(AlignedShot(rec, conv, row, t, delay, ts, amp, rescaled))
     cube[~filled] = np.nan
     return items, cube
+
+
+def _cross_checked(items, t, xcorr_check, tolerance_samples, xcorr_span) -> list:
+    """The repetition cross-check (:mod:`.repetitions`); the items still ok (a rejected one's cell of the
+    inventory is emptied)."""
+    if xcorr_check:
+        _xcorr_check(items, t, tolerance_samples, xcorr_span)
+    for it in items:
+        if not it.record.ok:
+            it.trace[:] = np.nan            # a rejected shot leaves its cell of the inventory empty
+    return [it for it in items if it.record.ok]
 
 
 # ---------------------------------------------------------------------------------------------------
