@@ -122,8 +122,10 @@ def build_report(folder, out, *, compare_sim: bool | None = None, rescale: bool 
         rule, the span every ok shot's record covers. The window used and why is stated in
         the page and in summary.json ``time_window_s``.
     jobs : int, optional
-        Worker processes for alignment, the simulation and figures (1: all in this process; default
-        :func:`default_jobs`, the available CPUs up to 4).
+        Worker processes for the simulation and figures, and for the alignment's first stage with an explicit
+        window (with the default window rule it runs in this process as each file is read, each file read once:
+        :class:`ldvkit.align.ReadPass`); 1: all in this process; default :func:`default_jobs`, the available CPUs
+        up to 4.
     progress : bool
         Progress bars (tqdm) while shots are read and processed; off by default from Python (a notebook
         cell stays clean), on in ``ldvkit report`` unless ``--quiet``.
