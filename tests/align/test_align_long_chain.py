@@ -72,8 +72,8 @@ def test_stitched_field_matches_truth(long_run):
 
 def test_r1_energy_plateau_follows_truth_beyond_particle_80(long_run, capsys):
     run, P, m = long_run
-    meas = leading_pulse_energy(m, window=9)
-    ref = leading_pulse_energy(_truth_map(run, m), window=9)
+    meas = leading_pulse_energy(m, n_particles=9)
+    ref = leading_pulse_energy(_truth_map(run, m), n_particles=9)
     centre = np.nanmax(np.where(np.isfinite(meas.centre), meas.centre, -1), axis=0)
     far = (centre > 80) & np.isfinite(meas.mean) & np.isfinite(ref.mean)
     assert far.sum() > 50
