@@ -6,14 +6,11 @@ trapezoid); contact potentials from the chain's Hertz coefficients. See :func:`p
 """
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import scipy  # lazy: scipy.integrate/.signal (~1 s) load on first use (scipy's lazy submodules), only for energies
-
-import sim
 
 from .._deprecation import deprecated_attribute, warn_deprecated
 from .._stats import nan_stats

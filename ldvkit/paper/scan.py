@@ -47,7 +47,7 @@ def local_extrema(x, y, *, floor=NOISE_FLOOR):
     y = np.asarray(y, dtype=float)
     ok = np.isfinite(y)
     idx = np.flatnonzero(ok)
-    xs, ys = x[idx], y[idx]
+    ys = y[idx]
     maxima, minima = [], []
     n = ys.size
     for j in range(n):

@@ -31,20 +31,19 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import align, io
+from .. import align, analysis, io
 from .. import stitch as _stitch
 from .._files import default_permissions
 from .._pool import process_pool
 from .._version import __version__
 from ..io import hdf5
-from . import figures as _figs
+from ..defaults import DPI
 from .checks import run_checks
 from .outdir import check_out, staging_dir, swap_in
 from .page import render_page
 from .quantities import (Quantities, choose_runs, compute_quantities, energy_window, longest_run, report_fit,
                          sim_on_grid, simulate_chain)
-from .summary import build_summary, json_safe, shot_entries, time_window, write_json
-from .tasks import early_tasks, late_tasks, pick_overlay_particles, pick_triplet, trim_spectra
+from .summary import build_summary, json_safe, time_window, write_json
 
 __all__ = ["build_report", "check_folder", "FolderAnalysis", "default_jobs", "parse_window",
            # re-exported from the modules they moved to (issue 13), for existing callers
@@ -52,6 +51,14 @@ __all__ = ["build_report", "check_folder", "FolderAnalysis", "default_jobs", "pa
            "pick_triplet", "pick_overlay_particles"]
 
 _sim_on_grid = sim_on_grid          # old private name (tests and scripts used it)
+
+
+def __getattr__(name):
+    # lazy: the figure modules load matplotlib (~0.6 s); the report imports them once its clock runs (issue 21)
+    if name in ("pick_triplet", "pick_overlay_particles"):
+        from . import tasks
+        return getattr(tasks, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def default_jobs() -> int:
@@ -91,7 +98,7 @@ def parse_window(text):
 
 
 def build_report(folder, out, *, compare_sim: bool | None = None, rescale: bool = True, method: str = "hertz",
-                 t_window=None, jobs: int | None = None, progress: bool = False, dpi: float = _figs.DPI,
+                 t_window=None, jobs: int | None = None, progress: bool = False, dpi: float = DPI,
                  min_ok: float | None = None, formats=("png",), fit: str | None = None) -> dict:
     """Build the report of a shot folder.
 
@@ -115,8 +122,10 @@ def build_report(folder, out, *, compare_sim: bool | None = None, rescale: bool 
         rule, the span every ok shot's record covers. The window used and why is stated in
         the page and in summary.json ``time_window_s``.
     jobs : int, optional
-        Worker processes for alignment, the simulation and figures (1: all in this process; default
-        :func:`default_jobs`, the available CPUs up to 4).
+        Worker processes for the simulation and figures, and for the alignment's first stage with an explicit
+        window (with the default window rule it runs in this process as each file is read, each file read once:
+        :class:`ldvkit.align.ReadPass`); 1: all in this process; default :func:`default_jobs`, the available CPUs
+        up to 4.
     progress : bool
         Progress bars (tqdm) while shots are read and processed; off by default from Python (a notebook
         cell stays clean), on in ``ldvkit report`` unless ``--quiet``.
@@ -239,12 +248,16 @@ def check_folder(folder, *, rescale: bool = True, method: str = "hertz", t_windo
                     jobs=int(jobs), progress=progress, min_ok=min_ok, executor=None)
 
 
-def _read(folder, *, t_window, progress, timings):
+def _read(folder, *, t_window, progress, timings, method="hertz"):
+    """``(shotset, stage)``: the folder read lazily (no more than one raw record held at a time, issue 9), each
+    file once: with the default window rule the alignment's first stage runs on each shot as it is read
+    (`stage`, an :class:`ldvkit.align.ReadPass`; it keeps only each ok shot's converted LDV samples until its
+    trace is on the common grid).  With an explicit window (``--window``) the first stage needs every shot's
+    striker velocity and sample interval first: `stage` is None and :func:`ldvkit.align.process` reads each
+    file a second time."""
     t0 = time.perf_counter()
-    # lazy: every file is read and checked now, its samples dropped and read again by align.process,
-    # which keeps only each ok shot's converted LDV samples until its trace is on the common grid:
-    # no more than one raw record is held at a time (issue 9)
-    shotset = io.read_folder(folder, progress=progress, lazy=True)
+    stage = align.ReadPass(method=method) if t_window in (None, "records") else None
+    shotset = io.read_folder(folder, progress=progress, lazy=True, on_shot=stage)
     timings["read_s"] = time.perf_counter() - t0
     if len(shotset.shots) == 0:
         why = Counter(getattr(shotset, "ignored_reasons", {}).values()).most_common(1)
@@ -253,16 +266,16 @@ def _read(folder, *, t_window, progress, timings):
         raise ValueError(f"{folder}: no shot could be read ({len(shotset.ignored_files)} files ignored{ignored})"
                          f"{errors}" + _diagnosis(shotset.experiment, shotset, []))
     _check_window(t_window, shotset, folder)
-    return shotset
+    return shotset, stage
 
 
 def _analyse(folder, *, compare_sim, rescale, method, t_window, jobs, progress, min_ok, executor,
-             shotset=None, timings=None) -> FolderAnalysis:
+             shotset=None, stage=None, timings=None) -> FolderAnalysis:
     """The report's stages up to the checks (`executor`: a pool already running the simulation's future, or
-    None to simulate here)."""
+    None to simulate here; `shotset` and `stage`: what :func:`_read` returned, or None to read here)."""
     timings = {} if timings is None else timings
     if shotset is None:
-        shotset = _read(folder, t_window=t_window, progress=progress, timings=timings)
+        shotset, stage = _read(folder, t_window=t_window, progress=progress, timings=timings, method=method)
     experiment = shotset.experiment
     notes = []
     sim_args = _sim_args(experiment, shotset, compare_sim, folder, notes)
@@ -271,9 +284,11 @@ def _analyse(folder, *, compare_sim, rescale, method, t_window, jobs, progress, 
     # align
     t0 = time.perf_counter()
     align_kw = {} if t_window is None else {"t_window": t_window}
-    processed = align.process(shotset, method=method, progress=progress, jobs=jobs,
-                              v0_reference=model.peak if sim_args is not None else None, **align_kw)
-    entries = shot_entries(processed.records)
+    processed = (align.process if stage is None else stage.process)(
+        shotset, method=method, progress=progress, jobs=jobs, v0_reference=model.peak if sim_args is not None else None,
+        **align_kw)
+    stage = None
+    entries = [r.to_json() for r in processed.records]          # the shot table: summary.json "shots"
     window = time_window(processed, t_window)
     # every report states the window it used and why (issue 9), first among the notes
     how = "chosen with --window" if window["rule"] == "explicit" else f"default window rule ({window['rule']})"
@@ -335,12 +350,15 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
     jobs = default_jobs() if jobs is None else int(jobs)
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs}")
+    # lazy: matplotlib (~0.6 s) loads here, once the report's clock runs, not when the command starts (issue 21)
+    from . import figures as _figs
+    from .tasks import early_tasks, late_tasks, trim_spectra
     bad = [f for f in formats if f not in _figs.FORMATS]
     if bad:
         raise ValueError(f"figure format(s) {bad}: use {', '.join(_figs.FORMATS)}")
     out_r = check_out(folder, out)
     timings = {}
-    shotset = _read(folder, t_window=t_window, progress=progress, timings=timings)
+    shotset, stage = _read(folder, t_window=t_window, progress=progress, timings=timings, method=method)
     executor = staged = None
     if jobs > 1:
         # one pool for the simulation (its first run compiles the kernel: start it now) and the figures
@@ -348,7 +366,9 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
         executor = process_pool(jobs)
     try:
         fa = _analyse(folder, compare_sim=compare_sim, rescale=rescale, method=method, t_window=t_window, jobs=jobs,
-                      progress=progress, min_ok=min_ok, executor=executor, shotset=shotset, timings=timings)
+                      progress=progress, min_ok=min_ok, executor=executor, shotset=shotset, stage=stage,
+                      timings=timings)
+        stage = None
         experiment, processed, entries, window = shotset.experiment, fa.processed, fa.entries, fa.window
         smap, meas, sim_map, sim_q, checks, notes = fa.smap, fa.meas, fa.sim_map, fa.sim_q, fa.checks, fa.notes
         del fa
@@ -495,7 +515,6 @@ def _diagnosis(experiment, shotset, records) -> str:
 
 def _model_track(sim_map):
     """(particles, arrival_s) of the simulated leading pulse at every bead, or None (``particle_offset`` check)."""
-    from .. import analysis
     try:
         tr = analysis.track_pulse(sim_map)
     except analysis.AnalysisError:

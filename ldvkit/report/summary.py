@@ -42,6 +42,7 @@ import numpy as np
 
 from .._files import json_safe, write_json     # (moved down: ldvkit fit writes fit.json with them too)
 from .._stats import grid_step
+from ..analysis import quote_energy
 from ..records import _int, _num
 
 __all__ = ["SHOT_KEYS", "shot_entries", "build_summary", "time_window", "stitching_done", "json_safe",
@@ -163,7 +164,6 @@ def headline(meas, sim_q=None, smap=None) -> dict:
         ``energy_ratio``: ``[{particle, t_s, ratio, std}]``, E_measured / E_model when the leading pulse is
         centred on a few particles (quarters of the energy's range), ``std`` from the repetitions' spread.
     """
-    from ..analysis import quote_energy
     e = meas.energy
     q = quote_energy(e["t_s"], e["mean"], e["std"], e["n"], min_n=_quote_n(e["n"]))
     out = {"pulse_speed_stderr_m_s": meas.pulse_speed_stderr_m_s,
