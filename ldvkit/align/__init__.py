@@ -37,16 +37,20 @@ Every name is importable from ``ldvkit.align``.
 """
 from __future__ import annotations
 
+from .._deprecation import module_getattr
 from ..records import FlagCode, ReasonCode, ShotRecord
 from .bandlimited import HALF_WIDTH, INTERPOLATION, KAISER_BETA, resample, xcorr_lag
 from .convert import align_shot, aligned_trace, hertz_scales, remove_baseline, to_velocity
 from .impact import EDGE_REASON, HERTZ_TERMS, METHODS, ImpactEstimate, find_impact
 from .pipeline import ReadPass, process
 from .processed import AlignedShot, Processed, WindowChoice
-from .window import DEFAULT_WINDOW, LEGACY_WINDOW, SHORT_FLAG_FRACTION, SHORT_RECORD_FRACTION, WINDOW_RULES
+from .window import LEGACY_WINDOW, SHORT_FLAG_FRACTION, SHORT_RECORD_FRACTION, WINDOW_RULES
 
 __all__ = ["ImpactEstimate", "Processed", "AlignedShot", "WindowChoice", "ShotRecord", "ReasonCode", "FlagCode",
            "find_impact", "to_velocity", "remove_baseline", "resample", "align_shot", "aligned_trace",
-           "hertz_scales", "xcorr_lag", "process", "ReadPass", "HERTZ_TERMS", "METHODS", "DEFAULT_WINDOW",
+           "hertz_scales", "xcorr_lag", "process", "ReadPass", "HERTZ_TERMS", "METHODS",
            "LEGACY_WINDOW", "WINDOW_RULES", "SHORT_RECORD_FRACTION", "SHORT_FLAG_FRACTION", "EDGE_REASON",
            "HALF_WIDTH", "KAISER_BETA", "INTERPOLATION"]
+
+# DEFAULT_WINDOW was the fixed -0.1..1.5 ms window's name while it was the default (issue 9 ended that)
+__getattr__ = module_getattr(__name__, {"DEFAULT_WINDOW": ("ldvkit.align.LEGACY_WINDOW", lambda: LEGACY_WINDOW)})

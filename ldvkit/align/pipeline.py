@@ -26,12 +26,12 @@ from .processed import AlignedShot, Processed, WindowChoice
 from .repetitions import _xcorr_check
 from .shot_checks import _first_stage
 from .v0 import estimate_v0
-from .window import (DEFAULT_WINDOW, LEGACY_WINDOW, SHORT_FLAG_FRACTION, SHORT_RECORD_FRACTION, WINDOW_RULES,
+from .window import (LEGACY_WINDOW, SHORT_FLAG_FRACTION, SHORT_RECORD_FRACTION, WINDOW_RULES,
                      _short_of_legacy, choose_window, grid, window_rule)
 
 __all__ = ["process", "ReadPass",
            # defined in the modules they moved to (issue 20), importable from here as before
-           "AlignedShot", "Processed", "WindowChoice", "DEFAULT_WINDOW", "LEGACY_WINDOW", "WINDOW_RULES",
+           "AlignedShot", "Processed", "WindowChoice", "LEGACY_WINDOW", "WINDOW_RULES",
            "SHORT_RECORD_FRACTION", "SHORT_FLAG_FRACTION"]
 
 

@@ -16,14 +16,11 @@ from ..records import FlagCode, ReasonCode
 from .convert import hertz_scales
 from .processed import WindowChoice
 
-__all__ = ["DEFAULT_WINDOW", "LEGACY_WINDOW", "WINDOW_RULES", "SHORT_RECORD_FRACTION", "SHORT_FLAG_FRACTION"]
+__all__ = ["LEGACY_WINDOW", "WINDOW_RULES", "SHORT_RECORD_FRACTION", "SHORT_FLAG_FRACTION"]
 
 #: The former fixed default window from the impact, s (-0.1..1.5 ms: the leading pulse and its
 #: wall reflection in the paper's 31-bead chains).  No longer a default: pass it as ``t_window=``.
 LEGACY_WINDOW = (-0.1e-3, 1.5e-3)
-#: Former name of :data:`LEGACY_WINDOW` (kept for old imports).
-DEFAULT_WINDOW = LEGACY_WINDOW
-
 #: Named window rules of :func:`~ldvkit.align.process`.
 WINDOW_RULES = ("records", "auto")
 

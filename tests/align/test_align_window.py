@@ -188,3 +188,8 @@ def test_auto_window_falls_back_when_no_record_covers_the_default():
     assert all(r["reason"].startswith("trigger at the record's edge") for r in fixed.records)
     with pytest.raises(ValueError, match="t_window"):
         align.process(run.shots, t_window="largest")
+
+
+def test_default_window_is_the_deprecated_name_of_the_legacy_window():
+    with pytest.deprecated_call(match="LEGACY_WINDOW"):
+        assert align.DEFAULT_WINDOW == align.LEGACY_WINDOW
