@@ -1,4 +1,5 @@
-"""Low-level numeric rules written once: the step of a uniform grid and NaN-aware statistics.
+"""Low-level numeric rules written once: the step of a uniform grid, NaN-aware statistics and the
+parabolic sub-sample peak vertex (the cross-correlation lag, arrival peaks, spectral peaks).
 
 A leaf module (imports numpy only), so every layer (``shot``, ``surface``, ``align``, ``stitch``,
 ``analysis``, ``report``) can use it.
@@ -7,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["grid_step", "nan_stats"]
+__all__ = ["grid_step", "nan_stats", "parabolic_vertex"]
 
 
 def grid_step(t) -> float:
@@ -71,3 +72,35 @@ def nan_stats(x, axis: int = 0, *, ddof: int = 1):
         dev = np.where(ok, x - np.expand_dims(mean, axis), 0.0)
         std = np.where(n > ddof, np.sqrt((dev ** 2).sum(axis=axis) / np.maximum(n - ddof, 1)), np.nan)
     return mean, std, n
+
+
+def parabolic_vertex(y0, y1, y2):
+    """Vertex of the parabola through three equally spaced samples around a maximum.
+
+    Parameters
+    ----------
+    y0, y1, y2 : float or ndarray
+        Samples before, at and after the largest one (arrays: one vertex per element, broadcast).
+
+    Returns
+    -------
+    offset : float or ndarray
+        Vertex position relative to ``y1``, in samples, clipped to [-0.5, 0.5] (0 where the three
+        samples are not concave).
+    value : float or ndarray
+        The parabola's value there (same unit as the samples).
+
+    Examples
+    --------
+    >>> f = lambda x: 1.0 - (x - 0.25) ** 2                 # vertex at x = 0.25, value 1
+    >>> parabolic_vertex(f(-1.0), f(0.0), f(1.0))
+    (0.25, 1.0)
+    """
+    den = y0 - 2.0 * y1 + y2
+    if np.ndim(den) == 0:
+        off = 0.5 * (y0 - y2) / den if den < 0 else 0.0
+        off = min(max(off, -0.5), 0.5)
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            off = np.clip(np.where(den < 0, 0.5 * (y0 - y2) / den, 0.0), -0.5, 0.5)
+    return off, y1 - 0.25 * (y0 - y2) * off

@@ -21,6 +21,8 @@ import math
 
 import numpy as np
 
+from .._stats import parabolic_vertex
+
 __all__ = ["resample", "xcorr_lag", "KAISER_BETA", "HALF_WIDTH", "INTERPOLATION"]
 
 #: Kaiser window shape parameter of the interpolation kernel.
@@ -233,10 +235,7 @@ def xcorr_lag(a, b, *, max_lag: float | None = None, upsample: int = 8, refine: 
     j = int(np.argmax(cs))
     lag = lags[j]
     if 0 < j < c.size - 1 and np.isfinite(cs[j - 1]) and np.isfinite(cs[j + 1]):
-        y0, y1, y2 = c[j - 1], c[j], c[j + 1]
-        den = y0 - 2 * y1 + y2
-        if den < 0:
-            lag += 0.5 * (y0 - y2) / den * (lags[1] - lags[0])
+        lag += parabolic_vertex(c[j - 1], c[j], c[j + 1])[0] * (lags[1] - lags[0])
     if refine:
         lag = _refine_lag(a, b, lag)
     return float(lag)

@@ -3,7 +3,7 @@
 :func:`first_passage` is what :func:`ldvkit.analysis.track_pulse` (maps, the report) and the sweep's
 metrics (``ldvkit.sweep.metrics``, simulations) both use; :func:`arrival_speed` is the one straight-line
 fit of arrival times against positions behind ``pulse_speed_m_s`` and the sweep's ``speed_m_s``;
-:func:`parabolic_vertex` is the one sub-sample peak refinement.
+:func:`parabolic_vertex` (from the leaf :mod:`ldvkit._stats`, so align uses it too) is the one sub-sample peak refinement.
 """
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._stats import parabolic_vertex
 from ._errors import AnalysisError
 from ._tracking import leading_peak
 
@@ -28,38 +29,6 @@ def check_arrival(arrival):
     if arrival not in ARRIVAL_RULES:
         raise ValueError(f"Unknown arrival: {arrival!r}; use 'half_max' or 'peak'")
     return arrival
-
-
-def parabolic_vertex(y0, y1, y2):
-    """Vertex of the parabola through three equally spaced samples around a maximum.
-
-    Parameters
-    ----------
-    y0, y1, y2 : float or ndarray
-        Samples before, at and after the largest one (arrays: one vertex per element, broadcast).
-
-    Returns
-    -------
-    offset : float or ndarray
-        Vertex position relative to ``y1``, in samples, clipped to [-0.5, 0.5] (0 where the three
-        samples are not concave).
-    value : float or ndarray
-        The parabola's value there (same unit as the samples).
-
-    Examples
-    --------
-    >>> f = lambda x: 1.0 - (x - 0.25) ** 2                 # vertex at x = 0.25, value 1
-    >>> parabolic_vertex(f(-1.0), f(0.0), f(1.0))
-    (0.25, 1.0)
-    """
-    den = y0 - 2.0 * y1 + y2
-    if np.ndim(den) == 0:
-        off = 0.5 * (y0 - y2) / den if den < 0 else 0.0
-        off = min(max(off, -0.5), 0.5)
-    else:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            off = np.clip(np.where(den < 0, 0.5 * (y0 - y2) / den, 0.0), -0.5, 0.5)
-    return off, y1 - 0.25 * (y0 - y2) * off
 
 
 @dataclass

@@ -41,8 +41,8 @@ from ..defaults import DPI
 from .checks import run_checks
 from .outdir import check_out, staging_dir, swap_in
 from .page import render_page
-from .quantities import (Quantities, choose_runs, compute_quantities, energy_window, longest_run, report_fit,
-                         sim_on_grid, simulate_chain)
+from .quantities import (Quantities, choose_runs, compute_quantities, energy_window, longest_run,
+                         pick_overlay_particles, pick_triplet, report_fit, sim_on_grid, simulate_chain)
 from .summary import build_summary, json_safe, time_window, write_json
 
 __all__ = ["build_report", "check_folder", "FolderAnalysis", "default_jobs", "parse_window",
@@ -51,14 +51,6 @@ __all__ = ["build_report", "check_folder", "FolderAnalysis", "default_jobs", "pa
            "pick_triplet", "pick_overlay_particles"]
 
 _sim_on_grid = sim_on_grid          # old private name (tests and scripts used it)
-
-
-def __getattr__(name):
-    # lazy: the figure modules load matplotlib (~0.6 s); the report imports them once its clock runs (issue 21)
-    if name in ("pick_triplet", "pick_overlay_particles"):
-        from . import tasks
-        return getattr(tasks, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def default_jobs() -> int:

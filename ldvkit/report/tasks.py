@@ -13,41 +13,9 @@ from .._stats import nan_stats
 from ..analysis import nesterenko_speed
 from ..plot import STATUS_CODES
 from .figures import FigureTask
+from .quantities import pick_overlay_particles, pick_triplet
 
-__all__ = ["early_tasks", "late_tasks", "pick_overlay_particles", "pick_triplet", "trim_spectra"]
-
-
-def _count(smap) -> np.ndarray:
-    """``smap.count()`` (repetitions with a trace, per particle), one repetition at a time: the
-    temporaries are one repetition's NaN mask, not the whole map's."""
-    return sum((~np.all(np.isnan(smap.v[r]), axis=-1)).astype(int) for r in range(smap.n_rep))
-
-
-def pick_overlay_particles(smap, n: int = 3) -> list[int]:
-    """Up to ``n`` particles spread over the measured range, preferring those with most repetitions."""
-    counts = _count(smap)
-    have = smap.particles[counts > 0]
-    if have.size <= n:
-        return [int(p) for p in have]
-    idx = np.unique(np.linspace(0, have.size - 1, n).round().astype(int))
-    return [int(have[i]) for i in idx]
-
-
-def pick_triplet(smap) -> int | None:
-    """First particle of three successive measured particles, heavy-light-heavy where the chain
-    has light particles, nearest the middle of the measured range; None if there is none."""
-    have = set(int(p) for p, c in zip(smap.particles, _count(smap)) if c > 0)
-    heavy = {int(p): bool(h) for p, h in zip(smap.particles, smap.heavy)}
-    any_light = not all(heavy.values())
-    cands = []
-    for p in sorted(have):
-        if p + 1 in have and p + 2 in have:
-            if not any_light or (heavy[p] and not heavy[p + 1] and heavy[p + 2]):
-                cands.append(p)
-    if not cands:
-        return None
-    mid = 0.5 * (min(have) + max(have))
-    return min(cands, key=lambda p: (abs(p + 1 - mid), p))
+__all__ = ["early_tasks", "late_tasks", "trim_spectra"]
 
 
 def _peak_time(t, v):

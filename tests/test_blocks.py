@@ -11,7 +11,8 @@ from hypothesis import given, settings, strategies as st
 
 import sim
 from ldvkit import SurfaceMap, analysis
-from ldvkit.analysis import _blocks, leading_peak
+from ldvkit import _blocks
+from ldvkit.analysis import leading_peak
 from ldvkit._blocks import map_view
 
 
