@@ -362,96 +362,65 @@ def total_energy(su, sv, m, beta, off, fext, e_static, out):
 # Dissipative contact laws: integer codes of :data:`sim.dissipation.LAWS`, in that order (sim._laws).
 from ._laws import LAW_DASHPOT, LAW_HC, LAW_HYSTERETIC, LAW_KK, LAW_NONE, LAW_POWER  # noqa: E402
 
+_POWER_QUARTER = 100  # kernel-private variant of LAW_POWER: p = q4 / 4, q4 in 1..16 (|d'|^p from products and sqrt)
+
 
 @njit(cache=True, inline="always")
-def _lossy(d, dd, beta, clin, kkk, khc, khy, unl, law, pw, q4):
+def _lossy(d, dd, beta, clin, kkk, khc, khy, unl, law, pw, q1, q2, q4, h2, h1):
     """Contact force (N, >= 0) and dissipated power (W) of one contact, branch-free (the loops vectorise).
 
     ``d`` compression (m), ``dd`` its rate (m/s, > 0 approaching); ``law`` is a compile-time constant in each
-    loop (the branches fold away). The non-conservative part: dashpot ``clin d'``; Kuwabara-Kono
+    kernel (the other laws' branches fold away). The non-conservative part: dashpot ``clin d'``; Kuwabara-Kono
     ``kkk beta d^0.5 d'``; Hunt-Crossley ``khc beta d^1.5 d'``; power ``clin |d'|^pw sign(d')``; hysteretic
-    ``-khy unl beta d^1.5`` (``unl`` 1.0 on an unloading step); ``q4 = 4 pw`` when that is an integer in 1..16
-    (then ``|d'|^pw`` is a product of powers and square roots, ~4x faster than ``pow``), else 0. It acts only
-    while ``d > 0``; the total is
-    clipped at zero; the power is ``(F - F_hertz) d'``: the non-conservative part of the force times the
-    compression rate.
+    ``-khy unl beta d^1.5`` (``unl`` 1.0 on an unloading step). It acts only while ``d > 0``: the Kuwabara-Kono,
+    Hunt-Crossley and hysteretic terms vanish with ``d^0.5`` there by themselves, the dashpot and power terms are
+    masked. The total is clipped at zero; the power is ``(F - F_hertz) d'``: the non-conservative part of the force
+    times the compression rate.
+
+    ``_POWER_QUARTER`` (``p = n/4``): ``|d'|^p = x^n4 * sqrt(x)^h2 * x^(h1/4)`` with the loop-invariant flags
+    ``q1 = n4 & 1``, ``q2 = n4 & 2``, ``q4 = n4 == 4`` (``n4 = q4 // 4``), ``h2 = q4 % 4 >= 2``, ``h1 = q4`` odd,
+    as selects (the same products, in the same order, as a loop of multiplications); ``LAW_POWER`` calls ``pow``
+    on the closed contacts only (scalar).
     """
     dp = max(d, 0.0)
     s = math.sqrt(dp)
     fe = beta * dp * s
     if law == LAW_DASHPOT:
-        f = fe + clin * dd
+        f = max(fe + clin * dd, 0.0) * (1.0 if d > 0.0 else 0.0)  # this form vectorises; a ternary around max not
     elif law == LAW_KK:
-        f = fe + kkk * beta * s * dd
+        f = max(fe + kkk * beta * s * dd, 0.0)
     elif law == LAW_HC:
-        f = fe + khc * fe * dd
+        f = max(fe + khc * fe * dd, 0.0)
+    elif law == LAW_HYSTERETIC:
+        f = max(fe - khy * unl * fe, 0.0)
+    elif law == _POWER_QUARTER:
+        x = abs(dd)
+        x2 = x * x
+        xi = ((x2 * x) * x) if q4 else ((x if q1 else 1.0) * (x2 if q2 else 1.0))
+        s2 = math.sqrt(x)
+        frac = (s2 if h2 else 1.0) * (math.sqrt(s2) if h1 else 1.0)
+        f = max(fe + clin * math.copysign(xi * frac, dd), 0.0) * (1.0 if d > 0.0 else 0.0)
     elif law == LAW_POWER:
         f = fe
         if d > 0.0:
-            x = abs(dd)
-            if q4 > 0:
-                r = 1.0
-                for _ in range(q4 // 4):
-                    r *= x
-                rem = q4 % 4
-                if rem > 0:
-                    s2 = math.sqrt(x)
-                    if rem == 1:
-                        r *= math.sqrt(s2)
-                    elif rem == 2:
-                        r *= s2
-                    else:
-                        r *= s2 * math.sqrt(s2)
-            else:
-                r = x ** pw
-            f = fe + clin * math.copysign(r, dd)
-    elif law == LAW_HYSTERETIC:
-        f = fe - khy * unl * fe
+            f = max(fe + clin * math.copysign(abs(dd) ** pw, dd), 0.0)
     else:
         f = fe
-    f = max(f, 0.0) * (1.0 if d > 0.0 else 0.0)  # this form vectorises; a ternary around max does not
     return f, (f - fe) * dd
 
 
-@njit(cache=True)
-def run_rk4_lossy(u, v, work, beta, off, law, clin, kkk, khc, khy, pw, g, gm, fext, invm, h, n_sub, n_samples, out_u,
-                  out_v, out_w, col0, track):
-    """Classical RK4 on (u, v, W) with a dissipative contact law (``law``, a ``LAW_*`` code) and on-site drag.
-
-    Dispatches to one compiled loop per law (:func:`_rk4_lossy` with the law a constant, so that each loop
-    vectorises like :func:`run_rk4`; the power law's ``pow`` calls stay scalar).
-    """
-    if law == LAW_DASHPOT:
-        _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, LAW_DASHPOT, pw, g, gm, fext, invm, h, n_sub,
-                   n_samples, out_u, out_v, out_w, col0, track)
-    elif law == LAW_KK:
-        _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, LAW_KK, pw, g, gm, fext, invm, h, n_sub,
-                   n_samples, out_u, out_v, out_w, col0, track)
-    elif law == LAW_HC:
-        _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, LAW_HC, pw, g, gm, fext, invm, h, n_sub,
-                   n_samples, out_u, out_v, out_w, col0, track)
-    elif law == LAW_POWER:
-        _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, LAW_POWER, pw, g, gm, fext, invm, h, n_sub,
-                   n_samples, out_u, out_v, out_w, col0, track)
-    elif law == LAW_HYSTERETIC:
-        _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, LAW_HYSTERETIC, pw, g, gm, fext, invm, h, n_sub,
-                   n_samples, out_u, out_v, out_w, col0, track)
-    else:
-        _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, LAW_NONE, pw, g, gm, fext, invm, h, n_sub,
-                   n_samples, out_u, out_v, out_w, col0, track)
-
-
 @njit(cache=True, inline="always")
-def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, g, gm, fext, invm, h, n_sub, n_samples,
+def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, fext, invm, h, n_sub, n_samples,
                out_u, out_v, out_w, col0, track):
     """Classical RK4 on (u, v, W) with a dissipative contact law and on-site drag.
 
     The law's non-conservative force on a closed contact (:func:`_lossy`) is
     ``clin[j] r + (kkk beta_j d^0.5 + khc beta_j d^1.5) d' - khy unl beta_j d^1.5``: the dashpot is ``clin = c``;
     Kuwabara-Kono ``kkk = 3/2 A``; Hunt-Crossley ``khc = 3/2 alpha``; the power law ``clin = gamma`` with
-    ``power`` and exponent ``pw``; the hysteretic law ``khy = 1 - eps``. ``clin`` (K+1,) is 0 on a missing wall.
-    ``g`` (K+2,) are drag rates 1/tau (1/s) and ``gm = m g`` (kg/s) per body: body ``i`` feels
-    ``(F_{i-1} - F_i + fext_i) / m_i - g_i v_i``.
+    ``r = |d'|^pw sign(d')`` (``q4 = 4 pw`` for the quarter exponents); the hysteretic law ``khy = 1 - eps``.
+    ``clin`` (K+1,) is 0 on a missing wall. ``g`` (K+2,) are drag rates 1/tau (1/s) and ``gm = m g`` (kg/s) per
+    body: body ``i`` feels ``(F_{i-1} - F_i + fext_i) / m_i - g_i v_i``; ``g = gm = None`` is no drag (a separate
+    compiled specialisation: the drag terms fold away).
 
     The dissipated work is a third state integrated with the same four stages, per contact (``work``, (K+1,),
     J, advanced in place; body ``i``'s drag is booked on contact ``i``):
@@ -477,9 +446,12 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, g, gm, fext,
     hh = 0.5 * h
     h2_6 = h * h / 6.0
     h_6 = h / 6.0
-    q4 = int(round(4.0 * pw))
-    if abs(4.0 * pw - q4) > 1e-12 or q4 < 1 or q4 > 16:
-        q4 = 0
+    n4 = q4 // 4
+    q1 = (n4 & 1) != 0
+    q2 = (n4 & 2) != 0
+    qq = n4 == 4
+    h2 = q4 % 4 >= 2
+    h1 = q4 % 2 == 1
     front = _start_front(u, v, off, fext, track)
     for s in range(n_samples):
         for _ in range(n_sub):
@@ -489,55 +461,72 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, g, gm, fext,
             dd = v[0] - v[1]
             if law == LAW_HYSTERETIC:
                 unl[0] = 1.0 if dd < 0.0 else 0.0
-            fl, pj = _lossy(u[0] - u[1] + off[0], dd, beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q4)
+            fl, pj = _lossy(u[0] - u[1] + off[0], dd, beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q1, q2, qq,
+                            h2, h1)
             pa[0] = pj
             for i in range(1, hi + 1):
                 dd = v[i] - v[i + 1]
                 if law == LAW_HYSTERETIC:
                     unl[i] = 1.0 if dd < 0.0 else 0.0
-                fr, pj = _lossy(u[i] - u[i + 1] + off[i], dd, beta[i], clin[i], kkk, khc, khy, unl[i], law, pw, q4)
-                a = (fl - fr + fext[i]) * invm[i] - g[i] * v[i]
+                fr, pj = _lossy(u[i] - u[i + 1] + off[i], dd, beta[i], clin[i], kkk, khc, khy, unl[i], law, pw, q1,
+                                q2, qq, h2, h1)
+                a = (fl - fr + fext[i]) * invm[i]
+                if g is not None:
+                    a -= g[i] * v[i]
+                    pj += gm[i] * v[i] * v[i]
                 fl = fr
-                pa[i] = pj + gm[i] * v[i] * v[i]
+                pa[i] = pj
                 au[i] = a
                 av[i] = a
                 p[i] = u[i] + hh * v[i]
                 w[i] = v[i] + hh * a
             # stage 2 at (u + h/2 v, v + h/2 a1)
-            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q4)
+            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q1,
+                            q2, qq, h2, h1)
             pa[0] += 2.0 * pj
             for i in range(1, hi + 1):
                 fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], clin[i], kkk, khc, khy, unl[i],
-                                law, pw, q4)
-                a = (fl - fr + fext[i]) * invm[i] - g[i] * w[i]
+                                law, pw, q1, q2, qq, h2, h1)
+                a = (fl - fr + fext[i]) * invm[i]
+                if g is not None:
+                    a -= g[i] * w[i]
+                    pj += gm[i] * w[i] * w[i]
                 fl = fr
-                pa[i] += 2.0 * (pj + gm[i] * w[i] * w[i])
+                pa[i] += 2.0 * pj
                 au[i] += a
                 av[i] = av[i] + 2.0 * a
                 p[i] = u[i] + hh * w[i]
                 w[i] = v[i] + hh * a
             # stage 3 at (u + h/2 v2, v + h/2 a2)
-            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q4)
+            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q1,
+                            q2, qq, h2, h1)
             pa[0] += 2.0 * pj
             for i in range(1, hi + 1):
                 fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], clin[i], kkk, khc, khy, unl[i],
-                                law, pw, q4)
-                a = (fl - fr + fext[i]) * invm[i] - g[i] * w[i]
+                                law, pw, q1, q2, qq, h2, h1)
+                a = (fl - fr + fext[i]) * invm[i]
+                if g is not None:
+                    a -= g[i] * w[i]
+                    pj += gm[i] * w[i] * w[i]
                 fl = fr
-                pa[i] += 2.0 * (pj + gm[i] * w[i] * w[i])
+                pa[i] += 2.0 * pj
                 au[i] += a
                 av[i] += 2.0 * a
                 p[i] = u[i] + h * w[i]
                 w[i] = v[i] + h * a
             # stage 4 at (u + h v3, v + h a3), then the step
-            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q4)
+            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q1,
+                            q2, qq, h2, h1)
             work[0] += h_6 * (pa[0] + pj)
             for i in range(1, hi + 1):
                 fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], clin[i], kkk, khc, khy, unl[i],
-                                law, pw, q4)
-                a = (fl - fr + fext[i]) * invm[i] - g[i] * w[i]
+                                law, pw, q1, q2, qq, h2, h1)
+                a = (fl - fr + fext[i]) * invm[i]
+                if g is not None:
+                    a -= g[i] * w[i]
+                    pj += gm[i] * w[i] * w[i]
                 fl = fr
-                work[i] += h_6 * (pa[i] + pj + gm[i] * w[i] * w[i])
+                work[i] += h_6 * (pa[i] + pj)
                 u[i] = u[i] + h * v[i] + h2_6 * au[i]
                 v[i] = v[i] + h_6 * (av[i] + a)
             if front < k:
@@ -547,3 +536,75 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, g, gm, fext,
         for j in range(k + 1):
             tot += work[j]
         out_w[col0 + s] = tot
+
+
+# One compiled kernel per law (the law a constant: no law branch in the loops, each vectorises like run_rk4), each
+# with two specialisations, compiled and cached on first use: drag arrays ``g``, ``gm`` or None (no drag terms).
+# Same arguments for all: (u, v, work, beta, off, clin, kkk, khc, khy, pw, q4, g, gm, fext, invm, h, n_sub,
+# n_samples, out_u, out_v, out_w, col0, track); see _rk4_lossy.
+@njit(cache=True)
+def run_rk4_dashpot(u, v, work, beta, off, clin, kkk, khc, khy, pw, q4, g, gm, fext, invm, h, n_sub, n_samples,
+                    out_u, out_v, out_w, col0, track):
+    """RK4 with the dashpot law (:func:`_rk4_lossy`)."""
+    _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, LAW_DASHPOT, pw, q4, g, gm, fext, invm, h, n_sub,
+               n_samples, out_u, out_v, out_w, col0, track)
+
+
+@njit(cache=True)
+def run_rk4_kk(u, v, work, beta, off, clin, kkk, khc, khy, pw, q4, g, gm, fext, invm, h, n_sub, n_samples,
+               out_u, out_v, out_w, col0, track):
+    """RK4 with the Kuwabara-Kono law (:func:`_rk4_lossy`)."""
+    _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, LAW_KK, pw, q4, g, gm, fext, invm, h, n_sub,
+               n_samples, out_u, out_v, out_w, col0, track)
+
+
+@njit(cache=True)
+def run_rk4_hc(u, v, work, beta, off, clin, kkk, khc, khy, pw, q4, g, gm, fext, invm, h, n_sub, n_samples,
+               out_u, out_v, out_w, col0, track):
+    """RK4 with the Hunt-Crossley law (:func:`_rk4_lossy`)."""
+    _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, LAW_HC, pw, q4, g, gm, fext, invm, h, n_sub,
+               n_samples, out_u, out_v, out_w, col0, track)
+
+
+@njit(cache=True)
+def run_rk4_power(u, v, work, beta, off, clin, kkk, khc, khy, pw, q4, g, gm, fext, invm, h, n_sub, n_samples,
+                  out_u, out_v, out_w, col0, track):
+    """RK4 with the power law, any exponent (``pow`` on the closed contacts; :func:`_rk4_lossy`)."""
+    _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, LAW_POWER, pw, q4, g, gm, fext, invm, h, n_sub,
+               n_samples, out_u, out_v, out_w, col0, track)
+
+
+@njit(cache=True)
+def run_rk4_power_quarter(u, v, work, beta, off, clin, kkk, khc, khy, pw, q4, g, gm, fext, invm, h, n_sub,
+                          n_samples, out_u, out_v, out_w, col0, track):
+    """RK4 with the power law at ``p = q4 / 4`` (products and square roots, vectorised; :func:`_rk4_lossy`)."""
+    _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, _POWER_QUARTER, pw, q4, g, gm, fext, invm, h, n_sub,
+               n_samples, out_u, out_v, out_w, col0, track)
+
+
+@njit(cache=True)
+def run_rk4_hysteretic(u, v, work, beta, off, clin, kkk, khc, khy, pw, q4, g, gm, fext, invm, h, n_sub, n_samples,
+                       out_u, out_v, out_w, col0, track):
+    """RK4 with the hysteretic law (:func:`_rk4_lossy`)."""
+    _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, LAW_HYSTERETIC, pw, q4, g, gm, fext, invm, h, n_sub,
+               n_samples, out_u, out_v, out_w, col0, track)
+
+
+@njit(cache=True)
+def run_rk4_elastic(u, v, work, beta, off, clin, kkk, khc, khy, pw, q4, g, gm, fext, invm, h, n_sub, n_samples,
+                    out_u, out_v, out_w, col0, track):
+    """RK4 with elastic Hertz contacts and the work ledger (drag only; :func:`_rk4_lossy`)."""
+    _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, LAW_NONE, pw, q4, g, gm, fext, invm, h, n_sub,
+               n_samples, out_u, out_v, out_w, col0, track)
+
+
+_LOSSY = {LAW_NONE: run_rk4_elastic, LAW_DASHPOT: run_rk4_dashpot, LAW_KK: run_rk4_kk, LAW_HC: run_rk4_hc,
+          LAW_POWER: run_rk4_power, LAW_HYSTERETIC: run_rk4_hysteretic}
+
+
+def lossy_kernel(law, q4=0):
+    """The compiled RK4 kernel of a law code (``sim._laws``); the power law with ``q4 = 4 p > 0`` (a quarter
+    exponent, :func:`sim.dissipation.kernel_arguments`) takes its vectorised quarter-exponent kernel."""
+    if law == LAW_POWER and q4 > 0:
+        return run_rk4_power_quarter
+    return _LOSSY[law]

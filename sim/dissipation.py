@@ -226,10 +226,12 @@ def _number(x, name, unit):
 
 
 def kernel_arguments(dissipation, beta, masses, has_striker):
-    """``(law, clin, kkk, khc, khy, pw, g, gm)`` for :func:`sim._kernels.run_rk4_lossy` (private helper).
+    """``(law, (clin, kkk, khc, khy, pw, q4, g, gm))`` for the kernel :func:`sim._kernels.lossy_kernel` picks
+    (private helper).
 
     ``beta`` (K+1,) padded contact coefficients (0 on a missing wall), ``masses`` (K,) of the bodies (the
-    striker first when ``has_striker``: it gets no drag).
+    striker first when ``has_striker``: it gets no drag). ``g``, ``gm`` are None without drag (the kernel's
+    drag-free specialisation); ``q4 = 4 p`` for a power law with a quarter exponent, else 0.
     """
     clin = np.zeros(beta.size)
     kkk = khc = khy = 0.0
@@ -247,14 +249,25 @@ def kernel_arguments(dissipation, beta, masses, has_striker):
         pw = dissipation.p
     elif law == "hysteretic":
         khy = 1.0 - dissipation.eps
-    k = masses.size
-    g = np.zeros(k + 2)
-    gm = np.zeros(k + 2)
+    q4 = _quarter_exponent(pw) if law == "power" else 0
+    g = gm = None
     if dissipation.has_drag:
+        k = masses.size
+        g = np.zeros(k + 2)
+        gm = np.zeros(k + 2)
         first = 1 + int(has_striker)
         g[first:-1] = 1.0 / dissipation.drag_tau
         gm[first:-1] = masses[first - 1:] / dissipation.drag_tau
-    return code, clin, float(kkk), float(khc), float(khy), float(pw), g, gm
+    return code, (clin, float(kkk), float(khc), float(khy), float(pw), q4, g, gm)
+
+
+def _quarter_exponent(pw):
+    """``4 p`` when ``p`` is a multiple of 1/4 in 1/4..4 (the kernels then take ``|d'|^p`` as products of powers
+    and square roots, vectorised, instead of a scalar ``pow``), else 0."""
+    q4 = int(round(4.0 * pw))
+    if abs(4.0 * pw - q4) > 1e-12 or q4 < 1 or q4 > 16:
+        return 0
+    return q4
 
 
 def restitution(dissipation, v, *, r1, r2=None, material="chrome_steel", dt=None):
@@ -296,7 +309,7 @@ def restitution(dissipation, v, *, r1, r2=None, material="chrome_steel", dt=None
     >>> round(float(sim.restitution(sim.Dissipation("dashpot", c=6.0), 0.94, r1=9.525e-3, r2=9.525e-3)), 4)
     0.9866
     """
-    from .simulate import _HERTZ_TAU, simulate
+    from .simulate import _HERTZ_TAU, simulate  # lazy: circular (sim.simulate imports this module)
 
     if not isinstance(dissipation, Dissipation):
         raise ValueError(f"dissipation must be a sim.Dissipation, got {type(dissipation).__name__}")

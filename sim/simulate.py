@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
 from . import _laws
-from .chain import Chain
+from .chain import Chain, paper_chain
 from .dissipation import Dissipation, kernel_arguments
 from .result import Result, Striker, _finite, _system
 
@@ -245,18 +246,21 @@ def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, in
     out_w = work = None
     if lossy:
         if dissipation is not None:
-            args = kernel_arguments(dissipation, beta, m, striker is not None)
+            code, args = kernel_arguments(dissipation, beta, m, striker is not None)
         else:                                   # damping per contact (array): the dashpot, c from _system
-            args = (_laws.LAW_DASHPOT, c, 0.0, 0.0, 0.0, 1.0, np.zeros(k + 2), np.zeros(k + 2))
+            code, args = _laws.LAW_DASHPOT, (c, 0.0, 0.0, 0.0, 1.0, 0, None, None)
         out_w = np.zeros(n_t)
         work = np.zeros(k + 1)
 
     from . import _kernels      # lazy: numba (~0.4 s to import) only when a chain is integrated, not for `import sim`
 
+    if lossy:
+        lossy_kern = _kernels.lossy_kernel(code, args[5])
+
     def step(n_samples, col0):
         if lossy:
-            _kernels.run_rk4_lossy(u, v, work, beta, off, *args, fext_p, invm, h, n_sub, n_samples, out_u, out_v,
-                                   out_w, col0, track)
+            lossy_kern(u, v, work, beta, off, *args, fext_p, invm, h, n_sub, n_samples, out_u, out_v, out_w, col0,
+                       track)
         else:
             kern = {"rk4": _kernels.run_rk4, "rkn4": _kernels.run_rkn4, "verlet": _kernels.run_verlet}[method]
             kern(u, v, beta, off, fext_p, invm, h, n_sub, n_samples, out_u, out_v, col0, track)
@@ -289,13 +293,17 @@ def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, in
 def warmup():
     """Compile (or load from the numba cache) every kernel once, on a tiny chain.
 
-    Call it in the parent before starting many worker processes so they do not all compile.
+    Call it in the parent before starting many worker processes so they do not all compile. Every dissipative
+    law has its own kernel, with and without drag (a power law with a quarter exponent p = n/4 another one).
     """
-    from .chain import paper_chain
-
     ch = paper_chain("R1", 4)
     for meth in METHODS:
         simulate(ch, t_end=2e-6, method=meth, dt=1e-7)
     res = simulate(ch, t_end=2e-6, damping=1.0)
     res.total_energy()
-    simulate(ch, t_end=2e-6, dissipation=Dissipation("hysteretic", eps=0.9, drag_tau=1.0))
+    laws = [Dissipation("dashpot", c=1.0), Dissipation("kuwabara-kono", A=1e-7),
+            Dissipation("hunt-crossley", alpha=0.01), Dissipation("power", gamma=1.0, p=1.75),
+            Dissipation("power", gamma=1.0, p=1.7), Dissipation("hysteretic", eps=0.9), Dissipation(None)]
+    for law in laws:
+        for drag_tau in (None, 1.0):
+            simulate(ch, t_end=2e-6, dissipation=replace(law, drag_tau=drag_tau))
