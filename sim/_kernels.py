@@ -372,7 +372,7 @@ def _lossy(d, dd, beta, clin, kkk, khc, khy, unl, law, pw, q1, q2, q4, h2, h1):
     ``d`` compression (m), ``dd`` its rate (m/s, > 0 approaching); ``law`` is a compile-time constant in each
     kernel (the other laws' branches fold away). The non-conservative part: dashpot ``clin d'``; Kuwabara-Kono
     ``kkk beta d^0.5 d'``; Hunt-Crossley ``khc beta d^1.5 d'``; power ``clin |d'|^pw sign(d')``; hysteretic
-    ``-khy unl beta d^1.5`` (``unl`` 1.0 on an unloading step). It acts only while ``d > 0``: the Kuwabara-Kono,
+    ``-unl beta d^1.5`` (``unl = khy`` on an unloading step, else 0). It acts only while ``d > 0``: the Kuwabara-Kono,
     Hunt-Crossley and hysteretic terms vanish with ``d^0.5`` there by themselves, the dashpot and power terms are
     masked. The total is clipped at zero; the power is ``(F - F_hertz) d'``: the non-conservative part of the force
     times the compression rate.
@@ -392,7 +392,7 @@ def _lossy(d, dd, beta, clin, kkk, khc, khy, unl, law, pw, q1, q2, q4, h2, h1):
     elif law == LAW_HC:
         f = max(fe + khc * fe * dd, 0.0)
     elif law == LAW_HYSTERETIC:
-        f = max(fe - khy * unl * fe, 0.0)
+        f = max(fe - unl * fe, 0.0)
     elif law == _POWER_QUARTER:
         x = abs(dd)
         x2 = x * x
@@ -415,7 +415,7 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
     """Classical RK4 on (u, v, W) with a dissipative contact law and on-site drag.
 
     The law's non-conservative force on a closed contact (:func:`_lossy`) is
-    ``clin[j] r + (kkk beta_j d^0.5 + khc beta_j d^1.5) d' - khy unl beta_j d^1.5``: the dashpot is ``clin = c``;
+    ``clin[j] r + (kkk beta_j d^0.5 + khc beta_j d^1.5) d' - unl_j beta_j d^1.5``: the dashpot is ``clin = c``;
     Kuwabara-Kono ``kkk = 3/2 A``; Hunt-Crossley ``khc = 3/2 alpha``; the power law ``clin = gamma`` with
     ``r = |d'|^pw sign(d')`` (``q4 = 4 pw`` for the quarter exponents); the hysteretic law ``khy = 1 - eps``.
     ``clin`` (K+1,) is 0 on a missing wall. ``g`` (K+2,) are drag rates 1/tau (1/s) and ``gm = m g`` (kg/s) per
@@ -430,7 +430,8 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
 
         k1 = f(u, v);  k2 = f(u + h/2 v, v + h/2 a1);  k3 = f(u + h/2 v2, v + h/2 a2);  k4 = f(u + h v3, v + h a3)
 
-    The hysteretic law decides loading or unloading once per step, from ``d'`` at the step's start, so that
+    The hysteretic law decides loading or unloading once per step, from ``d'`` at the step's start
+    (``unl_j = khy`` unloading, else 0), so that
     no force jumps inside a step (a jump of (1 - eps) F inside a step costs RK4 its order and the ledger
     ~1e-7 of E0 on the paper's chain); the switch lags the turning point by less than one step.
     """
@@ -460,14 +461,14 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
             # stage 1 at (u, v); the hysteretic branch of each contact is frozen for the step here
             dd = v[0] - v[1]
             if law == LAW_HYSTERETIC:
-                unl[0] = 1.0 if dd < 0.0 else 0.0
+                unl[0] = khy if dd < 0.0 else 0.0
             fl, pj = _lossy(u[0] - u[1] + off[0], dd, beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q1, q2, qq,
                             h2, h1)
             pa[0] = pj
             for i in range(1, hi + 1):
                 dd = v[i] - v[i + 1]
                 if law == LAW_HYSTERETIC:
-                    unl[i] = 1.0 if dd < 0.0 else 0.0
+                    unl[i] = khy if dd < 0.0 else 0.0
                 fr, pj = _lossy(u[i] - u[i + 1] + off[i], dd, beta[i], clin[i], kkk, khc, khy, unl[i], law, pw, q1,
                                 q2, qq, h2, h1)
                 a = (fl - fr + fext[i]) * invm[i]
@@ -476,8 +477,7 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
                     pj += gm[i] * v[i] * v[i]
                 fl = fr
                 pa[i] = pj
-                au[i] = a
-                av[i] = a
+                au[i] = a  # a1 (av = a1 + 2 a2 is formed in stage 2)
                 p[i] = u[i] + hh * v[i]
                 w[i] = v[i] + hh * a
             # stage 2 at (u + h/2 v, v + h/2 a1)
@@ -493,8 +493,8 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
                     pj += gm[i] * w[i] * w[i]
                 fl = fr
                 pa[i] += 2.0 * pj
+                av[i] = au[i] + 2.0 * a
                 au[i] += a
-                av[i] = av[i] + 2.0 * a
                 p[i] = u[i] + hh * w[i]
                 w[i] = v[i] + hh * a
             # stage 3 at (u + h/2 v2, v + h/2 a2)

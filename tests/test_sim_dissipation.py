@@ -335,6 +335,21 @@ def test_lossless_dissipation_equals_the_lossless_kernel():
         assert np.all(res.dissipated_energy() == 0) and law.lossless
 
 
+@pytest.mark.parametrize("name", ["dashpot", "kuwabara-kono", "hunt-crossley", "power", "hysteretic"])
+def test_drag_free_kernel_is_the_limit_of_weak_drag(name):
+    """Each law has a drag-free kernel and one with drag: as tau -> inf the drag's motion and work vanish like
+    1/tau (W_drag ~ 2 E_kin t / tau), and the drag-free kernel is that limit."""
+    chain = sim.paper_chain("R1", 20)
+    law = REALISTIC[name]
+    free = sim.simulate(chain, 1e-3, dissipation=law)
+    assert free.dissipation.drag_tau is None
+    for tau, tol in ((1e3, 1e-6), (1e6, 1e-9)):
+        weak = sim.simulate(chain, 1e-3, dissipation=D(law.law, **law.parameters, drag_tau=tau))
+        np.testing.assert_allclose(weak.v, free.v, rtol=0, atol=tol * 0.94)
+        extra = (weak.dissipated_energy() - free.dissipated_energy())[-1] / free.total_energy()[0]
+        assert 0 < extra < 4 * 1e-3 / tau  # 2 t / tau times the kinetic share (< 1), plus the motion's change
+
+
 def test_rescale_refuses_every_dissipative_result():
     for law in REALISTIC.values():
         res = sim.simulate(sim.paper_chain("AR1", 4), 1e-4, dissipation=law)
