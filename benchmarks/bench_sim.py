@@ -8,9 +8,10 @@ Run:  python benchmarks/bench_sim.py [--repeat 3] [--quick]
    scaled linearly to 20 ms (stated in the output).
 2. Total-energy error of the four paper chains at dt = 1e-7 s, and the largest tried dt (dividing
    1 us) that brings each below 1e-8.
-3. The dissipative laws (``dissipation=sim.Dissipation(...)``, coefficients giving e_HH = 0.99 at 0.94 m/s)
-   side by side with the lossless rk4 on the same setup, interleaved: time, ratio, the ledger error
-   max|E + W - E0|/E0 and W/E0 at 20 ms. ``--dissipation`` runs only this part.
+3. The dissipative laws (``dissipation=sim.Dissipation(...)``, coefficients giving e_HH = 0.99 at 0.94 m/s;
+   the power law also at p = 1.7, off the quarter exponents: its scalar ``pow`` kernel) side by side with the
+   lossless rk4 on the same setup, interleaved: time, ratio, the ledger error max|E + W - E0|/E0 and W/E0 at
+   20 ms. ``--dissipation`` runs only this part.
 """
 
 import argparse
@@ -129,6 +130,7 @@ DISSIPATION = {
     "kuwabara-kono A=1.05e-7": sim.Dissipation("kuwabara-kono", A=1.05e-7),
     "hunt-crossley alpha=0.01075": sim.Dissipation("hunt-crossley", alpha=0.01075),
     "power gamma=5.207 p=1.75": sim.Dissipation("power", gamma=5.207, p=1.75),
+    "power gamma=5.207 p=1.7 (pow)": sim.Dissipation("power", gamma=5.207, p=1.7),
     "hysteretic eps=0.9801": sim.Dissipation("hysteretic", eps=0.9801),
     "drag tau=20ms": sim.Dissipation(None, drag_tau=0.02),
     "kuwabara-kono + drag": sim.Dissipation("kuwabara-kono", A=1.05e-7, drag_tau=0.02),

@@ -423,7 +423,8 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
     compiled specialisation: the drag terms fold away).
 
     The dissipated work is a third state integrated with the same four stages, per contact (``work``, (K+1,),
-    J, advanced in place; body ``i``'s drag is booked on contact ``i``):
+    J, advanced in place, ``h/6, h/3, h/3, h/6`` times each stage's power added as the stage is evaluated, so no
+    stage array; body ``i``'s drag is booked on contact ``i``):
     ``W' = sum_j (F_j - F_hertz,j) d'_j + sum_i m_i g_i v_i^2``, so ``E_mech + W`` is conserved to the
     integrator's accuracy; ``out_w[col0 + s]`` receives ``sum(work)`` after sample ``s``. The stages are those
     of :func:`run_rk4_damped`, with the same floating-point operations for the dashpot (no drag)::
@@ -442,11 +443,11 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
     w = v.copy()
     au = np.zeros_like(u)
     av = np.zeros_like(u)
-    pa = np.zeros(k + 1)
     unl = np.zeros(k + 1)
     hh = 0.5 * h
     h2_6 = h * h / 6.0
     h_6 = h / 6.0
+    h_3 = h / 3.0
     n4 = q4 // 4
     q1 = (n4 & 1) != 0
     q2 = (n4 & 2) != 0
@@ -464,7 +465,7 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
                 unl[0] = khy if dd < 0.0 else 0.0
             fl, pj = _lossy(u[0] - u[1] + off[0], dd, beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q1, q2, qq,
                             h2, h1)
-            pa[0] = pj
+            work[0] += h_6 * pj
             for i in range(1, hi + 1):
                 dd = v[i] - v[i + 1]
                 if law == LAW_HYSTERETIC:
@@ -476,14 +477,14 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
                     a -= g[i] * v[i]
                     pj += gm[i] * v[i] * v[i]
                 fl = fr
-                pa[i] = pj
+                work[i] += h_6 * pj
                 au[i] = a  # a1 (av = a1 + 2 a2 is formed in stage 2)
                 p[i] = u[i] + hh * v[i]
                 w[i] = v[i] + hh * a
             # stage 2 at (u + h/2 v, v + h/2 a1)
             fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q1,
                             q2, qq, h2, h1)
-            pa[0] += 2.0 * pj
+            work[0] += h_3 * pj
             for i in range(1, hi + 1):
                 fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], clin[i], kkk, khc, khy, unl[i],
                                 law, pw, q1, q2, qq, h2, h1)
@@ -492,7 +493,7 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
                     a -= g[i] * w[i]
                     pj += gm[i] * w[i] * w[i]
                 fl = fr
-                pa[i] += 2.0 * pj
+                work[i] += h_3 * pj
                 av[i] = au[i] + 2.0 * a
                 au[i] += a
                 p[i] = u[i] + hh * w[i]
@@ -500,7 +501,7 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
             # stage 3 at (u + h/2 v2, v + h/2 a2)
             fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q1,
                             q2, qq, h2, h1)
-            pa[0] += 2.0 * pj
+            work[0] += h_3 * pj
             for i in range(1, hi + 1):
                 fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], clin[i], kkk, khc, khy, unl[i],
                                 law, pw, q1, q2, qq, h2, h1)
@@ -509,7 +510,7 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
                     a -= g[i] * w[i]
                     pj += gm[i] * w[i] * w[i]
                 fl = fr
-                pa[i] += 2.0 * pj
+                work[i] += h_3 * pj
                 au[i] += a
                 av[i] += 2.0 * a
                 p[i] = u[i] + h * w[i]
@@ -517,7 +518,7 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
             # stage 4 at (u + h v3, v + h a3), then the step
             fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q1,
                             q2, qq, h2, h1)
-            work[0] += h_6 * (pa[0] + pj)
+            work[0] += h_6 * pj
             for i in range(1, hi + 1):
                 fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], clin[i], kkk, khc, khy, unl[i],
                                 law, pw, q1, q2, qq, h2, h1)
@@ -526,7 +527,7 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
                     a -= g[i] * w[i]
                     pj += gm[i] * w[i] * w[i]
                 fl = fr
-                work[i] += h_6 * (pa[i] + pj)
+                work[i] += h_6 * pj
                 u[i] = u[i] + h * v[i] + h2_6 * au[i]
                 v[i] = v[i] + h_6 * (av[i] + a)
             if front < k:

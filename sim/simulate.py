@@ -267,7 +267,7 @@ def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, in
 
     remaining = n_t - 1
     if progress and remaining > 0:
-        from tqdm import tqdm
+        from tqdm import tqdm  # lazy: only for a progress bar (not loaded by `import sim` or a sweep worker)
 
         chunk = max(1, remaining // 200)
         with tqdm(total=remaining, unit="sample", desc=f"sim {method}", leave=False) as bar:
