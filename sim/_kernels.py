@@ -371,7 +371,7 @@ def _lossy(d, dd, beta, clin, kkk, khc, khy, unl, law, pw, q1, q2, q4, h2, h1):
 
     ``d`` compression (m), ``dd`` its rate (m/s, > 0 approaching); ``law`` is a compile-time constant in each
     kernel (the other laws' branches fold away). The non-conservative part: dashpot ``clin d'``; Kuwabara-Kono
-    ``kkk beta d^0.5 d'``; Hunt-Crossley ``khc beta d^1.5 d'``; power ``clin |d'|^pw sign(d')``; hysteretic
+    ``clin d^0.5 d'`` (``clin = kkk beta``); Hunt-Crossley ``khc beta d^1.5 d'``; power ``clin |d'|^pw sign(d')``; hysteretic
     ``-unl beta d^1.5`` (``unl = khy`` on an unloading step, else 0). It acts only while ``d > 0``: the Kuwabara-Kono,
     Hunt-Crossley and hysteretic terms vanish with ``d^0.5`` there by themselves, the dashpot and power terms are
     masked. The total is clipped at zero; the power is ``(F - F_hertz) d'``: the non-conservative part of the force
@@ -388,7 +388,7 @@ def _lossy(d, dd, beta, clin, kkk, khc, khy, unl, law, pw, q1, q2, q4, h2, h1):
     if law == LAW_DASHPOT:
         f = max(fe + clin * dd, 0.0) * (1.0 if d > 0.0 else 0.0)  # this form vectorises; a ternary around max not
     elif law == LAW_KK:
-        f = max(fe + kkk * beta * s * dd, 0.0)
+        f = max(fe + clin * s * dd, 0.0)  # clin = kkk beta (the same product, made once per contact)
     elif law == LAW_HC:
         f = max(fe + khc * fe * dd, 0.0)
     elif law == LAW_HYSTERETIC:
@@ -416,7 +416,7 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
 
     The law's non-conservative force on a closed contact (:func:`_lossy`) is
     ``clin[j] r + (kkk beta_j d^0.5 + khc beta_j d^1.5) d' - unl_j beta_j d^1.5``: the dashpot is ``clin = c``;
-    Kuwabara-Kono ``kkk = 3/2 A``; Hunt-Crossley ``khc = 3/2 alpha``; the power law ``clin = gamma`` with
+    Kuwabara-Kono ``kkk = 3/2 A`` (passed as ``clin = kkk beta``, ``r = d^0.5 d'``); Hunt-Crossley ``khc = 3/2 alpha``; the power law ``clin = gamma`` with
     ``r = |d'|^pw sign(d')`` (``q4 = 4 pw`` for the quarter exponents); the hysteretic law ``khy = 1 - eps``.
     ``clin`` (K+1,) is 0 on a missing wall. ``g`` (K+2,) are drag rates 1/tau (1/s) and ``gm = m g`` (kg/s) per
     body: body ``i`` feels ``(F_{i-1} - F_i + fext_i) / m_i - g_i v_i``; ``g = gm = None`` is no drag (a separate
@@ -534,7 +534,7 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
                 front = max(front, _front(u, v, front + 1, hi))
         _store(u, v, buf_u, buf_v, out_u, out_v, col0, s, n_samples)
         tot = 0.0
-        for j in range(k + 1):
+        for j in range(min(k, front + _AHEAD) + 1):  # contacts ahead have never moved: their work is exactly 0
             tot += work[j]
         out_w[col0 + s] = tot
 

@@ -242,6 +242,7 @@ def kernel_arguments(dissipation, beta, masses, has_striker):
         clin[exists] = dissipation.c
     elif law == "kuwabara-kono":
         kkk = 1.5 * dissipation.A
+        clin = kkk * beta                       # the kernel's kkk * beta_j, made once (the same product)
     elif law == "hunt-crossley":
         khc = 1.5 * dissipation.alpha
     elif law == "power":

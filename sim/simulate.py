@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 
@@ -291,19 +290,19 @@ def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, in
 
 
 def warmup():
-    """Compile (or load from the numba cache) every kernel once, on a tiny chain.
+    """Compile (or load from the numba cache) the kernels once, on a tiny chain.
 
-    Call it in the parent before starting many worker processes so they do not all compile. Every dissipative
-    law has its own kernel, with and without drag (a power law with a quarter exponent p = n/4 another one).
+    Call it in the parent before starting many worker processes so they do not all compile. Every dissipative law
+    has its own kernel, with and without drag (the power law two: quarter exponents p = n/4 and any other p); this
+    compiles the lossless methods, every law without drag and drag alone. A law combined with drag compiles (then
+    loads from the cache) on its first use: ~10 s CPU each, which would nearly double a cold warm-up.
     """
     ch = paper_chain("R1", 4)
     for meth in METHODS:
         simulate(ch, t_end=2e-6, method=meth, dt=1e-7)
     res = simulate(ch, t_end=2e-6, damping=1.0)
     res.total_energy()
-    laws = [Dissipation("dashpot", c=1.0), Dissipation("kuwabara-kono", A=1e-7),
-            Dissipation("hunt-crossley", alpha=0.01), Dissipation("power", gamma=1.0, p=1.75),
-            Dissipation("power", gamma=1.0, p=1.7), Dissipation("hysteretic", eps=0.9), Dissipation(None)]
-    for law in laws:
-        for drag_tau in (None, 1.0):
-            simulate(ch, t_end=2e-6, dissipation=replace(law, drag_tau=drag_tau))
+    for law in (Dissipation("kuwabara-kono", A=1e-7), Dissipation("hunt-crossley", alpha=0.01),
+                Dissipation("power", gamma=1.0, p=1.75), Dissipation("power", gamma=1.0, p=1.7),
+                Dissipation("hysteretic", eps=0.9), Dissipation(None, drag_tau=1.0)):
+        simulate(ch, t_end=2e-6, dissipation=law)
