@@ -143,6 +143,8 @@ def dissipation_table(repeat):
     configs = {"lossless rk4": None, **DISSIPATION}
     times = {k: [] for k in configs}
     info = {}
+    for law in configs.values():  # a law with drag is not in sim.warmup(): compile or load its kernel untimed
+        sim.simulate(sim.paper_chain("R1", 4), 2e-6, dissipation=law)
     for _ in range(repeat):  # interleaved, so load changes hit every variant alike
         for name, law in configs.items():
             t = time.perf_counter()
