@@ -329,7 +329,7 @@ def test_pulse_window_equals_the_one_from_the_whole_mean():
 
 
 def test_task_counts_equal_the_maps():
-    from ldvkit.report import tasks as T
+    from ldvkit.report import quantities as T      # the particle choices live with the quantities
     m = _ragged_map()
     m.v[:, 0] = np.nan
     np.testing.assert_array_equal(T._count(m), m.count())
