@@ -8,7 +8,9 @@ is its own constant; ``tests/test_import_contracts.py`` checks that it equals :d
 from __future__ import annotations
 
 __all__ = ["V0_M_S", "V0_STD_M_S", "ANGLE_DEG", "SCALE_M_S_PER_V", "LDV_CHANNEL", "TRIGGER_CHANNEL",
-           "TRIGGER_POLARITY", "MATERIAL", "WALL", "DELAY_S", "DPI", "CHECKS"]
+           "TRIGGER_POLARITY", "MATERIAL", "WALL", "DELAY_S", "DPI", "CHECKS", "N_BEADS", "DT_S", "METHOD",
+           "SWEEP_SAMPLE_RATE_HZ", "PAPER_SAMPLE_RATE_HZ", "SWEEP_ENERGY_AT", "ENERGY_N_PARTICLES",
+           "ENERGY_N_PARTICLES_R1", "SWEEP_DPI", "PAPER_DPI"]
 
 #: Nominal striker (impact) velocity, m/s (the paper's 0.94 +- 0.017 m/s).
 V0_M_S = 0.94
@@ -32,6 +34,27 @@ WALL = True
 DELAY_S = 0.0
 #: Resolution of the report's PNG figures, dots per inch (7 in wide -> ~900 px).
 DPI = 130
+
+#: Beads of the numerical chains of ``ldvkit sweep`` and the paper's Figs. 2-4.
+N_BEADS = 300
+#: Integration step of the sweep's and the paper's simulations, s.
+DT_S = 1e-7
+#: Their integrator (``sim.simulate(method=...)``): classical fourth-order Runge-Kutta.
+METHOD = "rk4"
+#: Sample rate of the sweep's simulated velocities, Hz (enough for the parabolic peak refinement).
+SWEEP_SAMPLE_RATE_HZ = 250e3
+#: Sample rate of the paper's numerical chains, Hz.
+PAPER_SAMPLE_RATE_HZ = 500e3
+#: Particles (1-based) at which the sweep measures the leading-pulse energy.
+SWEEP_ENERGY_AT = (40, 80)
+#: Particles in the leading-pulse energy (the count centred on particle P), any chain but R1.
+ENERGY_N_PARTICLES = 7
+#: The same count for a first-resonance (R1) chain: its beating packet is wider.
+ENERGY_N_PARTICLES_R1 = 9
+#: Resolution of ``sweep.png``, dots per inch.
+SWEEP_DPI = 110
+#: Resolution of the paper's figures, dots per inch.
+PAPER_DPI = 110
 
 #: Thresholds of the report's physics checks (:mod:`ldvkit.report.checks`); each can be set in
 #: experiment.toml ``[checks]`` under the same name.
