@@ -29,7 +29,7 @@ import numpy as np
 
 from ldvkit import sweep
 from ldvkit.sweep import metrics as M
-from ldvkit.sweep.runner import run_task, warm_worker
+from ldvkit.sweep.tasks import make_tasks, run_task, warm_worker
 
 
 def machine():
@@ -62,9 +62,8 @@ def plain_processes(grid, opts, jobs):
     """What the machine gives: `jobs` forked processes, each computing its share of the tasks in a loop, no
     executor (no task queue, no results sent back), timed from the first fork to the last join."""
     import multiprocessing as mp
-    from ldvkit.sweep.runner import _tasks
     pts = sweep.resolve_points(grid, **opts)
-    tasks = _tasks(pts, {p.index for p in pts})
+    tasks = make_tasks(pts, {p.index for p in pts})
     mspec = M.resolve_metrics(None)
     ctx = mp.get_context("fork")
     t = time.perf_counter()

@@ -191,3 +191,82 @@ def test_killed_paper_leaves_no_worker(tmp_path):
     finally:
         if proc.poll() is None:
             proc.kill()
+
+
+# ----------------------------------------------------------------------------------------------- use_pool
+def test_use_pool_lends_a_given_executor_and_shuts_down_its_own():
+    from concurrent.futures import ThreadPoolExecutor
+
+    from ldvkit._pool import use_pool
+    with ThreadPoolExecutor(1) as given:
+        with use_pool(2, given) as ex:
+            assert ex is given
+        assert given.submit(sum, [1, 2]).result() == 3          # still running: its owner shuts it down
+    with use_pool(2) as ex:
+        pids = set(ex.map(_pid_after, [0.0] * 4))
+        assert os.getpid() not in pids
+    with pytest.raises(RuntimeError, match="shutdown"):
+        ex.submit(sum, [1])                                      # ours is shut down with the block
+
+
+def test_use_pool_cancels_what_is_queued_when_the_block_raises():
+    from ldvkit._pool import use_pool
+    with pytest.raises(KeyError):
+        with use_pool(1) as ex:
+            futs = [ex.submit(time.sleep, 0.5) for _ in range(8)]
+            raise KeyError("stop")
+    deadline = time.monotonic() + 60                              # (the pool cancels them in its own thread)
+    while not all(f.done() for f in futs) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    # one task in the worker, at most one more in its call queue: the rest never ran
+    assert sum(f.cancelled() for f in futs) >= 6
+
+
+# ----------------------------------------------------------------------------------------------- Helper
+def _fails():
+    raise ValueError("from the helper")
+
+
+def test_helper_prepares_then_runs_calls_in_its_own_process():
+    from ldvkit._pool import Helper
+    with Helper(os.getpid) as h:
+        pid = h.call(os.getpid)
+        assert pid != os.getpid() and _alive(pid)
+        assert h.call(sum, [1, 2, 3]) == 6 and h.call(int, "7", base=8) == 7
+        with pytest.raises(ValueError, match="from the helper"):
+            h.call(_fails)
+        assert h.call(os.getpid) == pid                           # the same process after an error
+    assert not _alive(pid)
+
+
+def test_helper_that_died_says_so_and_close_ends_one_still_preparing():
+    from ldvkit._pool import Helper
+    h = Helper()
+    pid = h.call(os.getpid)
+    os.kill(pid, signal.SIGKILL)
+    with pytest.raises(ChildProcessError):
+        h.call(os.getpid)
+    h.close()
+    slow = Helper(lambda: time.sleep(600))                        # still preparing: ended at once, not waited for
+    slow.close()
+    assert not slow._proc.is_alive() and slow._proc.exitcode is not None
+
+
+_HELPER_PARENT = textwrap.dedent("""
+    import os, time
+    from ldvkit._pool import Helper
+    h = Helper(lambda: time.sleep(600))
+    print("ready", flush=True)
+    time.sleep(600)
+""")
+
+
+def test_helper_ends_when_parent_is_killed():
+    proc = subprocess.Popen([sys.executable, "-c", _HELPER_PARENT], env=_env(), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "ready"
+        _kill_and_check(proc, 1, wait_s=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()

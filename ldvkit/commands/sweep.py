@@ -1,16 +1,28 @@
-"""``ldvkit sweep NAME=VALUES ... -o OUT``: a parameter sweep on a process pool or a Dask cluster."""
+"""``ldvkit sweep NAME=VALUES ... -o OUT``: a parameter sweep on a process pool or a Dask cluster.
+
+With workers (``--jobs`` above 1, or ``--scheduler``), ``sweep.png`` is drawn in a helper process forked before
+the simulator is loaded (:class:`ldvkit._pool.Helper`): it imports matplotlib and pandas while this process
+loads the numba kernels, so only the drawing itself is left after the last point. With ``--jobs 1`` everything
+runs in this process.
+"""
 from __future__ import annotations
 
+import argparse
+import contextlib
+import json
+import os
 import shlex
 import sys
+import threading
 import warnings
 from pathlib import Path
+
+from .. import defaults as _dflt
 
 __all__ = ["add_parser", "run"]
 
 
 def _positions(text):
-    import argparse
     try:
         out = [int(x) for x in str(text).split(",") if x.strip()]
     except ValueError:
@@ -35,12 +47,14 @@ def add_parser(subparsers):
     p.add_argument("-o", "--out", required=True, metavar="OUT", help="output folder (resumed when it holds "
                                                                      "the same sweep)")
     p.add_argument("--case", default="R1", help="paper chain for the bead diameters: AR1, R1, AR2, R2 (default R1)")
-    p.add_argument("--beads", type=int, default=300, help="number of beads (default 300)")
+    p.add_argument("--beads", type=int, default=_dflt.N_BEADS, help=f"number of beads (default {_dflt.N_BEADS})")
     p.add_argument("--t-end", type=float, default=None, metavar="S",
                    help="record length, s (default: long enough for the pulse to cross the chain)")
-    p.add_argument("--v0", type=float, default=0.94, metavar="M_S", help="impact velocity, m/s (default 0.94)")
-    p.add_argument("--energy-at", type=_positions, default=[40, 80], metavar="P[,P...]",
-                   help="particles of the leading-pulse energy columns E_lead_pP (default 40,80)")
+    p.add_argument("--v0", type=float, default=_dflt.V0_M_S, metavar="M_S",
+                   help=f"impact velocity, m/s (default {_dflt.V0_M_S:g})")
+    p.add_argument("--energy-at", type=_positions, default=list(_dflt.SWEEP_ENERGY_AT), metavar="P[,P...]",
+                   help="particles of the leading-pulse energy columns E_lead_pP (default "
+                        + ",".join(map(str, _dflt.SWEEP_ENERGY_AT)) + ")")
     p.add_argument("--store-maps", action="store_true",
                    help="also save each point's whole simulation as OUT/maps/NNNNNN.h5 (big)")
     p.add_argument("-j", "--jobs", type=int, default=None, metavar="N",
@@ -54,23 +68,76 @@ def add_parser(subparsers):
     return p
 
 
+def _figure_needed(out) -> bool:
+    """False when OUT already holds a finished sweep and its figure (a re-run computes and draws nothing)."""
+    from ..sweep.outputs import JSON_NAME, PNG_NAME  # lazy: the sweep package only once the command runs
+    out = Path(out)
+    if not (out / PNG_NAME).is_file():
+        return True
+    try:
+        return json.loads((out / JSON_NAME).read_text(encoding="utf-8")).get("complete") is not True
+    except (OSError, ValueError, AttributeError):
+        return True
+
+
+def _prepare_figure():
+    """In the figure helper: the imports of :func:`ldvkit.sweep.outputs.write_figure`, before it is called."""
+    import pandas  # noqa: F401  (the frame it receives)
+
+    from .. import plot  # noqa: F401  (matplotlib)
+    from ..sweep import outputs  # noqa: F401
+
+
+def _figure_helper(args):
+    """A :class:`~ldvkit._pool.Helper` for sweep.png when the sweep runs on workers and will draw a figure,
+    else None (``--jobs 1``; a finished sweep; a process with other threads, where a fork is not safe)."""
+    from .._pool import Helper  # lazy: multiprocessing only once the command runs (--help stays light)
+    jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
+    if (args.scheduler is None and jobs <= 1) or threading.active_count() > 1 or not _figure_needed(args.out):
+        return None
+    try:
+        return Helper(_prepare_figure)
+    except (RuntimeError, OSError):                  # no fork here: draw in this process
+        return None
+
+
+def _draw(helper, png, df):
+    """Write sweep.png (:func:`~ldvkit.sweep.outputs.write_figure`) in `helper`, or here without one (or when
+    it has died)."""
+    from ..sweep.outputs import write_figure  # lazy: as in _figure_needed
+    swept = list((df.attrs.get("info") or {}).get("grid") or []) or None
+    if helper is not None:
+        light = df.copy(deep=False)
+        light.attrs = {}                           # (the per-point arrays stay here: the figure needs the rows)
+        with contextlib.suppress(ChildProcessError):
+            return helper.call(write_figure, png, light, swept=swept)
+    return write_figure(png, df, swept=swept)
+
+
 def run(args) -> int:
-    from ..sweep import GridError, SweepWarning, dask_executor
-    with warnings.catch_warnings():
-        warnings.simplefilter("always", SweepWarning)
-        default_show = warnings.showwarning
+    from ..sweep import GridError, SweepWarning, dask_executor  # lazy: the sweep package only when it runs
+    helper = _figure_helper(args)            # before the simulator's kernels load: they take the time it needs
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", SweepWarning)
+            default_show = warnings.showwarning
 
-        def show(message, category, *rest, **kw):
-            if issubclass(category, SweepWarning):     # a sweep's own warning: one line, before the run
-                print(f"ldvkit sweep: warning: {message}", file=sys.stderr)
-            else:
-                default_show(message, category, *rest, **kw)
-        warnings.showwarning = show
-        return _run(args, GridError, dask_executor)
+            def show(message, category, *rest, **kw):
+                if issubclass(category, SweepWarning):     # a sweep's own warning: one line, before the run
+                    print(f"ldvkit sweep: warning: {message}", file=sys.stderr)
+                else:
+                    default_show(message, category, *rest, **kw)
+            warnings.showwarning = show
+            return _run(args, GridError, dask_executor, helper)
+    finally:
+        if helper is not None:
+            helper.close()
 
 
-def _run(args, GridError, dask_executor) -> int:
+def _run(args, GridError, dask_executor, helper=None) -> int:
+    from ..sweep import resolve_points  # lazy: as in run
     from ..sweep import run as run_sweep
+    from ..sweep.outputs import PNG_NAME
 
     command = "ldvkit sweep " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if sys.argv[1:2] == ["sweep"] \
         else None
@@ -84,15 +151,13 @@ def _run(args, GridError, dask_executor) -> int:
         if args.scheduler is None:
             df = run_sweep(args.grid, jobs=args.jobs, **opts)
         else:
-            from ..sweep import resolve_points
             resolve_points(args.grid, case=args.case, n_beads=args.beads, v0=args.v0, t_end=args.t_end,
                            energy_at=args.energy_at)          # refuse before a cluster is started
             with dask_executor(args.scheduler, n_workers=args.jobs) as ex:
                 df = run_sweep(args.grid, executor=ex, **opts)
-        from ..sweep.outputs import PNG_NAME, write_figure
         png = Path(args.out) / PNG_NAME
         if df.attrs.get("info", {}).get("n_run") or not png.is_file():
-            png = write_figure(png, df)      # (a finished sweep resumed keeps its figure: no matplotlib import)
+            png = _draw(helper, png, df)      # (a finished sweep resumed keeps its figure: no matplotlib import)
     except GridError as e:
         if getattr(args, "debug", False):
             raise

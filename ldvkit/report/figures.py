@@ -7,13 +7,16 @@ when ``jobs > 1``.
 """
 from __future__ import annotations
 
+import contextlib
 import gc
 import io as _io
+from concurrent.futures import as_completed
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .. import plot
+from .._pool import use_pool
 from ..defaults import DPI as _DEFAULT_DPI
 
 __all__ = ["FigureTask", "render_all", "render_one", "task_bytes", "LOCAL_TASK_BYTES", "FIGURE_FUNCTIONS"]
@@ -271,14 +274,11 @@ def render_all(tasks, *, jobs: int = 1, dpi: float = DPI, progress: bool = False
                 keep(task.name, render_formats(task, dpi, formats))
                 bar.update()
         else:
-            from concurrent.futures import as_completed
-
-            from .._pool import process_pool        # fork: shares the imported matplotlib/numpy; ends with us
             here = [t for t in tasks if task_bytes(t) > LOCAL_TASK_BYTES]
             sent = [t for t in tasks if task_bytes(t) <= LOCAL_TASK_BYTES]
-            own = executor is None and bool(sent)
-            ex = executor or (process_pool(jobs) if sent else None)
-            try:
+            # the caller's executor, or a fork pool of our own (it shares the imported matplotlib/numpy and
+            # ends with us); none when every task is drawn here
+            with use_pool(jobs, executor) if sent else contextlib.nullcontext() as ex:
                 futs = [ex.submit(_render_worker, (task, dpi, formats)) for task in sent]
                 for task in here:                  # while the workers draw the others
                     keep(task.name, render_formats(task, dpi, formats))
@@ -286,9 +286,6 @@ def render_all(tasks, *, jobs: int = 1, dpi: float = DPI, progress: bool = False
                 for f in as_completed(futs):
                     keep(*f.result())
                     bar.update()
-            finally:
-                if own:
-                    ex.shutdown()
     finally:
         bar.close()
     return {t.name: out[t.name] for t in tasks}

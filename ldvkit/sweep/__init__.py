@@ -10,14 +10,18 @@ Public API::
     frame, arrays, info = sweep.load("sweep_out")          # sweep.csv, runs.h5, sweep.json
 
 Modules: :mod:`.grid` (``NAME=VALUES`` parsing, the product grid, refusals), :mod:`.metrics` (the
-metric registry, computed in the worker from a ``sim.Result``), :mod:`.runner` (tasks on the executor,
-resume, fault tolerance), :mod:`.outputs` (the files in OUT). ``sim`` knows nothing of this package or
+metric registry, computed in the worker from a ``sim.Result``), :mod:`.tasks` (what a worker runs: one
+simulation and its points' metrics), :mod:`.executors` (this process, the local process pool, Dask; a dead
+worker's tasks), :mod:`.book` (what is done, the checkpoints of OUT, resume), :mod:`.runner` (:func:`run`,
+which ties them together), :mod:`.outputs` (the files in OUT). ``sim`` knows nothing of this package or
 of Dask.
 """
+from .executors import dask_executor
 from .grid import PARAMETERS, GridError, Point, SweepWarning, parse_grid, parse_values, resolve_points
 from .metrics import DEFAULT_METRICS, METRICS, default_t_end, first_passage, register_metric
 from .outputs import load, read_runs
-from .runner import dask_executor, run, run_task
+from .runner import run
+from .tasks import run_task
 
 __all__ = ["run", "dask_executor", "load", "read_runs", "run_task", "PARAMETERS", "GridError", "SweepWarning", "Point",
            "parse_grid", "parse_values", "resolve_points", "METRICS", "DEFAULT_METRICS", "register_metric",

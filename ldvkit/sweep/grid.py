@@ -13,6 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import sim
+
+from .. import defaults as _dflt
+
 __all__ = ["PARAMETERS", "GridError", "parse_values", "parse_assignment", "parse_grid", "Point", "resolve_points",
            "product"]
 
@@ -171,9 +175,9 @@ class Point:
     heavy_diameter_mm: float
     t_end: float | None
     energy_at: tuple = ()
-    sample_rate: float = 250e3
-    dt: float = 1e-7
-    method: str = "rk4"
+    sample_rate: float = _dflt.SWEEP_SAMPLE_RATE_HZ
+    dt: float = _dflt.DT_S
+    method: str = _dflt.METHOD
     horizon: float | None = None
 
     @property
@@ -183,7 +187,6 @@ class Point:
 
     def chain(self):
         """The :class:`sim.Chain`: alternating heavy/light chrome steel, heavy first, wall at the far end."""
-        import sim
         chain = sim.diatomic_chain(int(self.n_beads), 0.5e-3 * self.heavy_diameter_mm,
                                    light_radius=0.5e-3 * self.light_diameter_mm, material=sim.CHROME_STEEL, wall=True)
         chain.name = self.case
@@ -191,7 +194,6 @@ class Point:
 
     def striker(self, v0=None):
         """The :class:`sim.Striker` (a chrome-steel sphere of mass ``striker_mass_ratio * M``)."""
-        import sim
         r = 0.5e-3 * self.heavy_diameter_mm * self.striker_mass_ratio ** (1.0 / 3.0)
         return sim.Striker(velocity=self.v0 if v0 is None else v0, radius=r, material=sim.CHROME_STEEL)
 
@@ -207,8 +209,9 @@ def _positive(name, vals, *, allow_zero=False):
             raise GridError(f"{name}={x:g} cannot be valid; need {name} {need}")
 
 
-def resolve_points(grid, *, case="R1", n_beads=300, v0=0.94, damping=0.0, t_end=None, energy_at=(40, 80),
-                   sample_rate=250e3, dt=1e-7, method="rk4"):
+def resolve_points(grid, *, case="R1", n_beads=_dflt.N_BEADS, v0=_dflt.V0_M_S, damping=0.0, t_end=None,
+                   energy_at=_dflt.SWEEP_ENERGY_AT, sample_rate=_dflt.SWEEP_SAMPLE_RATE_HZ, dt=_dflt.DT_S,
+                   method=_dflt.METHOD):
     """Check a grid against the settings and resolve every point (nothing is simulated).
 
     Parameters
@@ -241,8 +244,6 @@ def resolve_points(grid, *, case="R1", n_beads=300, v0=0.94, damping=0.0, t_end=
         count that cannot be valid, ``damping`` with ``v0`` (the Hertz rescaling needs an undamped chain),
         an ``energy_at`` particle outside its chain, an unknown case or method.
     """
-    import sim
-
     if not isinstance(grid, dict):
         grid = parse_grid(grid)
     for name in grid:

@@ -24,7 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import defaults as _dflt
 from .._files import atomic_path, atomic_write
+from .._version import __version__
 from .grid import PARAMETERS
 
 __all__ = ["CSV_NAME", "JSON_NAME", "H5_NAME", "PNG_NAME", "FORMAT_VERSION", "write_csv", "write_json", "write_runs",
@@ -60,7 +62,7 @@ def _clean(obj):
 
 def read_csv(path):
     """Read a ``sweep.csv`` (empty ``error`` cells stay empty strings; numbers read back bit for bit)."""
-    import pandas as pd
+    import pandas as pd  # lazy: pandas (~0.3 s) not at import: a sweep's parent loads it while its pool computes
 
     frame = pd.read_csv(path, dtype={"status": str, "error": str},
                         keep_default_na=False, na_values=[""])
@@ -93,9 +95,7 @@ def write_runs(path, rows, arrays):
     arrays : dict of {int: dict of {str: ndarray}}
         Row index -> arrays of that point.
     """
-    import h5py
-
-    from .._version import __version__
+    import h5py  # lazy: h5py (~0.1 s) not at import: a sweep's parent loads it while its pool computes
     idx = sorted(rows)
     names = []
     for i in idx:
@@ -132,7 +132,7 @@ def write_runs(path, rows, arrays):
 
 def _read_h5(path):
     """``(keys, arrays)``: parameter key per stored row and ``{row: {name: ndarray}}``."""
-    import h5py
+    import h5py  # lazy: as in write_runs
 
     with h5py.File(path, "r") as f:
         ver = int(f.attrs.get("format_version", 1))
@@ -174,8 +174,6 @@ def load(out):
     info : dict
         ``sweep.json``.
     """
-    import pandas as pd
-
     out = Path(out)
     csv = out / CSV_NAME
     if not csv.is_file():
@@ -209,7 +207,7 @@ def metric_columns(frame) -> list:
     return [c for c in frame.columns if c not in skip and np.issubdtype(frame[c].dtype, np.number)]
 
 
-def write_figure(path, frame, *, swept=None, dpi=110, max_lines=8):
+def write_figure(path, frame, *, swept=None, dpi=_dflt.SWEEP_DPI, max_lines=8):
     """Write ``sweep.png``: each metric (rows) against each swept parameter (columns), ok points only.
 
     Parameters
@@ -232,7 +230,7 @@ def write_figure(path, frame, *, swept=None, dpi=110, max_lines=8):
     Path or None
         None (nothing written) when no parameter varies or no metric has a finite ok value.
     """
-    from .. import plot
+    from .. import plot  # lazy: matplotlib (~0.5 s) only to draw (a finished sweep re-run draws nothing)
 
     ok = frame[frame["status"] == "ok"] if "status" in frame else frame
     if swept is None:

@@ -13,7 +13,7 @@ distributed = pytest.importorskip("distributed")
 
 from ldvkit import sweep  # noqa: E402
 from ldvkit.sweep import metrics as M  # noqa: E402
-from ldvkit.sweep.runner import run_task  # noqa: E402
+from ldvkit.sweep.tasks import run_task  # noqa: E402
 
 GRID = {"mass_ratio": [1.0, 0.5]}
 OPTS = dict(n_beads=30, energy_at=[10], metrics=["energy_error", "E_lead", "speed_m_s"])

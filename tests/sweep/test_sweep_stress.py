@@ -21,7 +21,7 @@ from ldvkit.sweep.outputs import read_csv
 pytestmark = pytest.mark.slow
 psutil = pytest.importorskip("psutil")
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 ENV = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
 GRID = {"mass_ratio": list(np.round(np.linspace(0.3, 1.0, 24), 6))}
 OPTS = dict(n_beads=90, energy_at=[10, 80])

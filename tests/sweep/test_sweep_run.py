@@ -212,18 +212,38 @@ def test_cli_exit_codes(tmp_path, monkeypatch, capsys):
     assert list(df["status"]) == ["ok", "failed"]
 
 
-def test_pool_submits_the_longest_tasks_first():
-    from ldvkit.sweep.runner import _cost, _longest_first, _tasks
-    pts = sweep.resolve_points({"n_beads": [20, 200, 60], "mass_ratio": [1.0, 0.2]}, t_end=1e-3, energy_at=[10])
-    tasks = _tasks(pts, {p.index for p in pts})
-    order = _longest_first(tasks)
-    costs = [_cost(t) for t in order]
-    assert costs == sorted(costs, reverse=True) and sorted(map(id, order)) == sorted(map(id, tasks))
-    first = order[0][0][0]
-    assert first.n_beads == 200 and order[-1][0][0].n_beads == 20
-    # steps x bodies: ten times the beads is about ten times the work at the same step and record length
-    c = {(t[0][0].n_beads, t[0][0].mass_ratio): _cost(t) for t in tasks}
-    assert c[(200, 1.0)] / c[(20, 1.0)] == pytest.approx(201 / 21)
-    # the default record length grows with the chain: the cost grows faster than the beads
-    dflt = _tasks(sweep.resolve_points({"n_beads": [20, 200]}, energy_at=[10]), {0, 1})
-    assert _cost(dflt[1]) / _cost(dflt[0]) > 5 * 201 / 21
+_FIGURE_SCRIPT = """
+import os, signal, sys
+from pathlib import Path
+from ldvkit import sweep
+from ldvkit._pool import Helper
+from ldvkit.commands.sweep import _draw, _prepare_figure
+out = Path(sys.argv[1])
+df = sweep.run({"mass_ratio": [1.0, 0.5]}, n_beads=30, energy_at=[10], jobs=1)
+_draw(None, out / "here.png", df)
+with Helper(_prepare_figure) as h:
+    _draw(h, out / "helper.png", df)
+    os.kill(h._proc.pid, signal.SIGKILL)
+    h._proc.join()
+    _draw(h, out / "after.png", df)                  # the helper died: drawn here
+"""
+
+
+def test_cli_sweep_png_is_the_same_from_the_figure_helper(tmp_path):
+    # with workers the CLI draws sweep.png in a helper process forked at its start; with --jobs 1 here
+    import subprocess
+    import sys
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[2]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")]))
+    args = ["sweep", "mass_ratio=1,0.5", "--beads", "30", "--energy-at", "10", "-q"]
+    for jobs in ("1", "2"):
+        p = subprocess.run([sys.executable, "-m", "ldvkit", *args, "--jobs", jobs, "-o", str(tmp_path / jobs)],
+                           capture_output=True, text=True, env=env, timeout=300)
+        assert p.returncode == 0, p.stderr
+    assert (tmp_path / "1" / "sweep.png").read_bytes() == (tmp_path / "2" / "sweep.png").read_bytes()
+    p = subprocess.run([sys.executable, "-c", _FIGURE_SCRIPT, str(tmp_path)], capture_output=True, text=True,
+                       env=env, timeout=300)
+    assert p.returncode == 0, p.stderr
+    png = [(tmp_path / f"{k}.png").read_bytes() for k in ("here", "helper", "after")]
+    assert png[0] == png[1] == png[2] and png[0].startswith(b"\x89PNG")

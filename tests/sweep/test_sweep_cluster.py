@@ -15,7 +15,7 @@ from ldvkit.sweep.outputs import read_csv
 
 pytestmark = pytest.mark.slow
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _cli(out, *extra):

@@ -125,7 +125,8 @@ def test_strings_are_parsed_like_the_cli():
 
 
 @pytest.mark.parametrize("module", ["ldvkit.sweep.grid", "ldvkit.sweep.runner", "ldvkit.sweep.metrics",
-                                    "ldvkit.sweep.outputs"])
+                                    "ldvkit.sweep.outputs", "ldvkit.sweep.tasks", "ldvkit.sweep.executors",
+                                    "ldvkit.sweep.book"])
 def test_docstring_examples(module):
     import doctest
     import importlib
