@@ -1,6 +1,6 @@
 """End-to-end wall times of the ``ldvkit`` command line (issue 21, item 1), each command a fresh process.
 
-Run:  python benchmarks/bench_cli.py [--repeat 3] [--quick] [--baseline /path/to/other/checkout]
+Run:  python benchmarks/bench_cli.py [--repeat 3] [--quick] [--only sweep] [--baseline /path/to/other/checkout]
 
 Every command runs as ``python -m ldvkit ...`` with ``PYTHONPATH`` set to the tree under test (this checkout;
 with ``--baseline`` also another one, e.g. the main branch before the change, interleaved with it in the same
@@ -76,7 +76,10 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="one repeat, no report")
     ap.add_argument("--baseline", type=Path, default=None, help="another checkout to time beside this one")
+    ap.add_argument("--only", choices=["sweep"], default=None,
+                    help="time only the sweep commands (--jobs 1, --jobs 2, the finished re-run)")
     a = ap.parse_args(argv)
+    only_sweep = a.only == "sweep"
     repeat = 1 if a.quick else a.repeat
     trees = {"this": ROOT}
     if a.baseline is not None:
@@ -99,22 +102,23 @@ def main(argv=None):
         for name, tree in trees.items():
             run(tree, ["sweep", "mass_ratio=1", "--beads", "100", "--t-end", "0.002", "-q", "-o", str(tmp / f"warm_{name}"),
                       "--jobs", "1"])
-            if not a.quick:
+            if not (a.quick or only_sweep):
                 run(tree, ["report", str(REPORT_FOLDER), "-o", str(tmp / f"warm_report_{name}"), "-q"])
         for k in range(repeat):
             for name, tree in trees.items():
-                note("python -c pass", name, run(tree, ["pass"], module=False))
-                note("import ldvkit", name, run(tree, ["import ldvkit"], module=False))
-                note("ldvkit --help", name, run(tree, ["--help"]))
-                note("ldvkit sweep --help", name, run(tree, ["sweep", "--help"]))
-                note("ldvkit inspect CSV", name, run(tree, ["inspect", str(CSV_FILE)]))
+                if not only_sweep:
+                    note("python -c pass", name, run(tree, ["pass"], module=False))
+                    note("import ldvkit", name, run(tree, ["import ldvkit"], module=False))
+                    note("ldvkit --help", name, run(tree, ["--help"]))
+                    note("ldvkit sweep --help", name, run(tree, ["sweep", "--help"]))
+                    note("ldvkit inspect CSV", name, run(tree, ["inspect", str(CSV_FILE)]))
                 for jobs in (1, 2):
                     out = tmp / f"sw_{name}_{jobs}_{k}"
                     note(f"sweep --jobs {jobs}", name, run(tree, [*SWEEP, "-o", str(out), "--jobs", str(jobs)]))
                     work[(name, jobs)] = min(work.get((name, jobs), float("inf")), sweep_work_s(out))
                 note("sweep re-run (finished)", name,
                      run(tree, [*SWEEP, "-o", str(tmp / f"sw_{name}_1_{k}"), "--jobs", "1"]))
-                if not a.quick:
+                if not (a.quick or only_sweep):
                     out = tmp / f"report_{name}_{k}"
                     wall, c = run(tree, ["report", str(REPORT_FOLDER), "-o", str(out), "-q"])
                     total = json.loads((out / "summary.json").read_text())["timings_s"]["total_s"]

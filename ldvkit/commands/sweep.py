@@ -82,10 +82,9 @@ def _figure_needed(out) -> bool:
 
 def _prepare_figure():
     """In the figure helper: the imports of :func:`ldvkit.sweep.outputs.write_figure`, before it is called."""
-    import pandas  # noqa: F401  (the frame it receives)
+    import pandas  # noqa: F401  # lazy: the helper's whole job, while the parent loads the kernels (the frame)
 
-    from .. import plot  # noqa: F401  (matplotlib)
-    from ..sweep import outputs  # noqa: F401
+    from .. import plot  # noqa: F401  # lazy: as pandas (matplotlib)
 
 
 def _figure_helper(args):
@@ -106,12 +105,15 @@ def _draw(helper, png, df):
     it has died)."""
     from ..sweep.outputs import write_figure  # lazy: as in _figure_needed
     swept = list((df.attrs.get("info") or {}).get("grid") or []) or None
+    attrs, df.attrs = df.attrs, {}     # the figure needs the rows, not the per-point arrays: neither sent nor
+    try:                               # deep-copied (pandas copies attrs into every frame derived from one)
+        rows = df.copy(deep=False)
+    finally:
+        df.attrs = attrs
     if helper is not None:
-        light = df.copy(deep=False)
-        light.attrs = {}                           # (the per-point arrays stay here: the figure needs the rows)
         with contextlib.suppress(ChildProcessError):
-            return helper.call(write_figure, png, light, swept=swept)
-    return write_figure(png, df, swept=swept)
+            return helper.call(write_figure, png, rows, swept=swept)
+    return write_figure(png, rows, swept=swept)
 
 
 def run(args) -> int:
@@ -135,9 +137,8 @@ def run(args) -> int:
 
 
 def _run(args, GridError, dask_executor, helper=None) -> int:
-    from ..sweep import resolve_points  # lazy: as in run
-    from ..sweep import run as run_sweep
-    from ..sweep.outputs import PNG_NAME
+    from ..sweep import outputs, resolve_points, run as run_sweep  # lazy: as in run
+    PNG_NAME = outputs.PNG_NAME
 
     command = "ldvkit sweep " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if sys.argv[1:2] == ["sweep"] \
         else None

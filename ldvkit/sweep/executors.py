@@ -169,9 +169,8 @@ def dask_executor(scheduler="local", *, n_workers=None, processes=True, warmup=T
         behaviour (otherwise tasks queued on the dead worker count a failure too).
     """
     try:
-        # lazy: Dask is the optional [dask] extra, needed only for --scheduler
-        import dask
-        from distributed import Client, LocalCluster
+        import dask  # lazy: the optional [dask] extra, only for a Dask executor
+        from distributed import Client, LocalCluster  # lazy: as dask
     except ImportError as e:                       # pragma: no cover - the [dask] extra is missing
         raise GridError('Dask is not installed; pip install "ldvkit[dask]"') from e
     if scheduler == "local":
