@@ -218,8 +218,8 @@ def test_use_pool_cancels_what_is_queued_when_the_block_raises():
     deadline = time.monotonic() + 60                              # (the pool cancels them in its own thread)
     while not all(f.done() for f in futs) and time.monotonic() < deadline:
         time.sleep(0.05)
-    # one task in the worker, at most one more in its call queue: the rest never ran
-    assert sum(f.cancelled() for f in futs) >= 6
+    # one task in the worker, at most two more in its call queue (max_workers + 1 deep): the rest never ran
+    assert sum(f.cancelled() for f in futs) >= 5
 
 
 # ----------------------------------------------------------------------------------------------- Helper
