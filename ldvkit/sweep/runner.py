@@ -183,13 +183,13 @@ def run(grid, *, case="R1", n_beads=_dflt.N_BEADS, t_end=None, v0=_dflt.V0_M_S, 
         try:
             if executor is not None:
                 run_executor(tasks, mspec, store_maps, executor, book)
+            elif jobs == 1 or len(tasks) <= 1:
+                if tasks:
+                    warm_worker()             # every kernel, as before: no point's wall_s holds the cache load
+                run_serial(tasks, mspec, store_maps, book)
             else:
-                if tasks:                     # (a fork-based pool's workers inherit the loaded kernels)
-                    warm_worker([p for t in tasks for p in t[0]])
-                if jobs == 1 or len(tasks) <= 1:
-                    run_serial(tasks, mspec, store_maps, book)
-                else:
-                    run_pool(tasks, mspec, store_maps, min(jobs, len(tasks)), book)
+                warm_worker([p for t in tasks for p in t[0]])     # the pool's forked workers inherit the kernels
+                run_pool(tasks, mspec, store_maps, min(jobs, len(tasks)), book)
             completed = True
         finally:
             info["finished"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
