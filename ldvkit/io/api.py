@@ -46,17 +46,6 @@ def _detect(src: Source) -> str:
     raise ShotReadError(src.path, _NOT_RECOGNIZED, line=1)
 
 
-def _detect_text(path, text: str) -> str:
-    """Name of the text format of `text` (the text detectors of the registry, in order)."""
-    src = Source(path, b"")
-    src._text = text
-    lines = src.head_lines()
-    for f in REGISTRY:
-        if f.detect is not None and f.detect(lines):
-            return f.name
-    raise ShotReadError(path, _NOT_RECOGNIZED, line=1)
-
-
 def detect_format(path) -> str:
     """Name of the format of `path`, by content (``.gz`` transparent).
 

@@ -28,7 +28,7 @@ import sim
 from .. import analysis  # noqa: F401  (imported before forking: scipy.signal & co. once, in the parent)
 from .. import plot, sweep
 from .._files import atomic_write
-from .._pool import process_pool
+from .._pool import use_pool
 from .._version import __version__
 from ..defaults import DT_S, METHOD
 from ..sweep import dask_executor
@@ -93,11 +93,8 @@ def _executor(jobs, scheduler):
         with dask_executor(scheduler, n_workers=jobs) as ex:
             yield ex, f"dask {scheduler}"
         return
-    ex = process_pool(jobs)
-    try:
+    with use_pool(jobs) as ex:
         yield ex, f"process pool, {jobs} workers"
-    finally:
-        ex.shutdown(wait=True, cancel_futures=True)
 
 
 def _warm():

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import sim
+from sim.chain import light_radius
 
 from .. import defaults as _dflt
 
@@ -194,7 +195,7 @@ class Point:
 
     def striker(self, v0=None):
         """The :class:`sim.Striker` (a chrome-steel sphere of mass ``striker_mass_ratio * M``)."""
-        r = 0.5e-3 * self.heavy_diameter_mm * self.striker_mass_ratio ** (1.0 / 3.0)
+        r = light_radius(0.5e-3 * self.heavy_diameter_mm, self.striker_mass_ratio)
         return sim.Striker(velocity=self.v0 if v0 is None else v0, radius=r, material=sim.CHROME_STEEL)
 
     def group_key(self):
@@ -311,7 +312,7 @@ def resolve_points(grid, *, case="R1", n_beads=_dflt.N_BEADS, v0=_dflt.V0_M_S, d
             dl = dl_case if dl is None else dl
             mr = (dl / dh) ** 3
         else:
-            dl = dh * mr ** (1.0 / 3.0)
+            dl = light_radius(dh, mr)                 # (a diameter: the same scaling)
         points.append(Point(index=i, mass_ratio=float(mr), light_diameter_mm=float(dl),
                             striker_mass_ratio=float(combo.get("striker_mass_ratio", 1.0)),
                             v0=float(combo.get("v0", v0)), n_beads=int(combo.get("n_beads", n_beads)),

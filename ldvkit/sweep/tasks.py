@@ -46,10 +46,7 @@ def _trim(res, t_end):
     k = int(np.searchsorted(res.t, t_end * (1 + 1e-9), side="right"))
     if k >= res.n_t:
         return res
-    out = sim.Result(res.t[:k], res.u[:, :k], res.v[:, :k], res.striker_u[:k], res.striker_v[:k], res.chain,
-                     res.striker, dt=res.dt, method=res.method, sample_rate=res.sample_rate, damping=res.damping,
-                     initial_gap=res.initial_gap, precompression=res.precompression)
-    return out
+    return res.view(samples=slice(0, k))
 
 
 def _scalar(x):
@@ -66,7 +63,7 @@ def simulation_setup(ref):
     shortest contact, so small light beads are integrated finely enough)."""
     chain = ref.chain()
     striker = ref.striker().resolved(chain)
-    t_end = ref.t_end if ref.t_end is not None else _metrics.default_t_end(ref)
+    t_end = ref.t_end if ref.t_end is not None else _metrics.default_t_end(ref, chain=chain)
     dt = min(ref.dt, 0.9 * sim.DT_FRACTION * sim.contact_time(chain, striker))
     return chain, striker, t_end, dt
 
