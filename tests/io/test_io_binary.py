@@ -4,24 +4,14 @@ detection, and every refusal with its message.
 """
 import gzip
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import _binfiles as B
 from ldvkit.commands.inspect import inspect_file
-from ldvkit.io import ShotReadError, detect_format, read_records, read_shot
-
-SAMPLES = Path(__file__).resolve().parents[2] / ".." / "shared" / "instrument_samples"
-
-
-@pytest.fixture
-def samples():
-    d = SAMPLES.resolve()
-    if not d.is_dir():
-        pytest.skip("../shared/instrument_samples not present")
-    return d
+from ldvkit.io import ShotReadError, detect_format, read_shot
+from _io_helpers import _refused
 
 
 # ------------------------------------------------------------------------------------ real samples
@@ -51,11 +41,6 @@ def test_detection_by_content_not_extension(samples, tmp_path):
 
 
 # ------------------------------------------------------------------------------------ refusals
-def _refused(path, match):
-    with pytest.raises(ShotReadError, match=match) as e:
-        read_records(path)
-    assert str(path) in str(e.value)
-    return e.value
 
 
 def test_refuse_psdata_svd_pvd_with_what_to_do(tmp_path):

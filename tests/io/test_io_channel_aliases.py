@@ -3,7 +3,6 @@
 experiment.toml may use; a name that is neither says, in the error, what the other export calls each channel.
 """
 import numpy as np
-import pytest
 
 from ldvkit import synth
 from ldvkit.commands.inspect import inspect_file

@@ -9,29 +9,10 @@ file is copied.
 import pytest
 
 from ldvkit.io import ShotReadError, read_shot
-
-
-def _write(path, lines, *, crlf=False, encoding="utf-8"):
-    end = "\r\n" if crlf else "\n"
-    path.write_bytes((end.join(lines) + end).encode(encoding))
-    return path
+from _io_helpers import _tds_lines, _write
 
 
 # ------------------------------------------------------------------------------------ Tektronix TDS/TBS
-def _tds_lines(n, dt, trig, source="CH1", vunit="V", trailing=False):
-    """TDS1000/2000/TBS1000 CSV: 18 metadata rows in columns 1-2 (3rd empty), time/value in 4-5."""
-    meta = [("Record Length", f"{n:.6e}"), ("Sample Interval", f"{dt:.6e}"), ("Trigger Point", f"{trig:.12e}"),
-            ("", ""), ("", ""), ("", ""), ("Source", source), ("Vertical Units", vunit),
-            ("Vertical Scale", "5.000000e-01"), ("Vertical Offset", "0.000000e+00"), ("Horizontal Units", "s"),
-            ("Horizontal Scale", "1.000000e-05"), ("Pt Fmt", "Y"), ("Yzero", "0.000000e+00"),
-            ("Probe Atten", "1.000000e+00"), ("Model Number", "TBS1052B"), ("Serial Number", "C012345"),
-            ("Firmware Version", "FV:v4.00")]
-    out = []
-    for i in range(n):
-        k, v = meta[i] if i < len(meta) else ("", "")
-        t = (i - trig) * dt
-        out.append(f"{k},{v},,{t: .12f},{0.01 * i:.5f}" + ("," if trailing else ""))
-    return out
 
 
 # ------------------------------------------------------------------------------------ Siglent

@@ -4,42 +4,13 @@ Moved from test_io_binary.py, test_io_instruments.py, test_io_variants.py (issue
 The layouts from test_io_variants.py reproduce the LAYOUT of a real export found in a public repository, with
 synthetic numbers whose answer is known (each test's docstring names the model); no third-party file is copied.
 """
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import _binfiles as B
 from ldvkit.io import ShotReadError, detect_format, read_records, read_shot
-
-
-SAMPLES = Path(__file__).resolve().parents[2] / ".." / "shared" / "instrument_samples"
-
-
-@pytest.fixture
-def samples():
-    d = SAMPLES.resolve()
-    if not d.is_dir():
-        pytest.skip("../shared/instrument_samples not present")
-    return d
-
-
-def _uniform(s, t0, dt):
-    """The time axis is t0 + k dt exactly as the header states (not a library's time array)."""
-    np.testing.assert_allclose(s.time, t0 + np.arange(s.n_samples) * dt, rtol=0, atol=1e-9 * abs(dt))
-
-
-def _refused(path, match):
-    with pytest.raises(ShotReadError, match=match) as e:
-        read_records(path)
-    assert str(path) in str(e.value)
-    return e.value
-
-
-def _write(path, lines, *, crlf=False, encoding="utf-8"):
-    end = "\r\n" if crlf else "\n"
-    path.write_bytes((end.join(lines) + end).encode(encoding))
-    return path
+from _io_helpers import _refused, _uniform, _write
 
 
 def _infiniium_header(n_seg, npts, xinc, xorgs):

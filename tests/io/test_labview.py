@@ -8,12 +8,7 @@ import numpy as np
 import pytest
 
 from ldvkit.io import ShotReadError, detect_format, read_records, read_shot
-
-
-def _write(path, lines, *, crlf=False, encoding="utf-8"):
-    end = "\r\n" if crlf else "\n"
-    path.write_bytes((end.join(lines) + end).encode(encoding))
-    return path
+from _io_helpers import _write
 
 
 def test_labview_real(instrument_samples):

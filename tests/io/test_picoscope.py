@@ -9,20 +9,10 @@ import pytest
 
 import _binfiles as B
 from ldvkit.io import ShotReadError, detect_format, read_shot
-
-
-def _uniform(s, t0, dt):
-    """The time axis is t0 + k dt exactly as the header states (not a library's time array)."""
-    np.testing.assert_allclose(s.time, t0 + np.arange(s.n_samples) * dt, rtol=0, atol=1e-9 * abs(dt))
+from _io_helpers import _uniform, _write
 
 
 NEG_INF = "-\u221e"     # PicoScope's over-range marker
-
-
-def _write(path, lines, *, crlf=False, encoding="utf-8"):
-    end = "\r\n" if crlf else "\n"
-    path.write_bytes((end.join(lines) + end).encode(encoding))
-    return path
 
 
 def test_picoscope_localized(tmp_path):

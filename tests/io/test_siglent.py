@@ -4,26 +4,11 @@ Moved from test_io_variants.py (issue 20: the io tests mirror the modules).
 The layouts from test_io_variants.py reproduce the LAYOUT of a real export found in a public repository, with
 synthetic numbers whose answer is known (each test's docstring names the model); no third-party file is copied.
 """
-import json
-import subprocess
-import sys
 
 import pytest
 
 from ldvkit.io import detect_format, read_shot
-
-
-def _write(path, lines, *, crlf=False, encoding="utf-8"):
-    end = "\r\n" if crlf else "\n"
-    path.write_bytes((end.join(lines) + end).encode(encoding))
-    return path
-
-
-def _inspect(path):
-    r = subprocess.run([sys.executable, "-m", "ldvkit", "inspect", str(path), "--json"], capture_output=True,
-                       text=True)
-    assert r.returncode == 0, r.stderr + r.stdout
-    return [json.loads(x) for x in r.stdout.splitlines() if x.strip()]
+from _io_helpers import _inspect, _write
 
 
 def test_siglent_bin2csv_two_channels(tmp_path):

@@ -4,21 +4,13 @@ Moved from test_io_instruments.py, test_io_variants.py (issue 20: the io tests m
 The layouts from test_io_variants.py reproduce the LAYOUT of a real export found in a public repository, with
 synthetic numbers whose answer is known (each test's docstring names the model); no third-party file is copied.
 """
-import json
-import subprocess
 import sys
 
 import numpy as np
 import pytest
 
 from ldvkit.io import ShotReadError, detect_format, read_records, read_shot
-
-
-def _inspect(path):
-    r = subprocess.run([sys.executable, "-m", "ldvkit", "inspect", str(path), "--json"], capture_output=True,
-                       text=True)
-    assert r.returncode == 0, r.stderr + r.stdout
-    return [json.loads(x) for x in r.stdout.splitlines() if x.strip()]
+from _io_helpers import _inspect
 
 
 def test_tdms_groups_are_records(tmp_path):

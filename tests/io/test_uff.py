@@ -2,36 +2,12 @@
 
 Moved from test_io_binary.py (issue 20: the io tests mirror the modules).
 """
-from pathlib import Path
 
 import numpy as np
-import pytest
 
 import _binfiles as B
-from ldvkit.io import ShotReadError, read_records, read_shot
-
-
-SAMPLES = Path(__file__).resolve().parents[2] / ".." / "shared" / "instrument_samples"
-
-
-@pytest.fixture
-def samples():
-    d = SAMPLES.resolve()
-    if not d.is_dir():
-        pytest.skip("../shared/instrument_samples not present")
-    return d
-
-
-def _uniform(s, t0, dt):
-    """The time axis is t0 + k dt exactly as the header states (not a library's time array)."""
-    np.testing.assert_allclose(s.time, t0 + np.arange(s.n_samples) * dt, rtol=0, atol=1e-9 * abs(dt))
-
-
-def _refused(path, match):
-    with pytest.raises(ShotReadError, match=match) as e:
-        read_records(path)
-    assert str(path) in str(e.value)
-    return e.value
+from ldvkit.io import read_records, read_shot
+from _io_helpers import _refused, _uniform
 
 
 def test_uff58_samples(samples):
