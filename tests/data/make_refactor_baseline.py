@@ -15,15 +15,10 @@ import json
 import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from _baseline import strip  # noqa: E402  (the one copy: the test strips a fresh summary the same way)
+
 FOLDERS = ("AR1", "AR1_dissipative", "AR2", "R1", "R2")
-
-
-def strip(summary):
-    summary = dict(summary)
-    for key in ("provenance", "timings_s", "ldvkit_version"):
-        summary.pop(key, None)
-    summary["options"] = {k: v for k, v in summary["options"].items() if k != "jobs"}
-    return summary
 
 
 def main(base):
