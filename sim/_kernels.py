@@ -30,9 +30,12 @@ wave (``track``), which changes no bit of the result.
 """
 
 import math
+from fractions import Fraction
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic, overload
 
 
 @njit(cache=True, inline="always")
@@ -365,13 +368,118 @@ from ._laws import LAW_DASHPOT, LAW_HC, LAW_HYSTERETIC, LAW_KK, LAW_NONE, LAW_PO
 _POWER_QUARTER = 100  # kernel-private variant of LAW_POWER: p = q4 / 4, q4 in 1..16 (|d'|^p from products and sqrt)
 
 
+# |x|^p for any p, vectorisable (the power law off the quarter exponents): 2^(p log2 x), log2 x = e + log2 m from
+# the bits of x, log m by fdlibm's log kernel (Lg1..Lg7), 2^r (|r| <= 1/2) as exp(r ln 2) by its Taylor polynomial to
+# degree 13 (Estrin's scheme), 2^k built from bits; only adds, multiplies, one division, compares and selects, so
+# LLVM packs it like the square roots (libm's pow is a scalar call). Within 4 ulp of pow
+# (tests/test_sim_dissipation.py).
+_LN2 = 0.6931471805599453
+_INV_LN2 = 1.4426950408889634
+_MAGIC = 6755399441055744.0           # 1.5 * 2^52: (y + MAGIC) - MAGIC is y rounded to an integer, |y| < 2^51
+_TINY = 2.0 ** -1000                  # below it (subnormals), x is scaled by 2^64 first
+_LG1 = 6.666666666666735130e-01
+_LG2 = 3.999999999940941908e-01
+_LG3 = 2.857142874366239149e-01
+_LG4 = 2.222219843214978396e-01
+_LG5 = 1.818357216161805012e-01
+_LG6 = 1.531383769920937332e-01
+_LG7 = 1.479819860511658591e-01
+_E2, _E3, _E4, _E5, _E6, _E7, _E8, _E9, _E10, _E11, _E12, _E13 = (1.0 / math.factorial(n) for n in range(2, 14))
+
+
+def _fma(a, b, c):
+    """``a * b + c`` rounded once (N.B. plain Python: exact through fractions; compiled: ``llvm.fma``, one
+    instruction on x86-64 with FMA3, else libm's correctly rounded ``fma``)."""
+    return float(Fraction(a) * Fraction(b) + Fraction(c))
+
+
+@intrinsic
+def _llvm_fma(typingctx, a, b, c):
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        f64 = ir.DoubleType()
+        fn = builder.module.declare_intrinsic("llvm.fma", [f64], ir.FunctionType(f64, [f64, f64, f64]))
+        return builder.call(fn, args)
+
+    return sig, codegen
+
+
+@overload(_fma, inline="always")
+def _fma_compiled(a, b, c):
+    return lambda a, b, c: _llvm_fma(a, b, c)
+
+
 @njit(cache=True, inline="always")
-def _lossy(d, dd, beta, clin, kkk, khc, khy, unl, law, pw, q1, q2, q4, h2, h1):
+def _bits(x):
+    """The IEEE-754 bits of float64 ``x`` as int64 (a bit cast)."""
+    return np.float64(x).view(np.int64)
+
+
+@njit(cache=True, inline="always")
+def _from_bits(b):
+    """The float64 whose bits are int64 ``b``."""
+    return np.int64(b).view(np.float64)
+
+
+@njit(cache=True, inline="always")
+def _exp2i(kf):
+    """``2^k`` for an integer-valued float ``kf`` in -1022..1023, built from its exponent bits."""
+    return _from_bits((_bits(kf + _MAGIC) - _bits(_MAGIC) + 1023) << 52)
+
+
+@njit(cache=True, inline="always")
+def _powpos(x, ph, pl, pln2):
+    """``x^p`` (x > 0 finite, p > 0), branch-free: ``ph + pl = p`` with ``ph`` p rounded to float32 (so ``ph e`` is
+    exact for every binary exponent e), ``pln2 = p / ln 2``. The caller's error model must be numpy's (the one
+    division, by 2 + f in 1.7..2.5, then has no zero check in the way of the vectoriser)."""
+    small = x < _TINY
+    b = _bits(x * (18446744073709551616.0 if small else 1.0))
+    m = _from_bits((b & 0x000FFFFFFFFFFFFF) | 0x3FF0000000000000)       # mantissa in [1, 2)
+    big = m > 1.4142135623730951
+    m = m * (0.5 if big else 1.0)                                        # in [sqrt(1/2), sqrt(2)]
+    e = (_from_bits(((b >> 52) & 0x7FF) + 0x4330000000000000) - 4503599627370496.0 - 1023.0
+         + ((1.0 if big else 0.0) - (64.0 if small else 0.0)))          # x = m 2^e
+    f = m - 1.0
+    hfsq = 0.5 * f * f
+    s = f / (2.0 + f)
+    z = s * s
+    w = z * z
+    t1 = w * _fma(w, _fma(w, _LG6, _LG4), _LG2)
+    t2 = z * _fma(w, _fma(w, _fma(w, _LG7, _LG5), _LG3), _LG1)
+    lnm = f - (hfsq - s * (hfsq + (t1 + t2)))                            # ln m, |.| <= ln(2)/2
+    a = ph * e                                                           # p log2 x = a + (pl e + p log2 m)
+    ka = (a + _MAGIC) - _MAGIC
+    r2 = (a - ka) + (pl * e + pln2 * lnm)
+    k2 = (r2 + _MAGIC) - _MAGIC
+    kf = min(max(ka + k2, -2000.0), 2000.0)                              # beyond: 0 or inf either way
+    k1 = (0.5 * kf - 0.25 + _MAGIC) - _MAGIC                             # floor(kf / 2): 2^k = 2^k1 2^(k - k1)
+    y = (r2 - k2) * _LN2                                                 # |y| <= ln(2)/2
+    y2 = y * y
+    y4 = y2 * y2
+    ex = _fma(y4 * y4, _fma(y4, _fma(_E13, y, _E12), _fma(y2, _fma(_E11, y, _E10), _fma(_E9, y, _E8))),
+              _fma(y4, _fma(y2, _fma(_E7, y, _E6), _fma(_E5, y, _E4)), _fma(y2, _fma(_E3, y, _E2), 1.0 + y)))
+    return ex * _exp2i(k1) * _exp2i(kf - k1)
+
+
+@njit(cache=True, inline="always")
+def _rate_powers(x, y, off, hi, ph, pl, pln2, out):
+    """``out[j] = |d'_j|^p`` on the closed contacts ``0..hi`` with ``d'_j != 0``, else 0 (positions ``x``, velocities
+    ``y``, padded): the power law's one transcendental, in a loop of its own (it packs there; inside the force loop
+    its many constants and long dependency chains would crowd the registers)."""
+    for j in range(hi + 1):
+        dd = y[j] - y[j + 1]
+        on = (x[j] - x[j + 1] + off[j] > 0.0) & (dd != 0.0)
+        out[j] = _powpos(abs(dd) if on else 1.0, ph, pl, pln2) * (1.0 if on else 0.0)
+
+
+@njit(cache=True, inline="always")
+def _lossy(d, dd, beta, clin, kkk, khc, khy, unl, law, xp, q1, q2, q4, h2, h1):
     """Contact force (N, >= 0) and dissipated power (W) of one contact, branch-free (the loops vectorise).
 
     ``d`` compression (m), ``dd`` its rate (m/s, > 0 approaching); ``law`` is a compile-time constant in each
     kernel (the other laws' branches fold away). The non-conservative part: dashpot ``clin d'``; Kuwabara-Kono
-    ``clin d^0.5 d'`` (``clin = kkk beta``); Hunt-Crossley ``khc beta d^1.5 d'``; power ``clin |d'|^pw sign(d')``; hysteretic
+    ``clin d^0.5 d'`` (``clin = kkk beta``); Hunt-Crossley ``khc beta d^1.5 d'``; power ``clin |d'|^p sign(d')``; hysteretic
     ``-unl beta d^1.5`` (``unl = khy`` on an unloading step, else 0). It acts only while ``d > 0``: the Kuwabara-Kono,
     Hunt-Crossley and hysteretic terms vanish with ``d^0.5`` there by themselves, the dashpot and power terms are
     masked. The total is clipped at zero; the power is ``(F - F_hertz) d'``: the non-conservative part of the force
@@ -379,8 +487,8 @@ def _lossy(d, dd, beta, clin, kkk, khc, khy, unl, law, pw, q1, q2, q4, h2, h1):
 
     ``_POWER_QUARTER`` (``p = n/4``): ``|d'|^p = x^n4 * sqrt(x)^h2 * x^(h1/4)`` with the loop-invariant flags
     ``q1 = n4 & 1``, ``q2 = n4 & 2``, ``q4 = n4 == 4`` (``n4 = q4 // 4``), ``h2 = q4 % 4 >= 2``, ``h1 = q4`` odd,
-    as selects (the same products, in the same order, as a loop of multiplications); ``LAW_POWER`` calls ``pow``
-    on the closed contacts only (scalar).
+    as selects (the same products, in the same order, as a loop of multiplications); ``LAW_POWER`` (any p) takes
+    ``xp = |d'|^p``, made for every contact by :func:`_rate_powers` before the stage's force loop.
     """
     dp = max(d, 0.0)
     s = math.sqrt(dp)
@@ -401,9 +509,7 @@ def _lossy(d, dd, beta, clin, kkk, khc, khy, unl, law, pw, q1, q2, q4, h2, h1):
         frac = (s2 if h2 else 1.0) * (math.sqrt(s2) if h1 else 1.0)
         f = max(fe + clin * math.copysign(xi * frac, dd), 0.0) * (1.0 if d > 0.0 else 0.0)
     elif law == LAW_POWER:
-        f = fe
-        if d > 0.0:
-            f = max(fe + clin * math.copysign(abs(dd) ** pw, dd), 0.0)
+        f = max(fe + clin * math.copysign(xp, dd), 0.0) * (1.0 if d > 0.0 else 0.0)  # xp = |d'|^p (_rate_powers)
     else:
         f = fe
     return f, (f - fe) * dd
@@ -444,10 +550,14 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
     au = np.zeros_like(u)
     av = np.zeros_like(u)
     unl = np.zeros(k + 1)
+    xpw = np.zeros(k + 1)               # |d'|^p per contact (power law, any p)
     hh = 0.5 * h
     h2_6 = h * h / 6.0
     h_6 = h / 6.0
     h_3 = h / 3.0
+    ph = np.float64(np.float32(pw))     # p = ph + pl (exact), ph with 24 significant bits (_powpos)
+    pl = pw - ph
+    pln2 = pw * _INV_LN2
     n4 = q4 // 4
     q1 = (n4 & 1) != 0
     q2 = (n4 & 2) != 0
@@ -460,18 +570,20 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
             hi = min(k, front + _AHEAD)
             # force loops repeated per stage on purpose, fused with the stage updates (as run_rk4)
             # stage 1 at (u, v); the hysteretic branch of each contact is frozen for the step here
+            if law == LAW_POWER:
+                _rate_powers(u, v, off, hi, ph, pl, pln2, xpw)
             dd = v[0] - v[1]
             if law == LAW_HYSTERETIC:
                 unl[0] = khy if dd < 0.0 else 0.0
-            fl, pj = _lossy(u[0] - u[1] + off[0], dd, beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q1, q2, qq,
-                            h2, h1)
+            fl, pj = _lossy(u[0] - u[1] + off[0], dd, beta[0], clin[0], kkk, khc, khy, unl[0],
+                            law, xpw[0], q1, q2, qq, h2, h1)
             work[0] += h_6 * pj
             for i in range(1, hi + 1):
                 dd = v[i] - v[i + 1]
                 if law == LAW_HYSTERETIC:
                     unl[i] = khy if dd < 0.0 else 0.0
-                fr, pj = _lossy(u[i] - u[i + 1] + off[i], dd, beta[i], clin[i], kkk, khc, khy, unl[i], law, pw, q1,
-                                q2, qq, h2, h1)
+                fr, pj = _lossy(u[i] - u[i + 1] + off[i], dd, beta[i], clin[i], kkk, khc, khy, unl[i],
+                                law, xpw[i], q1, q2, qq, h2, h1)
                 a = (fl - fr + fext[i]) * invm[i]
                 if g is not None:
                     a -= g[i] * v[i]
@@ -482,12 +594,14 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
                 p[i] = u[i] + hh * v[i]
                 w[i] = v[i] + hh * a
             # stage 2 at (u + h/2 v, v + h/2 a1)
-            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q1,
-                            q2, qq, h2, h1)
+            if law == LAW_POWER:
+                _rate_powers(p, w, off, hi, ph, pl, pln2, xpw)
+            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0],
+                            law, xpw[0], q1, q2, qq, h2, h1)
             work[0] += h_3 * pj
             for i in range(1, hi + 1):
                 fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], clin[i], kkk, khc, khy, unl[i],
-                                law, pw, q1, q2, qq, h2, h1)
+                                law, xpw[i], q1, q2, qq, h2, h1)
                 a = (fl - fr + fext[i]) * invm[i]
                 if g is not None:
                     a -= g[i] * w[i]
@@ -499,12 +613,14 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
                 p[i] = u[i] + hh * w[i]
                 w[i] = v[i] + hh * a
             # stage 3 at (u + h/2 v2, v + h/2 a2)
-            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q1,
-                            q2, qq, h2, h1)
+            if law == LAW_POWER:
+                _rate_powers(p, w, off, hi, ph, pl, pln2, xpw)
+            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0],
+                            law, xpw[0], q1, q2, qq, h2, h1)
             work[0] += h_3 * pj
             for i in range(1, hi + 1):
                 fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], clin[i], kkk, khc, khy, unl[i],
-                                law, pw, q1, q2, qq, h2, h1)
+                                law, xpw[i], q1, q2, qq, h2, h1)
                 a = (fl - fr + fext[i]) * invm[i]
                 if g is not None:
                     a -= g[i] * w[i]
@@ -516,12 +632,14 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
                 p[i] = u[i] + h * w[i]
                 w[i] = v[i] + h * a
             # stage 4 at (u + h v3, v + h a3), then the step
-            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0], law, pw, q1,
-                            q2, qq, h2, h1)
+            if law == LAW_POWER:
+                _rate_powers(p, w, off, hi, ph, pl, pln2, xpw)
+            fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0],
+                            law, xpw[0], q1, q2, qq, h2, h1)
             work[0] += h_6 * pj
             for i in range(1, hi + 1):
                 fr, pj = _lossy(p[i] - p[i + 1] + off[i], w[i] - w[i + 1], beta[i], clin[i], kkk, khc, khy, unl[i],
-                                law, pw, q1, q2, qq, h2, h1)
+                                law, xpw[i], q1, q2, qq, h2, h1)
                 a = (fl - fr + fext[i]) * invm[i]
                 if g is not None:
                     a -= g[i] * w[i]
@@ -567,10 +685,10 @@ def run_rk4_hc(u, v, work, beta, off, clin, kkk, khc, khy, pw, q4, g, gm, fext, 
                n_samples, out_u, out_v, out_w, col0, track)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")  # no zero check on _powpos's division (by 1.7..2.5): the loops vectorise
 def run_rk4_power(u, v, work, beta, off, clin, kkk, khc, khy, pw, q4, g, gm, fext, invm, h, n_sub, n_samples,
                   out_u, out_v, out_w, col0, track):
-    """RK4 with the power law, any exponent (``pow`` on the closed contacts; :func:`_rk4_lossy`)."""
+    """RK4 with the power law, any exponent (:func:`_powpos` on the closed contacts, vectorised; :func:`_rk4_lossy`)."""
     _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, LAW_POWER, pw, q4, g, gm, fext, invm, h, n_sub,
                n_samples, out_u, out_v, out_w, col0, track)
 

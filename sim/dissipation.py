@@ -264,7 +264,7 @@ def kernel_arguments(dissipation, beta, masses, has_striker):
 
 def _quarter_exponent(pw):
     """``4 p`` when ``p`` is a multiple of 1/4 in 1/4..4 (the kernels then take ``|d'|^p`` as products of powers
-    and square roots, vectorised, instead of a scalar ``pow``), else 0."""
+    and square roots instead of the vectorised exp/log form of any other p, about twice as fast), else 0."""
     q4 = int(round(4.0 * pw))
     if abs(4.0 * pw - q4) > 1e-12 or q4 < 1 or q4 > 16:
         return 0

@@ -8,6 +8,7 @@ Reference numbers: /work/shared/physics/dissipation.md (docs/DESIGN.md, "Dissipa
 import h5py
 import numpy as np
 import pytest
+from numba import njit
 from scipy.integrate import solve_ivp
 
 import sim
@@ -99,6 +100,33 @@ def test_power_law_quarter_exponents_are_continuous():
     b = sim.simulate(chain, 5e-4, dissipation=D("power", gamma=5.207, p=1.75 + 1e-9))
     np.testing.assert_allclose(a.v, b.v, rtol=0, atol=1e-9)
     np.testing.assert_allclose(a.dissipated_energy(), b.dissipated_energy(), rtol=1e-7)
+
+
+@njit(cache=True)
+def _powpos_many(x, p):
+    out = np.empty_like(x)
+    ph = np.float64(np.float32(p))
+    for i in range(x.size):
+        out[i] = _kernels._powpos(x[i], ph, p - ph, p * _kernels._INV_LN2)
+    return out
+
+
+@pytest.mark.parametrize("p", [0.3, 1.2345, 1.7, 2.3, 3.9])
+def test_vectorised_rate_power_against_pow(p):
+    """The power law's |d'|^p off the quarter exponents (adds, multiplies, one division, bit casts; no libm call,
+    so it vectorises) is within 4 ulp of pow from 1e-300 to 100 (median 0 ulp), subnormals included; plain Python
+    (NUMBA_DISABLE_JIT) computes the same bits."""
+    rng = np.random.default_rng(7)
+    x = np.concatenate([10.0 ** rng.uniform(-300, 2, 20000), 10.0 ** rng.uniform(-8, 1, 20000),
+                        rng.uniform(0.5, 2.0, 5000), [1.0, 2.0, 0.5, 2.0 ** -1022, 1e-310, 5e-324]])
+    got, want = _powpos_many(x, p), x ** p
+    normal = want >= 2.0 ** -1022
+    ulp = np.abs(got - want)[normal] / np.spacing(want[normal])
+    assert ulp.max() <= 4 and np.median(ulp) == 0
+    np.testing.assert_allclose(got[~normal], want[~normal], rtol=0, atol=2 * 5e-324)
+    ph = float(np.float32(p))
+    py = [_kernels._powpos.py_func(xi, ph, p - ph, p * _kernels._INV_LN2) for xi in x[::997]]
+    np.testing.assert_array_equal(py, got[::997])
 
 
 def test_hysteretic_restitution_is_sqrt_eps_at_every_speed():
