@@ -21,6 +21,16 @@ DT_FRACTION = 1.0 / 50.0
 
 _HERTZ_TAU = 2.9432  # contact duration = 2.9432 * delta_max / v for a Hertz impact
 
+#: A dissipative run other than the dashpot integrates its first START_STEPS steps at dt / START_REFINE (simulate).
+START_STEPS = 10
+START_REFINE = 10
+
+
+def _sub_stepped_start(dissipation):
+    """True when the run's first steps are sub-stepped: a ``dissipation`` that dissipates and whose law is not the
+    dashpot (with or without drag: the dashpot is today's, bit for bit, and a weak drag tends to it)."""
+    return dissipation is not None and not dissipation.lossless and dissipation.law != "dashpot"
+
 
 def contact_time(chain, striker=None, velocity=None, precompression=None):
     """Shortest contact time scale (s) over the chain's contacts.
@@ -114,7 +124,8 @@ def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, in
         A dissipative contact law on every contact and/or on-site drag (:class:`sim.Dissipation`); only with
         ``method="rk4"``, not with ``damping``. The dissipated work is integrated with the same RK4 stages
         (``Result.dissipated_energy()``), so ``Result.energy_error()`` checks the ledger
-        ``E_mech + W = E0``.
+        ``E_mech + W = E0``. Unless the law is the dashpot, the run's first 10 steps are taken at ``dt / 10``
+        (Notes).
     progress : bool
         Show a tqdm bar (the integration runs in chunks).
 
@@ -132,6 +143,19 @@ def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, in
 
     Notes
     -----
+    **Sub-stepped start.** A ``dissipation`` that dissipates, with any law but the dashpot (Kuwabara-Kono,
+    Hunt-Crossley, power, hysteretic, drag alone or with one of these), integrates the run's first
+    ``START_STEPS = 10`` steps as ``START_REFINE = 10`` steps of ``dt / 10`` each: the same RK4 stages, the
+    dissipated work included; the samples stay at ``k / sample_rate`` and ``Result.dt`` the step after them.
+    Why: at t = 0 the striker touches bead 1 at zero overlap, so the first steps start on the contact force's
+    singular onset (``d^1.5`` rises as ``t^1.5``, Kuwabara-Kono's ``d^0.5 d'`` as ``t^0.5``); RK4's truncation
+    error there alone costs the ledger 5.7e-9 of E0 at dt = 1e-7 s, every law alike, and sits in the very first
+    steps (sub-stepping the first one removes 95 % of it, the first 10 99.6 %: 2e-11 of E0 left). The rule counts
+    steps, not contact times: the onset is self-similar while ``t << tau``, so its error lies in the first steps
+    whatever the contact time. Cost: 90 extra steps (0.05 % of the paper's 20 ms run). The lossless kernel, the dashpot (``damping=c`` or ``Dissipation("dashpot", ...)``,
+    with or without drag, so that a weak drag tends to the dashpot) and a lossless ``Dissipation`` keep the
+    single-step start: their results are unchanged bit for bit.
+
     Memory is that of the stored samples: 2 arrays x n_beads x n_t x 8 B (a 1000-bead, 50 ms run
     at 1 MHz: 2 x 1000 x 50001 x 8 B = 0.8 GB). Cost is linear in beads x steps.
 
@@ -256,28 +280,41 @@ def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, in
     if lossy:
         lossy_kern = _kernels.lossy_kernel(code, args[5])
 
-    def step(n_samples, col0):
+    def step(n_samples, col0, refine=1):  # refine > 1: lossy kernels only
         if lossy:
-            lossy_kern(u, v, work, beta, off, *args, fext_p, invm, h, n_sub, n_samples, out_u, out_v, out_w, col0,
-                       track)
+            lossy_kern(u, v, work, beta, off, *args, fext_p, invm, h / refine, n_sub * refine, n_samples, out_u,
+                       out_v, out_w, col0, track)
         else:
             kern = {"rk4": _kernels.run_rk4, "rkn4": _kernels.run_rkn4, "verlet": _kernels.run_verlet}[method]
             kern(u, v, beta, off, fext_p, invm, h, n_sub, n_samples, out_u, out_v, col0, track)
 
-    remaining = n_t - 1
+    col = 1
+    if _sub_stepped_start(dissipation) and n_t > 1:
+        # the first START_STEPS steps at h / START_REFINE: the contacts' singular onset at t = 0 (docstring, Notes)
+        whole = min(START_STEPS // n_sub, n_t - 1)
+        if whole:
+            step(whole, col, START_REFINE)
+            col += whole
+        part = START_STEPS - whole * n_sub
+        if part > 0 and col < n_t:      # within the next sample: the fine steps into scratch, then the rest at h
+            lossy_kern(u, v, work, beta, off, *args, fext_p, invm, h / START_REFINE, part * START_REFINE, 1,
+                       np.empty((k, 1)), np.empty((k, 1)), np.empty(1), 0, track)
+            lossy_kern(u, v, work, beta, off, *args, fext_p, invm, h, n_sub - part, 1, out_u, out_v, out_w, col,
+                       track)
+            col += 1
+    remaining = n_t - col
     if progress and remaining > 0:
         from tqdm import tqdm  # lazy: only for a progress bar (not loaded by `import sim` or a sweep worker)
 
         chunk = max(1, remaining // 200)
         with tqdm(total=remaining, unit="sample", desc=f"sim {method}", leave=False) as bar:
-            col = 1
             while col < n_t:
                 nn = min(chunk, n_t - col)
                 step(nn, col)
                 col += nn
                 bar.update(nn)
     elif remaining > 0:
-        step(remaining, 1)
+        step(remaining, col)
 
     t = np.arange(n_t) / fs
     if striker is not None:

@@ -259,14 +259,37 @@ def test_ledger_on_the_resonant_chain(name):
     assert sim.simulate(chain, 1e-3, dissipation=REALISTIC[name], dt=5e-8).energy_error() <= 3.5e-9
 
 
+START_STEPPED = {**{k: v for k, v in REALISTIC.items() if "dashpot" not in k},
+                 "power p=1.7": D("power", gamma=5.207, p=1.7), "kuwabara-kono+drag": D("kuwabara-kono", A=1.05e-7,
+                                                                                       drag_tau=0.02)}
+
+
+@pytest.mark.parametrize("name", list(START_STEPPED))
+def test_sub_stepped_start_closes_the_ledger(name):
+    """R1, 34 beads, 1 ms, dt = 1e-7 s: the striker touches bead 1 at zero overlap, so the first steps land on the
+    contact force's singular onset; alone they cost the ledger 5.7e-9 E0 (Kuwabara-Kono, drag and both together
+    went to 1.1e-8 here before). The laws other than the dashpot integrate their first 10 steps at dt / 10: that
+    error is gone (< 1e-10 at the first sample) and the ledger is <= 6e-9. Exactly 10 steps, whatever the
+    sampling: a sample of 1 step (10 MHz) gives the same state at 1 us."""
+    chain = sim.paper_chain("R1", 34)
+    res = sim.simulate(chain, 1e-3, dissipation=START_STEPPED[name])
+    e, w = res.total_energy(), res.dissipated_energy()
+    assert abs(e[1] + w[1] - e[0]) / e[0] < 1e-10
+    assert res.energy_error() <= 6e-9
+    fine = sim.simulate(chain, 2e-6, dissipation=START_STEPPED[name], sample_rate=1e7)
+    np.testing.assert_allclose(fine.v[:, 10], res.v[:, 1], rtol=1e-13, atol=1e-20)
+    assert sim.simulate(chain, 1e-3, dissipation=START_STEPPED[name], dt=5e-8).energy_error() <= 3.5e-9
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["dashpot", "kuwabara-kono", "hunt-crossley", "power", "hysteretic", "drag"])
+@pytest.mark.parametrize("name", ["dashpot", "kuwabara-kono", "hunt-crossley", "power", "hysteretic", "drag",
+                                  "kuwabara-kono+drag"])
 def test_ledger_on_the_paper_setup(name):
-    """R1, 300 beads, 20 ms, dt = 1e-7 s: the ledger stays at the lossless run's own error (9.4e-9; the elastic
-    impact at t = 0 alone is 5.7e-9): 6e-9 (dashpot, hysteretic, drag) to 1.4e-8 (Kuwabara-Kono, whose force
-    vanishes 1.5 A before the contact opens, within two steps); see benchmarks/README.md."""
-    res = sim.simulate(sim.paper_chain("R1", 300), 20e-3, dissipation=REALISTIC[name])
-    assert res.energy_error() < 1.5e-8
+    """R1, 300 beads, 20 ms, dt = 1e-7 s: the ledger is <= 1e-8 (the lossless run's own error is 9.4e-9, 5.7e-9 of
+    it the elastic impact at t = 0, which the sub-stepped start removes for the laws but the dashpot): 4.7e-9
+    (hysteretic) to 9.5e-9 (power, p = 1.75); see benchmarks/README.md."""
+    res = sim.simulate(sim.paper_chain("R1", 300), 20e-3, dissipation={**REALISTIC, **START_STEPPED}[name])
+    assert res.energy_error() <= 1e-8
     assert res.dissipated_energy()[-1] / res.total_energy()[0] > 0.2
 
 
