@@ -9,7 +9,7 @@ Run:  python benchmarks/bench_sim.py [--repeat 3] [--quick]
 2. Total-energy error of the four paper chains at dt = 1e-7 s, and the largest tried dt (dividing
    1 us) that brings each below 1e-8.
 3. The dissipative laws (``dissipation=sim.Dissipation(...)``, coefficients giving e_HH = 0.99 at 0.94 m/s;
-   the power law also at p = 1.7, off the quarter exponents: its scalar ``pow`` kernel) side by side with the
+   the power law also at p = 1.7, off the quarter exponents: its exp/log kernel) side by side with the
    lossless rk4 on the same setup, interleaved: time, ratio, the ledger error max|E + W - E0|/E0 and W/E0 at
    20 ms. ``--dissipation`` runs only this part.
 """
@@ -130,10 +130,11 @@ DISSIPATION = {
     "kuwabara-kono A=1.05e-7": sim.Dissipation("kuwabara-kono", A=1.05e-7),
     "hunt-crossley alpha=0.01075": sim.Dissipation("hunt-crossley", alpha=0.01075),
     "power gamma=5.207 p=1.75": sim.Dissipation("power", gamma=5.207, p=1.75),
-    "power gamma=5.207 p=1.7 (pow)": sim.Dissipation("power", gamma=5.207, p=1.7),
+    "power gamma=5.207 p=1.7 (exp/log)": sim.Dissipation("power", gamma=5.207, p=1.7),
     "hysteretic eps=0.9801": sim.Dissipation("hysteretic", eps=0.9801),
     "drag tau=20ms": sim.Dissipation(None, drag_tau=0.02),
     "kuwabara-kono + drag": sim.Dissipation("kuwabara-kono", A=1.05e-7, drag_tau=0.02),
+    "dashpot + drag": sim.Dissipation("dashpot", c=4.449, drag_tau=0.02),
 }
 
 
@@ -155,10 +156,10 @@ def dissipation_table(repeat):
     ref = min(times["lossless rk4"])
     print(f"\n== dissipative laws: R1, 300 beads, {T_END * 1e3:g} ms, dt = {DT:g} s, v0 = {V0} m/s; best of {repeat}, "
           "interleaved ==")
-    print(f"{'law':<30}{'time [s]':>10}{'vs lossless':>13}{'ledger error':>15}{'W/E0 @20ms':>12}")
+    print(f"{'law':<34}{'time [s]':>10}{'vs lossless':>13}{'ledger error':>15}{'W/E0 @20ms':>12}")
     for name, tl in times.items():
         err, w = info[name]
-        print(f"{name:<30}{min(tl):>10.3f}{min(tl) / ref:>13.2f}{err:>15.2e}{w:>12.3f}"
+        print(f"{name:<34}{min(tl):>10.3f}{min(tl) / ref:>13.2f}{err:>15.2e}{w:>12.3f}"
               f"   (median {np.median(tl):.3f} s)")
 
 

@@ -372,7 +372,8 @@ _POWER_QUARTER = 100  # kernel-private variant of LAW_POWER: p = q4 / 4, q4 in 1
 # the bits of x, log m by fdlibm's log kernel (Lg1..Lg7), 2^r (|r| <= 1/2) as exp(r ln 2) by its Taylor polynomial to
 # degree 13 (Estrin's scheme), 2^k built from bits; only adds, multiplies, one division, compares and selects, so
 # LLVM packs it like the square roots (libm's pow is a scalar call). Within 4 ulp of pow
-# (tests/test_sim_dissipation.py).
+# (tests/test_sim_dissipation.py). Its constants come through _opaque (_pow_constants): 140 instructions a
+# 4-lane vector instead of 168.
 _LN2 = 0.6931471805599453
 _INV_LN2 = 1.4426950408889634
 _MAGIC = 6755399441055744.0           # 1.5 * 2^52: (y + MAGIC) - MAGIC is y rounded to an integer, |y| < 2^51
@@ -410,6 +411,50 @@ def _fma_compiled(a, b, c):
     return lambda a, b, c: _llvm_fma(a, b, c)
 
 
+def _opaque(x):
+    """``x``, hidden from the optimiser in compiled code (an empty inline asm): a loop-invariant value it cannot
+    fold back into a constant, so a loop short of registers reloads it from the stack, one operand, instead of
+    rebuilding it from the constant pool (two instructions)."""
+    return x
+
+
+@intrinsic
+def _llvm_opaque(typingctx, x):
+    sig = types.float64(types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.asm(ir.FunctionType(ir.DoubleType(), [ir.DoubleType()]), "", "=x,0", args, False)
+
+    return sig, codegen
+
+
+@intrinsic
+def _llvm_opaque_int(typingctx, x):
+    sig = types.int64(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.asm(ir.FunctionType(ir.IntType(64), [ir.IntType(64)]), "", "=r,0", args, False)
+
+    return sig, codegen
+
+
+@overload(_opaque, inline="always")
+def _opaque_compiled(x):
+    if isinstance(x, types.Integer):
+        return lambda x: _llvm_opaque_int(x)
+    return lambda x: _llvm_opaque(x)
+
+
+@njit(cache=True, inline="always")
+def _pow_constants():
+    """The constants of :func:`_powpos`, made once per kernel call (:func:`_opaque`)."""
+    return (_opaque(_LG1), _opaque(_LG2), _opaque(_LG3), _opaque(_LG4), _opaque(_LG5), _opaque(_LG6), _opaque(_LG7),
+            _opaque(_E2), _opaque(_E3), _opaque(_E4), _opaque(_E5), _opaque(_E6), _opaque(_E7), _opaque(_E8),
+            _opaque(_E9), _opaque(_E10), _opaque(_E11), _opaque(_E12), _opaque(_E13), _opaque(_MAGIC), _opaque(_LN2),
+            _opaque(_TINY), _opaque(18446744073709551616.0), _opaque(1.4142135623730951), _opaque(4503599627371519.0),
+            _opaque(2000.0), _opaque(0x000FFFFFFFFFFFFF), _opaque(0x3FF0000000000000), _opaque(0x4330000000000000))
+
+
 @njit(cache=True, inline="always")
 def _bits(x):
     """The IEEE-754 bits of float64 ``x`` as int64 (a bit cast)."""
@@ -429,48 +474,51 @@ def _exp2i(kf):
 
 
 @njit(cache=True, inline="always")
-def _powpos(x, ph, pl, pln2):
+def _powpos(x, ph, pl, pln2, c):
     """``x^p`` (x > 0 finite, p > 0), branch-free: ``ph + pl = p`` with ``ph`` p rounded to float32 (so ``ph e`` is
-    exact for every binary exponent e), ``pln2 = p / ln 2``. The caller's error model must be numpy's (the one
-    division, by 2 + f in 1.7..2.5, then has no zero check in the way of the vectoriser)."""
-    small = x < _TINY
-    b = _bits(x * (18446744073709551616.0 if small else 1.0))
-    m = _from_bits((b & 0x000FFFFFFFFFFFFF) | 0x3FF0000000000000)       # mantissa in [1, 2)
-    big = m > 1.4142135623730951
+    exact for every binary exponent e), ``pln2 = p / ln 2``, ``c`` from :func:`_pow_constants`. The caller's error
+    model must be numpy's (the one division, by 2 + f in 1.7..2.5, then has no zero check in the way of the
+    vectoriser)."""
+    (lg1, lg2, lg3, lg4, lg5, lg6, lg7, e2, e3, e4, e5, e6, e7, e8, e9, e10, e11, e12, e13, magic, ln2, tiny, two64,
+     sqrt2, bias, kmax, mmask, one_bits, exp_bits) = c
+    small = x < tiny
+    b = _bits(x * (two64 if small else 1.0))
+    m = _from_bits((b & mmask) | one_bits)                               # mantissa in [1, 2)
+    big = m > sqrt2
     m = m * (0.5 if big else 1.0)                                        # in [sqrt(1/2), sqrt(2)]
-    e = (_from_bits(((b >> 52) & 0x7FF) + 0x4330000000000000) - 4503599627370496.0 - 1023.0
-         + ((1.0 if big else 0.0) - (64.0 if small else 0.0)))          # x = m 2^e
+    e = (_from_bits(((b >> 52) & 0x7FF) + exp_bits) - bias
+         + ((1.0 if big else 0.0) - (64.0 if small else 0.0)))          # x = m 2^e, bias = 2^52 + 1023
     f = m - 1.0
     hfsq = 0.5 * f * f
     s = f / (2.0 + f)
     z = s * s
     w = z * z
-    t1 = w * _fma(w, _fma(w, _LG6, _LG4), _LG2)
-    t2 = z * _fma(w, _fma(w, _fma(w, _LG7, _LG5), _LG3), _LG1)
+    t1 = w * _fma(w, _fma(w, lg6, lg4), lg2)
+    t2 = z * _fma(w, _fma(w, _fma(w, lg7, lg5), lg3), lg1)
     lnm = f - (hfsq - s * (hfsq + (t1 + t2)))                            # ln m, |.| <= ln(2)/2
     a = ph * e                                                           # p log2 x = a + (pl e + p log2 m)
-    ka = (a + _MAGIC) - _MAGIC
+    ka = (a + magic) - magic
     r2 = (a - ka) + (pl * e + pln2 * lnm)
-    k2 = (r2 + _MAGIC) - _MAGIC
-    kf = min(max(ka + k2, -2000.0), 2000.0)                              # beyond: 0 or inf either way
-    k1 = (0.5 * kf - 0.25 + _MAGIC) - _MAGIC                             # floor(kf / 2): 2^k = 2^k1 2^(k - k1)
-    y = (r2 - k2) * _LN2                                                 # |y| <= ln(2)/2
+    k2 = (r2 + magic) - magic
+    kf = min(max(ka + k2, -kmax), kmax)                                  # beyond: 0 or inf either way
+    k1 = (0.5 * kf - 0.25 + magic) - magic                               # floor(kf / 2): 2^k = 2^k1 2^(k - k1)
+    y = (r2 - k2) * ln2                                                  # |y| <= ln(2)/2
     y2 = y * y
     y4 = y2 * y2
-    ex = _fma(y4 * y4, _fma(y4, _fma(_E13, y, _E12), _fma(y2, _fma(_E11, y, _E10), _fma(_E9, y, _E8))),
-              _fma(y4, _fma(y2, _fma(_E7, y, _E6), _fma(_E5, y, _E4)), _fma(y2, _fma(_E3, y, _E2), 1.0 + y)))
+    ex = _fma(y4 * y4, _fma(y4, _fma(e13, y, e12), _fma(y2, _fma(e11, y, e10), _fma(e9, y, e8))),
+              _fma(y4, _fma(y2, _fma(e7, y, e6), _fma(e5, y, e4)), _fma(y2, _fma(e3, y, e2), 1.0 + y)))
     return ex * _exp2i(k1) * _exp2i(kf - k1)
 
 
 @njit(cache=True, inline="always")
-def _rate_powers(x, y, off, hi, ph, pl, pln2, out):
+def _rate_powers(x, y, off, hi, ph, pl, pln2, c, out):
     """``out[j] = |d'_j|^p`` on the closed contacts ``0..hi`` with ``d'_j != 0``, else 0 (positions ``x``, velocities
     ``y``, padded): the power law's one transcendental, in a loop of its own (it packs there; inside the force loop
     its many constants and long dependency chains would crowd the registers)."""
     for j in range(hi + 1):
         dd = y[j] - y[j + 1]
         on = (x[j] - x[j + 1] + off[j] > 0.0) & (dd != 0.0)
-        out[j] = _powpos(abs(dd) if on else 1.0, ph, pl, pln2) * (1.0 if on else 0.0)
+        out[j] = _powpos(abs(dd) if on else 1.0, ph, pl, pln2, c) * (1.0 if on else 0.0)
 
 
 @njit(cache=True, inline="always")
@@ -558,6 +606,7 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
     ph = np.float64(np.float32(pw))     # p = ph + pl (exact), ph with 24 significant bits (_powpos)
     pl = pw - ph
     pln2 = pw * _INV_LN2
+    pc = _pow_constants()
     n4 = q4 // 4
     q1 = (n4 & 1) != 0
     q2 = (n4 & 2) != 0
@@ -571,7 +620,7 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
             # force loops repeated per stage on purpose, fused with the stage updates (as run_rk4)
             # stage 1 at (u, v); the hysteretic branch of each contact is frozen for the step here
             if law == LAW_POWER:
-                _rate_powers(u, v, off, hi, ph, pl, pln2, xpw)
+                _rate_powers(u, v, off, hi, ph, pl, pln2, pc, xpw)
             dd = v[0] - v[1]
             if law == LAW_HYSTERETIC:
                 unl[0] = khy if dd < 0.0 else 0.0
@@ -595,7 +644,7 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
                 w[i] = v[i] + hh * a
             # stage 2 at (u + h/2 v, v + h/2 a1)
             if law == LAW_POWER:
-                _rate_powers(p, w, off, hi, ph, pl, pln2, xpw)
+                _rate_powers(p, w, off, hi, ph, pl, pln2, pc, xpw)
             fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0],
                             law, xpw[0], q1, q2, qq, h2, h1)
             work[0] += h_3 * pj
@@ -614,7 +663,7 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
                 w[i] = v[i] + hh * a
             # stage 3 at (u + h/2 v2, v + h/2 a2)
             if law == LAW_POWER:
-                _rate_powers(p, w, off, hi, ph, pl, pln2, xpw)
+                _rate_powers(p, w, off, hi, ph, pl, pln2, pc, xpw)
             fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0],
                             law, xpw[0], q1, q2, qq, h2, h1)
             work[0] += h_3 * pj
@@ -633,7 +682,7 @@ def _rk4_lossy(u, v, work, beta, off, clin, kkk, khc, khy, law, pw, q4, g, gm, f
                 w[i] = v[i] + h * a
             # stage 4 at (u + h v3, v + h a3), then the step
             if law == LAW_POWER:
-                _rate_powers(p, w, off, hi, ph, pl, pln2, xpw)
+                _rate_powers(p, w, off, hi, ph, pl, pln2, pc, xpw)
             fl, pj = _lossy(p[0] - p[1] + off[0], w[0] - w[1], beta[0], clin[0], kkk, khc, khy, unl[0],
                             law, xpw[0], q1, q2, qq, h2, h1)
             work[0] += h_6 * pj

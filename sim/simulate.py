@@ -152,9 +152,9 @@ def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, in
     error there alone costs the ledger 5.7e-9 of E0 at dt = 1e-7 s, every law alike, and sits in the very first
     steps (sub-stepping the first one removes 95 % of it, the first 10 99.6 %: 2e-11 of E0 left). The rule counts
     steps, not contact times: the onset is self-similar while ``t << tau``, so its error lies in the first steps
-    whatever the contact time. Cost: 90 extra steps (0.05 % of the paper's 20 ms run). The lossless kernel, the dashpot (``damping=c`` or ``Dissipation("dashpot", ...)``,
-    with or without drag, so that a weak drag tends to the dashpot) and a lossless ``Dissipation`` keep the
-    single-step start: their results are unchanged bit for bit.
+    whatever the contact time. Cost: 90 extra steps (0.05 % of the paper's 20 ms run). The lossless kernel, the
+    dashpot (``damping=c`` or ``Dissipation("dashpot", ...)``, with or without drag, so that a weak drag tends
+    to the dashpot) and a lossless ``Dissipation`` keep the single-step start: results unchanged bit for bit.
 
     Memory is that of the stored samples: 2 arrays x n_beads x n_t x 8 B (a 1000-bead, 50 ms run
     at 1 MHz: 2 x 1000 x 50001 x 8 B = 0.8 GB). Cost is linear in beads x steps.

@@ -106,8 +106,9 @@ def test_power_law_quarter_exponents_are_continuous():
 def _powpos_many(x, p):
     out = np.empty_like(x)
     ph = np.float64(np.float32(p))
+    c = _kernels._pow_constants()
     for i in range(x.size):
-        out[i] = _kernels._powpos(x[i], ph, p - ph, p * _kernels._INV_LN2)
+        out[i] = _kernels._powpos(x[i], ph, p - ph, p * _kernels._INV_LN2, c)
     return out
 
 
@@ -125,7 +126,8 @@ def test_vectorised_rate_power_against_pow(p):
     assert ulp.max() <= 4 and np.median(ulp) == 0
     np.testing.assert_allclose(got[~normal], want[~normal], rtol=0, atol=2 * 5e-324)
     ph = float(np.float32(p))
-    py = [_kernels._powpos.py_func(xi, ph, p - ph, p * _kernels._INV_LN2) for xi in x[::997]]
+    c = _kernels._pow_constants.py_func()
+    py = [_kernels._powpos.py_func(xi, ph, p - ph, p * _kernels._INV_LN2, c) for xi in x[::997]]
     np.testing.assert_array_equal(py, got[::997])
 
 
