@@ -510,11 +510,12 @@ def _powpos(x, ph, pl, pln2, c):
     return ex * _exp2i(k1) * _exp2i(kf - k1)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")  # no zero check on _powpos's division (by 1.7..2.5): the loop vectorises
 def _rate_powers(x, y, off, hi, ph, pl, pln2, c, out):
     """``out[j] = |d'_j|^p`` on the closed contacts ``0..hi`` with ``d'_j != 0``, else 0 (positions ``x``, velocities
     ``y``, padded): the power law's one transcendental, in a loop of its own (it packs there; inside the force loop
-    its many constants and long dependency chains would crowd the registers)."""
+    its many constants and long dependency chains would crowd the registers), and a function of its own, compiled
+    once (not inlined four times into every law's kernel: that doubled the cold compile time)."""
     for j in range(hi + 1):
         dd = y[j] - y[j + 1]
         on = (x[j] - x[j + 1] + off[j] > 0.0) & (dd != 0.0)
@@ -734,7 +735,7 @@ def run_rk4_hc(u, v, work, beta, off, clin, kkk, khc, khy, pw, q4, g, gm, fext, 
                n_samples, out_u, out_v, out_w, col0, track)
 
 
-@njit(cache=True, error_model="numpy")  # no zero check on _powpos's division (by 1.7..2.5): the loops vectorise
+@njit(cache=True)
 def run_rk4_power(u, v, work, beta, off, clin, kkk, khc, khy, pw, q4, g, gm, fext, invm, h, n_sub, n_samples,
                   out_u, out_v, out_w, col0, track):
     """RK4 with the power law, any exponent (:func:`_powpos` on the closed contacts, vectorised; :func:`_rk4_lossy`)."""
