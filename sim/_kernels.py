@@ -24,12 +24,15 @@ Each force evaluation is one fused pass over the bodies: the force of the contac
 acceleration from it and the force carried from the left, and the body's next-stage position,
 written in place (both its contacts are already evaluated, so only read-ahead remains).  LLVM
 vectorises this loop (the carried force is a first-order recurrence) into packed square roots.
-Scratch arrays are allocated once per call, never in the time loop; fastmath is off.  With no
+Scratch arrays are allocated once per call, never in the time loop; fastmath is off. The power law's
+vectorised exp/log (:func:`_powpos`) uses two LLVM intrinsics, ``llvm.fma`` (:func:`_fma`) and an empty inline asm
+(:func:`_opaque`), each with a plain-Python twin that gives the same bits under ``NUMBA_DISABLE_JIT``.  With no
 offsets and no external forces the integrators skip the bodies still exactly at rest ahead of the
 wave (``track``), which changes no bit of the result.
 """
 
 import math
+import platform
 from fractions import Fraction
 
 import numpy as np
@@ -440,6 +443,8 @@ def _llvm_opaque_int(typingctx, x):
 
 @overload(_opaque, inline="always")
 def _opaque_compiled(x):
+    if platform.machine().lower() not in ("x86_64", "amd64"):   # the register constraints are x86's; elsewhere a no-op
+        return lambda x: x
     if isinstance(x, types.Integer):
         return lambda x: _llvm_opaque_int(x)
     return lambda x: _llvm_opaque(x)
