@@ -8,6 +8,7 @@ Reference numbers: /work/shared/physics/dissipation.md (docs/DESIGN.md, "Dissipa
 import h5py
 import numpy as np
 import pytest
+from numba import njit
 from scipy.integrate import solve_ivp
 
 import sim
@@ -99,6 +100,35 @@ def test_power_law_quarter_exponents_are_continuous():
     b = sim.simulate(chain, 5e-4, dissipation=D("power", gamma=5.207, p=1.75 + 1e-9))
     np.testing.assert_allclose(a.v, b.v, rtol=0, atol=1e-9)
     np.testing.assert_allclose(a.dissipated_energy(), b.dissipated_energy(), rtol=1e-7)
+
+
+@njit(cache=True)
+def _powpos_many(x, p):
+    out = np.empty_like(x)
+    ph = np.float64(np.float32(p))
+    c = _kernels._pow_constants()
+    for i in range(x.size):
+        out[i] = _kernels._powpos(x[i], ph, p - ph, p * _kernels._INV_LN2, c)
+    return out
+
+
+@pytest.mark.parametrize("p", [0.3, 1.2345, 1.7, 2.3, 3.9])
+def test_vectorised_rate_power_against_pow(p):
+    """The power law's |d'|^p off the quarter exponents (adds, multiplies, one division, bit casts; no libm call,
+    so it vectorises) is within 4 ulp of pow from 1e-300 to 100 (median 0 ulp), subnormals included; plain Python
+    (NUMBA_DISABLE_JIT) computes the same bits."""
+    rng = np.random.default_rng(7)
+    x = np.concatenate([10.0 ** rng.uniform(-300, 2, 20000), 10.0 ** rng.uniform(-8, 1, 20000),
+                        rng.uniform(0.5, 2.0, 5000), [1.0, 2.0, 0.5, 2.0 ** -1022, 1e-310, 5e-324]])
+    got, want = _powpos_many(x, p), x ** p
+    normal = want >= 2.0 ** -1022
+    ulp = np.abs(got - want)[normal] / np.spacing(want[normal])
+    assert ulp.max() <= 4 and np.median(ulp) == 0
+    np.testing.assert_allclose(got[~normal], want[~normal], rtol=0, atol=2 * 5e-324)
+    ph = float(np.float32(p))
+    c = _kernels._pow_constants.py_func()
+    py = [_kernels._powpos.py_func(xi, ph, p - ph, p * _kernels._INV_LN2, c) for xi in x[::997]]
+    np.testing.assert_array_equal(py, got[::997])
 
 
 def test_hysteretic_restitution_is_sqrt_eps_at_every_speed():
@@ -231,14 +261,37 @@ def test_ledger_on_the_resonant_chain(name):
     assert sim.simulate(chain, 1e-3, dissipation=REALISTIC[name], dt=5e-8).energy_error() <= 3.5e-9
 
 
+START_STEPPED = {**{k: v for k, v in REALISTIC.items() if "dashpot" not in k},
+                 "power p=1.7": D("power", gamma=5.207, p=1.7), "kuwabara-kono+drag": D("kuwabara-kono", A=1.05e-7,
+                                                                                       drag_tau=0.02)}
+
+
+@pytest.mark.parametrize("name", list(START_STEPPED))
+def test_sub_stepped_start_closes_the_ledger(name):
+    """R1, 34 beads, 1 ms, dt = 1e-7 s: the striker touches bead 1 at zero overlap, so the first steps land on the
+    contact force's singular onset; alone they cost the ledger 5.7e-9 E0 (Kuwabara-Kono, drag and both together
+    went to 1.1e-8 here before). The laws other than the dashpot integrate their first 10 steps at dt / 10: that
+    error is gone (< 1e-10 at the first sample) and the ledger is <= 6e-9. Exactly 10 steps, whatever the
+    sampling: a sample of 1 step (10 MHz) gives the same state at 1 us."""
+    chain = sim.paper_chain("R1", 34)
+    res = sim.simulate(chain, 1e-3, dissipation=START_STEPPED[name])
+    e, w = res.total_energy(), res.dissipated_energy()
+    assert abs(e[1] + w[1] - e[0]) / e[0] < 1e-10
+    assert res.energy_error() <= 6e-9
+    fine = sim.simulate(chain, 2e-6, dissipation=START_STEPPED[name], sample_rate=1e7)
+    np.testing.assert_allclose(fine.v[:, 10], res.v[:, 1], rtol=1e-13, atol=1e-20)
+    assert sim.simulate(chain, 1e-3, dissipation=START_STEPPED[name], dt=5e-8).energy_error() <= 3.5e-9
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["dashpot", "kuwabara-kono", "hunt-crossley", "power", "hysteretic", "drag"])
+@pytest.mark.parametrize("name", ["dashpot", "kuwabara-kono", "hunt-crossley", "power", "hysteretic", "drag",
+                                  "kuwabara-kono+drag"])
 def test_ledger_on_the_paper_setup(name):
-    """R1, 300 beads, 20 ms, dt = 1e-7 s: the ledger stays at the lossless run's own error (9.4e-9; the elastic
-    impact at t = 0 alone is 5.7e-9): 6e-9 (dashpot, hysteretic, drag) to 1.4e-8 (Kuwabara-Kono, whose force
-    vanishes 1.5 A before the contact opens, within two steps); see benchmarks/README.md."""
-    res = sim.simulate(sim.paper_chain("R1", 300), 20e-3, dissipation=REALISTIC[name])
-    assert res.energy_error() < 1.5e-8
+    """R1, 300 beads, 20 ms, dt = 1e-7 s: the ledger is <= 1e-8 (the lossless run's own error is 9.4e-9, 5.7e-9 of
+    it the elastic impact at t = 0, which the sub-stepped start removes for the laws but the dashpot): 4.7e-9
+    (hysteretic) to 9.5e-9 (power, p = 1.75); see benchmarks/README.md."""
+    res = sim.simulate(sim.paper_chain("R1", 300), 20e-3, dissipation={**REALISTIC, **START_STEPPED}[name])
+    assert res.energy_error() <= 1e-8
     assert res.dissipated_energy()[-1] / res.total_energy()[0] > 0.2
 
 
