@@ -7,7 +7,10 @@ users cause (bad files, bad options) are printed as one line, without a tracebac
 from __future__ import annotations
 
 import argparse
+import atexit
+import os
 import sys
+import threading
 
 from ._version import __version__
 from .commands import fit, init, inspect, paper, report, simulate, sweep, synth
@@ -47,5 +50,31 @@ def main(argv=None) -> int:
         return 1
 
 
+def entry() -> None:
+    """The console script and ``python -m ldvkit``: :func:`main`, then a quick exit with its code.
+
+    When :func:`main` returns, every output is written and closed (atomically, DESIGN.md), so the
+    interpreter's own teardown of the modules a command loaded (numba's LLVM, matplotlib, h5py, pandas:
+    0.4-1.2 s after ``ldvkit report`` on two cores, issue 21) does nothing a user needs. ``entry`` runs
+    the exit handlers (:mod:`atexit`: multiprocessing's worker clean-up, logging, ``weakref.finalize``),
+    flushes the standard streams and leaves with :func:`os._exit`. An exception or ``SystemExit``
+    (``--help``, a usage error) leaves the normal way. Scripts and tests call :func:`main`, which never
+    exits the interpreter.
+    """
+    rc = main()
+    try:
+        shutdown = getattr(threading, "_shutdown", None)   # what the interpreter does first at exit:
+        if shutdown is not None:                             # join the threads that are not daemons
+            shutdown()
+        atexit._run_exitfuncs()
+    finally:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):      # a closed pipe (``ldvkit ... | head``): nothing left to say
+                pass
+        os._exit(rc)
+
+
 if __name__ == "__main__":       # pragma: no cover
-    sys.exit(main())
+    entry()
