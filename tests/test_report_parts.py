@@ -10,7 +10,7 @@ import pytest
 
 from ldvkit import _html as H
 from ldvkit import align, analysis, stitch
-from ldvkit.report import outdir, summary
+from ldvkit.report import outdir, quantities, summary
 
 EVIL = '<script>alert(1)</script>"\' onload="x'
 
@@ -206,13 +206,15 @@ def test_simulation_resampled_onto_the_measured_grid():
     m = SurfaceMap(t_sim, [1, 2], np.stack([np.sin(2e4 * t_sim), t_sim])[None], [0, 1], [1, 1], [True, False],
                    0.94, 0.94)
     t = np.arange(-10, 120) * 1e-6 + 0.25e-6
-    g = build._sim_on_grid(m, t)
+    g = quantities.sim_on_grid(m, t)
     assert g.v.shape == (1, 2, t.size)
     before, inside, after = t < 0, (t >= 0) & (t <= t_sim[-1]), t > t_sim[-1]
     assert np.all(g.v[0, :, before] == 0.0)              # at rest before the impact
     np.testing.assert_allclose(g.v[0, 1, inside], t[inside], rtol=0, atol=1e-15)   # linear: exact
     assert np.all(np.isnan(g.v[0, :, after]))
-    assert build._sim_on_grid(m, t_sim) is m
+    assert quantities.sim_on_grid(m, t_sim) is m
+    with pytest.deprecated_call(match="sim_on_grid"):
+        assert build._sim_on_grid is quantities.sim_on_grid
 
 
 def test_trimmed_spectra_draw_the_same_figures():

@@ -33,6 +33,7 @@ import numpy as np
 
 from .. import align, analysis, io
 from .. import stitch as _stitch
+from .._deprecation import module_getattr
 from .._files import default_permissions
 from .._pool import process_pool
 from .._version import __version__
@@ -50,7 +51,8 @@ __all__ = ["build_report", "check_folder", "FolderAnalysis", "default_jobs", "pa
            "Quantities", "compute_quantities", "choose_runs", "longest_run", "energy_window", "simulate_chain",
            "pick_triplet", "pick_overlay_particles"]
 
-_sim_on_grid = sim_on_grid          # old private name (tests and scripts used it)
+# the old private name of sim_on_grid (tests and scripts used it)
+__getattr__ = module_getattr(__name__, {"_sim_on_grid": ("ldvkit.report.quantities.sim_on_grid", lambda: sim_on_grid)})
 
 
 def default_jobs() -> int:
