@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["umask", "default_permissions", "atomic_path", "atomic_write", "json_safe", "write_json", "staging_dir",
-           "swap_in"]
+           "staged_output", "swap_in"]
 
 
 def umask() -> int:
@@ -118,6 +118,23 @@ def staging_dir(out: Path) -> Path:
     before :func:`swap_in`, since a report is meant to be shared."""
     out.parent.mkdir(parents=True, exist_ok=True)
     return Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+
+
+@contextlib.contextmanager
+def staged_output(out: Path):
+    """Write OUT's new contents in a :func:`staging_dir`, then publish them in one step.
+
+    Yields the staging directory. On a normal exit it gets :func:`default_permissions` and is swapped in
+    for ``out`` (:func:`swap_in`); on an error (or Ctrl-C) it is removed and ``out`` is left as it was.
+    """
+    staged = staging_dir(out)
+    try:
+        yield staged
+        default_permissions(staged)
+        swap_in(staged, out)
+    except BaseException:
+        shutil.rmtree(staged, ignore_errors=True)
+        raise
 
 
 _RENAME_EXCHANGE = 2

@@ -4,7 +4,7 @@ import stat
 
 import pytest
 
-from ldvkit._files import atomic_path, atomic_write, default_permissions, umask
+from ldvkit._files import atomic_path, atomic_write, default_permissions, staged_output, umask
 
 
 def test_atomic_write_replaces_and_uses_umask_permissions(tmp_path):
@@ -37,3 +37,16 @@ def test_default_permissions_on_a_tree(tmp_path):
     default_permissions(d)
     assert stat.S_IMODE(f.stat().st_mode) == 0o666 & ~umask()
     assert stat.S_IMODE((d / "sub").stat().st_mode) == 0o777 & ~umask()
+
+
+def test_staged_output_publishes_on_success_and_leaves_out_alone_on_error(tmp_path):
+    out = tmp_path / "out"
+    with staged_output(out) as staged:
+        (staged / "a.txt").write_text("new")
+    assert (out / "a.txt").read_text() == "new"
+    with pytest.raises(RuntimeError):
+        with staged_output(out) as staged:
+            (staged / "a.txt").write_text("half-written")
+            raise RuntimeError("failed while writing")
+    assert (out / "a.txt").read_text() == "new"                      # the earlier output, untouched
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]     # no staging directory left behind

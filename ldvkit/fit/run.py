@@ -4,13 +4,12 @@ from __future__ import annotations
 import dataclasses
 import datetime as _dt
 import math
-import shutil
 import time
 from pathlib import Path
 
 import numpy as np
 
-from .._files import default_permissions, json_safe, staging_dir, swap_in, write_json
+from .._files import json_safe, staged_output, write_json
 from .._version import __version__
 from . import budget as _budget
 from . import data as _data
@@ -370,18 +369,11 @@ def fit_folders(folders, out, **options):
         _laws.law_params(name)
     out_r = check_out(folders + [str(f) for f in options.get("budget_folders", ())], out)
     doc, data, problems, results, fitted_sims = compute(folders, **options)
-    staged = staging_dir(out_r)
-    try:
+    with staged_output(out_r) as staged:
         write_json(doc, staged / "fit.json")
         _write_h5(staged / "fit.h5", fitted_sims, doc)
         html = _page.render(doc, data, problems, results, fitted_sims)
         (staged / "fit.html").write_text(html, encoding="utf-8")
-        default_permissions(staged)
-        swap_in(staged, out_r)
-        staged = None
-    finally:
-        if staged is not None:
-            shutil.rmtree(staged, ignore_errors=True)
     return doc
 
 

@@ -22,7 +22,6 @@ import datetime as _dt
 import os
 import platform
 import shlex
-import shutil
 import time
 import warnings
 from collections import Counter
@@ -34,13 +33,13 @@ import numpy as np
 from .. import align, analysis, io
 from .. import stitch as _stitch
 from .._deprecation import module_getattr
-from .._files import default_permissions
+from .._files import staged_output
 from .._pool import process_pool
 from .._version import __version__
 from ..io import hdf5
 from ..defaults import DPI
 from .checks import run_checks
-from .outdir import check_out, staging_dir, swap_in
+from .outdir import check_out
 from .page import render_page
 from .quantities import (Quantities, choose_runs, compute_quantities, energy_window, longest_run,
                          pick_overlay_particles, pick_triplet, report_fit, sim_on_grid, simulate_chain)
@@ -353,7 +352,7 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
     out_r = check_out(folder, out)
     timings = {}
     shotset, stage = _read(folder, t_window=t_window, progress=progress, timings=timings, method=method)
-    executor = staged = None
+    executor = None
     if jobs > 1:
         # one pool for the simulation (its first run compiles the kernel: start it now) and the figures
         _figs.warm_up()
@@ -383,43 +382,39 @@ def _build(folder, out, *, compare_sim, rescale, method, t_window, jobs, progres
         timings["figures_s"] = time.perf_counter() - t0
 
         # write
-        staged = staging_dir(out_r)
-        (staged / "figures").mkdir()
-        for task in tasks:
-            (staged / "figures" / f"{task.name}.png").write_bytes(pngs[task.name])
-            for fmt, data in vector.get(task.name, {}).items():
-                (staged / "figures" / f"{task.name}.{fmt}").write_bytes(data)
-        options = {"compare_sim": sim_map is not None, "rescale": bool(rescale), "method": method, "jobs": jobs,
-                   "dpi": dpi, "t_window": list(t_window) if isinstance(t_window, tuple) else t_window,
-                   "formats": ["png"] + [f for f in formats if f != "png"]}
-        command = " ".join(["ldvkit report", shlex.quote(str(folder)), "-o", shlex.quote(str(out))]
-                           + ([] if sim_map is not None else ["--no-compare-sim"]) + ([] if rescale else ["--raw"])
-                           + ([] if method == "hertz" else ["--method", shlex.quote(method)])
-                           + ([] if not isinstance(t_window, tuple) else [f"--window={t_window[0]!r},{t_window[1]!r}"]))
-        provenance = {"source_folder": str(folder.resolve()), "command": command, "ldvkit_version": __version__,
-                      "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-                      "python": _machine(), "options": options}
-        hdf5.save_map(smap, staged / "stitched.h5", provenance=provenance)
-        summary = build_summary(version=__version__, shotset=shotset, processed=processed, entries=entries,
-                                smap=smap, meas=meas, sim_map=sim_map, sim_q=sim_q, options=options, notes=notes,
-                                provenance=provenance, window=window)
-        summary["checks"] = [c.to_json() for c in checks]
-        summary["warnings"] = _warning_lines(caught)
-        if fit_part is not None:
-            summary["fit"] = fit_part["summary"]
-            write_json(fit_part["doc"], staged / "fit.json")
-        timings["total_s"] = time.perf_counter() - t_start
-        summary["timings_s"] = {k: round(v, 3) for k, v in timings.items()}
-        write_json(summary, staged / "summary.json")
-        page = render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, processed,
-                           fit=None if fit_part is None else fit_part["doc"])
-        (staged / "report.html").write_text(page, encoding="utf-8")
-        default_permissions(staged)
-        swap_in(staged, out_r)
-        staged = None
+        with staged_output(out_r) as staged:
+            (staged / "figures").mkdir()
+            for task in tasks:
+                (staged / "figures" / f"{task.name}.png").write_bytes(pngs[task.name])
+                for fmt, data in vector.get(task.name, {}).items():
+                    (staged / "figures" / f"{task.name}.{fmt}").write_bytes(data)
+            options = {"compare_sim": sim_map is not None, "rescale": bool(rescale), "method": method, "jobs": jobs,
+                       "dpi": dpi, "t_window": list(t_window) if isinstance(t_window, tuple) else t_window,
+                       "formats": ["png"] + [f for f in formats if f != "png"]}
+            command = " ".join(["ldvkit report", shlex.quote(str(folder)), "-o", shlex.quote(str(out))]
+                               + ([] if sim_map is not None else ["--no-compare-sim"]) + ([] if rescale else ["--raw"])
+                               + ([] if method == "hertz" else ["--method", shlex.quote(method)])
+                               + ([] if not isinstance(t_window, tuple)
+                                  else [f"--window={t_window[0]!r},{t_window[1]!r}"]))
+            provenance = {"source_folder": str(folder.resolve()), "command": command, "ldvkit_version": __version__,
+                          "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+                          "python": _machine(), "options": options}
+            hdf5.save_map(smap, staged / "stitched.h5", provenance=provenance)
+            summary = build_summary(version=__version__, shotset=shotset, processed=processed, entries=entries,
+                                    smap=smap, meas=meas, sim_map=sim_map, sim_q=sim_q, options=options, notes=notes,
+                                    provenance=provenance, window=window)
+            summary["checks"] = [c.to_json() for c in checks]
+            summary["warnings"] = _warning_lines(caught)
+            if fit_part is not None:
+                summary["fit"] = fit_part["summary"]
+                write_json(fit_part["doc"], staged / "fit.json")
+            timings["total_s"] = time.perf_counter() - t_start
+            summary["timings_s"] = {k: round(v, 3) for k, v in timings.items()}
+            write_json(summary, staged / "summary.json")
+            page = render_page(summary, tasks, pngs, experiment, shotset, smap, meas, sim_q, processed,
+                               fit=None if fit_part is None else fit_part["doc"])
+            (staged / "report.html").write_text(page, encoding="utf-8")
     finally:
-        if staged is not None:
-            shutil.rmtree(staged, ignore_errors=True)
         if executor is not None:
             executor.shutdown(cancel_futures=True)
     return json_safe(summary)
