@@ -16,21 +16,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import resource
-import subprocess
 import tempfile
 import time
 from pathlib import Path
-
-
-def machine():
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
-        model = next(line.split(":", 1)[1].strip() for line in out.splitlines() if "Model name" in line)
-    except Exception:  # noqa: BLE001 - informational only
-        model = platform.processor()
-    return f"{model}, {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}"
+from _machine import machine  # noqa: E402  (benchmarks/, the script's folder)
 
 
 def cpu_s():

@@ -15,9 +15,6 @@ Run:  python benchmarks/bench_sim.py [--repeat 3] [--quick]
 """
 
 import argparse
-import os
-import platform
-import subprocess
 import time
 
 import numpy as np
@@ -26,19 +23,11 @@ from scipy.integrate import solve_ivp
 import sim
 from sim import _kernels
 from sim.result import _system
+from _machine import machine  # noqa: E402  (benchmarks/, the script's folder)
 
 T_END = 20e-3
 DT = 1e-7
 V0 = 0.94
-
-
-def machine():
-    try:
-        model = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
-        model = next(line.split(":", 1)[1].strip() for line in model.splitlines() if "Model name" in line)
-    except Exception:  # noqa: BLE001 - informational only
-        model = platform.processor()
-    return f"{model}, {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}"
 
 
 def best(fn, repeat):

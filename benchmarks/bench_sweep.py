@@ -19,9 +19,7 @@ Run:  python benchmarks/bench_sweep.py [--repeat 3] [--jobs 2] [--quick]
 import argparse
 import os
 import pickle
-import platform
 import resource
-import subprocess
 import tempfile
 import time
 
@@ -30,15 +28,7 @@ import numpy as np
 from ldvkit import sweep
 from ldvkit.sweep import metrics as M
 from ldvkit.sweep.tasks import make_tasks, run_task, warm_worker
-
-
-def machine():
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
-        model = next(line.split(":", 1)[1].strip() for line in out.splitlines() if "Model name" in line)
-    except Exception:  # noqa: BLE001 - informational only
-        model = platform.processor()
-    return f"{model}, {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}"
+from _machine import machine  # noqa: E402  (benchmarks/, the script's folder)
 
 
 def timed(fn):
