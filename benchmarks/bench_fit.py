@@ -20,7 +20,7 @@ import resource
 import tempfile
 import time
 from pathlib import Path
-from _machine import machine  # noqa: E402  (benchmarks/, the script's folder)
+from _machine import machine         # benchmarks/_machine.py (the script's folder is on sys.path)
 
 
 def cpu_s():

@@ -23,7 +23,7 @@ from scipy.integrate import solve_ivp
 import sim
 from sim import _kernels
 from sim.result import _system
-from _machine import machine  # noqa: E402  (benchmarks/, the script's folder)
+from _machine import machine         # benchmarks/_machine.py (the script's folder is on sys.path)
 
 T_END = 20e-3
 DT = 1e-7

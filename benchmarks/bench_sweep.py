@@ -28,7 +28,7 @@ import numpy as np
 from ldvkit import sweep
 from ldvkit.sweep import metrics as M
 from ldvkit.sweep.tasks import make_tasks, run_task, warm_worker
-from _machine import machine  # noqa: E402  (benchmarks/, the script's folder)
+from _machine import machine         # benchmarks/_machine.py (the script's folder is on sys.path)
 
 
 def timed(fn):
