@@ -5,7 +5,6 @@ Needs ``/usr/bin/chromium`` (Debian: ``apt-get install -y chromium``); skipped c
 import os
 import shutil
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest

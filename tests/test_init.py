@@ -11,7 +11,7 @@ from ldvkit import Shot
 from ldvkit.cli import main
 from ldvkit.commands.init import compile_pattern, detect_pattern, plan_folder
 from ldvkit.experiment import read_experiment
-from ldvkit.io import read_folder, read_shot, write_shot
+from ldvkit.io import read_folder, write_shot
 
 FORMATS = ("native", "keysight", "tektronix", "picoscope")
 

@@ -14,7 +14,6 @@ figures are rendered in the pool; ``claims.json``, ``data.h5``, ``figures/*.png`
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import platform
 import time
@@ -27,7 +26,7 @@ import sim
 
 from .. import analysis  # noqa: F401  (imported before forking: scipy.signal & co. once, in the parent)
 from .. import plot, sweep
-from .._files import atomic_write
+from .._files import atomic_write, write_json
 from .._pool import use_pool
 from .._version import __version__
 from ..defaults import DT_S, METHOD
@@ -313,7 +312,7 @@ def _write(out, results, pngs, meta, stages, t_start):
     for name, png in pngs.items():
         atomic_write(out / "figures" / f"{name}.png", png)
     write_data(out / "data.h5", results, meta)
-    atomic_write(out / "claims.json", json.dumps(claim_list, indent=1, allow_nan=False) + "\n")
+    write_json(claim_list, out / "claims.json")      # strict JSON, as summary.json and fit.json
     stages.timings["writing"] = round(time.perf_counter() - stages.timings["writing"], 2)   # all but the page
     stages.timings["total_s"] = round(time.perf_counter() - t_start, 2)
     meta["timings_s"] = dict(stages.timings)

@@ -83,6 +83,5 @@ def test_process_nothing_ok_lists_reasons(small_run):
     assert P.shots == [] and all(r["reason"].startswith("saturated LDV") for r in P.records)
     with pytest.raises(ValueError, match="saturated LDV"):
         align.process(ss, t_window=None)
-    from ldvkit import stitch
     with pytest.raises(ValueError, match="no ok shot"):
         stitch.stitch(P)
