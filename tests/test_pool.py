@@ -2,6 +2,7 @@
 (with Linux's parent-death signal, and with the portable watchdog thread alone), and ``ldvkit report`` /
 ``ldvkit sweep`` / ``ldvkit paper`` killed with SIGKILL mid-run, their workers found through /proc.
 """
+import contextlib
 import os
 import signal
 import subprocess
@@ -58,6 +59,17 @@ def _env():
     return env
 
 
+@contextlib.contextmanager
+def _child(args, **kw):
+    """``args`` started as a subprocess (stdout and stderr piped, text), killed on the way out if still running."""
+    proc = subprocess.Popen(args, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, **kw)
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
 def _kill_and_check(proc, n_workers, *, wait_s=120.0):
     """Wait until `proc` has at least `n_workers` descendants, SIGKILL it, and require all of them gone."""
     t_end = time.monotonic() + wait_s
@@ -111,14 +123,9 @@ _PARENT = textwrap.dedent("""
 
 @pytest.mark.parametrize("where", ["main", "thread"], ids=["pdeathsig+watchdog", "watchdog-only"])
 def test_pool_workers_end_when_parent_is_killed(where):
-    proc = subprocess.Popen([sys.executable, "-c", _PARENT, where], env=_env(), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-    try:
+    with _child([sys.executable, "-c", _PARENT, where]) as proc:
         workers = _kill_and_check(proc, 2, wait_s=60)
         assert len(workers) == 2
-    finally:
-        if proc.poll() is None:
-            proc.kill()
 
 
 def test_pool_watchdog_ends_worker_without_parent_death_signal():
@@ -132,14 +139,9 @@ def test_pool_watchdog_ends_worker_without_parent_death_signal():
         print("ready", flush=True)
         time.sleep(600)
     """)
-    proc = subprocess.Popen([sys.executable, "-c", code], env=_env(), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-    try:
+    with _child([sys.executable, "-c", code]) as proc:
         assert proc.stdout.readline().strip() == "ready"
         _kill_and_check(proc, 1, wait_s=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
 
 
 def test_pool_runs_tasks_and_keeps_workers_while_parent_lives():
@@ -158,39 +160,26 @@ def _pid_after(s):
 
 
 def _cli(args, tmp_path):
-    return subprocess.Popen([sys.executable, "-m", "ldvkit", *args], cwd=tmp_path, env=_env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return _child([sys.executable, "-m", "ldvkit", *args], cwd=tmp_path)
 
 
 def test_killed_report_leaves_no_worker(tmp_path):
     out = tmp_path / "out"
-    proc = _cli(["report", str(ROOT / "sample_data" / "R1"), "-o", str(out), "-j", "2", "-q"], tmp_path)
-    try:
+    with _cli(["report", str(ROOT / "sample_data" / "R1"), "-o", str(out), "-j", "2", "-q"], tmp_path) as proc:
         _kill_and_check(proc, 2)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
     assert not out.exists()
 
 
 def test_killed_sweep_leaves_no_worker(tmp_path):
-    proc = _cli(["sweep", "mass_ratio=0.3:0.65:8", "--beads", "300", "--t-end", "0.02", "-o", str(tmp_path / "sw"),
-                 "-j", "2", "-q"], tmp_path)
-    try:
+    with _cli(["sweep", "mass_ratio=0.3:0.65:8", "--beads", "300", "--t-end", "0.02", "-o", str(tmp_path / "sw"),
+                "-j", "2", "-q"], tmp_path) as proc:
         _kill_and_check(proc, 2)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
 
 
 @pytest.mark.slow
 def test_killed_paper_leaves_no_worker(tmp_path):
-    proc = _cli(["paper", "--quick", "-o", str(tmp_path / "paper"), "-j", "2", "-q"], tmp_path)
-    try:
+    with _cli(["paper", "--quick", "-o", str(tmp_path / "paper"), "-j", "2", "-q"], tmp_path) as proc:
         _kill_and_check(proc, 2, wait_s=300)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
 
 
 # ----------------------------------------------------------------------------------------------- use_pool
@@ -262,11 +251,6 @@ _HELPER_PARENT = textwrap.dedent("""
 
 
 def test_helper_ends_when_parent_is_killed():
-    proc = subprocess.Popen([sys.executable, "-c", _HELPER_PARENT], env=_env(), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-    try:
+    with _child([sys.executable, "-c", _HELPER_PARENT]) as proc:
         assert proc.stdout.readline().strip() == "ready"
         _kill_and_check(proc, 1, wait_s=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()

@@ -258,7 +258,7 @@ def render_all(tasks, *, jobs: int = 1, dpi: float = DPI, progress: bool = False
     big folder, many spectrum panels) is rendered here while the workers draw the others: pickling
     the whole map to a worker costs two copies of it for data that is only read (issue 9, scale).
     """
-    from tqdm.auto import tqdm
+    from tqdm.auto import tqdm  # lazy: tqdm.auto probes for IPython; only the figure stage needs it
     formats = ("png",) + tuple(f for f in dict.fromkeys(formats) if f != "png")
     out = {}
 
