@@ -1,6 +1,6 @@
 """Benchmark and accuracy table of the sim integrators (prints what benchmarks/README.md records).
 
-Run:  python benchmarks/bench_sim.py [--repeat 3] [--quick]
+Run:  python benchmarks/bench_sim.py [--repeat 3] [--quick] [--dissipation | --ledger]
 
 1. The paper's setup (R1, 300 beads, 20 ms, dt = 1e-7 s, v0 = 0.94 m/s): ``sim.simulate`` with each
    method (best of ``--repeat``, JIT cache warm), side by side with a plain vectorised numpy RK4 and
@@ -12,6 +12,10 @@ Run:  python benchmarks/bench_sim.py [--repeat 3] [--quick]
    the power law also at p = 1.7, off the quarter exponents: its exp/log kernel) side by side with the
    lossless rk4 on the same setup, interleaved: time, ratio, the ledger error max|E + W - E0|/E0 and W/E0 at
    20 ms. ``--dissipation`` runs only this part.
+4. ``--ledger`` (only this part, no timing): where the dissipative ledger's error comes from on the same setup.
+   The power law's error against p at dt = 1e-7 s and p = 1.7 at dt = 5e-8 s (the integrator's truncation at
+   contact events, not the any-p |d'|^p: the any-p path is also run at p = 1.75), and the motion front the
+   kernels track (last body not exactly at rest) for the lossless run, the dashpot and Kuwabara-Kono.
 """
 
 import argparse
@@ -152,11 +156,41 @@ def dissipation_table(repeat):
               f"   (median {np.median(tl):.3f} s)")
 
 
+def ledger_table():
+    """Part 4: the ledger error's sources (no timing)."""
+    chain = sim.paper_chain("R1", 300)
+    orig = _kernels.lossy_kernel
+
+    def run(law, dt=DT, any_p=False):
+        _kernels.lossy_kernel = (lambda code, q4=0: orig(code, 0)) if any_p else orig  # q4 = 0: the any-p path
+        try:
+            return sim.simulate(chain, T_END, sim.Striker(V0), dt=dt, dissipation=law, sample_rate=1e5)
+        finally:
+            _kernels.lossy_kernel = orig
+
+    print(f"\n== ledger max|E + W - E0|/E0: R1, 300 beads, {T_END * 1e3:g} ms, v0 = {V0} m/s, sampled at 100 kHz ==")
+    for pw, dt, any_p in ((1.5, DT, False), (1.6, DT, True), (1.7, DT, True), (1.75, DT, False), (1.75, DT, True),
+                          (2.0, DT, False), (1.7, DT / 2, True)):
+        res = run(sim.Dissipation("power", gamma=5.207, p=pw), dt, any_p)
+        path = "any-p |d'|^p" if any_p or (4 * pw) % 1 else "quarter exponents"
+        print(f"power gamma=5.207 p={pw:<5} dt={dt:.0e} s  ({path:<17}) {res.energy_error():.2e}")
+    print("\n== motion front (last body not exactly at rest; the kernels process it + 5) ==")
+    print(f"{'run':<26}{'mean':>7}{'at 2 ms':>9}{'4 ms':>6}{'8 ms':>6}   subnormal samples")
+    for name, law in (("lossless", None), ("dashpot c=4.449", sim.Dissipation("dashpot", c=4.449)),
+                      ("kuwabara-kono A=1.05e-7", sim.Dissipation("kuwabara-kono", A=1.05e-7))):
+        res = sim.simulate(chain, T_END, sim.Striker(V0), dt=DT, dissipation=law, sample_rate=1e5)
+        moving = (res.u != 0) | (res.v != 0)
+        front = (np.arange(1, moving.shape[0] + 1)[:, None] * moving).max(axis=0)
+        sub = sum(int(np.count_nonzero((np.abs(x) < np.finfo(float).tiny) & (x != 0))) for x in (res.u, res.v))
+        print(f"{name:<26}{front.mean():>7.1f}{front[200]:>9}{front[400]:>6}{front[800]:>6}   {sub}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="skip the dt search")
     ap.add_argument("--dissipation", action="store_true", help="only part 3 (the dissipative laws)")
+    ap.add_argument("--ledger", action="store_true", help="only part 4 (the ledger's sources; no timing)")
     args = ap.parse_args()
     print(f"machine: {machine()}")
     print(f"numba {__import__('numba').__version__}, numpy {np.__version__}")
@@ -165,6 +199,9 @@ def main():
     print(f"sim.warmup() (JIT compile or cache load): {time.perf_counter() - t:.2f} s")
     if args.dissipation:
         dissipation_table(args.repeat)
+        return
+    if args.ledger:
+        ledger_table()
         return
 
     chain = sim.paper_chain("R1", 300)
