@@ -326,13 +326,20 @@ def simulate(chain, t_end=20e-3, striker=Striker(), *, initial_velocity=None, in
                   initial_gap=gap, precompression=precompression, dissipation=dissipation, dissipated=out_w)
 
 
-def warmup():
+def warmup(drag=False):
     """Compile (or load from the numba cache) the kernels once, on a tiny chain.
 
     Call it in the parent before starting many worker processes so they do not all compile. Every dissipative law
     has its own kernel, with and without drag (the power law two: quarter exponents p = n/4 and any other p); this
     compiles the lossless methods, every law without drag and drag alone. A law combined with drag compiles (then
-    loads from the cache) on its first use: ~10 s CPU each, which would nearly double a cold warm-up.
+    loads from the cache) on its first use: ~10-16 s CPU each, which would nearly double a cold warm-up.
+
+    Parameters
+    ----------
+    drag : bool
+        Also every law combined with drag (the dashpot, Kuwabara-Kono, Hunt-Crossley, the power law at a quarter
+        exponent and at any other p, the hysteretic law): for a cache meant to hold every kernel (the test suite
+        fills it this way in a background process, tests/conftest.py).
     """
     ch = paper_chain("R1", 4)
     for meth in METHODS:
@@ -343,3 +350,10 @@ def warmup():
                 Dissipation("power", gamma=1.0, p=1.75), Dissipation("power", gamma=1.0, p=1.7),
                 Dissipation("hysteretic", eps=0.9), Dissipation(None, drag_tau=1.0)):
         simulate(ch, t_end=2e-6, dissipation=law)
+    if drag:
+        for law in (Dissipation("dashpot", c=1.0, drag_tau=1.0), Dissipation("kuwabara-kono", A=1e-7, drag_tau=1.0),
+                    Dissipation("hunt-crossley", alpha=0.01, drag_tau=1.0),
+                    Dissipation("power", gamma=1.0, p=1.75, drag_tau=1.0),
+                    Dissipation("power", gamma=1.0, p=1.7, drag_tau=1.0),
+                    Dissipation("hysteretic", eps=0.9, drag_tau=1.0)):
+            simulate(ch, t_end=2e-6, dissipation=law)

@@ -5,6 +5,9 @@ Reference numbers: /work/shared/physics/dissipation.md (docs/DESIGN.md, "Dissipa
 19.05 mm, light 15.978 mm; [num] values from an independent RK4 integrator.
 """
 
+import subprocess
+import sys
+
 import h5py
 import numpy as np
 import pytest
@@ -377,6 +380,23 @@ def test_dashpot_results_unchanged_bit_for_bit():
     via = sim.simulate(chain, 3e-3, dissipation=D("dashpot", c=6.0))
     np.testing.assert_array_equal(via.v, sim.simulate(chain, 3e-3, damping=6.0).v)
     assert via.damping == 6.0 and via.dissipation == D("dashpot", c=6.0)
+
+
+def test_warmup_with_drag_compiles_every_law_with_and_without_drag():
+    """sim.warmup(drag=True), in a fresh process: each law's kernel holds its two specialisations (drag None and
+    drag arrays), the power law's two kernels (quarter exponents, any p) included; plain warmup() only the drag-free
+    ones and drag alone (the elastic kernel's one)."""
+    code = ("import sys, sim; from sim import _kernels as K; sim.warmup(drag=sys.argv[1] == '1'); "
+            "ks = list(K._LOSSY.values()) + [K.run_rk4_power_quarter]; "
+            "print(' '.join(f'{k.__name__}={len(k.signatures)}' for k in ks))")
+    counts = {}
+    for drag in ("0", "1"):
+        out = subprocess.run([sys.executable, "-c", code, drag], capture_output=True, text=True, check=True).stdout
+        counts[drag] = dict(item.split("=") for item in out.split())
+    for c in counts.values():            # the elastic kernel serves drag alone (a lossless Dissipation is lossless)
+        assert c.pop("run_rk4_elastic") == "1", c
+    assert set(counts["1"].values()) == {"2"}, counts["1"]
+    assert set(counts["0"].values()) == {"1"}, counts["0"]
 
 
 def test_lossless_dissipation_equals_the_lossless_kernel():
