@@ -346,14 +346,11 @@ def warmup(drag=False):
         simulate(ch, t_end=2e-6, method=meth, dt=1e-7)
     res = simulate(ch, t_end=2e-6, damping=1.0)
     res.total_energy()
-    for law in (Dissipation("kuwabara-kono", A=1e-7), Dissipation("hunt-crossley", alpha=0.01),
-                Dissipation("power", gamma=1.0, p=1.75), Dissipation("power", gamma=1.0, p=1.7),
-                Dissipation("hysteretic", eps=0.9), Dissipation(None, drag_tau=1.0)):
+    laws = (Dissipation("kuwabara-kono", A=1e-7), Dissipation("hunt-crossley", alpha=0.01),
+            Dissipation("power", gamma=1.0, p=1.75), Dissipation("power", gamma=1.0, p=1.7),
+            Dissipation("hysteretic", eps=0.9))
+    for law in laws + (Dissipation(None, drag_tau=1.0),):
         simulate(ch, t_end=2e-6, dissipation=law)
-    if drag:
-        for law in (Dissipation("dashpot", c=1.0, drag_tau=1.0), Dissipation("kuwabara-kono", A=1e-7, drag_tau=1.0),
-                    Dissipation("hunt-crossley", alpha=0.01, drag_tau=1.0),
-                    Dissipation("power", gamma=1.0, p=1.75, drag_tau=1.0),
-                    Dissipation("power", gamma=1.0, p=1.7, drag_tau=1.0),
-                    Dissipation("hysteretic", eps=0.9, drag_tau=1.0)):
-            simulate(ch, t_end=2e-6, dissipation=law)
+    if drag:                # each law again with drag, the dashpot too (damping=1.0 above is its drag-free kernel)
+        for law in (Dissipation("dashpot", c=1.0),) + laws:
+            simulate(ch, t_end=2e-6, dissipation=Dissipation(law.law, **law.parameters, drag_tau=1.0))

@@ -32,9 +32,9 @@ def pytest_sessionstart(session):
     global _prewarm
     if os.environ.get("LDVKIT_TEST_PREWARM", "1") == "0" or os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
         return
-    _prewarm = subprocess.Popen([sys.executable, "-c", "import sim; sim.warmup(drag=True)"], cwd=ROOT,
-                                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                preexec_fn=(lambda: os.nice(10)) if os.name == "posix" else None)
+    code = "import os; hasattr(os, 'nice') and os.nice(10); import sim; sim.warmup(drag=True)"
+    _prewarm = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, stdin=subprocess.DEVNULL,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
 def pytest_sessionfinish(session, exitstatus):
