@@ -15,7 +15,8 @@ Run:  python benchmarks/bench_sim.py [--repeat 3] [--quick] [--dissipation | --l
 4. ``--ledger`` (only this part, no timing): where the dissipative ledger's error comes from on the same setup.
    The power law's error against p at dt = 1e-7 s and p = 1.7 at dt = 5e-8 s (the integrator's truncation at
    contact events, not the any-p |d'|^p: the any-p path is also run at p = 1.75), and the motion front the
-   kernels track (last body not exactly at rest) for the lossless run, the dashpot and Kuwabara-Kono.
+   kernels track (last body not exactly at rest) for the lossless run, the dashpot and Kuwabara-Kono, with the share
+   of the tracked contacts that are closed (in compression) at a sample.
 """
 
 import argparse
@@ -175,14 +176,18 @@ def ledger_table():
         path = "any-p |d'|^p" if any_p or (4 * pw) % 1 else "quarter exponents"
         print(f"power gamma=5.207 p={pw:<5} dt={dt:.0e} s  ({path:<17}) {res.energy_error():.2e}")
     print("\n== motion front (last body not exactly at rest; the kernels process it + 5) ==")
-    print(f"{'run':<26}{'mean':>7}{'at 2 ms':>9}{'4 ms':>6}{'8 ms':>6}   subnormal samples")
+    print(f"{'run':<26}{'mean':>7}{'at 2 ms':>9}{'4 ms':>6}{'8 ms':>6}{'subnormal samples':>20}"
+          f"{'closed contacts':>18}")
     for name, law in (("lossless", None), ("dashpot c=4.449", sim.Dissipation("dashpot", c=4.449)),
                       ("kuwabara-kono A=1.05e-7", sim.Dissipation("kuwabara-kono", A=1.05e-7))):
         res = sim.simulate(chain, T_END, sim.Striker(V0), dt=DT, dissipation=law, sample_rate=1e5)
         moving = (res.u != 0) | (res.v != 0)
         front = (np.arange(1, moving.shape[0] + 1)[:, None] * moving).max(axis=0)
         sub = sum(int(np.count_nonzero((np.abs(x) < np.finfo(float).tiny) & (x != 0))) for x in (res.u, res.v))
-        print(f"{name:<26}{front.mean():>7.1f}{front[200]:>9}{front[400]:>6}{front[800]:>6}   {sub}")
+        u = np.vstack([res.striker_u[None], res.u])           # the striker is body 1: contact j joins j and j + 1
+        tracked = np.arange(u.shape[0] - 1)[:, None] <= front[None, :] + 5
+        closed = (u[:-1] - u[1:] > 0)[tracked].mean()        # share of the tracked bead-bead contacts in compression
+        print(f"{name:<26}{front.mean():>7.1f}{front[200]:>9}{front[400]:>6}{front[800]:>6}{sub:>20}{closed:>17.0%}")
 
 
 def main():
