@@ -23,7 +23,7 @@ _prewarm = None
 def pytest_sessionstart(session):
     """Fill the numba cache with every sim kernel (``sim.warmup(drag=True)``) in a second, niced process.
 
-    On a cold cache (a fresh clone: CI, a newcomer's first run) compiling sim's kernels costs ~3.5 min CPU, each
+    On a cold cache (a fresh clone: CI, a newcomer's first run) compiling sim's kernels costs 3.5-4.5 min CPU, each
     dissipative law with and without drag 10-16 s, on the one core the suite runs on; the second core is idle for most
     of the suite, so the kernels compile there while the first tests run. It changes no result: a test that needs a
     kernel the background has not written yet compiles it itself, as it would without this, and numba writes its
