@@ -12,6 +12,7 @@ from _fitdata import experiment, fit_data, truth_map
 from ldvkit.cli import main
 from ldvkit.fit import DegenerateError, build_problem
 from ldvkit.fit import budget as fbudget
+from ldvkit.fit import data as fdata
 from ldvkit.fit import engine, laws, model
 from ldvkit.fit.run import _budget_entry
 from ldvkit.fit.run import compute as run_compute
@@ -93,7 +94,7 @@ def test_free_light_diameter_recovers_a_wrong_nominal():
     # R1's light beads 30 um larger than experiment.toml says: fixed, the diameter error biases c; free, the arrival
     # times pin the diameter (to ~1 um, against a 2.5 um prior) and c comes back
     import dataclasses
-    from ldvkit.fit import data as fdata
+
     exp = experiment("R1", 14)
     d = np.array(exp.chain.diameters_mm)
     d[d < 19] += 0.03
@@ -104,8 +105,11 @@ def test_free_light_diameter_recovers_a_wrong_nominal():
     pb = build_problem(data, "dashpot", free=["light_diameter"])
     res = engine.fit_problem(pb)
     val = dict(zip(pb.names, res["values"]))
-    assert abs(fixed["values"][0] - 4.449) > 2 * fixed["stderr"][0]            # the wrong diameter biases c ...
-    assert fixed["chi2_reduced"] > 1.3                                          # ... and does not fit
+    assert abs(fixed["values"][0] / 4.449 - 1) > 0.015                        # the wrong diameter biases c ...
+    assert fixed["chi2_reduced"] > 1.3                                          # ... and does not fit, which the
+    cov_i = np.linalg.pinv(fixed["J"].T @ fixed["J"])                           # shot-robust stderr sees: 2x the
+    classical = np.sqrt(cov_i[0, 0] * fixed["chi2_reduced"]) * build_problem(data, "dashpot").params[0].typical
+    assert fixed["stderr"][0] > 1.5 * classical                                 # classical one's
     assert val["light_diameter_mm"] == pytest.approx(15.978 + 0.03, abs=0.003)  # ... found again
     assert val["c"] == pytest.approx(4.449, rel=0.02)
     assert res["chi2_reduced"] < fixed["chi2_reduced"]
@@ -113,7 +117,7 @@ def test_free_light_diameter_recovers_a_wrong_nominal():
 
 def test_free_scale_recovers_a_decoder_scale_error():
     # the LDV reads 2 % high (a 1.2 degree angle error does this): with v0 known the scale is found again
-    from ldvkit.fit import data as fdata
+
     exp = experiment("AR1", 16)
     smap, chain = truth_map(exp, sim.Dissipation("dashpot", c=4.449), V0S, seed=2)
     smap.v *= 1.02
@@ -309,3 +313,70 @@ def test_bundled_dissipative_sample_gives_its_truth():
     assert c["ci95"][0] <= truth <= c["ci95"][1]
     b = doc["energy_budget"]
     assert b["dissipation"]["value"][-1] > 0.05 and b["redistribution"]["value"][-1] < 0.02      # AR1: loss, no cascade
+
+
+def _clustered_line(rng, n_traces, n_per, offset_sd):
+    """A straight line through n_traces traces of n_per unit-noise samples, each trace shifted by its own
+    random offset (the per-shot error a trace's samples share): (J, r, trace, x_hat) of its least squares."""
+    t = np.tile(np.linspace(-1.0, 1.0, n_per), n_traces)
+    trace = np.repeat(np.arange(n_traces), n_per)
+    slope_of_trace = rng.normal(0.0, offset_sd, n_traces)            # a per-trace tilt: correlated in the trace
+    y = 2.0 + 3.0 * t + slope_of_trace[trace] * t + rng.standard_normal(t.size)
+    J = -np.column_stack([np.ones_like(t), t])                        # residual = y - (a + b t)
+    x = np.linalg.lstsq(-J, y, rcond=None)[0]
+    return J, y + J @ x, trace, x
+
+
+def _stderrs(J, r, trace):
+    n, k = J.shape
+    cov_i = np.linalg.inv(J.T @ J)
+    classical = np.sqrt(np.diag(cov_i) * np.sum(r ** 2) / (n - k))
+    robust, g = engine.shot_robust_covariance(cov_i, J, r, trace, n)
+    return classical, np.sqrt(np.diag(robust)), g
+
+
+def test_shot_robust_stderr_is_the_true_spread_when_a_shot_shares_its_error():
+    # 80 traces of 60 samples, each trace tilted by its own error of 0.3 per unit t: the slope's real spread over
+    # 400 realisations is ~1.6x what (J^T J)^-1 chi2_red says; the shot-robust stderr is the real one
+    rng = np.random.default_rng(3)
+    fits = [_clustered_line(rng, 80, 60, 0.3) for _ in range(400)]
+    spread = np.std([f[3][1] for f in fits])
+    classical, robust, g = zip(*(_stderrs(*f[:3]) for f in fits))
+    assert g[0] == 80
+    assert np.mean(classical, axis=0)[1] < 0.7 * spread                  # optimistic
+    assert np.mean(robust, axis=0)[1] == pytest.approx(spread, rel=0.1)
+    z = np.array([(f[3][1] - 3.0) / se[1] for f, se in zip(fits, robust)])
+    assert 0.92 < np.mean(np.abs(z) < 1.96) < 0.98                       # 95 % coverage
+
+
+def test_shot_robust_stderr_equals_the_classical_on_white_noise():
+    rng = np.random.default_rng(4)
+    classical, robust, _ = zip(*(_stderrs(*_clustered_line(rng, 80, 60, 0.0)[:3]) for _ in range(200)))
+    np.testing.assert_allclose(np.mean(robust, axis=0), np.mean(classical, axis=0), rtol=0.03)
+
+
+def test_fit_reports_the_shot_robust_stderr_never_below_the_classical(ar1_dashpot):
+    pb = build_problem(ar1_dashpot, "dashpot")
+    res = engine.fit_problem(pb)
+    assert res["stderr_method"] == "shot-robust" and res["n_clusters"] == pb.tr_folder.size
+    cov_i = np.linalg.pinv(res["J"].T @ res["J"])
+    typ = np.array([q.typical for q in pb.params])
+    classical = np.sqrt(np.diag(cov_i) * max(res["chi2_reduced"], 1.0)) * typ
+    assert np.all(res["stderr"] >= classical * (1 - 1e-12))
+
+
+def test_shot_jitter_widens_the_stderr_of_a_synth_folder(tmp_path):
+    # the whole pipeline: each synthetic shot keeps its own impact-time error (~0.1 us), which moves the whole trace,
+    # so the classical stderr is optimistic (25 of 30 such folders held the truth in its 95 % interval, docs/DESIGN.md)
+    from ldvkit.synth import SynthConfig, make_folder
+    make_folder("AR1", tmp_path / "f", repetitions=5, n_beads=16, seed=128,
+                config=SynthConfig(dissipation=sim.Dissipation("dashpot", c=4.449), post_trigger_s=0.8e-3))
+    data = fdata.load([tmp_path / "f"])
+    pb = build_problem(data, "dashpot")
+    res = engine.fit_problem(pb)
+    cov_i = np.linalg.pinv(res["J"].T @ res["J"])
+    classical = np.sqrt(cov_i[0, 0] * max(res["chi2_reduced"], 1.0)) * pb.params[0].typical
+    c, se = res["values"][0], res["stderr"][0]
+    assert res["stderr_method"] == "shot-robust" and res["n_clusters"] == pb.tr_folder.size == 75  # 15 x 5 windows
+    assert abs(c - 4.449) > 1.96 * classical                  # this folder: the classical interval misses the truth
+    assert abs(c - 4.449) < 1.96 * se                         # the shot-robust one holds it

@@ -17,7 +17,8 @@ from .._pool import process_pool
 from ..sweep import runner
 from . import model as _model
 
-__all__ = ["Executor", "fit_problem", "evaluate", "bootstrap", "resample_counts", "CORRELATION_WARN", "BOOTSTRAP_STEPS"]
+__all__ = ["Executor", "fit_problem", "evaluate", "bootstrap", "resample_counts", "shot_robust_covariance",
+           "CORRELATION_WARN", "BOOTSTRAP_STEPS", "MIN_CLUSTERS"]
 
 #: Correlations above this (in absolute value) are reported as warnings.
 CORRELATION_WARN = 0.95
@@ -161,7 +162,10 @@ def fit_problem(problem, executor=None, *, x0=None, max_nfev=None):
     Returns
     -------
     dict
-        ``x`` (internal), ``values``, ``cov`` (physical units; scaled by chi2_reduced when that exceeds 1),
+        ``x`` (internal), ``values``, ``cov`` (physical units: the shot-robust covariance,
+        :func:`shot_robust_covariance`, each variance at least the classical one, ``(J^T J)^-1`` scaled by
+        chi2_reduced when that exceeds 1; the classical one alone with fewer than :data:`MIN_CLUSTERS` traces),
+        ``stderr_method`` ("shot-robust" or "classical"), ``n_clusters``,
         ``stderr``, ``correlation``, ``chi2``, ``chi2_reduced``, ``n_points``, ``aic`` (chi2 + 2 k),
         ``converged``, ``message``, ``nfev``, ``warnings``, ``residuals`` (data part), ``prediction``.
     """
@@ -187,7 +191,11 @@ def fit_problem(problem, executor=None, *, x0=None, max_nfev=None):
     except np.linalg.LinAlgError:
         cov_i = np.full((k, k), np.nan)
     scaled = chi2_red > 1
-    cov = cov_i * np.outer(typ, typ) * (chi2_red if scaled else 1.0)
+    cov_classical = cov_i * (chi2_red if scaled else 1.0)
+    cov_robust, n_clusters = shot_robust_covariance(cov_i, J, r, problem.trace, problem.t.size)
+    robust = n_clusters >= MIN_CLUSTERS and bool(np.all(np.isfinite(cov_robust)))
+    cov = _floored(cov_robust, cov_classical) if robust else cov_classical
+    cov = cov * np.outer(typ, typ)
     se = np.sqrt(np.clip(np.diag(cov), 0, None))
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(se, se)
@@ -202,7 +210,69 @@ def fit_problem(problem, executor=None, *, x0=None, max_nfev=None):
     return {"x": x, "values": problem.values(x), "cov": cov, "stderr": se, "correlation": corr, "chi2": chi2,
             "chi2_reduced": chi2_red, "n_points": int(n_pts), "aic": chi2 + 2 * k, "converged": converged,
             "message": str(sol.message), "nfev": obj.nfev, "warnings": notes, "cov_scaled": bool(scaled),
+            "stderr_method": "shot-robust" if robust else "classical", "n_clusters": int(n_clusters),
             "residuals": r[:problem.t.size], "J": J}
+
+
+#: Fewest traces (shots) for the shot-robust covariance; below it the classical one is reported.
+MIN_CLUSTERS = 10
+
+
+def shot_robust_covariance(cov_i, J, r, trace, n_data):
+    """Covariance of the fitted parameters that holds when each shot's residuals are correlated (internal units).
+
+    The residuals of one trace are not independent on measured (and synthetic) shots: the shot's own impact-time
+    error (the time offset is fitted per v0 group, not per shot), its v0 error and any per-shot gain move the whole
+    trace together, so ``(J^T J)^-1``, even scaled by chi2_reduced, is optimistic (it counts every sample as
+    independent information). This is the cluster-robust ("sandwich") estimator with each trace a cluster
+    (Liang & Zeger 1986; the CR1 small-sample factor ``G/(G-1) (N-1)/(N-k)``)::
+
+        cov = B M B,  B = (J^T J)^-1,  M = sum_g s_g s_g^T,  s_g = sum_{i in trace g} J_i r_i
+
+    Shots are independent impacts, so traces are; a prior term is a cluster of its own. On white noise it equals
+    the classical estimate to within its own scatter (~ 1/sqrt(G)).
+
+    Parameters
+    ----------
+    cov_i : ndarray (k, k)
+        ``(J^T J)^-1``.
+    J, r : ndarray (n, k), (n,)
+        Jacobian and residuals (the ``n_data`` data rows first, then the priors).
+    trace : ndarray of int (n_data,)
+        Trace index of each data row.
+
+    Returns
+    -------
+    cov : ndarray (k, k)
+    n_clusters : int
+        Traces with data (the number of independent shots behind the estimate).
+    """
+    n, k = J.shape
+    g = J[:n_data] * r[:n_data, None]
+    n_tr = int(trace.max()) + 1 if trace.size else 0
+    s = np.stack([np.bincount(trace, weights=g[:, j], minlength=n_tr) for j in range(k)], axis=1) if n_tr \
+        else np.zeros((0, k))
+    s = s[np.bincount(trace, minlength=n_tr) > 0]
+    n_clusters = s.shape[0]
+    s = np.vstack([s, J[n_data:] * r[n_data:, None]])
+    n_g = s.shape[0]
+    if n_g < 2 or n <= k:
+        return np.full((k, k), np.nan), n_clusters
+    meat = s.T @ s * (n_g / (n_g - 1)) * ((n - 1) / (n - k))
+    return cov_i @ meat @ cov_i, n_clusters
+
+
+def _floored(cov, floor):
+    """``cov`` with each variance raised to at least ``floor``'s (its correlations kept)."""
+    d = np.sqrt(np.clip(np.diag(cov), 0, None))
+    want = np.sqrt(np.maximum(d ** 2, np.clip(np.diag(floor), 0, None)))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        f = np.where(d > 0, want / d, 1.0)
+    out = cov * np.outer(f, f)
+    zero = d == 0
+    out[zero, :] = floor[zero, :]
+    out[:, zero] = floor[:, zero]
+    return out
 
 
 def resample_counts(problem, rng):

@@ -58,7 +58,9 @@ def _law_entry(problem, res, boot=None):
             "correlation": {"names": names, "matrix": [[_num(c) for c in row] for row in corr]},
             "chi2_reduced": float(res["chi2_reduced"]), "n_points": int(res["n_points"]), "aic": float(res["aic"]),
             "converged": bool(res["converged"]), "message": res["message"],
-            "stderr_scaled_by_chi2": res["cov_scaled"], "n_evaluations": int(res["nfev"]),
+            "stderr_scaled_by_chi2": res["cov_scaled"],
+            "stderr_method": "bootstrap" if boot is not None else res["stderr_method"],
+            "n_evaluations": int(res["nfev"]),
             "warnings": list(res["warnings"])}
 
 
@@ -315,6 +317,8 @@ def compute(folders, *, law="dashpot", drag=False, free=(), bootstrap=0, jobs=1,
                            f"{_data.ARRIVAL_FRACTION:g} v0 in the lossless model) to {_data.WINDOW_AFTER_S * 1e6:g} us "
                            "after it, closed before the wall echo",
                  "weights": "1 / sigma of each trace's pre-impact samples (t < 0)",
+                 "stderr": "shot-robust (cluster-robust sandwich, each trace a cluster; never below the classical "
+                           "(J^T J)^-1 one) without --bootstrap; with it, the replicates' spread",
                  "v0": "each shot at its own v0 (manifest striker_velocity_m_s); shots within "
                        f"{100 * v0_grid_rel:g} % share one simulation, Hertz-rescaled to each shot"},
         "laws": entries, "best_law": best,
