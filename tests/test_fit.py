@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import h5py
 import numpy as np
@@ -218,6 +219,11 @@ def test_cli_writes_fit_json_html_h5(synth_folder, tmp_path):
     c = law["parameters"]["c"]
     assert set(c) == {"value", "stderr", "ci95", "unit"} and c["unit"] == "N s/m"
     assert c["value"] == pytest.approx(4.449, rel=0.05)
+    # the stderr: shot-robust statistics and the beads' diameters within the default 0.0025 mm, in quadrature
+    parts = law["stderr_parts"]["c"]
+    assert law["stderr_method"] == "shot-robust" and parts["diameter"] > 0
+    assert c["stderr"] == pytest.approx(math.hypot(parts["statistical"], parts["diameter"]), rel=1e-12)
+    assert c["ci95"] == pytest.approx([c["value"] - 1.96 * c["stderr"], c["value"] + 1.96 * c["stderr"]], rel=1e-12)
     assert doc["best_law"] == "dashpot"
     b = doc["energy_budget"]
     assert set(b) >= {"particles", "measured", "lossless", "fitted", "redistribution", "dissipation"}
@@ -380,3 +386,37 @@ def test_shot_jitter_widens_the_stderr_of_a_synth_folder(tmp_path):
     assert res["stderr_method"] == "shot-robust" and res["n_clusters"] == pb.tr_folder.size == 75  # 15 x 5 windows
     assert abs(c - 4.449) > 1.96 * classical                  # this folder: the classical interval misses the truth
     assert abs(c - 4.449) < 1.96 * se                         # the shot-robust one holds it
+
+
+def test_diameter_sensitivity_predicts_the_refit_of_a_chain_with_one_bead_off():
+    # the same shots (same noise) from a chain whose bead 6 (light) is 10 um larger than experiment.toml says: the
+    # coefficient the fit then finds moved by what diameter_sensitivity predicts for that bead
+    import dataclasses
+    exp = experiment("R1", 14)
+    law = sim.Dissipation("dashpot", c=4.449)
+    d = np.array(exp.chain.diameters_mm)
+    d[5] += 0.01
+    off_exp = dataclasses.replace(exp, chain=dataclasses.replace(exp.chain, diameters_mm=d.tolist()))
+    fits = []
+    for true_exp in (exp, off_exp):
+        smap, _chain = truth_map(true_exp, law, V0S, seed=2)
+        pb = build_problem(fdata.combine([fdata.from_map(smap, exp, "r1", chain=exp.chain.to_sim())]), "dashpot")
+        fits.append((pb, engine.fit_problem(pb)))
+    (pb, res), (_pb, moved) = fits
+    A = engine.diameter_sensitivity(pb, res["x"], res["J"], 0.0025)
+    assert A.shape == (pb.x0().size, 14)
+    predicted = A[0, 5] * 0.01 * pb.params[0].typical
+    actual = moved["values"][0] - res["values"][0]
+    assert abs(predicted) > 0.3 * res["stderr"][0]       # 10 um: 0.4 of the statistical error (the same noise in both)
+    assert actual == pytest.approx(predicted, rel=0.2)
+    cov = engine.diameter_covariance(pb, res["x"], res["J"], 0.0025)
+    np.testing.assert_allclose(cov, A @ A.T * 0.0025 ** 2 / 3, rtol=1e-9)
+
+
+def test_bootstrap_interval_widened_by_the_error_the_replicates_cannot_see():
+    samples = np.random.default_rng(0).normal(2.0, 0.1, 400)
+    lo, hi = np.percentile(samples, [2.5, 97.5])
+    assert engine.ci95_from(2.0, 0.1, samples) == pytest.approx([lo, hi])
+    wide = engine.ci95_from(2.0, 0.1, samples, extra_se=0.1)
+    assert wide == pytest.approx([2.0 - math.hypot(2.0 - lo, 0.196), 2.0 + math.hypot(hi - 2.0, 0.196)])
+    assert wide[1] - wide[0] == pytest.approx(np.sqrt(2) * (hi - lo), rel=0.05)   # equal parts: sqrt 2 wider

@@ -27,7 +27,9 @@ def add_parser(subparsers):
                    help="also give the energy budget of this folder (not fitted: simulated with each fitted law), "
                         "e.g. a resonant chain after calibrating on a monomer one; repeatable")
     p.add_argument("--diameter-tol-mm", type=float, default=0.0025, metavar="MM",
-                   help="prior width of the light-bead diameter with --free light_diameter (default 0.0025 mm)")
+                   help="the beads' diameter tolerance (default 0.0025 mm, grade 25): each bead's own diameter "
+                        "within it is a systematic error added to the uncertainties (0: diameters measured, none "
+                        "added), and the prior width of the light-bead diameter with --free light_diameter")
     p.add_argument("--bootstrap", type=int, default=0, metavar="N",
                    help="bootstrap replicates, repetitions resampled within each particle (default 0: "
                         "uncertainties from the Jacobian)")

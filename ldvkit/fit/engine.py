@@ -18,6 +18,7 @@ from ..sweep import runner
 from . import model as _model
 
 __all__ = ["Executor", "fit_problem", "evaluate", "bootstrap", "resample_counts", "shot_robust_covariance",
+           "diameter_covariance", "diameter_sensitivity", "with_diameter",
            "CORRELATION_WARN", "BOOTSTRAP_STEPS", "MIN_CLUSTERS"]
 
 #: Correlations above this (in absolute value) are reported as warnings.
@@ -91,11 +92,8 @@ def _chunks(jobs, n):
     return [b for b in bins if b]
 
 
-def evaluate(problem, xs, executor=None, *, law=None, lossless=False):
-    """The model prediction (m/s, at every data sample) at each parameter vector of ``xs``."""
-    per = [problem.sim_jobs(x, law, lossless=lossless) for x in xs]
-    flat = [(k, i) for k, jobs in enumerate(per) for i in range(len(jobs))]
-    jobs = [per[k][i][1] for k, i in flat]
+def _run(jobs, executor):
+    """Each simulation job's output (:func:`~ldvkit.fit.model.run_job`), in chunks on the executor."""
     if executor is not None and executor.parallel:
         groups = _chunks(jobs, 2 * executor.workers)
         outs = executor.map(_model.run_jobs, [[jobs[i] for i in g] for g in groups])
@@ -103,8 +101,16 @@ def evaluate(problem, xs, executor=None, *, law=None, lossless=False):
         for g, out in zip(groups, outs):
             for i, o in zip(g, out):
                 result[i] = o
-    else:
-        result = [_model.run_job(j) for j in jobs]
+        return result
+    return [_model.run_job(j) for j in jobs]
+
+
+def evaluate(problem, xs, executor=None, *, law=None, lossless=False):
+    """The model prediction (m/s, at every data sample) at each parameter vector of ``xs``."""
+    per = [problem.sim_jobs(x, law, lossless=lossless) for x in xs]
+    flat = [(k, i) for k, jobs in enumerate(per) for i in range(len(jobs))]
+    jobs = [per[k][i][1] for k, i in flat]
+    result = _run(jobs, executor)
     preds = []
     for k, x in enumerate(xs):
         idx = [n for n, (kk, _i) in enumerate(flat) if kk == k]
@@ -262,6 +268,84 @@ def shot_robust_covariance(cov_i, J, r, trace, n_data):
     return cov_i @ meat @ cov_i, n_clusters
 
 
+def diameter_covariance(problem, x, J, tol_mm, executor=None):
+    """Covariance of the fitted parameters (internal units) from the beads' unknown diameters.
+
+    Each bead of a real chain has its own diameter within the grade tolerance (uniform in +- ``tol_mm``, the same
+    in every shot), while the fit simulates experiment.toml's nominal ones. That error is the same in every shot,
+    so neither the shot-robust covariance nor the bootstrap (which resamples shots) sees it, and it biases the
+    coefficients: on synth folders with a 2.5 um scatter the intervals without it held the truth in 85 % of the
+    folders (docs/DESIGN.md). Linear propagation::
+
+        cov = B (J^T S) Sigma (J^T S)^T B,  B = (J^T J)^-1,  Sigma = tol^2 / 3 (each bead, independent)
+
+    ``S`` holds, per bead, the weighted change of every prediction with that bead's diameter (one evaluation of the
+    folder's simulations per bead, the bead's diameter moved by ``tol_mm``; the beads of every folder, the striker
+    not). The fitted light diameter (``--free light_diameter``) is each light bead's starting point.
+
+    Returns
+    -------
+    ndarray (k, k)
+    """
+    A = diameter_sensitivity(problem, x, J, tol_mm, executor)
+    return A @ A.T * (tol_mm ** 2 / 3.0)
+
+
+def diameter_sensitivity(problem, x, J, step_mm, executor=None):
+    """Shift of the fitted parameters (internal units) per mm that a bead's real diameter exceeds experiment.toml's,
+    to first order: ``-B J^T S``, columns the beads of every folder in order (:func:`diameter_covariance`; each
+    bead's diameter moved by ``step_mm``; ``J`` the residuals' Jacobian, ``r = w (d - pred)``).
+
+    Returns
+    -------
+    ndarray (k, n_beads in all)
+    """
+    x = np.asarray(x, dtype=float)
+    st = problem.state(x)
+    offsets = np.concatenate([[0], np.cumsum(np.bincount(problem.trace, minlength=problem.tr_folder.size))])
+    base = problem.sim_jobs(x)
+    tasks = []                          # (rows served, job) per (folder, bead)
+    for fi in range(len(problem.folders)):
+        n_beads = len(problem.folders[fi]["chainspec"].diameters_mm)
+        mine = [(served, job) for served, job in base if problem.tr_folder[served[0]] == fi]
+        for b in range(n_beads):
+            chain = problem.chain(fi, st, bead_delta_mm=(b, step_mm))
+            tasks.append([(served, (chain,) + job[1:]) for served, job in mine])
+    flat = [job for jobs in tasks for _served, job in jobs]
+    if not flat:
+        return np.zeros((x.size, 0))
+    out = iter(_run(flat + [job for _s, job in base], executor))
+    outs = [[next(out) for _ in jobs] for jobs in tasks]
+    pred0 = problem.assemble(x, [sv for sv, _j in base], [next(out) for _ in base])
+    cols = []
+    for jobs, res in zip(tasks, outs):
+        pred = pred0.copy()
+        pred_b = problem.assemble(x, [sv for sv, _j in jobs], res)
+        rows = np.concatenate([np.arange(offsets[j], offsets[j + 1]) for sv, _j in jobs for j in sv])
+        pred[rows] = pred_b[rows]
+        col = problem.w * (pred - pred0) / step_mm           # d(-residual)/d(diameter), per mm
+        cols.append(np.where(np.isfinite(col), col, 0.0))     # (a window past a simulation's end: penalised, flat)
+    S = np.array(cols).T                                      # (n_data, n_beads in all)
+    # the data's d = pred(x, D + dD) ~ pred + (S / w) dD, refitted at D: J dx = -S dD in the least-squares sense
+    return -np.linalg.pinv(J.T @ J) @ (J[:S.shape[0]].T @ S)
+
+
+def with_diameter(res, problem, cov_d):
+    """``res`` (:func:`fit_problem`) with the diameter covariance ``cov_d`` (internal units,
+    :func:`diameter_covariance`) added: ``cov``, ``stderr`` and ``correlation`` are then the totals,
+    ``stderr_statistical`` and ``stderr_diameter`` the two parts (physical units)."""
+    typ = np.array([q.typical for q in problem.params])
+    add = cov_d * np.outer(typ, typ)
+    out = dict(res)
+    out["cov"] = res["cov"] + add
+    out["stderr_statistical"] = res["stderr"]
+    out["stderr_diameter"] = np.sqrt(np.clip(np.diag(add), 0, None))
+    out["stderr"] = np.sqrt(np.clip(np.diag(out["cov"]), 0, None))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out["correlation"] = out["cov"] / np.outer(out["stderr"], out["stderr"])
+    return out
+
+
 def _floored(cov, floor):
     """``cov`` with each variance raised to at least ``floor``'s (its correlations kept)."""
     d = np.sqrt(np.clip(np.diag(cov), 0, None))
@@ -361,11 +445,13 @@ def bootstrap(problem, x_best, n, executor=None, *, J=None, seed=0):
     return xs, conv
 
 
-def ci95_from(value, se, samples=None):
-    """95 % interval: the bootstrap percentiles when ``samples`` are given, else value +- 1.96 stderr."""
+def ci95_from(value, se, samples=None, extra_se=0.0):
+    """95 % interval: the bootstrap percentiles when ``samples`` are given (each side widened in quadrature by
+    ``1.96 extra_se``, an error the replicates cannot see), else value +- 1.96 stderr (``se``, the total)."""
     if samples is not None and len(samples) >= 10:
         lo, hi = np.percentile(samples, [2.5, 97.5])
-        return [float(lo), float(hi)]
+        w = 1.96 * float(extra_se)
+        return [float(value - math.hypot(value - lo, w)), float(value + math.hypot(hi - value, w))]
     if not math.isfinite(se):
         return [float("nan"), float("nan")]
     return [float(value - 1.96 * se), float(value + 1.96 * se)]

@@ -141,16 +141,20 @@ class Problem:
                 st["k"][p.key] = float(v) / self.groups[p.key]["v0_m_s"]
         return st
 
-    def chain(self, fi, st):
-        """The sim.Chain of folder ``fi`` with the fitted E and light diameter."""
+    def chain(self, fi, st, *, bead_delta_mm=None):
+        """The sim.Chain of folder ``fi`` with the fitted E and light diameter; ``bead_delta_mm = (b, dd)`` also
+        moves bead ``b``'s (0-based) diameter by ``dd`` mm (:func:`ldvkit.fit.engine.diameter_covariance`)."""
         f = self.folders[fi]
         spec = f["chainspec"]
         changes = {}
         if st["E"] is not None:
             changes["E_Pa"] = st["E"]
-        if fi in st["light"]:
+        if fi in st["light"] or bead_delta_mm is not None:
             d = np.asarray(spec.diameters_mm, dtype=float).copy()
-            d[f["light"]] = st["light"][fi]
+            if fi in st["light"]:
+                d[f["light"]] = st["light"][fi]
+            if bead_delta_mm is not None:
+                d[bead_delta_mm[0]] += bead_delta_mm[1]
             changes["diameters_mm"] = d.tolist()
         if changes:
             spec = dataclasses.replace(spec, **changes)

@@ -48,13 +48,17 @@ def _law_entry(problem, res, boot=None):
     names = problem.names
     for j, p in enumerate(problem.params):
         v, se = float(res["values"][j]), float(res["stderr"][j])
+        se_d = float(res["stderr_diameter"][j]) if "stderr_diameter" in res else 0.0
         samples = None
         if boot is not None:
             samples = boot[:, j] * p.typical
-            se = float(np.std(samples, ddof=1))
-        params[p.name] = {"value": v, "stderr": se, "ci95": _engine.ci95_from(v, se, samples), "unit": p.unit}
+            se = math.hypot(float(np.std(samples, ddof=1)), se_d)
+        params[p.name] = {"value": v, "stderr": se, "ci95": _engine.ci95_from(v, se, samples, se_d), "unit": p.unit}
     corr = np.asarray(res["correlation"], dtype=float)
-    return {"law": problem.law, "parameters": params,
+    parts = {p.name: {"statistical": float(res.get("stderr_statistical", res["stderr"])[j]),
+                      "diameter": float(res["stderr_diameter"][j]) if "stderr_diameter" in res else 0.0}
+             for j, p in enumerate(problem.params)}
+    return {"law": problem.law, "parameters": params, "stderr_parts": parts,
             "correlation": {"names": names, "matrix": [[_num(c) for c in row] for row in corr]},
             "chi2_reduced": float(res["chi2_reduced"]), "n_points": int(res["n_points"]), "aic": float(res["aic"]),
             "converged": bool(res["converged"]), "message": res["message"],
@@ -246,6 +250,9 @@ def compute(folders, *, law="dashpot", drag=False, free=(), bootstrap=0, jobs=1,
             res = _engine.fit_problem(pb, ex, x0=x0)
             if first is None:
                 first = (problems[name], res)
+            if diameter_tol_mm > 0:   # the beads' own diameters within the tolerance: a systematic error, added
+                res = _engine.with_diameter(res, pb, _engine.diameter_covariance(pb, res["x"], res["J"],
+                                                                                 diameter_tol_mm, ex))
             boot = None
             if bootstrap:
                 boot, n_conv = _engine.bootstrap(pb, res["x"], int(bootstrap), ex, J=res["J"], seed=seed)
