@@ -233,6 +233,7 @@ def test_cli_writes_fit_json_html_h5(synth_folder, tmp_path):
     html = (out / "fit.html").read_text()
     assert html.count("<script>") == 1 and "data:image/png;base64," in html
     assert "<i>x&y" not in html and "&lt;i&gt;x&amp;y" in html
+    assert "of which diameters" in html and "+- 0.0025 mm" in html     # the page names both parts of the stderr
     with h5py.File(out / "fit.h5") as h:
         assert h.attrs["best_law"] == "dashpot"
         assert h["dashpot/v"].shape[0] == 12
