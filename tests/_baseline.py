@@ -5,12 +5,18 @@ definitions became one (the pulse speed: see README, "Which pulse speed"). ``com
 trees and lists every leaf that differs: a number beyond ``rtol`` (relative, 1e-9 by default: the same
 arithmetic in another order), a string, a boolean, a length, a key. Paths listed in ``allowed`` (their
 prefixes, as ``"speed_force_one_sixth/value"``) may differ.
+
+A lag or offset in samples (a key ending ``_samples``) also passes within ``SAMPLE_ATOL`` = 1e-6 sample: those
+come out of a Gauss-Newton fit that stops at a 1e-4-sample step, so a lag near zero (1e-4 sample) moves by a few
+1e-9 sample with the BLAS kernels of another CPU (seen between an AVX2 and an AVX-512 machine: 3e-9 sample, 3e-5
+relative), with no code changed. 1e-6 sample is 2e4 times below the 0.02-sample accuracy the alignment claims.
 """
 import gzip
 import json
 import math
 from pathlib import Path
 
+SAMPLE_ATOL = 1e-6
 BASELINE = Path(__file__).resolve().parent / "data" / "refactor_baseline.json.gz"
 
 
@@ -48,7 +54,14 @@ def compare(got, want, *, rtol=1e-9, atol=1e-15, allowed=(), path=""):
         return [f"{path}: {got!r} != {want!r}"]
     if math.isnan(want):
         return [] if math.isnan(got) else [f"{path}: {got!r} != nan"]
-    return [] if abs(got - want) <= atol + rtol * abs(want) else [f"{path}: {got!r} != {want!r}"]
+    floor = max(atol, SAMPLE_ATOL) if _key(path).endswith("_samples") else atol
+    return [] if abs(got - want) <= floor + rtol * abs(want) else [f"{path}: {got!r} != {want!r}"]
+
+
+def _key(path):
+    """The name of a leaf's key: the last part of its path that is not a list index."""
+    parts = [p for p in path.split("/") if not p.isdigit()]
+    return parts[-1] if parts else ""
 
 
 def strip(summary):

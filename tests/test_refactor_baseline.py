@@ -40,3 +40,8 @@ def test_compare_sees_a_change():
     assert compare({"a": [1.0], "b": {"c": "y"}, "d": 1}, want) == ["a: length 1 != 2", "b/c: 'y' != 'x'",
                                                                     "d: 1 != True"]
     assert compare({"a": [1.0, 2.5], "b": {"c": "x"}, "d": True}, want, allowed=("a",)) == []
+    # a lag in samples within 1e-6 sample passes (another CPU's BLAS rounding), beyond it not
+    lags = {"shots": [{"xcorr_lag_samples": 1e-4}], "t_s": 1e-4}
+    assert compare({"shots": [{"xcorr_lag_samples": 1e-4 + 5e-7}], "t_s": 1e-4}, lags) == []
+    assert compare({"shots": [{"xcorr_lag_samples": 1e-4 + 2e-6}], "t_s": 1e-4 + 5e-13}, lags) == [
+        "shots/0/xcorr_lag_samples: 0.000102 != 0.0001", "t_s: 0.0001000000005 != 0.0001"]
