@@ -6,17 +6,22 @@ trees and lists every leaf that differs: a number beyond ``rtol`` (relative, 1e-
 arithmetic in another order), a string, a boolean, a length, a key. Paths listed in ``allowed`` (their
 prefixes, as ``"speed_force_one_sixth/value"``) may differ.
 
-A lag or offset in samples (a key ending ``_samples``) also passes within ``SAMPLE_ATOL`` = 1e-6 sample: those
-come out of a Gauss-Newton fit that stops at a 1e-4-sample step, so a lag near zero (1e-4 sample) moves by a few
-1e-9 sample with the BLAS kernels of another CPU (seen between an AVX2 and an AVX-512 machine: 3e-9 sample, 3e-5
-relative), with no code changed. 1e-6 sample is 2e4 times below the 0.02-sample accuracy the alignment claims.
+Two kinds of leaf pass within an absolute floor (``FLOORS``), because another CPU's rounding (its BLAS and vector
+kernels; seen between an AVX2 and an AVX-512 machine, no code changed) moves them by more than 1e-9 of themselves:
+a lag or offset in samples (a key ending ``_samples``) within 1e-6 sample: they come out of a Gauss-Newton fit that
+stops at a 1e-4-sample step, and a lag near zero (1e-4 sample) moved by 3e-9 sample (3e-5 relative; 2e4 times below
+the alignment's 0.02-sample accuracy); the spread of the normalised energies (``energy/std``, E/E0 ~ 1) within 1e-12:
+the std of two energies that agree to 2e-5 loses five digits to cancellation, so the energies' 1e-13 moved it by
+4e-9 of itself.
 """
+import fnmatch
 import gzip
 import json
 import math
 from pathlib import Path
 
-SAMPLE_ATOL = 1e-6
+#: (pattern of a leaf's path less its list indices, absolute floor): see the module docstring
+FLOORS = (("*_samples", 1e-6), ("energy/std", 1e-12))
 BASELINE = Path(__file__).resolve().parent / "data" / "refactor_baseline.json.gz"
 
 
@@ -54,14 +59,13 @@ def compare(got, want, *, rtol=1e-9, atol=1e-15, allowed=(), path=""):
         return [f"{path}: {got!r} != {want!r}"]
     if math.isnan(want):
         return [] if math.isnan(got) else [f"{path}: {got!r} != nan"]
-    floor = max(atol, SAMPLE_ATOL) if _key(path).endswith("_samples") else atol
+    floor = max([atol] + [f for pat, f in FLOORS if fnmatch.fnmatchcase(_key(path), pat)])
     return [] if abs(got - want) <= floor + rtol * abs(want) else [f"{path}: {got!r} != {want!r}"]
 
 
 def _key(path):
-    """The name of a leaf's key: the last part of its path that is not a list index."""
-    parts = [p for p in path.split("/") if not p.isdigit()]
-    return parts[-1] if parts else ""
+    """A leaf's path less its list indices (``shots/108/xcorr_lag_samples`` -> ``shots/xcorr_lag_samples``)."""
+    return "/".join(p for p in path.split("/") if not p.isdigit())
 
 
 def strip(summary):

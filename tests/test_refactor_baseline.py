@@ -40,8 +40,12 @@ def test_compare_sees_a_change():
     assert compare({"a": [1.0], "b": {"c": "y"}, "d": 1}, want) == ["a: length 1 != 2", "b/c: 'y' != 'x'",
                                                                     "d: 1 != True"]
     assert compare({"a": [1.0, 2.5], "b": {"c": "x"}, "d": True}, want, allowed=("a",)) == []
-    # a lag in samples within 1e-6 sample passes (another CPU's BLAS rounding), beyond it not
-    lags = {"shots": [{"xcorr_lag_samples": 1e-4}], "t_s": 1e-4}
-    assert compare({"shots": [{"xcorr_lag_samples": 1e-4 + 5e-7}], "t_s": 1e-4}, lags) == []
-    assert compare({"shots": [{"xcorr_lag_samples": 1e-4 + 2e-6}], "t_s": 1e-4 + 5e-13}, lags) == [
-        "shots/0/xcorr_lag_samples: 0.000102 != 0.0001", "t_s: 0.0001000000005 != 0.0001"]
+    # a lag in samples within 1e-6 sample and an energy spread within 1e-12 pass (another CPU's rounding); beyond
+    # those floors, or elsewhere, not
+    base = {"shots": [{"xcorr_lag_samples": 1e-4}], "t_s": 1e-4, "energy": {"std": [1.7e-5], "mean": [1.7e-5]}}
+    assert compare({"shots": [{"xcorr_lag_samples": 1e-4 + 5e-7}], "t_s": 1e-4,
+                    "energy": {"std": [1.7e-5 + 5e-13], "mean": [1.7e-5]}}, base) == []
+    assert compare({"shots": [{"xcorr_lag_samples": 1e-4 + 2e-6}], "t_s": 1e-4 + 5e-13,
+                    "energy": {"std": [1.7e-5 + 2e-12], "mean": [1.7e-5 + 5e-13]}}, base) == [
+        "shots/0/xcorr_lag_samples: 0.000102 != 0.0001", "t_s: 0.0001000000005 != 0.0001",
+        "energy/std/0: 1.7000002e-05 != 1.7e-05", "energy/mean/0: 1.70000005e-05 != 1.7e-05"]

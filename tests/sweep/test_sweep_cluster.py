@@ -20,28 +20,50 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def _cli(out, *extra):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
-    # 160 points (~13 s on two quiet cores): the interrupt, a checkpoint or two in, always lands inside the run
+    # 160 points (~10-13 s on two quiet cores): the interrupt, at the first checkpoint, always lands inside the run
     cmd = [sys.executable, "-m", "ldvkit", "sweep", "mass_ratio=0.1:1:160", "--beads", "240", "--energy-at", "10,80",
            "--jobs", "2", "-q", "-o", str(out), *extra]
     return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def test_ctrl_c_leaves_a_valid_partial_sweep_that_resumes(tmp_path):
-    out = tmp_path / "sw"
+def _interrupt_at_first_checkpoint(out):
+    """Start the sweep, send SIGINT once its first checkpoint is on disk; (returncode, stderr, what happened)."""
     proc = _cli(out)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        if (out / "sweep.csv").exists() and len(read_csv(out / "sweep.csv")) >= 2:
+    t0 = time.monotonic()
+    while time.monotonic() < t0 + 120:
+        # the first checkpoint comes with the first result; the next waits >= 2 s, longer when the first write was
+        # slow (the writes keep under ~10 % of the run), so waiting for a second one could outlast the run
+        if (out / "sweep.csv").exists() and len(read_csv(out / "sweep.csv")) >= 1:
             break
         if proc.poll() is not None:
             pytest.fail(f"the sweep ended before it could be interrupted: {proc.communicate()}")
         time.sleep(0.2)
+    t_sig = time.monotonic() - t0
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
+    n = len(read_csv(out / "sweep.csv"))
+    return proc.returncode, err, (f"SIGINT at {t_sig:.2f} s, exit {proc.returncode} at {time.monotonic() - t0:.2f} s "
+                                  f"with {n} of 160 rows; stderr {err!r}")
+
+
+def test_ctrl_c_leaves_a_valid_partial_sweep_that_resumes(tmp_path):
+    # An exit 0 with all 160 rows is a run that ended before the signal reached it (seen twice in five slow
+    # suites on one machine, never when the test ran alone): tried again, up to three times, each time said
+    missed = []
+    for attempt in range(3):
+        out = tmp_path / f"sw{attempt}"
+        rc, err, what = _interrupt_at_first_checkpoint(out)
+        if rc == 0 and len(read_csv(out / "sweep.csv")) == 160:
+            missed.append(what)
+            print(f"the interrupt missed the run: {what}")
+            continue
+        break
+    else:
+        pytest.fail("the interrupt never landed inside the run:\n" + "\n".join(missed))
+    assert rc == 130, what
     assert "the same command resumes" in err
     partial = read_csv(out / "sweep.csv")
-    assert 2 <= len(partial) < 160 and set(partial["status"]) == {"ok"}
+    assert 1 <= len(partial) < 160 and set(partial["status"]) == {"ok"}
     again = _cli(out)
     _, err = again.communicate(timeout=300)
     assert again.returncode == 0, err
