@@ -1,6 +1,6 @@
 """Benchmark of ``ldvkit fit`` against serial (prints what benchmarks/README.md records).
 
-Run:  python benchmarks/bench_fit.py [--jobs 2] [--quick] [--folder DIR]
+Run:  python benchmarks/bench_fit.py [--jobs 2] [--quick] [--folder DIR] [--cases 1,2,3] [--diameter-tol-mm MM]
 
 The folder: a synthetic R1 chain (34 beads, every particle, 5 repetitions, dashpot c = 4.449 N s/m,
 1.2 ms records; ``--quick``: 2 repetitions), written to a temporary folder unless ``--folder`` names one.
@@ -11,6 +11,9 @@ cache, imports); wall times are of :func:`ldvkit.fit.run.compute` (read, align, 
    target < 20 s on 2 cores;
 2. ``--law all`` (the five laws); target < 1 min;
 3. 100 bootstrap replicates of case 1 (``--quick``: 20); target < 3 min.
+
+``--diameter-tol-mm`` passes the fit's option (default: the fit's, 0.0025 mm; 0 leaves out the diameters'
+systematic error, one evaluation per bead per law): run a case with and without it to see what that part costs.
 """
 from __future__ import annotations
 
@@ -35,6 +38,7 @@ def main():
     ap.add_argument("--quick", action="store_true", help="2 repetitions, 20 bootstrap replicates")
     ap.add_argument("--folder", default=None, help="an existing shot folder instead of the synthetic R1 one")
     ap.add_argument("--cases", default="1,2,3", help="which cases to run (default 1,2,3)")
+    ap.add_argument("--diameter-tol-mm", type=float, default=None, help="the fit's option (default: the fit's)")
     args = ap.parse_args()
 
     from ldvkit.fit.run import compute
@@ -58,8 +62,12 @@ def main():
     cases = {"1": ("one law, two free", dict(law="dashpot", free=["light_diameter"])),
              "2": ("--law all", dict(law="all")),
              "3": (f"{n_boot} bootstrap replicates", dict(law="dashpot", free=["light_diameter"], bootstrap=n_boot))}
+    extra = {} if args.diameter_tol_mm is None else {"diameter_tol_mm": args.diameter_tol_mm}
+    if extra:
+        print(f"--diameter-tol-mm {args.diameter_tol_mm:g}")
     for key in args.cases.split(","):
         name, kw = cases[key]
+        kw = dict(kw, **extra)
         row = []
         for jobs in (1, args.jobs):
             t0, c0 = time.perf_counter(), cpu_s()
