@@ -421,3 +421,26 @@ def test_bootstrap_interval_widened_by_the_error_the_replicates_cannot_see():
     wide = engine.ci95_from(2.0, 0.1, samples, extra_se=0.1)
     assert wide == pytest.approx([2.0 - math.hypot(2.0 - lo, 0.196), 2.0 + math.hypot(hi - 2.0, 0.196)])
     assert wide[1] - wide[0] == pytest.approx(np.sqrt(2) * (hi - lo), rel=0.05)   # equal parts: sqrt 2 wider
+
+
+def test_law_entry_stderr_is_both_parts_with_and_without_bootstrap():
+    # fit.json's stderr is hypot(statistical, diameter) either way; with --bootstrap the statistical part is the
+    # replicates' spread (not the Jacobian's), and the interval the percentiles widened by the diameters' part
+    from types import SimpleNamespace
+    from ldvkit.fit.run import _law_entry
+    pb = SimpleNamespace(names=["c"], law="dashpot", params=[SimpleNamespace(name="c", typical=2.0, unit="N s/m")])
+    res = {"values": np.array([4.0]), "stderr": np.array([0.05]), "stderr_statistical": np.array([0.03]),
+           "stderr_diameter": np.array([0.04]), "correlation": np.eye(1), "chi2_reduced": 1.0, "n_points": 10,
+           "aic": 3.0, "converged": True, "message": "", "cov_scaled": False, "stderr_method": "shot-robust",
+           "nfev": 5, "warnings": []}
+    plain = _law_entry(pb, res)
+    assert plain["parameters"]["c"]["stderr"] == pytest.approx(0.05)
+    assert plain["stderr_parts"]["c"] == pytest.approx({"statistical": 0.03, "diameter": 0.04})
+    boot = np.random.default_rng(1).normal(2.0, 0.06, (400, 1))           # internal units: x typical = 4 +- 0.12
+    e = _law_entry(pb, res, boot)
+    spread = float(np.std(boot[:, 0] * 2.0, ddof=1))
+    assert e["stderr_method"] == "bootstrap" and e["stderr_parts"]["c"]["statistical"] == pytest.approx(spread)
+    assert e["parameters"]["c"]["stderr"] == pytest.approx(math.hypot(spread, 0.04))
+    lo, hi = np.percentile(boot[:, 0] * 2.0, [2.5, 97.5])
+    assert e["parameters"]["c"]["ci95"] == pytest.approx([4.0 - math.hypot(4.0 - lo, 0.0784),
+                                                          4.0 + math.hypot(hi - 4.0, 0.0784)])

@@ -44,20 +44,20 @@ def check_out(folders, out) -> Path:
 
 
 def _law_entry(problem, res, boot=None):
-    params = {}
+    params, parts = {}, {}
     names = problem.names
     for j, p in enumerate(problem.params):
-        v, se = float(res["values"][j]), float(res["stderr"][j])
+        v = float(res["values"][j])
         se_d = float(res["stderr_diameter"][j]) if "stderr_diameter" in res else 0.0
+        se_s = float(res.get("stderr_statistical", res["stderr"])[j])     # shot-robust (or classical)
         samples = None
-        if boot is not None:
+        if boot is not None:                # the replicates' spread is then the statistical part
             samples = boot[:, j] * p.typical
-            se = math.hypot(float(np.std(samples, ddof=1)), se_d)
+            se_s = float(np.std(samples, ddof=1))
+        se = math.hypot(se_s, se_d)
         params[p.name] = {"value": v, "stderr": se, "ci95": _engine.ci95_from(v, se, samples, se_d), "unit": p.unit}
+        parts[p.name] = {"statistical": se_s, "diameter": se_d}
     corr = np.asarray(res["correlation"], dtype=float)
-    parts = {p.name: {"statistical": float(res.get("stderr_statistical", res["stderr"])[j]),
-                      "diameter": float(res["stderr_diameter"][j]) if "stderr_diameter" in res else 0.0}
-             for j, p in enumerate(problem.params)}
     return {"law": problem.law, "parameters": params, "stderr_parts": parts,
             "correlation": {"names": names, "matrix": [[_num(c) for c in row] for row in corr]},
             "chi2_reduced": float(res["chi2_reduced"]), "n_points": int(res["n_points"]), "aic": float(res["aic"]),
