@@ -54,9 +54,15 @@ def run_pool(tasks, mspec, store_maps, jobs, book):
     todo = list(range(len(tasks)))
     while todo:
         lost = []
+        order = {t: k for k, t in enumerate(todo)}
         with use_pool(jobs) as pool:
-            futs = {pool.submit(run_task, tasks[t][0], mspec, tasks[t][1], store_maps): t for t in todo}
-            order = {t: k for k, t in enumerate(todo)}
+            futs = {}
+            for k, t in enumerate(todo):
+                try:
+                    futs[pool.submit(run_task, tasks[t][0], mspec, tasks[t][1], store_maps)] = t
+                except BrokenProcessPool:       # a worker died while the tasks were handed out: the rest never
+                    lost.extend(todo[k:])       # reached one (they sort after the submitted ones, below)
+                    break
             for f in _as_completed(futs, book):
                 t = futs[f]
                 try:

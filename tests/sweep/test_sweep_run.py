@@ -194,6 +194,46 @@ def test_killed_worker_is_retried_once(tmp_path, monkeypatch, serial):
     _same(serial, df)
 
 
+def test_pool_broken_while_its_tasks_are_handed_out(monkeypatch):
+    """A worker that dies before every task is submitted breaks the pool inside ``submit`` itself (seen in CI's
+    stress test): the tasks submitted so far and the rest are all retried, none lost, none failed."""
+    import contextlib
+    from concurrent.futures import Future
+    from concurrent.futures.process import BrokenProcessPool
+    from ldvkit.sweep import executors
+
+    pools = []
+
+    class Pool:
+        def __init__(self):
+            self.n, self.broken = 0, len(pools) == 0           # the first pool breaks at its third submit
+            self.futures = []
+
+        def submit(self, fn, *args):
+            self.n += 1
+            f = Future()
+            if self.broken and self.n >= 3:
+                for g in self.futures:                          # what a real broken pool does to the queued ones
+                    g.set_exception(BrokenProcessPool("a child process terminated abruptly"))
+                raise BrokenProcessPool("a child process terminated abruptly")
+            if self.broken:
+                self.futures.append(f)
+            else:
+                f.set_result(fn(*args))
+            return f
+
+    @contextlib.contextmanager
+    def fake_use_pool(jobs):
+        pools.append(Pool())
+        yield pools[-1]
+
+    monkeypatch.setattr(executors, "use_pool", fake_use_pool)
+    grid = {"mass_ratio": [1.0, 0.9, 0.8, 0.7, 0.6, 0.5]}
+    df = sweep.run(grid, jobs=2, metrics=["energy_error"], n_beads=30, energy_at=[10])
+    assert list(df["status"]) == ["ok"] * 6 and df["energy_error"].notna().all()
+    assert len(pools) >= 2 and pools[0].n == 3
+
+
 # ------------------------------------------------------------------------------------------ CLI
 def test_cli_exit_codes(tmp_path, monkeypatch, capsys):
     args = ["sweep", "mass_ratio=1,0.5", "--beads", "30", "--energy-at", "10", "--jobs", "1", "-q"]
