@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import pytest
@@ -48,14 +49,14 @@ def _interrupt_at_first_checkpoint(out):
 
 def test_ctrl_c_leaves_a_valid_partial_sweep_that_resumes(tmp_path):
     # An exit 0 with all 160 rows is a run that ended before the signal reached it (seen twice in five slow
-    # suites on one machine, never when the test ran alone): tried again, up to three times, each time said
+    # suites on one machine, never when the test ran alone): tried again, up to three times, each miss a warning
     missed = []
     for attempt in range(3):
         out = tmp_path / f"sw{attempt}"
         rc, err, what = _interrupt_at_first_checkpoint(out)
         if rc == 0 and len(read_csv(out / "sweep.csv")) == 160:
             missed.append(what)
-            print(f"the interrupt missed the run: {what}")
+            warnings.warn(f"the interrupt missed the run, tried again: {what}")   # shown in pytest's summary
             continue
         break
     else:
