@@ -95,7 +95,6 @@ def test_free_light_diameter_recovers_a_wrong_nominal():
     # R1's light beads 30 um larger than experiment.toml says: fixed, the diameter error biases c; free, the arrival
     # times pin the diameter (to ~1 um, against a 2.5 um prior) and c comes back
     import dataclasses
-
     exp = experiment("R1", 14)
     d = np.array(exp.chain.diameters_mm)
     d[d < 19] += 0.03
@@ -108,9 +107,8 @@ def test_free_light_diameter_recovers_a_wrong_nominal():
     val = dict(zip(pb.names, res["values"]))
     assert abs(fixed["values"][0] / 4.449 - 1) > 0.015                        # the wrong diameter biases c ...
     assert fixed["chi2_reduced"] > 1.3                                          # ... and does not fit, which the
-    cov_i = np.linalg.pinv(fixed["J"].T @ fixed["J"])                           # shot-robust stderr sees: 2x the
-    classical = np.sqrt(cov_i[0, 0] * fixed["chi2_reduced"]) * build_problem(data, "dashpot").params[0].typical
-    assert fixed["stderr"][0] > 1.5 * classical                                 # classical one's
+    classical = _classical_stderr(build_problem(data, "dashpot"), fixed)        # shot-robust stderr sees: 2x the
+    assert fixed["stderr"][0] > 1.5 * classical[0]                              # classical one's
     assert val["light_diameter_mm"] == pytest.approx(15.978 + 0.03, abs=0.003)  # ... found again
     assert val["c"] == pytest.approx(4.449, rel=0.02)
     assert res["chi2_reduced"] < fixed["chi2_reduced"]
@@ -118,7 +116,6 @@ def test_free_light_diameter_recovers_a_wrong_nominal():
 
 def test_free_scale_recovers_a_decoder_scale_error():
     # the LDV reads 2 % high (a 1.2 degree angle error does this): with v0 known the scale is found again
-
     exp = experiment("AR1", 16)
     smap, chain = truth_map(exp, sim.Dissipation("dashpot", c=4.449), V0S, seed=2)
     smap.v *= 1.02
@@ -322,6 +319,12 @@ def test_bundled_dissipative_sample_gives_its_truth():
     assert b["dissipation"]["value"][-1] > 0.05 and b["redistribution"]["value"][-1] < 0.02      # AR1: loss, no cascade
 
 
+def _classical_stderr(pb, res):
+    """The classical stderr of a fit (physical units), computed here: ``(J^T J)^-1``, scaled by chi2_reduced > 1."""
+    cov_i = np.linalg.pinv(res["J"].T @ res["J"])
+    return np.sqrt(np.diag(cov_i) * max(res["chi2_reduced"], 1.0)) * np.array([q.typical for q in pb.params])
+
+
 def _clustered_line(rng, n_traces, n_per, offset_sd):
     """A straight line through n_traces traces of n_per unit-noise samples, each trace shifted by its own
     random offset (the per-shot error a trace's samples share): (J, r, trace, x_hat) of its least squares."""
@@ -366,10 +369,7 @@ def test_fit_reports_the_shot_robust_stderr_never_below_the_classical(ar1_dashpo
     pb = build_problem(ar1_dashpot, "dashpot")
     res = engine.fit_problem(pb)
     assert res["stderr_method"] == "shot-robust" and res["n_clusters"] == pb.tr_folder.size
-    cov_i = np.linalg.pinv(res["J"].T @ res["J"])
-    typ = np.array([q.typical for q in pb.params])
-    classical = np.sqrt(np.diag(cov_i) * max(res["chi2_reduced"], 1.0)) * typ
-    assert np.all(res["stderr"] >= classical * (1 - 1e-12))
+    assert np.all(res["stderr"] >= _classical_stderr(pb, res) * (1 - 1e-12))
 
 
 def test_shot_jitter_widens_the_stderr_of_a_synth_folder(tmp_path):
@@ -381,8 +381,7 @@ def test_shot_jitter_widens_the_stderr_of_a_synth_folder(tmp_path):
     data = fdata.load([tmp_path / "f"])
     pb = build_problem(data, "dashpot")
     res = engine.fit_problem(pb)
-    cov_i = np.linalg.pinv(res["J"].T @ res["J"])
-    classical = np.sqrt(cov_i[0, 0] * max(res["chi2_reduced"], 1.0)) * pb.params[0].typical
+    classical = _classical_stderr(pb, res)[0]
     c, se = res["values"][0], res["stderr"][0]
     assert res["stderr_method"] == "shot-robust" and res["n_clusters"] == pb.tr_folder.size == 75  # 15 x 5 windows
     assert abs(c - 4.449) > 1.96 * classical                  # this folder: the classical interval misses the truth

@@ -173,7 +173,8 @@ def fit_problem(problem, executor=None, *, x0=None, max_nfev=None):
         chi2_reduced when that exceeds 1; the classical one alone with fewer than :data:`MIN_CLUSTERS` traces),
         ``stderr_method`` ("shot-robust" or "classical"), ``n_clusters``,
         ``stderr``, ``correlation``, ``chi2``, ``chi2_reduced``, ``n_points``, ``aic`` (chi2 + 2 k),
-        ``converged``, ``message``, ``nfev``, ``warnings``, ``residuals`` (data part), ``prediction``.
+        ``converged``, ``message``, ``nfev``, ``warnings``, ``residuals`` (data part), ``J`` (the residuals' Jacobian,
+        internal units), ``cov_scaled``.
     """
     obj = _Objective(problem, executor)
     lo, hi = problem.bounds()

@@ -29,10 +29,10 @@ def _png(fig) -> bytes:
 
 
 def _diameter_words(doc) -> str:
-    tol = doc["options"].get("diameter_tol_mm") or 0.0
+    tol = doc["options"]["diameter_tol_mm"]
     if tol <= 0:
         return "the beads' diameters taken as exact (--diameter-tol-mm 0)"
-    return (f"diameters: each bead's own within +- {tol:g} mm, propagated to first order and added in quadrature")
+    return f"diameters: each bead's own within +- {tol:g} mm, propagated to first order and added in quadrature"
 
 
 def _fmt(x, digits=5):
@@ -186,12 +186,12 @@ def render(doc, data, problems, results, fitted_sims) -> str:
     rows = []
     for name, e in doc["laws"].items():
         for k, v in e["parameters"].items():
-            part = e.get("stderr_parts", {}).get(k, {})
-            rows.append([name, k, _fmt(v["value"]), _fmt(v["stderr"], 3), _fmt(part.get("statistical"), 3),
-                         _fmt(part.get("diameter"), 3), f"[{_fmt(v['ci95'][0])}, {_fmt(v['ci95'][1])}]", v["unit"]])
+            part = e["stderr_parts"][k]
+            rows.append([name, k, _fmt(v["value"]), _fmt(v["stderr"], 3), _fmt(part["statistical"], 3),
+                         _fmt(part["diameter"], 3), f"[{_fmt(v['ci95'][0])}, {_fmt(v['ci95'][1])}]", v["unit"]])
     page.table(["law", "parameter", "value", "stderr", "of which statistical", "of which diameters",
                 "95 % interval", "unit"], rows, numeric=(2, 3, 4, 5),
-               caption=f"stderr: {doc['data'].get('stderr', 'from the Jacobian')}; {_diameter_words(doc)}")
+               caption=f"stderr: {doc['data']['stderr']}; {_diameter_words(doc)}")
     page.table(["law", "chi2 reduced", "points", "AIC", "converged", "message"],
                [[n, _fmt(e["chi2_reduced"]), e["n_points"], _fmt(e["aic"], 8), e["converged"], e["message"]]
                 for n, e in doc["laws"].items()], numeric=(1, 2, 3),
